@@ -1,0 +1,32 @@
+# make        environment (if needed) + build/mouse and build/mouse-paper
+# make test   the test suite (what .ci/run calls)
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+SRC    := $(shell find mbuild -name '*.py' -o -name '*.json') sources/manifest.yaml $(wildcard sources/tables/*.yaml)
+
+.PHONY: all venv test bench clean
+all: build/mouse/mouse.urdf build/mouse-paper/mouse-paper.urdf
+
+venv: $(STAMP)
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $@
+
+build/mouse/mouse.urdf: $(STAMP) recipes/mouse.yaml $(SRC)
+	$(BIN)/mbuild build recipes/mouse.yaml --out build/mouse
+
+build/mouse-paper/mouse-paper.urdf: $(STAMP) recipes/mouse-paper.yaml recipes/mouse.yaml $(SRC)
+	$(BIN)/mbuild build recipes/mouse-paper.yaml --out build/mouse-paper
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -n 2 -q
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/build_time.py
+
+clean:
+	rm -rf build

@@ -1,0 +1,175 @@
+"""OpenSim 4 back end: a Body per bone, a CustomJoint per bone joint (its SpatialTransform rotations
+are body-fixed, applied in order, which is the DoF order of the IR), a WeldJoint per fixed joint, a
+FreeJoint (or WeldJoint) for the root, and a CoordinateLimitForce per coordinate for the
+ligament-like limits (the OpenSim mechanism the paper names, §II-B3).
+
+OpenSim refuses a CustomJoint whose rotation axes are collinear, and the released mouse has such a
+pair (ankle inversion and adduction both about y). Such a joint is split where the axes become
+dependent, through a massless interim body named as in the paper's SDF."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+from scipy.spatial.transform import Rotation
+
+from ..model import Dof, Model
+from .xmlfmt import INTERIM_INERTIA, INTERIM_MASS, interim_name, num, sub, vec, write
+
+FREE_COORDS = ("rx", "ry", "rz", "tx", "ty", "tz")
+
+
+def segments(dofs: list[Dof]) -> list[list[int]]:
+    """Split DoF indices into runs whose axes are linearly independent (at most three each)."""
+    runs, cur = [], []
+    for i, d in enumerate(dofs):
+        axes = [dofs[k].axis for k in cur] + [d.axis]
+        if len(cur) == 3 or np.linalg.matrix_rank(np.array(axes), tol=1e-9) < len(axes):
+            runs.append(cur)
+            cur = []
+        cur.append(i)
+    runs.append(cur)
+    return runs
+
+
+def _complete(axes: list[np.ndarray]) -> list[np.ndarray]:
+    """Unit axes that extend `axes` to three independent ones (for unused rotation slots)."""
+    out = [np.asarray(a, float) for a in axes]
+    for e in np.eye(3):
+        if len(out) == 3:
+            break
+        if np.linalg.matrix_rank(np.array(out + [e]), tol=1e-9) == len(out) + 1:
+            out.append(e)
+    return out
+
+
+def _body(bodyset, name, mass, com, inertia, mesh_file=None, scale=1.0):
+    b = sub(bodyset, "Body", name=name)
+    sub(b, "mass", num(mass))
+    sub(b, "mass_center", vec(com))
+    I = np.asarray(inertia)
+    sub(b, "inertia", vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
+    if mesh_file:
+        geo = sub(sub(b, "attached_geometry"), "Mesh", name=f"{name}_geom")
+        sub(geo, "mesh_file", mesh_file)
+        sub(geo, "scale_factors", vec([scale] * 3))
+    return b
+
+
+def _frames(joint, parent_path, child_path, translation, orientation):
+    frames = sub(joint, "frames")
+    for suffix, path, t, o in (("parent", parent_path, translation, orientation),
+                               ("child", child_path, np.zeros(3), np.zeros(3))):
+        f = sub(frames, "PhysicalOffsetFrame", name=f"{joint.get('name')}_{suffix}_offset")
+        sub(f, "socket_parent", path)
+        sub(f, "translation", vec(t))
+        sub(f, "orientation", vec(o))
+    sub_first = joint.find("frames")
+    joint.insert(0, etree.Element("socket_child_frame"))
+    joint.insert(0, etree.Element("socket_parent_frame"))
+    joint[0].text = f"{joint.get('name')}_parent_offset"
+    joint[1].text = f"{joint.get('name')}_child_offset"
+    return sub_first
+
+
+def _coordinate(coords, name, lower, upper, default=0.0):
+    c = sub(coords, "Coordinate", name=name)
+    sub(c, "default_value", num(default))
+    sub(c, "range", f"{num(lower)} {num(upper)}")
+    sub(c, "clamped", "false")
+    sub(c, "locked", "false")
+    return c
+
+
+def _custom_joint(jointset, name, parent_path, child_path, translation, orientation, dofs):
+    j = sub(jointset, "CustomJoint", name=name)
+    coords = sub(j, "coordinates")
+    for d in dofs:
+        _coordinate(coords, d.name, d.lower, d.upper)
+    _frames(j, parent_path, child_path, translation, orientation)
+    st = sub(j, "SpatialTransform")
+    axes = _complete([d.axis for d in dofs])
+    for k in range(3):
+        ta = sub(st, "TransformAxis", name=f"rotation{k + 1}")
+        if k < len(dofs):
+            sub(ta, "coordinates", dofs[k].name)
+            sub(ta, "axis", vec(axes[k]))
+            sub(sub(ta, "LinearFunction"), "coefficients", "1 0")
+        else:
+            sub(ta, "coordinates", "")
+            sub(ta, "axis", vec(axes[k]))
+            sub(sub(ta, "Constant"), "value", "0")
+    for k, e in enumerate(np.eye(3)):
+        ta = sub(st, "TransformAxis", name=f"translation{k + 1}")
+        sub(ta, "coordinates", "")
+        sub(ta, "axis", vec(e))
+        sub(sub(ta, "Constant"), "value", "0")
+    return j
+
+
+def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
+    doc = etree.Element("OpenSimDocument", Version="40000")
+    m = sub(doc, "Model", name=model.name)
+    sub(m, "gravity", "0 0 -9.81")
+    sub(m, "length_units", "meters")
+    sub(m, "force_units", "N")
+    bodyset = sub(sub(m, "BodySet", name="bodyset"), "objects")
+    jointset = sub(sub(m, "JointSet", name="jointset"), "objects")
+    forceset = sub(sub(m, "ForceSet", name="forceset"), "objects")
+
+    def body_path(n):
+        return f"/bodyset/{n}"
+
+    for name in model.order():
+        b = model.bodies[name]
+        if b.inertial is not None:
+            _body(bodyset, name, b.inertial.mass, b.inertial.com, b.inertial.inertia,
+                  f"{mesh_dir}/{b.mesh.filename}" if b.mesh else None, b.mesh.scale if b.mesh else 1.0)
+        else:
+            _body(bodyset, name, INTERIM_MASS, np.zeros(3), np.eye(3) * INTERIM_INERTIA)
+        if name == model.root:
+            if model.floating:
+                j = sub(jointset, "FreeJoint", name=f"{name}_free")
+                coords = sub(j, "coordinates")
+                for c in FREE_COORDS:
+                    big = math.pi if c.startswith("r") else 1.0
+                    _coordinate(coords, f"{name}_{c}", -big, big)
+            else:
+                j = sub(jointset, "WeldJoint", name=f"{name}_fixed")
+            _frames(j, "/ground", body_path(name), np.zeros(3), np.zeros(3))
+            continue
+        joint = model.joints[name]
+        orientation = Rotation.from_matrix(joint.rotation).as_euler("XYZ")
+        if joint.fixed:
+            j = sub(jointset, "WeldJoint", name=joint.name)
+            _frames(j, body_path(joint.parent), body_path(name), joint.position, orientation)
+            continue
+        runs = segments(joint.dofs)
+        parent = joint.parent
+        for r, run in enumerate(runs):
+            last = r == len(runs) - 1
+            child = name if last else interim_name(name, run[-1])
+            if not last:
+                _body(bodyset, child, INTERIM_MASS, np.zeros(3), np.eye(3) * INTERIM_INERTIA)
+            jname = joint.name if len(runs) == 1 else f"{joint.name}_{r}"
+            _custom_joint(jointset, jname, body_path(parent), body_path(child),
+                          joint.position if r == 0 else np.zeros(3),
+                          orientation if r == 0 else np.zeros(3), [joint.dofs[k] for k in run])
+            parent = child
+    deg = math.pi / 180.0
+    lim = model.limits
+    for d in model.dofs():
+        f = sub(forceset, "CoordinateLimitForce", name=f"{d.name}_limit")
+        sub(f, "coordinate", d.name)
+        # OpenSim wants these per degree
+        sub(f, "upper_stiffness", num(lim.stiffness * deg))
+        sub(f, "upper_limit", num(math.degrees(d.upper)))
+        sub(f, "lower_stiffness", num(lim.stiffness * deg))
+        sub(f, "lower_limit", num(math.degrees(d.lower)))
+        sub(f, "damping", num(lim.damping * deg))
+        sub(f, "transition", num(math.degrees(lim.transition)))
+        sub(f, "compute_dissipation_energy", "false")
+    write(doc, path, comment=f"generated by mbuild from recipe '{model.name}'; do not edit")

@@ -1,0 +1,125 @@
+"""The IR: one in-memory model that every stage transforms and every back end reads.
+SI units and radians throughout; body frames are the bone meshes' frames."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+GROUPS = ("pelvis", "spine", "head", "tail", "hindlimb", "forelimb")
+
+
+@dataclass
+class Dof:
+    name: str
+    axis: np.ndarray  # unit vector in the joint frame after the preceding DoFs' rotations
+    lower: float  # rad
+    upper: float  # rad
+
+
+@dataclass
+class Joint:
+    """Joint between parent and child: the child frame sits at `position` (parent frame), rotated by
+    `rotation`, then by the ordered DoFs. No DoFs means a fixed joint."""
+
+    name: str
+    parent: str
+    child: str
+    position: np.ndarray
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    dofs: list[Dof] = field(default_factory=list)
+
+    @property
+    def fixed(self) -> bool:
+        return not self.dofs
+
+
+@dataclass
+class MeshRef:
+    key: str  # path under the data root, as in the sources manifest
+    path: Path  # resolved absolute path
+    scale: float  # metres per mesh unit
+
+    @property
+    def filename(self) -> str:
+        return Path(self.key).name
+
+
+@dataclass
+class Inertial:
+    mass: float
+    com: np.ndarray  # body frame
+    inertia: np.ndarray  # 3x3 about the com, body-frame axes
+
+
+@dataclass
+class Body:
+    name: str
+    group: str
+    mesh: MeshRef | None = None
+    inertial: Inertial | None = None
+
+    @property
+    def is_bone(self) -> bool:
+        return self.mesh is not None
+
+
+@dataclass
+class LimitSpring:
+    """Ligament-like restoring torque beyond a DoF's range (paper §II-B3)."""
+
+    stiffness: float  # N m / rad
+    damping: float  # N m s / rad
+    transition: float  # rad over which the spring engages
+
+
+@dataclass
+class Model:
+    name: str
+    root: str
+    floating: bool
+    bodies: dict[str, Body]
+    joints: dict[str, Joint]  # by child body
+    limits: LimitSpring
+    poses: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> dof -> rad
+
+    def order(self) -> list[str]:
+        """Bodies parents-first, siblings in declaration order."""
+        children: dict[str, list[str]] = {}
+        for j in self.joints.values():
+            children.setdefault(j.parent, []).append(j.child)
+        out, stack = [], [self.root]
+        while stack:
+            name = stack.pop()
+            out.append(name)
+            stack.extend(reversed(children.get(name, [])))
+        return out
+
+    def ordered_joints(self) -> list[Joint]:
+        return [self.joints[b] for b in self.order() if b in self.joints]
+
+    def dofs(self) -> list[Dof]:
+        return [d for j in self.ordered_joints() for d in j.dofs]
+
+    def dof_names(self) -> list[str]:
+        return [d.name for d in self.dofs()]
+
+    def bones(self) -> list[Body]:
+        return [self.bodies[b] for b in self.order() if self.bodies[b].is_bone]
+
+    def pose_vector(self, pose: dict[str, float]) -> np.ndarray:
+        names = self.dof_names()
+        index = {n: i for i, n in enumerate(names)}
+        q = np.zeros(len(names))
+        for k, v in pose.items():
+            q[index[k]] = v
+        return q
+
+    def random_poses(self, n: int, seed: int = 0) -> np.ndarray:
+        """n poses drawn uniformly inside every DoF's range."""
+        dofs = self.dofs()
+        lo = np.array([d.lower for d in dofs])
+        hi = np.array([d.upper for d in dofs])
+        return lo + (hi - lo) * np.random.default_rng(seed).random((n, len(dofs)))

@@ -1,0 +1,185 @@
+"""Recipes: the model as data. Loading validates against the JSON Schema, then checks what a schema
+cannot (names, parents, cycles, ranges, sources), and builds the IR."""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import yaml
+from scipy.spatial.transform import Rotation
+
+from .errors import MbuildError
+from .model import Body, Dof, Joint, LimitSpring, MeshRef, Model
+from .sources import Manifest, data_root
+
+DEFAULT_LIMITS = {"stiffness": 0.01, "damping": 1e-4, "transition": 5.0}
+
+
+@lru_cache(maxsize=1)
+def schema() -> dict:
+    return json.loads(resources.files("mbuild").joinpath("schema/recipe.schema.json").read_text())
+
+
+def _key(path) -> str:
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _read_yaml(path: Path, seen: tuple = ()) -> dict:
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise MbuildError("recipe not found", file=path) from None
+    except yaml.YAMLError as e:
+        raise MbuildError(f"not valid YAML: {e}".replace("\n", " "), file=path) from None
+    if isinstance(doc, dict) and "extends" in doc:
+        base_path = (path.parent / str(doc["extends"])).resolve()
+        if base_path in seen:
+            raise MbuildError("recipes extend each other in a cycle", file=path, key="extends")
+        base = _read_yaml(base_path, seen + (base_path,))
+        # a variant recipe replaces whole top-level sections of the recipe it extends; paths it
+        # inherits stay relative to the file that wrote them
+        if "sources" in base and "sources" not in doc:
+            doc["sources"] = str((base_path.parent / base["sources"]).resolve())
+        doc = {**base, **{k: v for k, v in doc.items() if k != "extends"}}
+    return doc
+
+
+def read(path: Path) -> dict:
+    """Parse and schema-check a recipe file (following `extends`)."""
+    path = Path(path)
+    doc = _read_yaml(path.resolve(), (path.resolve(),))
+    validator = jsonschema.Draft202012Validator(schema())
+    errors = sorted(validator.iter_errors(doc), key=lambda e: (len(e.path), list(map(str, e.path))))
+    if errors:
+        e = errors[0]
+        # name the body rather than only its index, which is what a person looks for in the file
+        key = _key(e.absolute_path)
+        if len(e.absolute_path) >= 2 and e.absolute_path[0] == "bodies" and isinstance(doc, dict):
+            try:
+                key += f" (body {doc['bodies'][e.absolute_path[1]]['name']})"
+            except (KeyError, TypeError, IndexError):
+                pass
+        raise MbuildError(f"{e.message} (schema: {'/'.join(map(str, e.schema_path))})", file=path, key=key)
+    return doc
+
+
+def load(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest]:
+    """Recipe file -> (IR, raw recipe, manifest with the data root)."""
+    path = Path(path)
+    doc = read(path)
+    manifest = Manifest((path.parent / doc["sources"]).resolve(), data_root(data))
+    return build_model(doc, path, manifest), doc, manifest
+
+
+def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:
+    f = str(path)
+    bodies: dict[str, Body] = {}
+    joints: dict[str, Joint] = {}
+    joint_names: set[str] = set()
+    dof_names: set[str] = set()
+    for i, b in enumerate(doc["bodies"]):
+        key = f"bodies[{i}]"
+        name = b["name"]
+        if name in bodies:
+            raise MbuildError(f"duplicate body name {name!r}", file=f, key=f"{key}.name")
+        mesh = None
+        if "mesh" in b:
+            src = manifest.get(b["mesh"], f, f"{key}.mesh (body {name})")
+            mesh = MeshRef(src.key, manifest.resolve(src.key, f, f"{key}.mesh"), src.scale)
+        bodies[name] = Body(name=name, group=b["group"], mesh=mesh)
+        if "joint" not in b:
+            continue
+        jd = b["joint"]
+        jkey = f"{key}.joint (body {name})"
+        if jd["name"] in joint_names:
+            raise MbuildError(f"duplicate joint name {jd['name']!r}", file=f, key=f"{jkey}.name")
+        joint_names.add(jd["name"])
+        dofs = []
+        for k, d in enumerate(jd["dofs"]):
+            dkey = f"{jkey}.dofs[{k}]"
+            if d["name"] in dof_names:
+                raise MbuildError(f"duplicate DoF name {d['name']!r}", file=f, key=f"{dkey}.name")
+            dof_names.add(d["name"])
+            axis = np.asarray(d["axis"], float)
+            norm = np.linalg.norm(axis)
+            if norm < 1e-12:
+                raise MbuildError("axis must be a non-zero vector", file=f, key=f"{dkey}.axis")
+            lo, hi = d["range"]
+            if lo > hi:
+                raise MbuildError(
+                    f"range min {lo} > max {hi}: expected [min, max] in degrees", file=f, key=f"{dkey}.range"
+                )
+            dofs.append(Dof(d["name"], axis / norm, float(np.radians(lo)), float(np.radians(hi))))
+        rot = Rotation.from_euler("xyz", jd.get("orientation", [0, 0, 0]), degrees=True).as_matrix()
+        if not jd.get("orientation"):
+            rot = np.eye(3)
+        joints[name] = Joint(jd["name"], b["parent"], name, np.asarray(jd["centre"], float), rot, dofs)
+
+    root = doc["root"]["body"]
+    if root not in bodies:
+        raise MbuildError(f"root body {root!r} is not among the bodies", file=f, key="root.body")
+    if root in joints:
+        raise MbuildError(f"root body {root!r} must not have a parent", file=f, key="root.body")
+    for i, b in enumerate(doc["bodies"]):
+        name = b["name"]
+        if name == root:
+            continue
+        if name not in joints:
+            raise MbuildError(
+                f"body {name!r} has no parent: every body but the root needs parent and joint",
+                file=f, key=f"bodies[{i}]",
+            )
+        if joints[name].parent not in bodies:
+            raise MbuildError(
+                f"unknown parent {joints[name].parent!r} of body {name!r}", file=f, key=f"bodies[{i}].parent"
+            )
+    # a body that cannot reach the root by following parents sits on a cycle
+    for name in bodies:
+        seen, cur = [name], name
+        while cur != root:
+            cur = joints[cur].parent
+            if cur in seen:
+                cycle = " -> ".join(seen[seen.index(cur):] + [cur])
+                raise MbuildError(f"parent cycle: {cycle}", file=f, key="bodies")
+            seen.append(cur)
+
+    lim = {**DEFAULT_LIMITS, **doc.get("limits", {})}
+    model = Model(
+        name=doc["name"],
+        root=root,
+        floating=doc["root"].get("floating", True),
+        bodies=bodies,
+        joints=joints,
+        limits=LimitSpring(lim["stiffness"], lim["damping"], float(np.radians(lim["transition"]))),
+    )
+    for pname, pose in doc.get("poses", {}).items():
+        unknown = sorted(set(pose) - dof_names)
+        if unknown:
+            raise MbuildError(f"unknown DoF {unknown[0]!r} in pose", file=f, key=f"poses.{pname}")
+        model.poses[pname] = {k: float(np.radians(v)) for k, v in pose.items()}
+    return model
+
+
+class _Dumper(yaml.SafeDumper):
+    pass
+
+
+def _represent_list(dumper, data):
+    # vectors and ranges on one line, the way a person writes them
+    flow = all(isinstance(x, (int, float)) for x in data)
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
+
+
+_Dumper.add_representer(list, _represent_list)
+
+
+def dump(doc: dict, header: str = "") -> str:
+    return header + yaml.dump(doc, Dumper=_Dumper, sort_keys=False, width=120)

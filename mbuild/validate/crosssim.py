@@ -1,0 +1,196 @@
+"""Cross-simulator agreement: every bone's frame relative to the root, for the same poses, from
+mbuild's kinematics, pybullet (URDF), MuJoCo (MJCF) and OpenSim (.osim)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..kinematics import Kinematics
+from ..model import Model
+
+
+def _relative(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frames (P, B, ...) re-expressed in frame 0 (the root)."""
+    R0t = np.swapaxes(R[:, :1], -1, -2)
+    return R0t @ R, np.einsum("pbij,pbj->pbi", np.broadcast_to(R0t, R.shape), p - p[:, :1])
+
+
+def _quat_xyzw_to_matrix(q) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(q).as_matrix()
+
+
+def mbuild_frames(model: Model, bodies: list[str], Q: np.ndarray):
+    kin = Kinematics(model)
+    R, p = kin.forward(Q)
+    idx = [kin.index[b] for b in bodies]
+    return _relative(R[:, idx], p[:, idx])
+
+
+# pybullet 3.2.7 answers no state query (getLinkState, getJointState) on a multibody of 128 links
+# or more, and the mouse's URDF has 225. The check therefore cuts the exported URDF into sub-trees
+# of fewer links, each the union of root-to-bone paths, and asks pybullet about each.
+PYBULLET_MAX_LINKS = 127
+
+
+def urdf_subtrees(urdf: Path, bodies: list[str], max_links: int = PYBULLET_MAX_LINKS) -> list[bytes]:
+    """The URDF cut into documents of at most `max_links` non-base links that together hold `bodies`."""
+    from lxml import etree
+
+    tree = etree.parse(str(urdf))
+    robot = tree.getroot()
+    parent_joint = {j.find("child").get("link"): j for j in robot.findall("joint")}
+    links = {l.get("name"): l for l in robot.findall("link")}
+
+    def path(link):
+        out = []
+        while link in parent_joint:
+            out.append(link)
+            link = parent_joint[link].find("parent").get("link")
+        return out
+
+    groups, current = [], set()
+    for b in bodies:
+        need = current | set(path(b))
+        if len(need) > max_links and current:
+            groups.append(current)
+            need = set(path(b))
+        current = need
+    groups.append(current)
+    base = Path(urdf).resolve().parent
+    docs = []
+    for group in groups:
+        keep = etree.Element("robot", name=robot.get("name"))
+        for name, link in links.items():
+            if name in group or name not in parent_joint:
+                el = etree.fromstring(etree.tostring(link))
+                for mesh in el.iter("mesh"):
+                    mesh.set("filename", str(base / mesh.get("filename")))
+                keep.append(el)
+        for child, j in parent_joint.items():
+            if child in group:
+                keep.append(etree.fromstring(etree.tostring(j)))
+        docs.append(etree.tostring(keep, pretty_print=True))
+    return docs
+
+
+def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray):
+    import tempfile
+
+    import pybullet as pb
+
+    P, B = len(Q), len(bodies)
+    R = np.empty((P, B, 3, 3))
+    p = np.empty((P, B, 3))
+    column = {b: i for i, b in enumerate(bodies)}
+    dof_col = {n: i for i, n in enumerate(dof_names)}
+    client = pb.connect(pb.DIRECT)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for g, doc in enumerate(urdf_subtrees(urdf, bodies)):
+                sub_urdf = Path(tmp) / f"part{g}.urdf"
+                sub_urdf.write_bytes(doc)
+                uid = pb.loadURDF(str(sub_urdf), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                                  physicsClientId=client)
+                joints, links = [], {}
+                for i in range(pb.getNumJoints(uid, physicsClientId=client)):
+                    info = pb.getJointInfo(uid, i, physicsClientId=client)
+                    if info[1].decode() in dof_col:
+                        joints.append((i, dof_col[info[1].decode()]))
+                    if info[12].decode() in column:
+                        links[i] = column[info[12].decode()]
+                base = pb.getBodyInfo(uid, physicsClientId=client)[0].decode()
+                # the base's reported pose is its inertial frame; the link frame is recovered from it
+                dyn = pb.getDynamicsInfo(uid, -1, physicsClientId=client)
+                com_p, com_q = pb.getBasePositionAndOrientation(uid, physicsClientId=client)
+                inv_p, inv_q = pb.invertTransform(dyn[3], dyn[4])
+                base_p, base_q = pb.multiplyTransforms(com_p, com_q, inv_p, inv_q)
+                for k, q in enumerate(Q):
+                    for i, c in joints:
+                        pb.resetJointState(uid, i, float(q[c]), physicsClientId=client)
+                    if base in column:
+                        p[k, column[base]] = base_p
+                        R[k, column[base]] = _quat_xyzw_to_matrix(base_q)
+                    for i, c in links.items():
+                        s = pb.getLinkState(uid, i, computeForwardKinematics=1, physicsClientId=client)
+                        p[k, c] = s[4]
+                        R[k, c] = _quat_xyzw_to_matrix(s[5])
+                pb.removeBody(uid, physicsClientId=client)
+    finally:
+        pb.disconnect(client)
+    return _relative(R, p)
+
+
+def mujoco_frames(xml: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray):
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    d = mujoco.MjData(m)
+    adr = np.array([m.joint(n).qposadr[0] for n in dof_names])
+    ids = [m.body(b).id for b in bodies]
+    P, B = len(Q), len(bodies)
+    R = np.empty((P, B, 3, 3))
+    p = np.empty((P, B, 3))
+    for k, q in enumerate(Q):
+        d.qpos[:] = m.qpos0
+        d.qpos[adr] = q
+        mujoco.mj_kinematics(m, d)
+        R[k] = d.xmat[ids].reshape(B, 3, 3)
+        p[k] = d.xpos[ids]
+    return _relative(R, p)
+
+
+def opensim_frames(osim_path: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray):
+    import opensim
+
+    opensim.Logger.setLevelString("error")
+    m = opensim.Model(str(osim_path))
+    state = m.initSystem()
+    coords = [m.getCoordinateSet().get(n) for n in dof_names]
+    bs = [m.getBodySet().get(b) for b in bodies]
+    P, B = len(Q), len(bodies)
+    R = np.empty((P, B, 3, 3))
+    p = np.empty((P, B, 3))
+    for k, q in enumerate(Q):
+        for c, v in zip(coords, q):
+            c.setValue(state, float(v), False)
+        m.realizePosition(state)
+        for b_i, body in enumerate(bs):
+            T = body.getTransformInGround(state)
+            pos, rot = T.p(), T.R()
+            p[k, b_i] = [pos.get(0), pos.get(1), pos.get(2)]
+            R[k, b_i] = [[rot.get(i, j) for j in range(3)] for i in range(3)]
+    return _relative(R, p)
+
+
+def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
+    """Angle of Ra^T Rb, accurate for tiny angles (arccos of the trace is not)."""
+    diff = np.linalg.norm(Ra - Rb, axis=(-2, -1))
+    return 2.0 * np.arcsin(np.clip(diff / np.sqrt(8.0), 0.0, 1.0))
+
+
+def compare(model: Model, files: dict[str, Path], n_poses: int = 50, seed: int = 0) -> dict:
+    """Worst position (m) and orientation (rad) differences of every engine against mbuild."""
+    bodies = [model.root] + [b.name for b in model.bones() if b.name != model.root]
+    names = model.dof_names()
+    Q = model.random_poses(n_poses, seed)
+    ref_R, ref_p = mbuild_frames(model, bodies, Q)
+    engines = {"pybullet": (pybullet_frames, "urdf"), "mujoco": (mujoco_frames, "mjcf"),
+               "opensim": (opensim_frames, "osim")}
+    out = {"poses": n_poses, "bodies": len(bodies), "engines": {}}
+    for engine, (fn, fmt) in engines.items():
+        if fmt not in files:
+            continue
+        R, p = fn(files[fmt], bodies, names, Q)
+        dp = np.linalg.norm(p - ref_p, axis=-1)
+        dr = rotation_angle(R, ref_R)
+        worst = np.unravel_index(np.argmax(dp), dp.shape)
+        out["engines"][engine] = {
+            "max_position_error_m": float(dp.max()),
+            "max_orientation_error_rad": float(dr.max()),
+            "worst_body": bodies[worst[1]],
+        }
+    return out

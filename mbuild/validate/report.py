@@ -1,0 +1,112 @@
+"""The validation report: a readable Markdown page, the same figures as JSON, and a PNG of the ranges."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+from ..atomic import write_bytes, write_text
+
+TOL_POSITION = 1e-9  # m
+TOL_ORIENTATION = 1e-9  # rad
+
+
+def passed(results: dict) -> dict[str, bool]:
+    facts = results["paper"]
+    c = results["counts"]
+    checks = {
+        f"{facts['bones']} bones": c["bones"] == facts["bones"],
+        f"{facts['joints']} joints ({facts['revolute_dofs']} revolute DoFs + fixed)":
+            c["joints"] == facts["joints"] and c["revolute_dofs"] == facts["revolute_dofs"],
+        "inertias positive definite and obey the triangle inequality":
+            not any(results["inertia_checks"].values()),
+    }
+    for engine, e in results.get("crosssim", {}).get("engines", {}).items():
+        checks[f"{engine} agrees with mbuild (<= 1e-9 m, 1e-9 rad)"] = (
+            e["max_position_error_m"] <= TOL_POSITION and e["max_orientation_error_rad"] <= TOL_ORIENTATION
+        )
+    return checks
+
+
+def summary_lines(results: dict) -> list[str]:
+    facts = results["paper"]
+    c = results["counts"]
+    inert = results["inertia"]
+    lines = [
+        f"bones            {c['bones']} (paper {facts['bones']})",
+        f"joints           {c['joints']} = {c['revolute_dofs']} revolute DoFs + {c['fixed_joints']} fixed "
+        f"(paper {facts['joints']})",
+        f"total mass       {inert['total_mass_kg'] * 1e3:.2f} g (paper {facts['total_mass_kg'] * 1e3:.2f} g; "
+        f"{inert['method']}, bare solids {inert['unexpanded_mass_kg'] * 1e3:.2f} g, "
+        f"calibration x{inert['calibration_factor']:.4f} linear)",
+    ]
+    L = results.get("length", {})
+    if L:
+        rest = f", rest pose {L['pose'] * 100:.2f} cm" if "pose" in L else ""
+        lines.append(f"nose to tail     {L['zero_pose'] * 100:.2f} cm zero pose{rest} (paper {facts['nose_to_tail_m'] * 100:.2f} cm)")
+    status: dict[str, int] = {}
+    for r in results["ranges"]:
+        status[r["status"]] = status.get(r["status"], 0) + 1
+    lines.append("ranges vs Tab. 1 " + ", ".join(f"{v} {k}" for k, v in sorted(status.items())))
+    for a, b in results.get("collinear_dofs", []):
+        lines.append(f"warning          {a} and {b} rotate about the same axis")
+    for engine, e in results.get("crosssim", {}).get("engines", {}).items():
+        lines.append(
+            f"{engine:<16} max |dp| {e['max_position_error_m']:.2e} m, max |dR| "
+            f"{e['max_orientation_error_rad']:.2e} rad over {results['crosssim']['poses']} poses x "
+            f"{results['crosssim']['bodies']} bones"
+        )
+    for name, ok in passed(results).items():
+        lines.append(f"{'PASS' if ok else 'FAIL'}             {name}")
+    return lines
+
+
+def _ranges_png(ranges: list[dict]) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    first: dict[str, dict] = {}
+    for r in ranges:
+        if r["table1"] is not None and not r["dof"].startswith("L"):
+            first.setdefault(r["row"], r)
+    rows = list(first.values())
+    fig, ax = plt.subplots(figsize=(8, 0.28 * len(rows) + 1.2))
+    for i, r in enumerate(rows):
+        ax.plot(r["model"], [i + 0.12] * 2, color="C0", lw=4, solid_capstyle="butt",
+                label="model" if i == 0 else None)
+        lo, hi = r["table1"]
+        ax.plot([lo, hi if hi != lo else lo + 0.5], [i - 0.12] * 2, color="C1", lw=4, solid_capstyle="butt",
+                label="Table 1" if i == 0 else None)
+    ax.set_yticks(range(len(rows)), [r["dof"] for r in rows], fontsize=7)
+    ax.set_xlabel("range of motion (degrees)")
+    ax.set_title("Joint ranges: released model vs paper Table 1 (right side and first of each series)")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def write(results: dict, folder: Path) -> None:
+    folder = Path(folder)
+    write_text(folder / "validation.json", json.dumps(results, indent=1, sort_keys=True) + "\n")
+    write_bytes(folder / "ranges.png", _ranges_png(results["ranges"]))
+    md = [f"# Validation of `{results['model']}`", "", "## Summary", "", "```", *summary_lines(results), "```", ""]
+    md += ["## Ranges of motion beside Table 1", "", "![ranges](ranges.png)", "",
+           "| DoF | model (deg) | Table 1 (deg) | status |", "|---|---|---|---|"]
+    for r in results["ranges"]:
+        t1 = "—" if r["table1"] is None else f"[{r['table1'][0]:g}, {r['table1'][1]:g}]"
+        flag = f"**{r['status']}**" if r["status"] == "differs" else r["status"]
+        md.append(f"| {r['dof']} | [{r['model'][0]:g}, {r['model'][1]:g}] | {t1} | {flag} |")
+    md += ["", "## Meshes", "", "| body | faces | watertight | degenerate faces | hull volume (mm³) | mass (mg) |",
+           "|---|---|---|---|---|---|"]
+    masses = results["masses"]
+    for m in results["meshes"]:
+        md.append(f"| {m['body']} | {m['faces']} | {'yes' if m['watertight'] else 'no'} | {m['degenerate_faces']} | "
+                  f"{m['hull_volume_m3'] * 1e9:.2f} | {masses[m['body']] * 1e6:.3f} |")
+    write_text(folder / "validation.md", "\n".join(md) + "\n")
