@@ -8,8 +8,12 @@ from pathlib import Path
 
 from ..atomic import write_bytes, write_text
 
-TOL_POSITION = 1e-9  # m
-TOL_ORIENTATION = 1e-9  # rad
+# Agreement required of each engine against mbuild's kinematics, (metres, radians). MuJoCo and
+# OpenSim read and compute in double precision. pybullet 3.2.7 parses URDF numbers in single
+# precision (0.1 is read as 0.10000000149) and reports link orientations with ~1e-8 rad error even
+# for one exactly specified joint (tests/test_engines.py measures both), so along the mouse's longest
+# chains (the tail: 69 DoFs) it can agree only to float32 accuracy.
+TOLERANCE = {"mujoco": (1e-9, 1e-9), "opensim": (1e-9, 1e-9), "pybullet": (5e-8, 5e-6)}
 
 
 def passed(results: dict) -> dict[str, bool]:
@@ -23,8 +27,9 @@ def passed(results: dict) -> dict[str, bool]:
             not any(results["inertia_checks"].values()),
     }
     for engine, e in results.get("crosssim", {}).get("engines", {}).items():
-        checks[f"{engine} agrees with mbuild (<= 1e-9 m, 1e-9 rad)"] = (
-            e["max_position_error_m"] <= TOL_POSITION and e["max_orientation_error_rad"] <= TOL_ORIENTATION
+        tol_p, tol_r = TOLERANCE[engine]
+        checks[f"{engine} agrees with mbuild (<= {tol_p:g} m, {tol_r:g} rad)"] = (
+            e["max_position_error_m"] <= tol_p and e["max_orientation_error_rad"] <= tol_r
         )
     return checks
 
