@@ -14,8 +14,6 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 from . import recipe as recipe_mod
 from .atomic import write_text
 from .io import mjcf, osim, urdf
@@ -87,11 +85,13 @@ def export_all(model: Model, folder: Path) -> dict[str, Path]:
     return files
 
 
-def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log=print) -> dict:
+def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log=print,
+             compare_paper: bool = False) -> dict:
     facts = skeleton.paper_facts()
     rest = model.pose_vector(model.poses.get("rest", {}))
     results = {
         "model": model.name,
+        "compare_paper": compare_paper,
         "paper": facts,
         "counts": skeleton.counts(model),
         "ranges": skeleton.ranges_vs_table1(model),
@@ -136,7 +136,8 @@ def build(recipe_path: Path, out: Path | None = None, data: str | None = None, f
         write_text(staging / "stages" / "inertia.json", _dump(inertia_artefact(model, summary)))
         log("export: URDF, MJCF, OpenSim")
         staged = export_all(model, staging)
-        results = validate(model, staged, n_poses=n_poses, log=log)
+        results = validate(model, staged, n_poses=n_poses, log=log,
+                           compare_paper=doc.get("validate", {}).get("paper", False))
         results["inertia"] = summary
         report.write(results, staging / "report")
         _move_into(staging, out)
@@ -162,7 +163,3 @@ def _progress(log, stage: str):
             log(f"{stage}: {i}/{n} bones")
 
     return report_progress
-
-
-def zero_pose(model: Model) -> np.ndarray:
-    return np.zeros(len(model.dof_names()))

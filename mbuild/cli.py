@@ -175,7 +175,7 @@ def validate(recipe, out, poses, data):
     missing = [str(f) for f in files.values() if not f.is_file()]
     if missing:
         raise MbuildError(f"built file missing: run `mbuild build {recipe}` first", file=missing[0])
-    results = run(model, files, n_poses=poses, log=_log)
+    results = run(model, files, n_poses=poses, log=_log, compare_paper=doc.get("validate", {}).get("paper", False))
     results["inertia"] = summary
     for line in report.summary_lines(results):
         click.echo("  " + line)

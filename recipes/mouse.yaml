@@ -9,6 +9,8 @@ sources: ../sources/manifest.yaml
 root:
   body: Pelvis
   floating: true
+validate:
+  paper: true
 inertia:
   # Paper §II-B5: convex hulls at the density of water. The hulls of the bare bone meshes total about
   # 11.8 g, a third of the animal: the soft tissue around the bones is missing. Each hull is

@@ -147,6 +147,7 @@ def opensim_frames(osim_path: Path, bodies: list[str], dof_names: list[str], Q: 
     import opensim
 
     opensim.Logger.setLevelString("error")
+    opensim.Logger.removeFileSink()
     m = opensim.Model(str(osim_path))
     state = m.initSystem()
     coords = [m.getCoordinateSet().get(n) for n in dof_names]

@@ -19,13 +19,12 @@ TOLERANCE = {"mujoco": (1e-9, 1e-9), "opensim": (1e-9, 1e-9), "pybullet": (5e-8,
 def passed(results: dict) -> dict[str, bool]:
     facts = results["paper"]
     c = results["counts"]
-    checks = {
-        f"{facts['bones']} bones": c["bones"] == facts["bones"],
-        f"{facts['joints']} joints ({facts['revolute_dofs']} revolute DoFs + fixed)":
-            c["joints"] == facts["joints"] and c["revolute_dofs"] == facts["revolute_dofs"],
-        "inertias positive definite and obey the triangle inequality":
-            not any(results["inertia_checks"].values()),
-    }
+    checks = {"inertias positive definite and obey the triangle inequality":
+              not any(results["inertia_checks"].values())}
+    if results.get("compare_paper"):
+        checks[f"{facts['bones']} bones"] = c["bones"] == facts["bones"]
+        checks[f"{facts['joints']} joints ({facts['revolute_dofs']} revolute DoFs + fixed)"] = (
+            c["joints"] == facts["joints"] and c["revolute_dofs"] == facts["revolute_dofs"])
     for engine, e in results.get("crosssim", {}).get("engines", {}).items():
         tol_p, tol_r = TOLERANCE[engine]
         checks[f"{engine} agrees with mbuild (<= {tol_p:g} m, {tol_r:g} rad)"] = (
@@ -38,18 +37,23 @@ def summary_lines(results: dict) -> list[str]:
     facts = results["paper"]
     c = results["counts"]
     inert = results["inertia"]
+
+    def paper(key, fmt):
+        return f" (paper {fmt(facts[key])})" if results.get("compare_paper") else ""
+
     lines = [
-        f"bones            {c['bones']} (paper {facts['bones']})",
-        f"joints           {c['joints']} = {c['revolute_dofs']} revolute DoFs + {c['fixed_joints']} fixed "
-        f"(paper {facts['joints']})",
-        f"total mass       {inert['total_mass_kg'] * 1e3:.2f} g (paper {facts['total_mass_kg'] * 1e3:.2f} g; "
+        f"bones            {c['bones']}{paper('bones', str)}",
+        f"joints           {c['joints']} = {c['revolute_dofs']} revolute DoFs + {c['fixed_joints']} fixed"
+        + paper("joints", str),
+        f"total mass       {inert['total_mass_kg'] * 1e3:.2f} g{paper('total_mass_kg', lambda v: f'{v * 1e3:.2f} g')}; "
         f"{inert['method']}, bare solids {inert['unexpanded_mass_kg'] * 1e3:.2f} g, "
-        f"calibration x{inert['calibration_factor']:.4f} linear)",
+        f"calibration x{inert['calibration_factor']:.4f} linear",
     ]
     L = results.get("length", {})
     if L:
         rest = f", rest pose {L['pose'] * 100:.2f} cm" if "pose" in L else ""
-        lines.append(f"nose to tail     {L['zero_pose'] * 100:.2f} cm zero pose{rest} (paper {facts['nose_to_tail_m'] * 100:.2f} cm)")
+        lines.append(f"nose to tail     {L['zero_pose'] * 100:.2f} cm zero pose{rest}"
+                     + paper("nose_to_tail_m", lambda v: f"{v * 100:.2f} cm"))
     status: dict[str, int] = {}
     for r in results["ranges"]:
         status[r["status"]] = status.get(r["status"], 0) + 1
@@ -88,7 +92,8 @@ def _ranges_png(ranges: list[dict]) -> bytes:
     ax.set_yticks(range(len(rows)), [r["dof"] for r in rows], fontsize=7)
     ax.set_xlabel("range of motion (degrees)")
     ax.set_title("Joint ranges: released model vs paper Table 1 (right side and first of each series)")
-    ax.legend(loc="lower right", fontsize=8)
+    if rows:
+        ax.legend(loc="lower right", fontsize=8)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     buf = io.BytesIO()

@@ -1,0 +1,84 @@
+"""Fixtures: the real data root (found as the CLI finds it) and tiny synthetic models made here."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+import yaml
+
+from mbuild.sources import DATA_ENV, DEFAULT_DATA_ROOT, sha256
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def data_root() -> Path:
+    root = Path(os.environ.get(DATA_ENV) or DEFAULT_DATA_ROOT)
+    if not (root / "farms-mouse").is_dir():
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"CI=true but the data root {root} is missing")
+        pytest.skip(f"real data not found at {root}")
+    return root
+
+
+def tiny_recipe(tmp: Path, **overrides) -> Path:
+    """A three-bone arm on synthetic box meshes: base -> upper (3 DoFs, one joint frame rotated) ->
+    lower (1 DoF) -> tip (fixed). Writes meshes, a manifest and the recipe; returns the recipe path."""
+    data = tmp / "data"
+    (data / "meshes").mkdir(parents=True, exist_ok=True)
+    sizes = {"Base": (0.02, 0.01, 0.01), "Upper": (0.004, 0.03, 0.005), "Lower": (0.003, 0.025, 0.004),
+             "Tip": (0.002, 0.005, 0.002)}
+    files = {}
+    for i, (name, ext) in enumerate(sizes.items()):
+        box = trimesh.creation.box(extents=ext)
+        box.apply_translation([0.001 * i, -ext[1] / 2, 0.0])
+        key = f"meshes/{name}.stl"
+        box.export(data / key)
+        files[key] = {"sha256": sha256(data / key), "units": "m"}
+    (tmp / "sources").mkdir(exist_ok=True)
+    (tmp / "sources" / "manifest.yaml").write_text(yaml.safe_dump({"files": files}))
+    doc = {
+        "schema": "mbuild-recipe/1",
+        "name": "arm",
+        "sources": "sources/manifest.yaml",
+        "root": {"body": "Base", "floating": True},
+        "inertia": {"method": "convex_hull", "density": 1000.0},
+        "bodies": [
+            {"name": "Base", "group": "pelvis", "mesh": "meshes/Base.stl"},
+            {"name": "Upper", "group": "hindlimb", "mesh": "meshes/Upper.stl", "parent": "Base",
+             "joint": {"name": "Hip", "centre": [0.01, -0.002, 0.003], "orientation": [10.0, -20.0, 30.0],
+                       "dofs": [{"name": "Hip_rotation", "axis": [0, 0, 1], "range": [-30, 10]},
+                                {"name": "Hip_adduction", "axis": [0, 1, 0], "range": [-40, 20]},
+                                {"name": "Hip_flexion", "axis": [1, 0, 0], "range": [-30, 50]}]}},
+            {"name": "Lower", "group": "hindlimb", "mesh": "meshes/Lower.stl", "parent": "Upper",
+             "joint": {"name": "Knee_flexion", "centre": [0.0, -0.03, 0.0],
+                       "dofs": [{"name": "Knee_flexion", "axis": [0.6, 0.0, 0.8], "range": [-145, -40]}]}},
+            {"name": "Tip", "group": "hindlimb", "mesh": "meshes/Tip.stl", "parent": "Lower",
+             "joint": {"name": "Tip_fixed", "centre": [0.0, -0.025, 0.001], "dofs": []}},
+        ],
+    }
+    for k, v in overrides.items():
+        doc[k] = v
+    path = tmp / "arm.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+@pytest.fixture
+def arm(tmp_path) -> Path:
+    return tiny_recipe(tmp_path)
+
+
+@pytest.fixture
+def arm_data(tmp_path) -> str:
+    return str(tmp_path / "data")
+
+
+def random_rotation(seed: int) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.random(random_state=seed).as_matrix()

@@ -1,0 +1,150 @@
+"""Integration on the real data: the whole mouse, both recipes, every engine."""
+
+from __future__ import annotations
+
+import filecmp
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import REPO
+
+pytestmark = pytest.mark.slow
+
+
+def mbuild(*args):
+    return subprocess.run([sys.executable, "-m", "mbuild.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=REPO)
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory, data_root):
+    out = tmp_path_factory.mktemp("mouse") / "mouse"
+    res = mbuild("build", "recipes/mouse.yaml", "--data", data_root, "--out", out)
+    assert res.returncode == 0, res.stdout + res.stderr
+    return out, res.stdout
+
+
+def results(out: Path) -> dict:
+    return json.loads((out / "report" / "validation.json").read_text())
+
+
+def test_build_outputs_and_summary(built):
+    out, stdout = built
+    for name in ("mouse.urdf", "mouse.xml", "mouse.osim", "report/validation.md", "report/ranges.png",
+                 "stages/skeleton.json", "stages/inertia.json"):
+        assert (out / name).is_file(), name
+    assert len(list((out / "meshes").glob("*.stl"))) == 108
+    for line in ("bones            108", "joints           225 = 223 revolute DoFs + 2 fixed", "total mass",
+                 "nose to tail", "pybullet", "mujoco", "opensim"):
+        assert line in stdout
+    assert "FAIL" not in stdout
+
+
+def test_counts_mass_length(built, data_root):
+    r = results(built[0])
+    assert r["counts"] == {"bones": 108, "bodies": 110, "revolute_dofs": 223, "fixed_joints": 2, "joints": 225}
+    assert r["inertia"]["total_mass_kg"] == pytest.approx(0.03432, rel=1e-9)
+    # the hulls of the bare bones are about 11.8 g (data README); the calibration must make up the rest
+    assert 0.0115 < r["inertia"]["unexpanded_mass_kg"] < 0.0121
+    assert r["length"]["zero_pose"] == pytest.approx(r["paper"]["nose_to_tail_m"], rel=0.01)
+    assert not any(r["inertia_checks"].values())
+
+
+def test_cross_simulator_agreement(built):
+    from mbuild.validate.report import TOLERANCE
+
+    cs = results(built[0])["crosssim"]
+    assert cs["poses"] >= 50 and cs["bodies"] == 108
+    assert set(cs["engines"]) == {"pybullet", "mujoco", "opensim"}
+    for engine, e in cs["engines"].items():
+        tol_p, tol_r = TOLERANCE[engine]
+        assert e["max_position_error_m"] <= tol_p and e["max_orientation_error_rad"] <= tol_r, engine
+    for engine in ("mujoco", "opensim"):
+        assert cs["engines"][engine]["max_position_error_m"] <= 1e-9
+        assert cs["engines"][engine]["max_orientation_error_rad"] <= 1e-9
+
+
+def test_ranges_beside_table1(built):
+    rows = {r["dof"]: r for r in results(built[0])["ranges"]}
+    assert rows["RKnee_flexion"]["status"] == "match"
+    assert rows["RHip_rotation"]["status"] == "differs"  # released [-30, 10], Table 1 [-10, 30]
+    assert rows["RAnkle_flexion"]["status"] == "Table 1 typo (empty range)"
+    assert rows["Tail1_rotation"]["status"] == "not in Table 1"
+    # the left side mirrors the right: the range is negated and reversed
+    for dof in ("Hip_rotation", "Hip_adduction", "Elbow_supination", "Shoulder_rotation"):
+        lo, hi = rows["R" + dof]["model"]
+        assert rows["L" + dof]["model"] == [-hi, -lo]
+
+
+def test_engines_load_the_files(built):
+    import mujoco
+    import opensim
+
+    out = built[0]
+    m = mujoco.MjModel.from_xml_path(str(out / "mouse.xml"))
+    assert m.njnt == 224 and m.nbody == 111  # 223 hinges + free joint; world + 110 bodies
+    osm = opensim.Model(str(out / "mouse.osim"))
+    osm.initSystem()
+    assert osm.getNumCoordinates() == 223 + 6
+    assert osm.getForceSet().getSize() == 223
+
+
+def test_same_sources_same_bytes(built, data_root, tmp_path):
+    again = tmp_path / "mouse"
+    res = mbuild("build", "recipes/mouse.yaml", "--data", data_root, "--out", again)
+    assert res.returncode == 0
+    first = sorted(p.relative_to(built[0]) for p in built[0].rglob("*") if p.is_file())
+    second = sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
+    assert first == second
+    _, mismatch, errors = filecmp.cmpfiles(built[0], again, [str(p) for p in first], shallow=False)
+    assert mismatch == [] and errors == []
+
+
+def test_noop_rebuild_is_up_to_date(built, data_root):
+    res = mbuild("build", "recipes/mouse.yaml", "--data", data_root, "--out", built[0])
+    assert res.returncode == 0 and "up to date" in res.stdout
+
+
+def test_paper_recipe_bounding_boxes_give_the_paper_mass(data_root, tmp_path):
+    from mbuild import recipe
+    from mbuild.stages import inertia
+
+    model, doc, _ = recipe.load(REPO / "recipes" / "mouse-paper.yaml", str(data_root))
+    assert doc["inertia"]["method"] == "bounding_box" and "target_mass" not in doc["inertia"]
+    s = inertia.compute(model, doc["inertia"])
+    assert s["calibration_factor"] == 1.0
+    assert s["total_mass_kg"] * 1e3 == pytest.approx(34.32, abs=0.005)
+
+
+def test_import_sdf_reproduces_committed_recipe(data_root, tmp_path):
+    out = tmp_path / "mouse.yaml"
+    res = mbuild("import", "sdf", data_root / "farms-mouse/sdf/mouse.sdf", "--data", data_root,
+                 "--pose", data_root / "farms-mouse/sdf/default_pose.yaml", "--out", out)
+    assert res.returncode == 0, res.stderr
+    assert "LHip_rotation" in res.stderr  # the mirrored limits are reported, not silently swapped
+    fresh = yaml.safe_load(out.read_text())
+    committed = yaml.safe_load((REPO / "recipes" / "mouse.yaml").read_text())
+    assert fresh["bodies"] == committed["bodies"]
+    assert fresh["poses"] == committed["poses"]
+
+
+def test_sources_check(data_root):
+    res = mbuild("sources", "check", "--data", data_root)
+    assert res.returncode == 0 and "sources verified" in res.stdout
+
+
+def test_kinematics_rest_pose_differs_from_zero(data_root):
+    from mbuild import recipe
+    from mbuild.kinematics import Kinematics
+
+    model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
+    kin = Kinematics(model)
+    R, p = kin.forward(np.stack([np.zeros(223), model.pose_vector(model.poses["rest"])]))
+    knee = kin.index["RTibia"]
+    assert np.linalg.norm(p[0, knee] - p[1, knee]) > 1e-3
