@@ -33,10 +33,11 @@ def main() -> None:
     noop = timed(build)
 
     import mujoco
-    import opensim
     import pybullet as pb
 
-    opensim.Logger.setLevelString("error")
+    from mbuild.validate.crosssim import quiet_opensim
+
+    opensim = quiet_opensim()
     load_mj = timed(lambda: mujoco.MjModel.from_xml_path(str(out / "mouse.xml")))
     load_os = timed(lambda: opensim.Model(str(out / "mouse.osim")).initSystem())
 

@@ -84,8 +84,10 @@ def test_ranges_beside_table1(built):
 
 def test_engines_load_the_files(built):
     import mujoco
-    import opensim
 
+    from mbuild.validate.crosssim import quiet_opensim
+
+    opensim = quiet_opensim()
     out = built[0]
     m = mujoco.MjModel.from_xml_path(str(out / "mouse.xml"))
     assert m.njnt == 224 and m.nbody == 111  # 223 hinges + free joint; world + 110 bodies

@@ -12,9 +12,9 @@ from mbuild import muscle
 
 @pytest.fixture(scope="module")
 def degroote():
-    import opensim
+    from mbuild.validate.crosssim import quiet_opensim
 
-    m = opensim.DeGrooteFregly2016Muscle()
+    m = quiet_opensim().DeGrooteFregly2016Muscle()
     m.set_passive_fiber_strain_at_one_norm_force(muscle.EPS0)
     m.finalizeFromProperties()
     return m

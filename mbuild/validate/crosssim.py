@@ -143,11 +143,18 @@ def mujoco_frames(xml: Path, bodies: list[str], dof_names: list[str], Q: np.ndar
     return _relative(R, p)
 
 
-def opensim_frames(osim_path: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray):
+def quiet_opensim():
+    """The opensim module, logging errors only and to no file: OpenSim changes directory to a model's
+    folder while loading it, so its default opensim.log would land among the build outputs."""
     import opensim
 
     opensim.Logger.setLevelString("error")
     opensim.Logger.removeFileSink()
+    return opensim
+
+
+def opensim_frames(osim_path: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray):
+    opensim = quiet_opensim()
     m = opensim.Model(str(osim_path))
     state = m.initSystem()
     coords = [m.getCoordinateSet().get(n) for n in dof_names]
