@@ -14,12 +14,15 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from . import recipe as recipe_mod
 from .atomic import write_text
-from .io import mjcf, osim, urdf
+from .io import mjcf, osim, sidecar, urdf
 from .model import Model
 from .stages import inertia
 from .validate import crosssim, report, skeleton
+from .validate import muscles as muscle_check
 
 OUTPUTS = ("urdf", "mjcf", "osim")
 SUFFIX = {"urdf": ".urdf", "mjcf": ".xml", "osim": ".osim"}
@@ -80,6 +83,8 @@ def export_all(model: Model, folder: Path) -> dict[str, Path]:
     for b in model.bones():
         shutil.copyfile(b.mesh.path, meshes / b.mesh.filename)
     urdf.export(model, files["urdf"])
+    if model.muscles:
+        sidecar.export(model, folder / f"{model.name}.muscles.yaml")
     mjcf.export(model, files["mjcf"])
     osim.export(model, files["osim"])
     return files
@@ -105,6 +110,19 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
     if files:
         log(f"validate: cross-simulator check, {n_poses} random poses (pybullet, MuJoCo, OpenSim)")
         results["crosssim"] = crosssim.compare(model, files, n_poses=n_poses)
+    if model.muscles:
+        from .stages.muscles import length_ranges, span
+
+        ranges = length_ranges(model)
+        results["muscles"] = [
+            {"name": m.name, "f_max_N": m.f_max, "l_opt_m": m.l_opt, "l_slack_m": m.l_slack,
+             "pennation_deg": float(np.degrees(m.pennation)), "v_max_m_s": m.v_max,
+             "waypoints": len(m.waypoints), "dofs": span(model, m), "length_range_m": list(ranges[m.name]),
+             "provisional": m.provisional}
+            for m in model.muscles.values()]
+        if files:
+            log(f"validate: muscle paths, {len(model.muscles)} muscles x spanned DoFs x 11 poses (OpenSim, MuJoCo)")
+            results["muscle_crosssim"] = muscle_check.compare(model, files)
     return results
 
 

@@ -42,21 +42,30 @@ class Kinematics:
                 )
             )
 
-    def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rotations (P, B, 3, 3) and positions (P, B, 3) of each body frame in the root frame."""
+    def forward(self, q: np.ndarray, dof_axes: bool = False):
+        """Rotations (P, B, 3, 3) and positions (P, B, 3) of each body frame in the root frame; with
+        `dof_axes`, also each DoF's unit axis (P, D, 3) and a point on it (P, D, 3) in that frame."""
         q = np.atleast_2d(np.asarray(q, float))
         P, B = q.shape[0], len(self.bodies)
         R = np.empty((P, B, 3, 3))
         p = np.empty((P, B, 3))
         R[:, 0] = np.eye(3)
         p[:, 0] = 0.0
+        if dof_axes:
+            axes = np.zeros((P, len(self.dof_names), 3))
+            centres = np.zeros((P, len(self.dof_names), 3))
         for child, parent, pos, rot, dofs in self._steps:
             Rp = R[:, parent]
             p[:, child] = p[:, parent] + Rp @ pos
             Rc = Rp @ rot
             for k, axis in dofs:
+                if dof_axes:
+                    axes[:, k] = Rc @ axis
+                    centres[:, k] = p[:, child]
                 Rc = Rc @ axis_angle_matrices(axis, q[:, k])
             R[:, child] = Rc
+        if dof_axes:
+            return R, p, axes, centres
         return R, p
 
     def transform_points(self, q: np.ndarray, body: str, points: np.ndarray) -> np.ndarray:
@@ -64,3 +73,65 @@ class Kinematics:
         R, p = self.forward(q)
         i = self.index[body]
         return np.einsum("pij,nj->pni", R[:, i], points) + p[:, i, None, :]
+
+    def ancestry(self) -> np.ndarray:
+        """Boolean (B, D): DoF d moves body b."""
+        A = np.zeros((len(self.bodies), len(self.dof_names)), bool)
+        for child, parent, _, _, dofs in self._steps:
+            A[child] = A[parent]
+            for k, _ in dofs:
+                A[child, k] = True
+        return A
+
+
+class MusclePaths:
+    """Muscle-tendon lengths (eq. 1) and their derivatives dl/dq (eq. 2) for polyline paths, batched
+    over poses and muscles.
+
+    A waypoint i on body b moves with DoF j (if j is an ancestor of b) at dp_i/dq_j = w_j x (p_i - c_j),
+    for the DoF's world axis w_j through c_j. The length's derivative is then
+    dl/dq_j = sum_i A_bj [ w_j . (p_i x v_i) - v_i . (w_j x c_j) ], with v_i = u_(i-1) - u_i the
+    difference of the unit vectors of the segments that meet at waypoint i; no finite differences."""
+
+    def __init__(self, kinematics: Kinematics, muscles: list):
+        self.kin = kinematics
+        self.names = [m.name for m in muscles]
+        self.body = np.array([kinematics.index[w.body] for m in muscles for w in m.waypoints])
+        self.local = np.array([w.point for m in muscles for w in m.waypoints], float).reshape(-1, 3)
+        counts = [len(m.waypoints) for m in muscles]
+        self.start = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+        self.owner = np.repeat(np.arange(len(muscles)), counts)
+        # segments join consecutive waypoints of the same muscle
+        last = np.cumsum(counts) - 1
+        self.seg_from = np.setdiff1d(np.arange(len(self.body)), last)
+        self.A = kinematics.ancestry()[self.body]  # (W, D)
+        self.S = np.zeros((len(muscles), len(self.body)))  # muscle x waypoint incidence
+        self.S[self.owner, np.arange(len(self.body))] = 1.0
+
+    def points(self, R: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return np.einsum("pwij,wj->pwi", R[:, self.body], self.local) + p[:, self.body]
+
+    def lengths(self, q: np.ndarray) -> np.ndarray:
+        """(P, M) muscle-tendon lengths."""
+        R, p = self.kin.forward(q)
+        return self._lengths(self.points(R, p))[0]
+
+    def _lengths(self, x: np.ndarray):
+        seg = x[:, self.seg_from + 1] - x[:, self.seg_from]
+        seg_len = np.linalg.norm(seg, axis=-1)
+        L = seg_len @ self.S[:, self.seg_from].T
+        return L, seg, seg_len
+
+    def lengths_and_derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(P, M) lengths and (P, M, D) dl/dq over every DoF (zero for DoFs a muscle does not span)."""
+        R, p, w, c = self.kin.forward(q, dof_axes=True)
+        x = self.points(R, p)
+        L, seg, seg_len = self._lengths(x)
+        u = seg / seg_len[..., None]
+        v = np.zeros_like(x)
+        v[:, self.seg_from] -= u
+        v[:, self.seg_from + 1] += u
+        m = np.cross(x, v)  # (P, W, 3)
+        n = np.cross(w, c)  # (P, D, 3)
+        per_point = (np.einsum("pwk,pdk->pwd", m, w) - np.einsum("pwk,pdk->pwd", v, n)) * self.A
+        return L, np.einsum("mw,pwd->pmd", self.S, per_point)

@@ -76,6 +76,27 @@ class LimitSpring:
 
 
 @dataclass
+class Waypoint:
+    body: str
+    point: np.ndarray  # body frame, m
+
+
+@dataclass
+class Muscle:
+    """A Hill-type muscle-tendon unit on a polyline path (origin, via points, insertion)."""
+
+    name: str
+    f_max: float  # N
+    l_opt: float  # m
+    l_slack: float  # m
+    pennation: float  # rad, at optimal fibre length
+    v_max: float  # m/s
+    waypoints: list[Waypoint]
+    provisional: dict[str, str] = field(default_factory=dict)  # parameter -> why it is provisional
+    group: str = ""
+
+
+@dataclass
 class Model:
     name: str
     root: str
@@ -84,6 +105,7 @@ class Model:
     joints: dict[str, Joint]  # by child body
     limits: LimitSpring
     poses: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> dof -> rad
+    muscles: dict[str, Muscle] = field(default_factory=dict)
 
     def order(self) -> list[str]:
         """Bodies parents-first, siblings in declaration order."""
@@ -105,6 +127,20 @@ class Model:
 
     def dof_names(self) -> list[str]:
         return [d.name for d in self.dofs()]
+
+    def ancestors(self, body: str) -> list[str]:
+        """Bodies from `body` up to the root, `body` first."""
+        out = [body]
+        while out[-1] in self.joints:
+            out.append(self.joints[out[-1]].parent)
+        return out
+
+    def spanned_dofs(self, bodies: list[str]) -> list[str]:
+        """DoFs that move some of `bodies` relative to others (those a muscle on them spans)."""
+        chains = [set(self.ancestors(b)) for b in bodies]
+        common = set.intersection(*chains)
+        moving = set.union(*chains) - common
+        return [d.name for j in self.ordered_joints() if j.child in moving for d in j.dofs]
 
     def bones(self) -> list[Body]:
         return [self.bodies[b] for b in self.order() if self.bodies[b].is_bone]

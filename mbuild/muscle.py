@@ -39,9 +39,11 @@ def force_velocity(vm: np.ndarray, d1: float = D1, d2: float = D2, d3: float = D
     return d1 * np.log(x + np.sqrt(x * x + 1.0)) + d4
 
 
-def passive_force_length(lm: np.ndarray) -> np.ndarray:
-    """f_PE of normalised fibre length (eq. 5)."""
-    return (np.exp(K_PE * (np.asarray(lm, float) - 1.0) / EPS0) - 1.0) / (np.exp(K_PE) - 1.0)
+def passive_force_length(lm: np.ndarray, zero_at: float | None = None) -> np.ndarray:
+    """f_PE of normalised fibre length (eq. 5). OpenSim shifts the curve to vanish at its minimum
+    fibre length (zero_at=0.2); the paper's eq. 5 vanishes at l = 1 (zero_at=None)."""
+    s = 1.0 if zero_at is None else np.exp(K_PE * (zero_at - 1.0) / EPS0)
+    return (np.exp(K_PE * (np.asarray(lm, float) - 1.0) / EPS0) - s) / (np.exp(K_PE) - s)
 
 
 def tendon_force_length(lt: np.ndarray, c1: float = C1, c2: float = C2, c3: float = C3, k_t: float = K_T) -> np.ndarray:
@@ -70,7 +72,13 @@ def fibre_geometry(lmt, l_opt, l_slack, alpha0):
     return lm, np.where(lm > 0, along / np.where(lm > 0, lm, 1.0), 1.0)
 
 
-def tendon_force(a, lmt, vmt, f_max, l_opt, l_slack, alpha0, v_max=None):
+# OpenSim's DeGrooteFregly2016Muscle re-fits f_v so that f_v(0) = 1 and f_v(-1) = 0, and shifts
+# f_PE to vanish at l = 0.2 (DeGrooteFregly2016Muscle.h); used to compare with OpenSim like for like.
+OPENSIM_CURVES = {"d1": -0.3211346127989808, "d4": 0.8825327733249912, "passive_zero_at": 0.2}
+PAPER_CURVES = {"d1": D1, "d4": D4, "passive_zero_at": None}
+
+
+def tendon_force(a, lmt, vmt, f_max, l_opt, l_slack, alpha0, v_max=None, curves=PAPER_CURVES):
     """Force along the tendon (eqs. 3 and 8) for activation a, length l_mt and lengthening speed
     v_mt of the muscle-tendon unit; rigid tendon, so the fibre speed along the tendon is v_mt."""
     lm, cos_a = fibre_geometry(lmt, l_opt, l_slack, alpha0)
@@ -78,6 +86,7 @@ def tendon_force(a, lmt, vmt, f_max, l_opt, l_slack, alpha0, v_max=None):
         v_max = VMAX_PER_LOPT * np.asarray(l_opt, float)
     vm = np.asarray(vmt, float) * cos_a / v_max
     ln = lm / l_opt
-    F = f_max * (np.asarray(a, float) * active_force_length(ln) * force_velocity(vm)
-                 + passive_force_length(ln) + BETA * vm)
+    fv = force_velocity(vm, d1=curves["d1"], d4=curves["d4"])
+    F = f_max * (np.asarray(a, float) * active_force_length(ln) * fv
+                 + passive_force_length(ln, curves["passive_zero_at"]) + BETA * vm)
     return F * cos_a

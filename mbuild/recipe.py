@@ -76,7 +76,12 @@ def load(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest]:
     path = Path(path)
     doc = read(path)
     manifest = Manifest((path.parent / doc["sources"]).resolve(), data_root(data))
-    return build_model(doc, path, manifest), doc, manifest
+    model = build_model(doc, path, manifest)
+    if doc.get("muscles"):
+        from .stages import muscles
+
+        muscles.load(model, doc["muscles"], manifest, str(path))
+    return model, doc, manifest
 
 
 def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:

@@ -26,6 +26,17 @@ limits:
   stiffness: 0.01
   damping: 0.0001
   transition: 5.0
+muscles:
+  # The paper's 18 right-forelimb muscles (Table 2's 17 + pronator quadratus), mirrored onto the left.
+  # The file has no l_slack: Table 2's values stand in, marked provisional, until the Appendix C
+  # stage estimates them; PQU (not in Table 2) gets fibres at optimal length in the rest pose.
+  - source: farms-mouse/muscles/right_forelimb.yaml
+    format: farms
+    prefix: RIGHT_FORE_
+    side: R
+    group: forelimb
+    mirror: true
+    l_slack: table2
 poses:
   rest:
     Head_flexion: -32.000003167

@@ -94,7 +94,8 @@ def test_engines_load_the_files(built):
     osm = opensim.Model(str(out / "mouse.osim"))
     osm.initSystem()
     assert osm.getNumCoordinates() == 223 + 6
-    assert osm.getForceSet().getSize() == 223
+    assert osm.getForceSet().getSize() == 223 + 36  # limit forces + forelimb muscles
+    assert osm.getMuscles().getSize() == 36
 
 
 def test_same_sources_same_bytes(built, data_root, tmp_path):

@@ -22,7 +22,7 @@ def degroote():
 
 # OpenSim's re-fitted constants (DeGrooteFregly2016Muscle.h): f_v(0) = 1 and f_v(-1) = 0 exactly,
 # f_t(1) = 0 and f_t(1 + strain) = 1
-OS_D1, OS_D4 = -0.3211346127989808, 0.8825327733249912
+OS_D1, OS_D4 = muscle.OPENSIM_CURVES["d1"], muscle.OPENSIM_CURVES["d4"]
 OS_C1, OS_C2, OS_C3 = 0.2, 1.0, 0.2
 
 
@@ -54,6 +54,7 @@ def test_passive_force_length(degroote):
     ours = (muscle.passive_force_length(LM) * (ek - 1) + 1 - s) / (ek - s)
     ref = np.array([degroote.calcPassiveForceMultiplier(float(x)) for x in LM])
     assert np.abs(ours - ref).max() < 1e-12
+    assert np.abs(muscle.passive_force_length(LM, zero_at=0.2) - ref).max() < 1e-12
     assert muscle.passive_force_length(1.0) == 0.0
     assert muscle.passive_force_length(1.0 + muscle.EPS0) == pytest.approx(1.0)
 

@@ -14,6 +14,9 @@ from ..atomic import write_bytes, write_text
 # for one exactly specified joint (tests/test_engines.py measures both), so along the mouse's longest
 # chains (the tail: 69 DoFs) it can agree only to float32 accuracy.
 TOLERANCE = {"mujoco": (1e-9, 1e-9), "opensim": (1e-9, 1e-9), "pybullet": (5e-8, 5e-6)}
+# muscles: l_mt and moment arm (m) against OpenSim and MuJoCo; fibre length and force (relative)
+# against OpenSim's DeGrooteFregly2016Muscle where the two models coincide (rigid tendon, isometric)
+MUSCLE_TOLERANCE = {"length_m": 1e-9, "moment_arm_m": 1e-9, "fibre_length_rel": 1e-6, "force_rel": 1e-6}
 
 
 def passed(results: dict) -> dict[str, bool]:
@@ -30,6 +33,12 @@ def passed(results: dict) -> dict[str, bool]:
         checks[f"{engine} agrees with mbuild (<= {tol_p:g} m, {tol_r:g} rad)"] = (
             e["max_position_error_m"] <= tol_p and e["max_orientation_error_rad"] <= tol_r
         )
+    mc = results.get("muscle_crosssim")
+    if mc:
+        for engine, e in mc["engines"].items():
+            ok = all(v["max"] <= MUSCLE_TOLERANCE[k] for k, v in e.items())
+            checks[f"{engine} muscle paths agree (l_mt, moment arm <= 1e-9 m"
+                   + (", fibre length and force <= 1e-6 rel)" if "force_rel" in e else ")")] = ok
     return checks
 
 
@@ -66,6 +75,14 @@ def summary_lines(results: dict) -> list[str]:
             f"{e['max_orientation_error_rad']:.2e} rad over {results['crosssim']['poses']} poses x "
             f"{results['crosssim']['bodies']} bones"
         )
+    if results.get("muscles"):
+        prov = sum(1 for m in results["muscles"] if m["provisional"])
+        lines.append(f"muscles          {len(results['muscles'])} ({prov} with provisional parameters)")
+    mc = results.get("muscle_crosssim")
+    if mc:
+        for engine, e in mc["engines"].items():
+            parts = [f"{k.replace('_m', '').replace('_rel', ' rel')} {v['max']:.1e}" for k, v in e.items()]
+            lines.append(f"{engine + ' muscles':<16} " + ", ".join(parts) + f" over {mc['pairs']} muscle-DoF pairs")
     for name, ok in passed(results).items():
         lines.append(f"{'PASS' if ok else 'FAIL'}             {name}")
     return lines
@@ -113,6 +130,14 @@ def write(results: dict, folder: Path) -> None:
         t1 = "—" if r["table1"] is None else f"[{r['table1'][0]:g}, {r['table1'][1]:g}]"
         flag = f"**{r['status']}**" if r["status"] == "differs" else r["status"]
         md.append(f"| {r['dof']} | [{r['model'][0]:g}, {r['model'][1]:g}] | {t1} | {flag} |")
+    if results.get("muscles"):
+        md += ["", "## Muscles", "", "| muscle | F_max (N) | l_opt (mm) | l_slack (mm) | α_o (°) | l_mt range (mm) | DoFs | provisional |",
+               "|---|---|---|---|---|---|---|---|"]
+        for m in results["muscles"]:
+            lo, hi = m["length_range_m"]
+            md.append(f"| {m['name']} | {m['f_max_N']:.3g} | {m['l_opt_m'] * 1e3:.2f} | {m['l_slack_m'] * 1e3:.2f} | "
+                      f"{m['pennation_deg']:.2f} | {lo * 1e3:.2f}–{hi * 1e3:.2f} | {', '.join(m['dofs'])} | "
+                      f"{'; '.join(f'{k}: {v}' for k, v in m['provisional'].items())} |")
     md += ["", "## Meshes", "", "| body | faces | watertight | degenerate faces | hull volume (mm³) | mass (mg) |",
            "|---|---|---|---|---|---|"]
     masses = results["masses"]

@@ -1,0 +1,169 @@
+"""Muscles stage: read muscle files into the IR, mirror them onto the other side, and fill the
+parameters the sources lack.
+
+Mirroring: the skeleton is symmetric about the sagittal plane x = 0 (left joint centres are the
+right ones with x negated, exactly; the left meshes mirror the right within 3.5 um), and every body
+frame is parallel to the model frame at the zero pose, so a right waypoint (x, y, z) on RBone is the
+left waypoint (-x, y, z) on LBone.
+
+l_slack: the paper's forelimb file has none (estimating it is Appendix C, a later stage). Until then
+Table 2's value is used and marked provisional; PQU, which Table 2 lacks, gets the l_slack that puts
+its fibres at optimal length in the rest pose, l_slack = l_mt(rest) - l_opt cos(alpha_o), also
+marked provisional."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..errors import MbuildError
+from ..kinematics import Kinematics, MusclePaths
+from ..model import Model, Muscle, Waypoint
+from ..sources import REPO_ROOT, Manifest
+
+MIRROR = np.array([-1.0, 1.0, 1.0])
+MODELS = {"millard_rt", "degroote", "hill_rigid"}
+
+
+def table2() -> dict:
+    doc = yaml.safe_load((REPO_ROOT / "sources" / "tables" / "table2.yaml").read_text())
+    cols = doc["columns"]
+    return {part: {k: dict(zip(cols, v)) for k, v in doc[part].items()} for part in ("hindlimb", "forelimb")}
+
+
+def _positive(value, file, key):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise MbuildError(f"expected a number, got {value!r}", file=file, key=key) from None
+    if not math.isfinite(v) or v <= 0:
+        raise MbuildError(f"expected a positive number, got {value!r}", file=file, key=key)
+    return v
+
+
+def read_farms(path: Path, model: Model, prefix: str, side: str) -> list[Muscle]:
+    """FARMS muscle YAML: `muscles: {NAME: {f_max, l_opt, pennation (deg), v_max (l_opt/s), model,
+    waypoints: [[{link}, {point}], ...]}}`."""
+    f = str(path)
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise MbuildError(f"cannot read muscle file: {e}", file=f) from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("muscles"), dict):
+        raise MbuildError("expected a 'muscles' mapping", file=f, key="muscles")
+    out = []
+    for raw_name, m in doc["muscles"].items():
+        key = f"muscles.{raw_name}"
+        if not isinstance(m, dict):
+            raise MbuildError("expected a mapping", file=f, key=key)
+        abbrev = raw_name[len(prefix):] if raw_name.startswith(prefix) else raw_name
+        kind = m.get("model", "millard_rt")
+        if kind not in MODELS:
+            raise MbuildError(f"unknown muscle model {kind!r}: expected one of {sorted(MODELS)}", file=f, key=f"{key}.model")
+        f_max = _positive(m.get("f_max"), f, f"{key}.f_max")
+        l_opt = _positive(m.get("l_opt"), f, f"{key}.l_opt")
+        pen = float(m.get("pennation", 0.0))
+        if not 0.0 <= pen < 90.0:
+            raise MbuildError(f"pennation must be in [0, 90) degrees, got {pen}", file=f, key=f"{key}.pennation")
+        v_rel = _positive(m.get("v_max", 10.0), f, f"{key}.v_max")
+        wps = m.get("waypoints") or []
+        if len(wps) < 2:
+            raise MbuildError(f"a path needs at least two waypoints, got {len(wps)}", file=f, key=f"{key}.waypoints")
+        points = []
+        for i, wp in enumerate(wps):
+            wkey = f"{key}.waypoints[{i}]"
+            try:
+                body = next(d["link"] for d in wp if "link" in d)
+                point = np.array(next(d["point"] for d in wp if "point" in d), float)
+            except (StopIteration, TypeError, KeyError, ValueError):
+                raise MbuildError("expected [{link: BODY}, {point: [x, y, z]}]", file=f, key=wkey) from None
+            if body not in model.bodies:
+                raise MbuildError(f"waypoint on unknown body {body!r}", file=f, key=wkey)
+            if point.shape != (3,) or not np.all(np.isfinite(point)):
+                raise MbuildError("point must be three finite numbers (m)", file=f, key=wkey)
+            points.append(Waypoint(body, point))
+        out.append(Muscle(name=f"{side}_{abbrev}", f_max=f_max, l_opt=l_opt, l_slack=float("nan"),
+                          pennation=math.radians(pen), v_max=v_rel * l_opt, waypoints=points))
+    return out
+
+
+def mirror(m: Muscle, side: str, model: Model) -> Muscle:
+    wps = []
+    for w in m.waypoints:
+        body = side + w.body[1:]
+        if body not in model.bodies:
+            raise MbuildError(f"no mirror body {body!r} for waypoint on {w.body!r}", key=f"muscle {m.name}")
+        wps.append(Waypoint(body, w.point * MIRROR))
+    return Muscle(name=side + m.name[1:], f_max=m.f_max, l_opt=m.l_opt, l_slack=m.l_slack, pennation=m.pennation,
+                  v_max=m.v_max, waypoints=wps, provisional=dict(m.provisional), group=m.group)
+
+
+def load(model: Model, settings: list[dict], manifest: Manifest, recipe_file: str) -> None:
+    """Fill model.muscles from the recipe's `muscles` entries."""
+    tables = table2()
+    kin = Kinematics(model)
+    rest = model.pose_vector(model.poses.get("rest", {}))
+    for i, entry in enumerate(settings):
+        key = f"muscles[{i}]"
+        path = manifest.resolve(entry["source"], recipe_file, f"{key}.source")
+        side = entry.get("side", "R")
+        group = entry.get("group", "forelimb")
+        muscles = read_farms(path, model, entry.get("prefix", ""), side)
+        table = tables.get(group, {})
+        for m in muscles:
+            m.group = group
+            abbrev = m.name.split("_", 1)[1]
+            if entry.get("l_slack") == "table2" and abbrev in table:
+                m.l_slack = table[abbrev]["l_slack_mm"] * 1e-3
+                m.provisional["l_slack"] = "paper Table 2 (Appendix C estimation not yet run)"
+            else:
+                lmt = MusclePaths(kin, [m]).lengths(rest)[0, 0]
+                m.l_slack = float(lmt - m.l_opt * math.cos(m.pennation))
+                if m.l_slack <= 0:
+                    raise MbuildError(f"provisional l_slack of {m.name} would be {m.l_slack:.3g} m", key=key)
+                m.provisional["l_slack"] = "fibres at optimal length in the rest pose (not in Table 2)"
+        if entry.get("mirror"):
+            other = "L" if side == "R" else "R"
+            muscles += [mirror(m, other, model) for m in muscles]
+        for m in muscles:
+            if m.name in model.muscles:
+                raise MbuildError(f"duplicate muscle {m.name!r}", file=recipe_file, key=key)
+            model.muscles[m.name] = m
+
+
+def span(model: Model, m: Muscle) -> list[str]:
+    return model.spanned_dofs([w.body for w in m.waypoints])
+
+
+def sample_poses(model: Model, dofs: list[str], n_random: int = 512, seed: int = 0) -> np.ndarray:
+    """Poses over the spanned DoFs (others at zero): every corner of their ranges (up to 2^8) and
+    uniform random poses inside them."""
+    import itertools
+
+    names = model.dof_names()
+    index = {n: i for i, n in enumerate(names)}
+    by_name = {d.name: d for d in model.dofs()}
+    cols = [index[d] for d in dofs]
+    lo = np.array([by_name[d].lower for d in dofs])
+    hi = np.array([by_name[d].upper for d in dofs])
+    rows = []
+    if len(dofs) <= 8:
+        rows += [np.where(np.array(c), hi, lo) for c in itertools.product([0, 1], repeat=len(dofs))]
+    rng = np.random.default_rng(seed)
+    rows += list(lo + (hi - lo) * rng.random((n_random, len(dofs))))
+    Q = np.zeros((len(rows), len(names)))
+    Q[:, cols] = np.array(rows)
+    return Q
+
+
+def length_ranges(model: Model) -> dict[str, tuple[float, float]]:
+    """Each muscle's min and max l_mt over its spanned DoFs' ranges (MuJoCo's `lengthrange`)."""
+    kin = Kinematics(model)
+    out = {}
+    for m in model.muscles.values():
+        L = MusclePaths(kin, [m]).lengths(sample_poses(model, span(model, m)))[:, 0]
+        out[m.name] = (float(L.min()), float(L.max()))
+    return out

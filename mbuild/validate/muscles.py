@@ -1,0 +1,134 @@
+"""Cross-simulator agreement of the muscles: for every muscle, every DoF it spans, and poses across
+that DoF's range (others at zero), l_mt and the moment arm from mbuild, OpenSim and MuJoCo; and the
+isometric fibre length and force at full activation against OpenSim's muscle.
+
+Sign conventions: mbuild reports dl/dq (the paper's eq. 2); OpenSim's computeMomentArm returns
+-dl/dq; MuJoCo's ten_J row is dl/dqvel, which for a hinge is dl/dq."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .. import muscle as hill
+from ..kinematics import Kinematics, MusclePaths
+from ..model import Model
+from ..stages.muscles import span
+
+
+def sweep(model: Model, name: str, dof: str, n: int) -> np.ndarray:
+    names = model.dof_names()
+    d = next(x for x in model.dofs() if x.name == dof)
+    Q = np.zeros((n, len(names)))
+    Q[:, names.index(dof)] = np.linspace(d.lower, d.upper, n)
+    return Q
+
+
+def cases(model: Model, n: int):
+    for m in model.muscles.values():
+        for dof in span(model, m):
+            yield m, dof, sweep(model, m.name, dof, n)
+
+
+def mbuild_values(model: Model, n: int) -> dict:
+    kin = Kinematics(model)
+    names = model.dof_names()
+    out = {}
+    for m, dof, Q in cases(model, n):
+        L, dL = MusclePaths(kin, [m]).lengths_and_derivatives(Q)
+        lm, cos_a = hill.fibre_geometry(L[:, 0], m.l_opt, m.l_slack, m.pennation)
+        force = hill.tendon_force(1.0, L[:, 0], 0.0, m.f_max, m.l_opt, m.l_slack, m.pennation,
+                                  curves=hill.OPENSIM_CURVES)
+        out[m.name, dof] = {"length": L[:, 0], "dl_dq": dL[:, 0, names.index(dof)], "fibre": lm, "force": force}
+    return out
+
+
+def opensim_values(path: Path, model: Model, n: int) -> dict:
+    from .crosssim import quiet_opensim
+
+    osim = quiet_opensim()
+    om = osim.Model(str(path))
+    state = om.initSystem()
+    coords = om.getCoordinateSet()
+    muscles = om.getMuscles()
+    out = {}
+    for m, dof, Q in cases(model, n):
+        mu = muscles.get(m.name)
+        c = coords.get(dof)
+        L, dl, fib, force = [], [], [], []
+        col = model.dof_names().index(dof)
+        for q in Q[:, col]:
+            c.setValue(state, float(q), False)
+            mu.setActivation(state, 1.0)
+            om.realizeDynamics(state)
+            path_ = mu.getGeometryPath()
+            L.append(path_.getLength(state))
+            dl.append(-path_.computeMomentArm(state, c))
+            fib.append(mu.getFiberLength(state))
+            force.append(mu.getTendonForce(state))
+        c.setValue(state, 0.0, False)
+        out[m.name, dof] = {"length": np.array(L), "dl_dq": np.array(dl), "fibre": np.array(fib),
+                            "force": np.array(force)}
+    return out
+
+
+def mujoco_values(path: Path, model: Model, n: int) -> dict:
+    import mujoco
+
+    mm = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(mm)
+    out = {}
+    for m, dof, Q in cases(model, n):
+        t = mm.tendon(m.name).id
+        j = mm.joint(dof)
+        col = model.dof_names().index(dof)
+        L, dl = [], []
+        for q in Q[:, col]:
+            d.qpos[:] = mm.qpos0
+            d.qpos[j.qposadr[0]] = q
+            mujoco.mj_kinematics(mm, d)
+            mujoco.mj_comPos(mm, d)
+            mujoco.mj_tendon(mm, d)
+            L.append(d.ten_length[t])
+            dl.append(tendon_jacobian(mm, d)[t, j.dofadr[0]])
+        out[m.name, dof] = {"length": np.array(L), "dl_dq": np.array(dl)}
+    return out
+
+
+def tendon_jacobian(mm, d) -> np.ndarray:
+    """ten_J as a dense (ntendon, nv) array, whether MuJoCo stores it dense or sparse."""
+    J = np.asarray(d.ten_J)
+    if J.size == mm.ntendon * mm.nv and J.ndim == 2:
+        return J
+    dense = np.zeros((mm.ntendon, mm.nv))
+    for t in range(mm.ntendon):
+        # MuJoCo 3.3+ keeps the sparsity pattern in the model, older ones in the data
+        src = mm if hasattr(mm, "ten_J_rowadr") else d
+        adr, nnz = src.ten_J_rowadr[t], src.ten_J_rownnz[t]
+        dense[t, src.ten_J_colind[adr: adr + nnz]] = J[adr: adr + nnz]
+    return dense
+
+
+def compare(model: Model, files: dict[str, Path], n: int = 11) -> dict:
+    ref = mbuild_values(model, n)
+    out = {"muscles": len(model.muscles), "pairs": len(ref), "poses_per_dof": n, "engines": {}}
+    engines = {"opensim": (opensim_values, "osim"), "mujoco": (mujoco_values, "mjcf")}
+    for engine, (fn, fmt) in engines.items():
+        vals = fn(files[fmt], model, n)
+        worst = {"length_m": (0.0, None), "moment_arm_m": (0.0, None)}
+        if engine == "opensim":
+            worst.update({"fibre_length_rel": (0.0, None), "force_rel": (0.0, None)})
+        for key, v in vals.items():
+            r = ref[key]
+            errs = {"length_m": np.abs(v["length"] - r["length"]).max(),
+                    "moment_arm_m": np.abs(v["dl_dq"] - r["dl_dq"]).max()}
+            if "fibre" in v:
+                errs["fibre_length_rel"] = (np.abs(v["fibre"] - r["fibre"]) / r["fibre"]).max()
+                scale = np.maximum(np.abs(r["force"]), 1e-3 * model.muscles[key[0]].f_max)
+                errs["force_rel"] = (np.abs(v["force"] - r["force"]) / scale).max()
+            for k, e in errs.items():
+                if e >= worst[k][0]:
+                    worst[k] = (float(e), f"{key[0]} / {key[1]}")
+        out["engines"][engine] = {k: {"max": e, "where": w} for k, (e, w) in worst.items()}
+    return out
