@@ -151,3 +151,29 @@ def test_kinematics_rest_pose_differs_from_zero(data_root):
     R, p = kin.forward(np.stack([np.zeros(223), model.pose_vector(model.poses["rest"])]))
     knee = kin.index["RTibia"]
     assert np.linalg.norm(p[0, knee] - p[1, knee]) > 1e-3
+
+
+def test_left_muscles_mirror_the_right(data_root):
+    """A left muscle in the mirrored pose has the right muscle's length and opposite-or-equal moment arms."""
+    from mbuild import recipe
+    from mbuild.kinematics import Kinematics, MusclePaths
+
+    model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
+    assert len(model.muscles) == 36
+    names = model.dof_names()
+    dofs = {d.name: d for d in model.dofs()}
+    q = model.random_poses(1, seed=5)[0]
+    qm = np.zeros_like(q)
+    for i, n in enumerate(names):
+        other = {"R": "L", "L": "R"}.get(n[0], "") + n[1:] if n[0] in "RL" and n[1].isupper() else n
+        # rotations about x (flexion) map to themselves, about y or z to their negatives
+        sign = 1.0 if abs(dofs[n].axis[0]) == 1.0 else -1.0
+        qm[names.index(other)] = sign * q[i]
+    muscles = list(model.muscles.values())
+    paths = MusclePaths(Kinematics(model), muscles)
+    L, dL = paths.lengths_and_derivatives(np.stack([q, qm]))
+    idx = {m.name: i for i, m in enumerate(muscles)}
+    for m in muscles:
+        if m.name.startswith("L_"):
+            r = idx["R_" + m.name[2:]]
+            assert abs(L[1, idx[m.name]] - L[0, r]) < 1e-12

@@ -98,6 +98,10 @@ def _muscles(root, model: Model) -> None:
         for i in range(len(m.waypoints)):
             sub(t, "site", site=site_name(m.name, i))
         l0, l1 = ranges[m.name]
+        # MuJoCo needs 0 < r0 < r1; a muscle that goes slack inside its range gets its lower end
+        # moved up, which leaves L0 = l_opt and LT = l_slack exactly as they were
+        l0 = max(l0, m.l_slack + 0.05 * m.l_opt)
+        l1 = max(l1, l0 + 0.05 * m.l_opt)
         r0, r1 = (l0 - m.l_slack) / m.l_opt, (l1 - m.l_slack) / m.l_opt
         sub(actuators, "muscle", name=m.name, tendon=m.name, force=num(m.f_max),
             lengthrange=f"{num(l0)} {num(l1)}", range=f"{num(r0)} {num(r1)}",

@@ -1,0 +1,122 @@
+"""Muscle paths on the tiny arm: analytic dl/dq against finite differences and against OpenSim and
+MuJoCo; mirroring; bad muscle input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import tiny_recipe
+from mbuild import build, recipe
+from mbuild.kinematics import Kinematics, MusclePaths
+from mbuild.sources import sha256
+from mbuild.stages import inertia
+from mbuild.validate import muscles as check
+from mbuild.validate.report import MUSCLE_TOLERANCE
+from test_errors import assert_clean_failure, run
+
+MUSCLES = {
+    "muscles": {
+        "RIGHT_HIND_FLEX": {"f_max": 0.5, "l_opt": 0.01, "pennation": 15.0, "v_max": 10.0, "model": "millard_rt",
+                            "waypoints": [[{"link": "Base"}, {"point": [0.004, 0.001, 0.004]}],
+                                          [{"link": "Upper"}, {"point": [0.001, -0.012, 0.003]}],
+                                          [{"link": "Upper"}, {"point": [0.0015, -0.026, 0.002]}],
+                                          [{"link": "Lower"}, {"point": [0.0005, -0.008, 0.0015]}]]},
+        "RIGHT_HIND_EXT": {"f_max": 0.3, "l_opt": 0.004, "pennation": 0.0,
+                           "waypoints": [[{"link": "Upper"}, {"point": [-0.002, -0.02, -0.002]}],
+                                         [{"link": "Tip"}, {"point": [0.0, -0.002, -0.001]}]]},
+    }
+}
+
+
+def arm_with_muscles(tmp, muscles=MUSCLES, **entry):
+    path = tmp / "data" / "muscles.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(muscles))
+    recipe_path = tiny_recipe(tmp, muscles=[{"source": "muscles.yaml", "prefix": "RIGHT_HIND_", "side": "R",
+                                             "group": "hindlimb", "l_slack": "rest_pose", **entry}],
+                              poses={"rest": {"Knee_flexion": -90.0, "Hip_flexion": 10.0}})
+    manifest = tmp / "sources" / "manifest.yaml"
+    doc = yaml.safe_load(manifest.read_text())
+    doc["files"]["muscles.yaml"] = {"sha256": sha256(path)}
+    manifest.write_text(yaml.safe_dump(doc))
+    return recipe_path
+
+
+def test_analytic_derivative_matches_finite_differences(tmp_path):
+    model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    paths = MusclePaths(Kinematics(model), list(model.muscles.values()))
+    Q = model.random_poses(7, seed=2)
+    L, dL = paths.lengths_and_derivatives(Q)
+    h = 1e-6
+    for j in range(Q.shape[1]):
+        dq = np.zeros(Q.shape[1])
+        dq[j] = h
+        fd = (paths.lengths(Q + dq) - paths.lengths(Q - dq)) / (2 * h)
+        assert np.abs(fd - dL[:, :, j]).max() < 1e-10
+    assert np.allclose(L, paths.lengths(Q))
+
+
+def test_spanned_dofs_and_provisional_slack(tmp_path):
+    model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    flex, ext = model.muscles["R_FLEX"], model.muscles["R_EXT"]
+    assert model.spanned_dofs([w.body for w in flex.waypoints]) == ["Hip_rotation", "Hip_adduction",
+                                                                     "Hip_flexion", "Knee_flexion"]
+    assert model.spanned_dofs([w.body for w in ext.waypoints]) == ["Knee_flexion"]
+    assert flex.v_max == pytest.approx(10.0 * flex.l_opt)
+    rest = model.pose_vector(model.poses["rest"])
+    L0 = MusclePaths(Kinematics(model), [flex]).lengths(rest)[0, 0]
+    assert flex.l_slack == pytest.approx(L0 - flex.l_opt * math.cos(flex.pennation))
+    assert "l_slack" in flex.provisional
+
+
+def test_engines_agree_on_arm_muscles(tmp_path):
+    model, doc, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    inertia.compute(model, doc["inertia"])
+    files = build.export_all(model, tmp_path / "out")
+    assert (tmp_path / "out" / "arm.muscles.yaml").is_file()
+    res = check.compare(model, files)
+    assert res["pairs"] == 5
+    for engine, e in res["engines"].items():
+        for k, v in e.items():
+            assert v["max"] <= MUSCLE_TOLERANCE[k], (engine, k, v)
+
+
+def test_wrong_waypoint_in_export_is_caught(tmp_path):
+    model, doc, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    inertia.compute(model, doc["inertia"])
+    w = model.muscles["R_FLEX"].waypoints[3]
+    w.point = w.point + 0.001
+    files = build.export_all(model, tmp_path / "out")
+    w.point = w.point - 0.001
+    res = check.compare(model, files)
+    for engine, e in res["engines"].items():
+        assert e["length_m"]["max"] > 1e-5 and e["length_m"]["where"].startswith("R_FLEX"), engine
+
+
+BAD = {
+    "unknown body": (lambda m: m["RIGHT_HIND_EXT"]["waypoints"][1][0].update(link="Femur"),
+                     ["waypoint on unknown body 'Femur'", "muscles.RIGHT_HIND_EXT.waypoints[1]"]),
+    "one waypoint": (lambda m: m["RIGHT_HIND_EXT"].update(waypoints=m["RIGHT_HIND_EXT"]["waypoints"][:1]),
+                     ["at least two waypoints", "muscles.RIGHT_HIND_EXT.waypoints"]),
+    "zero force": (lambda m: m["RIGHT_HIND_FLEX"].update(f_max=0.0), ["positive", "muscles.RIGHT_HIND_FLEX.f_max"]),
+    "negative l_opt": (lambda m: m["RIGHT_HIND_FLEX"].update(l_opt=-0.01), ["positive", "l_opt"]),
+    "pennation 90": (lambda m: m["RIGHT_HIND_FLEX"].update(pennation=90.0), ["pennation must be in [0, 90)"]),
+    "unknown model": (lambda m: m["RIGHT_HIND_FLEX"].update(model="hill_2025"), ["unknown muscle model 'hill_2025'"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_muscle_input(tmp_path, case):
+    from copy import deepcopy
+
+    fn, needles = BAD[case]
+    muscles = deepcopy(MUSCLES)
+    fn(muscles["muscles"])
+    recipe_path = arm_with_muscles(tmp_path, muscles)
+    out = tmp_path / "out"
+    res = run("build", recipe_path, "--data", tmp_path / "data", "--out", out)
+    assert_clean_failure(res, "muscles.yaml", *needles, out=out)
