@@ -177,3 +177,26 @@ def test_left_muscles_mirror_the_right(data_root):
         if m.name.startswith("L_"):
             r = idx["R_" + m.name[2:]]
             assert abs(L[1, idx[m.name]] - L[0, r]) < 1e-12
+
+
+@pytest.mark.parametrize("muscle,direction", [("R_BBS", 1), ("R_TBO", -1)])
+def test_pybullet_muscle_moves_the_elbow_as_its_moment_arm_says(built, data_root, muscle, direction):
+    """Biceps short head flexes, triceps long head extends: the pybullet runtime against mbuild."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("pybullet_elbow", REPO / "examples" / "pybullet_elbow.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    r = example.run(built[0], muscle, steps=100)
+    from mbuild import recipe
+    from mbuild.kinematics import Kinematics, MusclePaths
+
+    model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
+    names = model.dof_names()
+    q = np.zeros(len(names))
+    q[names.index("RElbow_flexion")] = r["start_rad"]
+    _, dL = MusclePaths(Kinematics(model), [model.muscles[muscle]]).lengths_and_derivatives(q)
+    predicted = -dL[0, 0, names.index("RElbow_flexion")]
+    moved = r["end_rad"] - r["start_rad"]
+    assert np.sign(predicted) == direction
+    assert np.sign(moved) == np.sign(predicted) and abs(moved) > np.radians(1)
