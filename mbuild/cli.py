@@ -182,6 +182,30 @@ def validate(recipe, out, poses, data):
     sys.exit(0 if all(report.passed(results).values()) else 1)
 
 
+@cli.group()
+def analyse():
+    """Analyses of a built model (CSV and PNG under build/<name>/analysis/)."""
+
+
+@analyse.command("moment-arms")
+@click.argument("recipe", type=click.Path())
+@click.option("--out", type=click.Path(file_okay=False), default=None, help="Default build/<name>/analysis/moment_arms.")
+@click.option("--poses", default=25, show_default=True, help="Poses across each DoF's range.")
+@data_option
+def moment_arms(recipe, out, poses, data):
+    """Moment arm and isometric moment (a = 1) of every muscle over each DoF it spans."""
+    from . import recipe as recipe_mod
+    from .analysis import moment_arms as ma
+
+    model, _, _ = recipe_mod.load(Path(recipe), data)
+    if not model.muscles:
+        raise MbuildError("the recipe has no muscles", file=recipe, key="muscles")
+    folder = Path(out) if out else Path("build") / model.name / "analysis" / "moment_arms"
+    rows = ma.compute(model, poses)
+    files = ma.write(rows, folder, progress=lambda i, n, name: click.echo(f"plots: {i}/{n} {name}") if i % 6 == 0 or i == n else None)
+    click.echo(f"wrote {len(files) - 1} plots and {files[0]} ({len(rows)} rows)")
+
+
 @cli.command()
 def schema():
     """Print the recipe JSON Schema (for editors and other tools)."""

@@ -23,14 +23,23 @@ class Kinematics:
     of the pose: results are in the root body's frame, which is what every engine can be compared in.
     """
 
-    def __init__(self, model: Model):
+    def __init__(self, model: Model, only: list[str] | None = None, base: str | None = None):
+        """With `only`, frames are computed for those bodies and their ancestors alone (the others'
+        entries in the results are left undefined): a muscle needs a few limb bones, not the body.
+        With `base`, frames are expressed in that body's frame instead of the root's, and nothing
+        above it is computed (a muscle's length does not depend on the DoFs above its bones)."""
         self.model = model
         self.bodies = model.order()
         self.index = {b: i for i, b in enumerate(self.bodies)}
         self.dof_names = model.dof_names()
         dof_index = {n: i for i, n in enumerate(self.dof_names)}
         self._steps = []
+        needed = None if only is None else {a for b in only for a in model.ancestors(b)}
+        self.base = self.index[base] if base is not None else 0
+        above = set(model.ancestors(base)) if base is not None else {self.bodies[0]}
         for b in self.bodies[1:]:
+            if (needed is not None and b not in needed) or b in above:
+                continue
             j = model.joints[b]
             self._steps.append(
                 (
@@ -49,8 +58,8 @@ class Kinematics:
         P, B = q.shape[0], len(self.bodies)
         R = np.empty((P, B, 3, 3))
         p = np.empty((P, B, 3))
-        R[:, 0] = np.eye(3)
-        p[:, 0] = 0.0
+        R[:, self.base] = np.eye(3)
+        p[:, self.base] = 0.0
         if dof_axes:
             axes = np.zeros((P, len(self.dof_names), 3))
             centres = np.zeros((P, len(self.dof_names), 3))
@@ -94,7 +103,12 @@ class MusclePaths:
     difference of the unit vectors of the segments that meet at waypoint i; no finite differences."""
 
     def __init__(self, kinematics: Kinematics, muscles: list):
-        self.kin = kinematics
+        model = kinematics.model
+        bodies = sorted({w.body for m in muscles for w in m.waypoints})
+        chains = [model.ancestors(b) for b in bodies]
+        common = set.intersection(*map(set, chains))
+        base = next(a for a in chains[0] if a in common)  # the deepest common ancestor
+        self.kin = Kinematics(model, only=bodies, base=base)
         self.names = [m.name for m in muscles]
         self.body = np.array([kinematics.index[w.body] for m in muscles for w in m.waypoints])
         self.local = np.array([w.point for m in muscles for w in m.waypoints], float).reshape(-1, 3)
@@ -104,7 +118,14 @@ class MusclePaths:
         # segments join consecutive waypoints of the same muscle
         last = np.cumsum(counts) - 1
         self.seg_from = np.setdiff1d(np.arange(len(self.body)), last)
-        self.A = kinematics.ancestry()[self.body]  # (W, D)
+        A = self.kin.ancestry()[self.body]  # (W, D)
+        # DoFs that move no waypoint, or every waypoint of each muscle alike, leave lengths unchanged
+        spanned = np.zeros(A.shape[1], bool)
+        for k in range(len(muscles)):
+            rows = A[self.owner == k]
+            spanned |= rows.any(0) & ~rows.all(0)
+        self.cols = np.flatnonzero(spanned)
+        self.A = A[:, self.cols]
         self.S = np.zeros((len(muscles), len(self.body)))  # muscle x waypoint incidence
         self.S[self.owner, np.arange(len(self.body))] = 1.0
 
@@ -125,6 +146,7 @@ class MusclePaths:
     def lengths_and_derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(P, M) lengths and (P, M, D) dl/dq over every DoF (zero for DoFs a muscle does not span)."""
         R, p, w, c = self.kin.forward(q, dof_axes=True)
+        w, c = w[:, self.cols], c[:, self.cols]
         x = self.points(R, p)
         L, seg, seg_len = self._lengths(x)
         u = seg / seg_len[..., None]
@@ -134,4 +156,6 @@ class MusclePaths:
         m = np.cross(x, v)  # (P, W, 3)
         n = np.cross(w, c)  # (P, D, 3)
         per_point = (np.einsum("pwk,pdk->pwd", m, w) - np.einsum("pwk,pdk->pwd", v, n)) * self.A
-        return L, np.einsum("mw,pwd->pmd", self.S, per_point)
+        dL = np.zeros((x.shape[0], len(self.names), len(self.kin.dof_names)))
+        dL[:, :, self.cols] = np.einsum("mw,pwd->pmd", self.S, per_point)
+        return L, dL

@@ -91,23 +91,22 @@ def mujoco_values(path: Path, model: Model, n: int) -> dict:
             mujoco.mj_comPos(mm, d)
             mujoco.mj_tendon(mm, d)
             L.append(d.ten_length[t])
-            dl.append(tendon_jacobian(mm, d)[t, j.dofadr[0]])
+            dl.append(tendon_jacobian(mm, d, t)[j.dofadr[0]])
         out[m.name, dof] = {"length": np.array(L), "dl_dq": np.array(dl)}
     return out
 
 
-def tendon_jacobian(mm, d) -> np.ndarray:
-    """ten_J as a dense (ntendon, nv) array, whether MuJoCo stores it dense or sparse."""
+def tendon_jacobian(mm, d, t: int) -> np.ndarray:
+    """Row t of ten_J as a dense (nv,) array, whether MuJoCo stores it dense or sparse."""
     J = np.asarray(d.ten_J)
-    if J.size == mm.ntendon * mm.nv and J.ndim == 2:
-        return J
-    dense = np.zeros((mm.ntendon, mm.nv))
-    for t in range(mm.ntendon):
-        # MuJoCo 3.3+ keeps the sparsity pattern in the model, older ones in the data
-        src = mm if hasattr(mm, "ten_J_rowadr") else d
-        adr, nnz = src.ten_J_rowadr[t], src.ten_J_rownnz[t]
-        dense[t, src.ten_J_colind[adr: adr + nnz]] = J[adr: adr + nnz]
-    return dense
+    if J.ndim == 2:
+        return J[t]
+    # MuJoCo 3.3+ keeps the sparsity pattern in the model, older ones in the data
+    src = mm if hasattr(mm, "ten_J_rowadr") else d
+    adr, nnz = src.ten_J_rowadr[t], src.ten_J_rownnz[t]
+    row = np.zeros(mm.nv)
+    row[src.ten_J_colind[adr: adr + nnz]] = J[adr: adr + nnz]
+    return row
 
 
 def compare(model: Model, files: dict[str, Path], n: int = 11) -> dict:
