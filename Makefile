@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 SRC    := $(shell find mbuild -name '*.py' -o -name '*.json') sources/manifest.yaml $(wildcard sources/tables/*.yaml)
 
-.PHONY: all venv test bench clean
+.PHONY: all venv test bench analysis clean
 all: build/mouse/mouse.urdf build/mouse-paper/mouse-paper.urdf
 
 venv: $(STAMP)
@@ -27,6 +27,11 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/build_time.py
+	$(BIN)/python benchmarks/moment_arms.py
+
+analysis: build/mouse/analysis/moment_arms/moment_arms.csv
+build/mouse/analysis/moment_arms/moment_arms.csv: build/mouse/mouse.urdf
+	$(BIN)/mbuild analyse moment-arms recipes/mouse.yaml
 
 clean:
 	rm -rf build
