@@ -48,6 +48,9 @@ class Kinematics:
                     np.asarray(j.position, float),
                     np.asarray(j.rotation, float),
                     [(dof_index[d.name], np.asarray(d.axis, float)) for d in j.dofs],
+                    # the child frame seen from the joint frame: inverse of the child offset
+                    None if not np.any(j.child_position) and np.array_equal(j.child_rotation, np.eye(3))
+                    else (j.child_rotation.T, -j.child_rotation.T @ j.child_position),
                 )
             )
 
@@ -63,7 +66,7 @@ class Kinematics:
         if dof_axes:
             axes = np.zeros((P, len(self.dof_names), 3))
             centres = np.zeros((P, len(self.dof_names), 3))
-        for child, parent, pos, rot, dofs in self._steps:
+        for child, parent, pos, rot, dofs, inv_child in self._steps:
             Rp = R[:, parent]
             p[:, child] = p[:, parent] + Rp @ pos
             Rc = Rp @ rot
@@ -72,6 +75,9 @@ class Kinematics:
                     axes[:, k] = Rc @ axis
                     centres[:, k] = p[:, child]
                 Rc = Rc @ axis_angle_matrices(axis, q[:, k])
+            if inv_child is not None:
+                p[:, child] = p[:, child] + Rc @ inv_child[1]
+                Rc = Rc @ inv_child[0]
             R[:, child] = Rc
         if dof_axes:
             return R, p, axes, centres
@@ -86,7 +92,7 @@ class Kinematics:
     def ancestry(self) -> np.ndarray:
         """Boolean (B, D): DoF d moves body b."""
         A = np.zeros((len(self.bodies), len(self.dof_names)), bool)
-        for child, parent, _, _, dofs in self._steps:
+        for child, parent, _, _, dofs, _ in self._steps:
             A[child] = A[parent]
             for k, _ in dofs:
                 A[child, k] = True

@@ -17,6 +17,7 @@ class Dof:
     axis: np.ndarray  # unit vector in the joint frame after the preceding DoFs' rotations
     lower: float  # rad
     upper: float  # rad
+    locked: bool = False  # a reference model's coordinate held fixed (OpenSim <locked>)
 
 
 @dataclass
@@ -30,6 +31,10 @@ class Joint:
     position: np.ndarray
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     dofs: list[Dof] = field(default_factory=list)
+    # where the joint frame sits in the child body (OpenSim's child offset frame); identity when the
+    # child frame is the joint frame, as in the mouse
+    child_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    child_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
 
     @property
     def fixed(self) -> bool:
@@ -94,6 +99,18 @@ class Muscle:
     waypoints: list[Waypoint]
     provisional: dict[str, str] = field(default_factory=dict)  # parameter -> why it is provisional
     group: str = ""
+    wraps: list[str] = field(default_factory=list)  # wrap objects of a reference model's path
+
+
+@dataclass
+class WrapObject:
+    name: str
+    body: str
+    kind: str  # WrapCylinder | WrapEllipsoid | WrapSphere | WrapTorus
+    position: np.ndarray  # body frame
+    rotation: np.ndarray  # body frame
+    quadrant: str
+    dimensions: np.ndarray  # radius (sphere), [radius, length] (cylinder), semi-axes (ellipsoid)
 
 
 @dataclass
@@ -106,6 +123,8 @@ class Model:
     limits: LimitSpring
     poses: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> dof -> rad
     muscles: dict[str, Muscle] = field(default_factory=dict)
+    wrap_objects: dict[str, WrapObject] = field(default_factory=dict)
+    markers: dict[str, Waypoint] = field(default_factory=dict)
 
     def order(self) -> list[str]:
         """Bodies parents-first, siblings in declaration order."""

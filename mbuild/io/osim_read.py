@@ -1,0 +1,172 @@
+"""OpenSim .osim reader: bodies, joints, coordinates, wrap objects, markers and muscles into the IR,
+so that mbuild's kinematics evaluates a reference model (Charles et al.'s hindlimb) itself.
+
+Joints: CustomJoint (SpatialTransform rotations that are the identity function of one coordinate
+each, or constants; constant translations), PinJoint, WeldJoint, FreeJoint. The joint to ground of
+the model's root (a FreeJoint, or a CustomJoint with three rotations and three translations) makes
+the root float. Anything the IR cannot express (coupled or spline-driven axes) is refused by name.
+Path points: PathPoint; ConditionalPathPoint and MovingPathPoint are read at their fixed location
+with a warning. Missing mesh files are a warning, not an error."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+from scipy.spatial.transform import Rotation
+
+from ..errors import MbuildError
+from ..model import Body, Dof, Inertial, Joint, LimitSpring, Model, Muscle, Waypoint, WrapObject
+
+MUSCLE_TYPES = ("Millard2012EquilibriumMuscle", "Thelen2003Muscle", "DeGrooteFregly2016Muscle",
+                "Millard2012AccelerationMuscle")
+WRAP_TYPES = ("WrapCylinder", "WrapEllipsoid", "WrapSphere", "WrapTorus")
+
+
+def _vec(el, tag, default=None, n=3):
+    t = el.findtext(tag)
+    if t is None or not t.strip():
+        return np.array(default, float) if default is not None else None
+    v = np.array([float(x) for x in t.split()])
+    return v
+
+
+def _body_fixed_xyz(angles) -> np.ndarray:
+    return Rotation.from_euler("XYZ", angles).as_matrix()
+
+
+def _function(el, f, key):
+    """(kind, value): 'identity' for LinearFunction 1 0, ('constant', v) for Constant."""
+    lin = el.find("LinearFunction")
+    if lin is not None:
+        a, b = (float(x) for x in lin.findtext("coefficients").split())
+        if a == 1.0 and b == 0.0:
+            return ("identity", None)
+        raise MbuildError(f"LinearFunction {a} x + {b} is not supported (only the identity)", file=f, key=key)
+    const = el.find("Constant")
+    if const is not None:
+        return ("constant", float(const.findtext("value", "0")))
+    other = next((c.tag for c in el if c.tag not in ("coordinates", "axis")), "none")
+    raise MbuildError(f"transform function {other} is not supported", file=f, key=key)
+
+
+def read(path: Path, warn=print) -> Model:
+    path = Path(path)
+    f = str(path)
+    try:
+        root = etree.parse(f).getroot()
+    except (OSError, etree.XMLSyntaxError) as e:
+        raise MbuildError(f"cannot read .osim: {e}", file=f) from None
+    m = root.find("Model")
+    if m is None:
+        raise MbuildError("no <Model> element", file=f)
+    bodies: dict[str, Body] = {}
+    for b in m.iterfind("BodySet/objects/Body"):
+        name = b.get("name")
+        I = _vec(b, "inertia", [0] * 6)
+        inertia = np.array([[I[0], I[3], I[4]], [I[3], I[1], I[5]], [I[4], I[5], I[2]]])
+        bodies[name] = Body(name, "hindlimb", None,
+                            Inertial(float(b.findtext("mass", "0")), _vec(b, "mass_center", [0, 0, 0]), inertia))
+        for mesh in b.iterfind(".//Mesh"):
+            mf = mesh.findtext("mesh_file")
+            if mf and not (path.parent / mf).is_file() and not (path.parent / "Geometry" / mf).is_file():
+                warn(f"warning: {f}: body {name}: mesh file {mf} not found (geometry is not needed here)")
+    frames = {}
+    for fr in m.iter("PhysicalOffsetFrame"):
+        frames[(fr.getparent().getparent().get("name"), fr.get("name"))] = (
+            fr.findtext("socket_parent").strip().split("/")[-1],
+            _vec(fr, "translation", [0, 0, 0]),
+            _body_fixed_xyz(_vec(fr, "orientation", [0, 0, 0])),
+        )
+    joints: dict[str, Joint] = {}
+    root_body = None
+    for j in m.find("JointSet/objects"):
+        if not isinstance(j.tag, str):
+            continue
+        jname, jtype = j.get("name"), j.tag
+        key = f"{jtype} {jname}"
+        pf = frames[(jname, j.findtext("socket_parent_frame").strip())]
+        cf = frames[(jname, j.findtext("socket_child_frame").strip())]
+        parent, child = pf[0], cf[0]
+        coords = {c.get("name"): c for c in j.iterfind("coordinates/Coordinate")}
+
+        def dof(name, axis):
+            c = coords[name]
+            lo, hi = _vec(c, "range", [-math.pi, math.pi])
+            return Dof(name, np.asarray(axis, float) / np.linalg.norm(axis), float(lo), float(hi),
+                       locked=c.findtext("locked", "false").strip() == "true")
+
+        if parent == "ground":
+            root_body = child
+            if jtype not in ("FreeJoint", "CustomJoint", "WeldJoint"):
+                raise MbuildError("the root's joint to ground must be Free, Custom or Weld", file=f, key=key)
+            continue
+        rotation_dofs, fixed_rot, offset = [], np.eye(3), np.zeros(3)
+        if jtype == "CustomJoint":
+            for ta in j.iterfind("SpatialTransform/TransformAxis"):
+                axis = _vec(ta, "axis")
+                names = (ta.findtext("coordinates") or "").split()
+                kind, value = _function(ta, f, f"{key}.{ta.get('name')}")
+                is_rot = ta.get("name").startswith("rotation")
+                if kind == "constant":
+                    if value == 0.0:
+                        continue
+                    if not is_rot:
+                        offset = offset + value * axis
+                        continue
+                    if rotation_dofs:
+                        raise MbuildError("a constant rotation after a coordinate's is not supported",
+                                          file=f, key=f"{key}.{ta.get('name')}")
+                    fixed_rot = fixed_rot @ Rotation.from_rotvec(axis / np.linalg.norm(axis) * value).as_matrix()
+                    continue
+                if not is_rot:
+                    raise MbuildError("translations driven by coordinates are not supported", file=f,
+                                      key=f"{key}.{ta.get('name')}")
+                if len(names) != 1:
+                    raise MbuildError("each rotation must follow exactly one coordinate", file=f,
+                                      key=f"{key}.{ta.get('name')}")
+                rotation_dofs.append(dof(names[0], axis))
+        elif jtype == "PinJoint":
+            rotation_dofs.append(dof(next(iter(coords)), [0, 0, 1]))
+        elif jtype != "WeldJoint":
+            raise MbuildError(f"joint type {jtype} is not supported here", file=f, key=key)
+        joints[child] = Joint(jname, parent, child, pf[1] + pf[2] @ offset, pf[2] @ fixed_rot, rotation_dofs,
+                              child_position=cf[1], child_rotation=cf[2])
+    if root_body is None:
+        raise MbuildError("no joint to ground: cannot tell the root body", file=f)
+    for name, b in bodies.items():
+        if name != root_body and name not in joints:
+            raise MbuildError(f"body {name} has no joint", file=f)
+    model = Model(m.get("name"), root_body, True, bodies, joints, LimitSpring(0.0, 0.0, 0.1))
+    for b in m.iterfind("BodySet/objects/Body"):
+        for w in b.iterfind("WrapObjectSet/objects/*"):
+            if w.tag not in WRAP_TYPES:
+                continue
+            dims = {"WrapSphere": ["radius"], "WrapCylinder": ["radius", "length"],
+                    "WrapEllipsoid": ["dimensions"], "WrapTorus": ["inner_radius", "outer_radius"]}[w.tag]
+            values = np.concatenate([_vec(w, d, [0]) for d in dims])
+            model.wrap_objects[w.get("name")] = WrapObject(
+                w.get("name"), b.get("name"), w.tag, _vec(w, "translation", [0, 0, 0]),
+                _body_fixed_xyz(_vec(w, "xyz_body_rotation", [0, 0, 0])), (w.findtext("quadrant") or "all").strip(),
+                values)
+    for mk in m.iterfind("MarkerSet/objects/Marker"):
+        model.markers[mk.get("name")] = Waypoint(mk.findtext("socket_parent_frame").strip().split("/")[-1],
+                                                 _vec(mk, "location"))
+    for el in m.iterfind("ForceSet/objects/*"):
+        if el.tag not in MUSCLE_TYPES:
+            continue
+        name = el.get("name")
+        pts = []
+        for pp in el.iterfind(".//PathPointSet/objects/*"):
+            if pp.tag != "PathPoint":
+                warn(f"warning: {f}: muscle {name}: {pp.tag} {pp.get('name')} read at its fixed location")
+            pts.append(Waypoint(pp.findtext("socket_parent_frame").strip().split("/")[-1], _vec(pp, "location")))
+        l_opt = float(el.findtext("optimal_fiber_length"))
+        vmax = float(el.findtext("max_contraction_velocity") or 10.0)
+        model.muscles[name] = Muscle(
+            name, float(el.findtext("max_isometric_force")), l_opt, float(el.findtext("tendon_slack_length")),
+            float(el.findtext("pennation_angle_at_optimal") or 0.0), vmax * l_opt, pts,
+            group="hindlimb", wraps=[pw.findtext("wrap_object").strip() for pw in el.iterfind(".//PathWrap")])
+    return model
