@@ -42,7 +42,7 @@ def test_unsupported_joint_function_is_refused(tmp_path, data_root):
     from mbuild.io import osim_read
 
     text = (data_root / "charles-hindlimb" / "charles_hindlimb.osim").read_text()
-    bad = text.replace("<coefficients>1 0</coefficients>", "<coefficients>2 0</coefficients>", 1)
+    bad = text.replace("<coefficients>1.0 0.0</coefficients>", "<coefficients>2.0 0.0</coefficients>", 1)
     (tmp_path / "bad.osim").write_text(bad)
     with pytest.raises(MbuildError, match="LinearFunction 2.0 x"):
         osim_read.read(tmp_path / "bad.osim", warn=lambda s: None)
