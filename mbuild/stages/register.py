@@ -1,0 +1,285 @@
+"""Register stage (paper §II-C2a): a least-squares affine transform per bone, Charles et al.'s bone
+onto this model's, from corresponding landmarks that are derived by code, the same way on both
+bones; then every path point of the Charles muscles is carried onto this model's bones.
+
+Landmarks come from each bone's points and its joint centres, in an anatomical frame
+(e1 = proximal -> distal joint centre, e2 = the model's lateral direction made orthogonal to e1,
+e3 = e1 x e2): extremes of the bone within slabs along e1 (condyles, malleoli, trochanter, ...),
+a sphere fit to the femoral head, and the joint centres. A landmark set that does not span 3-D
+is refused. The report gives the RMS landmark residual and the distance from the registered
+Charles points to this model's bone surface."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import yaml
+
+from ..errors import MbuildError
+from ..io import meshes
+from ..kinematics import Kinematics
+from ..model import Model, Muscle, Waypoint
+from ..sources import REPO_ROOT, Manifest
+
+LANDMARKS = REPO_ROOT / "sources" / "landmarks" / "charles_to_mouse.yaml"
+
+
+def sphere_fit(P: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares sphere through points: |p|^2 = 2 c.p + (r^2 - |c|^2)."""
+    A = np.c_[2 * P, np.ones(len(P))]
+    b = (P * P).sum(1)
+    sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+    c = sol[:3]
+    return c, float(np.sqrt(sol[3] + c @ c))
+
+
+def frame(proximal: np.ndarray, distal: np.ndarray, lateral: np.ndarray) -> np.ndarray:
+    e1 = distal - proximal
+    e1 = e1 / np.linalg.norm(e1)
+    e2 = lateral - (lateral @ e1) * e1
+    e2 = e2 / np.linalg.norm(e2)
+    return np.array([e1, e2, np.cross(e1, e2)])
+
+
+def _pick(P, u, mask, key, sign):
+    idx = np.flatnonzero(mask)
+    if len(idx) == 0:
+        raise MbuildError("no bone points in the region of a landmark", key=key)
+    return P[idx[np.argmax(sign * u[idx])]]
+
+
+def landmarks(procedure: str, P: np.ndarray, proximal: np.ndarray, distal: np.ndarray,
+              lateral: np.ndarray, cranial: np.ndarray) -> dict[str, np.ndarray]:
+    """Named landmarks of one bone (points P, joint centres, directions, all in the bone's frame)."""
+    if procedure == "pelvis":
+        E = frame(proximal, proximal + cranial, lateral)
+        u = (P - proximal) @ E.T
+        L = np.ptp(u[:, 0])
+        out = {"acetabulum_centre": proximal,
+               "cranial_tip_of_ilium": _pick(P, u, u[:, 0] > -np.inf, procedure, +1 * np.eye(3)[0] @ np.eye(3)[0]) if False else P[np.argmax(u[:, 0])],
+               "caudal_tip_of_ischium": P[np.argmin(u[:, 0])],
+               "dorsal_most": P[np.argmin(u[:, 2])],
+               "ventral_most": P[np.argmax(u[:, 2])],
+               "lateral_most": P[np.argmax(u[:, 1])]}
+        ventral = u[:, 2] > np.median(u[:, 2])
+        out["pubic_symphysis"] = _pick(P, -u[:, 1], ventral & (u[:, 0] < 0), "pubic_symphysis", +1)
+        cranial_slab = u[:, 0] > 0.5 * u[:, 0].max()
+        out["iliac_wing_lateral"] = _pick(P, u[:, 1], cranial_slab, "iliac_wing_lateral", +1)
+        return out
+    E = frame(proximal, distal, lateral)
+    u = (P - proximal) @ E.T
+    L = float(np.linalg.norm(distal - proximal))
+    s = u[:, 0] / L
+    if procedure == "long_bone_femur":
+        head_region = (s < 0.12) & (u[:, 1] < np.median(u[s < 0.12, 1]))
+        centre, _ = sphere_fit(P[head_region])
+        return {"femoral_head_centre": centre,
+                "knee_joint_centre": distal,
+                "greater_trochanter": _pick(P, -s, u[:, 1] > 0, "greater_trochanter", +1),
+                "lateral_condyle": _pick(P, u[:, 1], s > 0.85, "lateral_condyle", +1),
+                "medial_condyle": _pick(P, u[:, 1], s > 0.85, "medial_condyle", -1),
+                "distal_end": P[np.argmax(s)],
+                "anterior_midshaft": _pick(P, u[:, 2], (s > 0.4) & (s < 0.6), "anterior_midshaft", -1),
+                "posterior_midshaft": _pick(P, u[:, 2], (s > 0.4) & (s < 0.6), "posterior_midshaft", +1)}
+    if procedure == "long_bone_tibia":
+        return {"knee_joint_centre": proximal,
+                "ankle_joint_centre": distal,
+                "lateral_plateau": _pick(P, u[:, 1], s < 0.1, "lateral_plateau", +1),
+                "medial_plateau": _pick(P, u[:, 1], s < 0.1, "medial_plateau", -1),
+                "tibial_tuberosity": _pick(P, u[:, 2], s < 0.3, "tibial_tuberosity", -1),
+                "lateral_malleolus": _pick(P, u[:, 1], s > 0.9, "lateral_malleolus", +1),
+                "medial_malleolus": _pick(P, u[:, 1], s > 0.9, "medial_malleolus", -1),
+                "proximal_end": P[np.argmin(s)]}
+    if procedure == "foot":
+        return {"ankle_joint_centre": proximal,
+                "mtp_joint_centre": distal,
+                "heel": P[np.argmin(s)],
+                "lateral_metatarsal_head": _pick(P, u[:, 1], s > 0.8, "lateral_metatarsal_head", +1),
+                "medial_metatarsal_head": _pick(P, u[:, 1], s > 0.8, "medial_metatarsal_head", -1),
+                "dorsal_midfoot": _pick(P, u[:, 2], (s > 0.3) & (s < 0.7), "dorsal_midfoot", -1),
+                "plantar_midfoot": _pick(P, u[:, 2], (s > 0.3) & (s < 0.7), "plantar_midfoot", +1)}
+    raise MbuildError(f"unknown landmark procedure {procedure!r}", file=LANDMARKS, key="procedure")
+
+
+def fit_affine(src: np.ndarray, dst: np.ndarray, key: str) -> tuple[np.ndarray, np.ndarray]:
+    """A, t minimising sum |A src_i + t - dst_i|^2; refuses sets that do not span 3-D."""
+    if len(src) < 6:
+        raise MbuildError(f"{len(src)} landmarks: at least six are needed", file=LANDMARKS, key=key)
+    for name, X in (("Charles", src), ("this model's", dst)):
+        sv = np.linalg.svd(X - X.mean(0), compute_uv=False)
+        if sv[2] < 0.05 * sv[0]:
+            raise MbuildError(f"{name} landmarks are (nearly) coplanar or collinear: singular values "
+                              f"{sv[0]:.2e} {sv[1]:.2e} {sv[2]:.2e}", file=LANDMARKS, key=key)
+    B, *_ = np.linalg.lstsq(np.c_[src, np.ones(len(src))], dst, rcond=None)
+    return B[:3].T, B[3]
+
+
+def fit_anatomical(src: np.ndarray, dst: np.ndarray, E_src: np.ndarray, E_dst: np.ndarray, key: str):
+    """Affine restricted to the bones' anatomical frames: rotate the Charles frame onto this model's
+    and scale each anatomical axis on its own, u_dst,k = s_k u_src,k + c_k, fitted by least squares
+    per axis. Nine parameters instead of twelve, none of them able to shear or flatten the bone."""
+    fit_affine(src, dst, key)  # the same refusal of degenerate sets
+    return _anatomical_lstsq(src, dst, np.ones(len(src)), E_src, E_dst, key)
+
+
+def _anatomical_lstsq(src, dst, w, E_src, E_dst, key):
+    us, ud = src @ E_src.T, dst @ E_dst.T
+    sw = np.sqrt(w)
+    s, c = np.empty(3), np.empty(3)
+    for k in range(3):
+        (s[k], c[k]), *_ = np.linalg.lstsq(np.c_[us[:, k], np.ones(len(us))] * sw[:, None], ud[:, k] * sw, rcond=None)
+    if np.any(s <= 0):
+        raise MbuildError(f"landmarks reverse an anatomical axis (scales {s.round(3)})", file=LANDMARKS, key=key)
+    return E_dst.T @ np.diag(s) @ E_src, E_dst.T @ c
+
+
+@dataclass
+class Registration:
+    bone: str
+    charles_body: str
+    frame_body: str  # the mouse body whose frame the transform maps into
+    A: np.ndarray
+    t: np.ndarray
+    landmarks: dict[str, tuple[np.ndarray, np.ndarray]]  # name -> (charles, mouse)
+    rms_residual: float = 0.0
+    surface_distance: dict = field(default_factory=dict)
+    method: str = "anatomical"
+
+    def apply(self, P: np.ndarray) -> np.ndarray:
+        return P @ self.A.T + self.t
+
+
+def _zero_pose_frames(model: Model):
+    kin = Kinematics(model)
+    R, p = kin.forward(np.zeros(len(kin.dof_names)))
+    return {b: (R[0, i], p[0, i]) for b, i in kin.index.items()}
+
+
+def _in_frame(frames, body, ref):
+    """(R, p) of `body` in the frame of `ref` at the zero pose."""
+    Rb, pb = frames[body]
+    Rr, pr = frames[ref]
+    return Rr.T @ Rb, Rr.T @ (pb - pr)
+
+
+def _affine_lstsq(src, dst, w):
+    sw = np.sqrt(w)[:, None]
+    B, *_ = np.linalg.lstsq(np.c_[src, np.ones(len(src))] * sw, dst * sw, rcond=None)
+    return B[:3].T, B[3]
+
+
+def icp(P: np.ndarray, surface: trimesh.Trimesh, A: np.ndarray, t: np.ndarray,
+        lm_src: np.ndarray, lm_dst: np.ndarray, solve, iterations: int = 30, trim: float = 90.0,
+        anchor: float = 1.0):
+    """Refine a map of points P onto a surface: symmetric closest-point pairs (P to the surface, and
+    the surface's vertices to the mapped P), the worst (100 - trim) % of each dropped, with the
+    landmark pairs kept in as anchors weighted like all the surface pairs together. `solve(src, dst,
+    w)` is the registration's own weighted least squares, so the refinement stays in its family."""
+    from scipy.spatial import cKDTree
+
+    V = surface.vertices
+    rng = np.random.default_rng(0)
+    if len(V) > 4000:
+        V = V[rng.choice(len(V), 4000, replace=False)]
+    query = trimesh.proximity.ProximityQuery(surface)
+    for _ in range(iterations):
+        X = P @ A.T + t
+        Y, d, _ = query.on_surface(X)
+        keep = d <= np.percentile(d, trim)
+        dv, iv = cKDTree(X).query(V)
+        keep_v = dv <= np.percentile(dv, trim)
+        src = np.concatenate([P[keep], P[iv[keep_v]]])
+        dst = np.concatenate([Y[keep], V[keep_v]])
+        w = np.concatenate([np.ones(len(src)), np.full(len(lm_src), anchor * len(src) / len(lm_src))])
+        src = np.concatenate([src, lm_src])
+        dst = np.concatenate([dst, lm_dst])
+        A_new, t_new = solve(src, dst, w)
+        done = np.abs(A_new - A).max() < 1e-6 and np.abs(t_new - t).max() < 1e-9
+        A, t = A_new, t_new
+        if done:
+            break
+    return A, t
+
+
+def register(mouse: Model, charles: Model, manifest: Manifest, config: dict | None = None,
+             refine: bool = False) -> dict[str, Registration]:
+    cfg = config or yaml.safe_load(LANDMARKS.read_text())
+    mf, cf = _zero_pose_frames(mouse), _zero_pose_frames(charles)
+    out = {}
+    for bone, spec in cfg["bones"].items():
+        c, m = spec["charles"], spec["mouse"]
+        key = f"bones.{bone}"
+        # Charles side
+        P = np.loadtxt(manifest.resolve(c["points"])) * manifest.get(c["points"]).scale
+        cb = c["body"]
+        Rc0 = cf[cb][0]
+        c_lat, c_cran = Rc0.T @ np.array(cfg["charles"]["lateral"], float), Rc0.T @ np.array(cfg["charles"]["cranial"], float)
+        if spec["procedure"] == "pelvis":
+            c_prox, c_dist = charles.joints[c["hip"]].position, None
+        else:
+            c_prox = charles.joints[cb].child_position
+            c_dist = charles.joints[c["distal"]].position
+        # mouse side, in the first body's frame
+        ref = m["bodies"][0]
+        V = []
+        for b in m["bodies"]:
+            R, p = _in_frame(mf, b, ref)
+            V.append(meshes.load(mouse.bodies[b].mesh.path, mouse.bodies[b].mesh.scale).vertices @ R.T + p)
+        V = np.concatenate(V)
+        Rm0 = mf[ref][0]
+        m_lat, m_cran = Rm0.T @ np.array(cfg["mouse"]["lateral"], float), Rm0.T @ np.array(cfg["mouse"]["cranial"], float)
+        if spec["procedure"] == "pelvis":
+            m_prox, m_dist = mouse.joints[m["hip"]].position, None
+            if m.get("half") == "right":
+                V = V[V @ m_lat > 0]
+        else:
+            m_prox = np.zeros(3)
+            distal = m["distal"] if isinstance(m["distal"], list) else [m["distal"]]
+            m_dist = np.mean([_in_frame(mf, d, ref)[1] for d in distal], axis=0)
+        lc = landmarks(spec["procedure"], P, c_prox, c_dist, c_lat, c_cran)
+        lm = landmarks(spec["procedure"], V, m_prox, m_dist, m_lat, m_cran)
+        names = list(lc)
+        method = spec.get("method", cfg.get("method", "anatomical"))
+        src_l, dst_l = np.array([lc[n] for n in names]), np.array([lm[n] for n in names])
+        if method == "affine":
+            A, t = fit_affine(src_l, dst_l, key)
+            solve = _affine_lstsq
+        elif method == "anatomical":
+            def E(prox, dist, lat, cran):
+                return frame(prox, prox + cran, lat) if dist is None else frame(prox, dist, lat)
+            Es, Ed = E(c_prox, c_dist, c_lat, c_cran), E(m_prox, m_dist, m_lat, m_cran)
+            A, t = fit_anatomical(src_l, dst_l, Es, Ed, key)
+
+            def solve(src, dst, w, Es=Es, Ed=Ed, key=key):
+                return _anatomical_lstsq(src, dst, w, Es, Ed, key)
+        else:
+            raise MbuildError(f"unknown registration method {method!r}: expected anatomical or affine",
+                              file=LANDMARKS, key=f"{key}.method")
+        reg = Registration(bone, cb, ref, A, t, {n: (lc[n], lm[n]) for n in names})
+        res = reg.apply(np.array([lc[n] for n in names])) - np.array([lm[n] for n in names])
+        reg.rms_residual = float(np.sqrt((res ** 2).sum(1).mean()))
+        surface = trimesh.Trimesh(*_union_mesh(mouse, m["bodies"], mf, ref), process=False)
+        reg.method = method
+        if refine:
+            reg.A, reg.t = icp(P, surface, A, t, src_l, dst_l, solve)
+            res = reg.apply(src_l) - dst_l
+            reg.rms_residual = float(np.sqrt((res ** 2).sum(1).mean()))
+        d = np.abs(trimesh.proximity.ProximityQuery(surface).signed_distance(reg.apply(P)))
+        reg.surface_distance = {"median_m": float(np.median(d)), "p95_m": float(np.percentile(d, 95)),
+                                "max_m": float(d.max()), "points": int(len(P))}
+        out[bone] = reg
+    return out
+
+
+def _union_mesh(model: Model, bodies: list[str], frames, ref):
+    vs, fs, n = [], [], 0
+    for b in bodies:
+        mesh = meshes.load(model.bodies[b].mesh.path, model.bodies[b].mesh.scale)
+        R, p = _in_frame(frames, b, ref)
+        vs.append(mesh.vertices @ R.T + p)
+        fs.append(mesh.faces + n)
+        n += len(mesh.vertices)
+    return np.concatenate(vs), np.concatenate(fs)
