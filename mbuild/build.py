@@ -120,6 +120,13 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
              "waypoints": len(m.waypoints), "dofs": span(model, m), "length_range_m": list(ranges[m.name]),
              "provisional": m.provisional}
             for m in model.muscles.values()]
+        if "hindlimb" in model.stage_reports:
+            from .validate import hindlimb as hl
+
+            rep = model.stage_reports["hindlimb"]
+            results["hindlimb"] = {k: rep[k] for k in ("registration", "via_points", "scaling", "thigh_length_m", "fig6")}
+            results["hindlimb"]["table2"] = hl.table2_comparison(model)
+            results["hindlimb"]["fig6_rms"] = hl.fig6_rms(rep)
         if files:
             log(f"validate: muscle paths, {len(model.muscles)} muscles x spanned DoFs x 11 poses (OpenSim, MuJoCo)")
             results["muscle_crosssim"] = muscle_check.compare(model, files)
@@ -130,7 +137,7 @@ def build(recipe_path: Path, out: Path | None = None, data: str | None = None, f
           n_poses: int = 50, force: bool = False, log=print) -> tuple[int, Path]:
     """Run every stage; return (exit code, output folder). Raises MbuildError on bad input."""
     recipe_path = Path(recipe_path)
-    model, doc, manifest = recipe_mod.load(recipe_path, data)
+    model, doc, manifest = recipe_mod.load(recipe_path, data, log=log)
     if fix_root:
         model.floating = False
     out = Path(out) if out else Path("build") / model.name

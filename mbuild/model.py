@@ -125,6 +125,7 @@ class Model:
     muscles: dict[str, Muscle] = field(default_factory=dict)
     wrap_objects: dict[str, WrapObject] = field(default_factory=dict)
     markers: dict[str, Waypoint] = field(default_factory=dict)
+    stage_reports: dict[str, dict] = field(default_factory=dict)  # what stages measured, for the report
 
     def order(self) -> list[str]:
         """Bodies parents-first, siblings in declaration order."""

@@ -71,7 +71,7 @@ def read(path: Path) -> dict:
     return doc
 
 
-def load(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest]:
+def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Manifest]:
     """Recipe file -> (IR, raw recipe, manifest with the data root)."""
     path = Path(path)
     doc = read(path)
@@ -81,6 +81,15 @@ def load(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest]:
         from .stages import muscles
 
         muscles.load(model, doc["muscles"], manifest, str(path))
+    if doc.get("hindlimb"):
+        from .stages import hindlimb
+
+        found, report = hindlimb.build(model, doc["hindlimb"], manifest, doc["bodies"], log)
+        for m in found:
+            if m.name in model.muscles:
+                raise MbuildError(f"duplicate muscle {m.name!r}", file=str(path), key="hindlimb")
+            model.muscles[m.name] = m
+        model.stage_reports["hindlimb"] = report
     return model, doc, manifest
 
 

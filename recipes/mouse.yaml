@@ -37,6 +37,17 @@ muscles:
     group: forelimb
     mirror: true
     l_slack: table2
+hindlimb:
+  # Charles et al.'s 42 right-hindlimb muscles carried onto this model's bones (paper §II-C2a):
+  # landmark registration per bone (sources/landmarks/), refined by ICP; wrapping replaced by via
+  # points fitted to the wrapped muscles' moment arms; l_opt and l_slack scaled by Modenese's least
+  # squares (Appendix B); mirrored onto the left. Thigh lengths from the paper's Fig. 6.
+  reference: charles-hindlimb/charles_hindlimb.osim
+  refine: icp
+  via_points: fit
+  grid: 5
+  thigh_length: {reference: 0.01625, model: 0.0245}
+  mirror: true
 poses:
   rest:
     Head_flexion: -32.000003167

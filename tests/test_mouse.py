@@ -94,8 +94,9 @@ def test_engines_load_the_files(built):
     osm = opensim.Model(str(out / "mouse.osim"))
     osm.initSystem()
     assert osm.getNumCoordinates() == 223 + 6
-    assert osm.getForceSet().getSize() == 223 + 36  # limit forces + forelimb muscles
-    assert osm.getMuscles().getSize() == 36
+    assert osm.getForceSet().getSize() == 223 + 120  # limit forces + 36 forelimb and 84 hindlimb muscles
+    assert osm.getMuscles().getSize() == 120
+    assert m.ntendon == 120 and m.nu == 120
 
 
 def test_same_sources_same_bytes(built, data_root, tmp_path):
@@ -159,10 +160,14 @@ def test_left_muscles_mirror_the_right(data_root):
     from mbuild.kinematics import Kinematics, MusclePaths
 
     model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
-    assert len(model.muscles) == 36
+    assert len(model.muscles) == 120
+    assert sum(1 for m in model.muscles.values() if m.group == "hindlimb") == 84
     names = model.dof_names()
     dofs = {d.name: d for d in model.dofs()}
     q = model.random_poses(1, seed=5)[0]
+    # the spine's joint centres sit up to 4e-8 m off the sagittal plane: keep it straight, so that
+    # the mirrored pose is exactly the reflected one
+    q[[i for i, n in enumerate(names) if not (n[0] in "RL" and n[1].isupper())]] = 0.0
     qm = np.zeros_like(q)
     for i, n in enumerate(names):
         other = {"R": "L", "L": "R"}.get(n[0], "") + n[1:] if n[0] in "RL" and n[1].isupper() else n

@@ -90,13 +90,30 @@ def read_farms(path: Path, model: Model, prefix: str, side: str) -> list[Muscle]
     return out
 
 
+def mirror_body(body: str, side: str) -> str:
+    """LFemur <-> RFemur; bodies on the midline (Pelvis, Lumbar6) are their own mirror images."""
+    return side + body[1:] if body[:1] in "LR" and body[1:2].isupper() else body
+
+
 def mirror(m: Muscle, side: str, model: Model) -> Muscle:
+    """The muscle reflected in the sagittal plane x = 0 of the model frame at the zero pose. Paired
+    bones mirror each other's frames exactly; a midline bone's own frame may sit a few nm off the
+    plane (the spine's do), so its points are reflected in the model frame, not in the bone's."""
     wps = []
+    origins = None
     for w in m.waypoints:
-        body = side + w.body[1:]
+        body = mirror_body(w.body, side)
         if body not in model.bodies:
             raise MbuildError(f"no mirror body {body!r} for waypoint on {w.body!r}", key=f"muscle {m.name}")
-        wps.append(Waypoint(body, w.point * MIRROR))
+        point = w.point * MIRROR
+        if body == w.body:
+            if origins is None:
+                kin = Kinematics(model)
+                R, p = kin.forward(np.zeros(len(kin.dof_names)))
+                origins = {b: (R[0, i], p[0, i]) for b, i in kin.index.items()}
+            Rb, pb = origins[body]
+            point = Rb.T @ (MIRROR * (Rb @ w.point + pb) - pb)
+        wps.append(Waypoint(body, point))
     return Muscle(name=side + m.name[1:], f_max=m.f_max, l_opt=m.l_opt, l_slack=m.l_slack, pennation=m.pennation,
                   v_max=m.v_max, waypoints=wps, provisional=dict(m.provisional), group=m.group)
 

@@ -6,6 +6,8 @@ import io
 import json
 from pathlib import Path
 
+import numpy as np
+
 from ..atomic import write_bytes, write_text
 
 # Agreement required of each engine against mbuild's kinematics, (metres, radians). MuJoCo and
@@ -83,6 +85,23 @@ def summary_lines(results: dict) -> list[str]:
         for engine, e in mc["engines"].items():
             parts = [f"{k.replace('_m', '').replace('_rel', ' rel')} {v['max']:.1e}" for k, v in e.items()]
             lines.append(f"{engine + ' muscles':<16} " + ", ".join(parts) + f" over {mc['pairs']} muscle-DoF pairs")
+    hl = results.get("hindlimb")
+    if hl:
+        for bone, r in hl["registration"].items():
+            sd = r["surface_distance"]
+            lines.append(f"register {bone:<7} landmark RMS {r['rms_landmark_residual_m'] * 1e3:.2f} mm, surface distance "
+                         f"median {sd['median_m'] * 1e3:.2f} / p95 {sd['p95_m'] * 1e3:.2f} mm ({r['method']})")
+        vp = [v for v in hl["via_points"] if "rms_before_m" in v]
+        if vp:
+            rel_b = np.median([v["rms_before_m"] / v["target_rms_m"] for v in vp])
+            rel_a = np.median([v["rms_after_m"] / v["target_rms_m"] for v in vp])
+            lines.append(f"via points       {sum(v['via_points'] for v in vp)} placed in {sum(1 for v in vp if v['via_points'])} "
+                         f"muscles; moment-arm residual median {rel_b:.0%} -> {rel_a:.0%} of the target RMS")
+        med = hl["table2"]["median_abs_rel_error"]
+        lines.append("Table 2 median  " + ", ".join(f"{k} {v:.1%}" for k, v in med.items() if v is not None)
+                     + f" |rel. error| over {len(hl['table2']['rows'])} hindlimb muscles")
+        lines.append("Fig. 6 RMS      " + ", ".join(f"{k.split('/')[0]} {v:.3f}" for k, v in hl["fig6_rms"].items())
+                     + " (moment arm / thigh length)")
     for name, ok in passed(results).items():
         lines.append(f"{'PASS' if ok else 'FAIL'}             {name}")
     return lines
@@ -138,6 +157,37 @@ def write(results: dict, folder: Path) -> None:
             md.append(f"| {m['name']} | {m['f_max_N']:.3g} | {m['l_opt_m'] * 1e3:.2f} | {m['l_slack_m'] * 1e3:.2f} | "
                       f"{m['pennation_deg']:.2f} | {lo * 1e3:.2f}–{hi * 1e3:.2f} | {', '.join(m['dofs'])} | "
                       f"{'; '.join(f'{k}: {v}' for k, v in m['provisional'].items())} |")
+    hl = results.get("hindlimb")
+    if hl:
+        from . import hindlimb as hlmod
+
+        write_bytes(folder / "fig6.png", hlmod.fig6_png(hl))
+        md += ["", "## Hindlimb: registration of the Charles bones", "",
+               "| bone | method | landmarks | landmark RMS (mm) | surface distance median / p95 / max (mm) | singular values |",
+               "|---|---|---|---|---|---|"]
+        for bone, r in hl["registration"].items():
+            sd = r["surface_distance"]
+            md.append(f"| {bone} | {r['method']} | {', '.join(r['landmarks'])} | {r['rms_landmark_residual_m'] * 1e3:.2f} | "
+                      f"{sd['median_m'] * 1e3:.2f} / {sd['p95_m'] * 1e3:.2f} / {sd['max_m'] * 1e3:.2f} | "
+                      f"{', '.join(f'{x:.2f}' for x in r['singular_values'])} |")
+        md += ["", "## Hindlimb: wrapping replaced by via points", "",
+               "Moment-arm residual against the wrapped Charles muscle (OpenSim) scaled by the thigh ratio, RMS over sweeps of each spanned coordinate.", "",
+               "| muscle | DoFs | via points | residual before (mm) | after (mm) | target RMS (mm) | note |", "|---|---|---|---|---|---|---|"]
+        for v in hl["via_points"]:
+            if "rms_before_m" in v:
+                md.append(f"| {v['muscle']} | {len(v['dofs'])} | {v['via_points']} | {v['rms_before_m'] * 1e3:.3f} | "
+                          f"{v['rms_after_m'] * 1e3:.3f} | {v['target_rms_m'] * 1e3:.3f} | {v.get('note', '')} |")
+        md += ["", "## Hindlimb parameters beside Table 2", "",
+               "| muscle | F_max (N) | l_opt (mm) model / paper | l_slack (mm) model / paper | α_o (°) | l_slack/l_opt model / paper | rel. error l_opt, l_slack |",
+               "|---|---|---|---|---|---|---|"]
+        for r in hl["table2"]["rows"]:
+            mo, pa, er = r["model"], r["paper"], r["rel_error"]
+            md.append(f"| {r['muscle']} | {mo['f_max']:.3g} / {pa['f_max']:.3g} | {mo['l_opt']:.2f} / {pa['l_opt']:.2f} | "
+                      f"{mo['l_slack']:.2f} / {pa['l_slack']:.2f} | {mo['pennation']:.2f} / {pa['pennation']:.2f} | "
+                      f"{mo['ratio']:.2f} / {pa['ratio']:.2f} | {er['l_opt']:+.0%}, {er['l_slack']:+.0%} |")
+        md += ["", "Median |relative error|: " + ", ".join(f"{k} {v:.1%}" for k, v in hl["table2"]["median_abs_rel_error"].items() if v is not None), "",
+               "## Fig. 6 reproduced", "", "![fig6](fig6.png)", "",
+               "RMS difference of the normalised moment arms: " + ", ".join(f"{k}: {v:.3f}" for k, v in hl["fig6_rms"].items())]
     md += ["", "## Meshes", "", "| body | faces | watertight | degenerate faces | hull volume (mm³) | mass (mg) |",
            "|---|---|---|---|---|---|"]
     masses = results["masses"]

@@ -1,0 +1,116 @@
+"""The hindlimb from Charles et al.'s model (paper §II-C2a, §II-C3a, Appendix B): register the bones,
+carry the 42 muscles over, replace wrapping by fitted via points, scale l_opt and l_slack, mirror
+onto the left. The result is cached by the content of everything it depends on."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..atomic import write_text
+from ..io import osim_read
+from ..model import Model, Muscle, Waypoint
+from ..sources import REPO_ROOT, Manifest
+from . import register, scale, transfer, viapoints
+from .muscles import mirror
+
+CACHE = REPO_ROOT / "build" / ".cache"
+# paper Fig. 6: two muscles per joint, moment arms about the joint's flexion
+FIG6 = [("PECT", "Hip_flexion_r"), ("BFA", "Hip_flexion_r"), ("SM", "Knee_extension_r"),
+        ("VI", "Knee_extension_r"), ("MG", "Ankle_flexion_r"), ("TA", "Ankle_flexion_r")]
+PACKAGE = Path(__file__).resolve().parents[1]
+
+
+def _key(settings: dict, manifest: Manifest, recipe_doc_bodies: list) -> str:
+    h = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
+    h.update(json.dumps(recipe_doc_bodies, sort_keys=True).encode())
+    for k in sorted(manifest.sources):
+        h.update(f"{k}:{manifest.sources[k].sha256}".encode())
+    h.update(register.LANDMARKS.read_bytes())
+    for src in ("register.py", "transfer.py", "viapoints.py", "scale.py", "hindlimb.py", "muscles.py"):
+        h.update((PACKAGE / "stages" / src).read_bytes())
+    for src in ("kinematics.py", "muscle.py", "io/osim_read.py", "io/meshes.py"):
+        h.update((PACKAGE / src).read_bytes())
+    return h.hexdigest()[:20]
+
+
+def _muscle_to_json(m: Muscle) -> dict:
+    return {"name": m.name, "f_max": m.f_max, "l_opt": m.l_opt, "l_slack": m.l_slack, "pennation": m.pennation,
+            "v_max": m.v_max, "group": m.group, "provisional": m.provisional,
+            "waypoints": [[w.body, [float(x) for x in w.point]] for w in m.waypoints]}
+
+
+def _muscle_from_json(d: dict) -> Muscle:
+    return Muscle(d["name"], d["f_max"], d["l_opt"], d["l_slack"], d["pennation"], d["v_max"],
+                  [Waypoint(b, np.array(p)) for b, p in d["waypoints"]], d["provisional"], d["group"])
+
+
+def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, log=None) -> tuple[list[Muscle], dict]:
+    key = _key(settings, manifest, bodies_doc)
+    cached = CACHE / f"hindlimb-{key}.json"
+    if cached.is_file():
+        doc = json.loads(cached.read_text())
+        return [_muscle_from_json(d) for d in doc["muscles"]], doc["report"]
+    say = log or (lambda s: None)
+    ref_path = manifest.resolve(settings["reference"])
+    charles = osim_read.read(ref_path, warn=lambda s: None)
+    cfg = yaml.safe_load(register.LANDMARKS.read_text())
+    say("hindlimb: registering the Charles bones (landmarks" + (", ICP)" if settings.get("refine") == "icp" else ")"))
+    regs = register.register(model, charles, manifest, cfg, refine=settings.get("refine") == "icp")
+    muscles = transfer.transfer_muscles(model, charles, regs, cfg)
+    pose_map = transfer.PoseMap(model, charles, regs, cfg)
+    thigh = settings["thigh_length"]
+    ratio = thigh["model"] / thigh["reference"]
+    say("hindlimb: mapping Charles poses, OpenSim reference moment arms")
+    sweeps = viapoints.Sweeps(charles, pose_map)
+    ref = viapoints.OpenSimReference(ref_path)
+    via = []
+    for i, m in enumerate(muscles):
+        via.append(viapoints.fit(model, charles, m, ref, sweeps, regs, cfg, ratio) if settings.get("via_points") == "fit"
+                   else {"muscle": m.name})
+        if (i + 1) % 14 == 0:
+            say(f"hindlimb: via points {i + 1}/{len(muscles)}")
+    scaled, grid_cache = [], {}
+    for i, m in enumerate(muscles):
+        dofs = [d for d in charles.spanned_dofs([w.body for w in charles.muscles[m.name[2:]].waypoints])
+                if d in sweeps.dofs]
+        r = scale.modenese(model, charles, m, ref, pose_map, dofs, settings.get("grid", 5), grid_cache)
+        m.l_opt, m.l_slack = r["l_opt_m"], r["l_slack_m"]
+        m.v_max = 10.0 * m.l_opt
+        m.wraps = []
+        scaled.append(r)
+        if (i + 1) % 14 == 0:
+            say(f"hindlimb: scaling {i + 1}/{len(muscles)}")
+    fig6 = {}
+    for name, dof in FIG6:
+        m = next(x for x in muscles if x.name == f"R_{name}")
+        rows = sweeps.rows([dof])
+        Qc, Qm, J = sweeps.Qc[rows], sweeps.Qm[rows], sweeps.J[rows]
+        col = charles.dof_names().index(dof)
+        _, dLc = ref.length_and_dl(name, charles.dof_names(), Qc, [dof])
+        _, dL = viapoints.MusclePaths(viapoints.Kinematics(model), [m]).lengths_and_derivatives(Qm)
+        mine = np.einsum("pd,pd->p", dL[:, 0, :], J[:, :, col])
+        fig6[f"{name}/{dof}"] = {"angle_rad": Qc[:, col].tolist(), "charles_m": dLc[:, 0].tolist(),
+                                 "model_m": mine.tolist()}
+    if settings.get("mirror", True):
+        muscles = muscles + [mirror(m, "L", model) for m in muscles]
+    report = {
+        "registration": {b: {"method": r.method, "charles_body": r.charles_body, "body": r.frame_body,
+                             "rms_landmark_residual_m": r.rms_residual, "surface_distance": r.surface_distance,
+                             "singular_values": [float(x) for x in np.linalg.svd(r.A, compute_uv=False)],
+                             "landmarks": {n: {"charles": a.tolist(), "model": b.tolist()} for n, (a, b) in r.landmarks.items()}}
+                         for b, r in regs.items()},
+        "via_points": via,
+        "scaling": scaled,
+        "thigh_ratio": ratio,
+        "thigh_length_m": thigh,
+        "fig6": fig6,
+    }
+    doc = {"muscles": [_muscle_to_json(m) for m in muscles], "report": report}
+    write_text(cached, json.dumps(doc, indent=1) + "\n")
+    return muscles, report

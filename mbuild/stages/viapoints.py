@@ -1,0 +1,169 @@
+"""Wrapping -> via points (paper §III-A: the paper placed extra waypoints by hand where Charles et
+al.'s muscles wrap). Here per wrapping muscle: the wrapped path's tangent points on its wrap
+surfaces (OpenSim, at a pose where the muscle wraps) are carried onto this model's bones as
+initial via points, then moved (within 2 mm) so that the polyline's moment arms about every Charles
+coordinate the muscle spans match the wrapped Charles muscle's, scaled by the thigh-length ratio,
+over sweeps of each coordinate's range. The residual per muscle is reported before and after."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..kinematics import Kinematics, MusclePaths
+from ..model import Model, Muscle, Waypoint
+from .register import _in_frame, _zero_pose_frames
+
+
+def charles_sweeps(charles: Model, dofs: list[str], n: int) -> tuple[np.ndarray, list[tuple[str, int]]]:
+    names = charles.dof_names()
+    by = {d.name: d for d in charles.dofs()}
+    rows, tags = [], []
+    for dof in dofs:
+        for v in np.linspace(by[dof].lower, by[dof].upper, n):
+            q = np.zeros(len(names))
+            q[names.index(dof)] = v
+            rows.append(q)
+            tags.append((dof, names.index(dof)))
+    return np.array(rows), tags
+
+
+class OpenSimReference:
+    """The Charles model in OpenSim: wrapped lengths, moment arms and wrap tangent points."""
+
+    def __init__(self, path):
+        from ..validate.crosssim import quiet_opensim
+
+        self.osim = quiet_opensim()
+        self.model = self.osim.Model(str(path))
+        self.state = self.model.initSystem()
+        self.coords = self.model.getCoordinateSet()
+        self.names = None
+
+    def set_pose(self, names: list[str], q: np.ndarray) -> None:
+        for n, v in zip(names, q):
+            c = self.coords.get(n)
+            c.setLocked(self.state, False)
+            c.setValue(self.state, float(v), False)
+        self.model.realizePosition(self.state)
+
+    def length_and_dl(self, muscle: str, names: list[str], Q: np.ndarray, dofs: list[str]):
+        gp = self.model.getMuscles().get(muscle).getGeometryPath()
+        L = np.empty(len(Q))
+        dL = np.empty((len(Q), len(dofs)))
+        for k, q in enumerate(Q):
+            self.set_pose(names, q)
+            L[k] = gp.getLength(self.state)
+            for i, d in enumerate(dofs):
+                dL[k, i] = -gp.computeMomentArm(self.state, self.coords.get(d))
+        return L, dL
+
+    def wrap_points(self, muscle: str, names: list[str], poses: np.ndarray):
+        """Tangent points of the wrapped path at the first pose where it wraps: list of
+        (index of the path point they follow, body, location)."""
+        osim = self.osim
+        gp = self.model.getMuscles().get(muscle).getGeometryPath()
+        fixed = [gp.getPathPointSet().get(i).getName() for i in range(gp.getPathPointSet().getSize())]
+        for q in poses:
+            self.set_pose(names, q)
+            cp = gp.getCurrentPath(self.state)
+            out, last = [], -1
+            for i in range(cp.getSize()):
+                pp = cp.get(i)
+                if osim.PathWrapPoint.safeDownCast(pp) is None:
+                    last = fixed.index(pp.getName()) if pp.getName() in fixed else last
+                    continue
+                loc = pp.getLocation(self.state)
+                out.append((last, pp.getParentFrame().getName(), np.array([loc.get(0), loc.get(1), loc.get(2)])))
+            if out:
+                return out
+        return []
+
+
+def moment_arm_residual(paths: MusclePaths, Qm: np.ndarray, J: np.ndarray, cols: list[int], target: np.ndarray):
+    """Mouse dl/d(Charles coordinate) at the mapped poses minus the scaled Charles target."""
+    _, dL = paths.lengths_and_derivatives(Qm)
+    mine = np.einsum("pd,pd->p", dL[:, 0, :], J[np.arange(len(Qm)), :, cols])
+    return mine - target
+
+
+class Sweeps:
+    """Sweeps of every Charles coordinate over its range, mapped once onto this model's DoFs."""
+
+    def __init__(self, charles: Model, pose_map, n: int = 11, skip=("zR_TorsoToPelvis",)):
+        self.dofs = [d for d in charles.dof_names() if d not in skip]
+        self.Qc, self.tags = charles_sweeps(charles, self.dofs, n)
+        self.Qm = pose_map(self.Qc)
+        self.J = np.array([pose_map.jacobian(q) for q in self.Qc])  # (P, mouse DoFs, Charles DoFs)
+
+    def rows(self, dofs: list[str]) -> np.ndarray:
+        return np.array([k for k, t in enumerate(self.tags) if t[0] in dofs])
+
+
+def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, sweeps: Sweeps, regs, cfg,
+        scale: float, bound: float = 0.002) -> dict:
+    """Insert and fit via points for one transferred muscle (in place); return residuals (m)."""
+    cname = muscle.name.split("_", 1)[1]
+    cm = charles.muscles[cname]
+    dofs = [d for d in charles.spanned_dofs([w.body for w in cm.waypoints]) if d in sweeps.dofs]
+    rows = sweeps.rows(dofs)
+    Qc = sweeps.Qc[rows]
+    tags = [sweeps.tags[k] for k in rows]
+    cnames = charles.dof_names()
+    _, dLc = ref.length_and_dl(cname, cnames, Qc, dofs)
+    target = scale * np.array([dLc[k, dofs.index(t[0])] for k, t in enumerate(tags)])
+    Qm, J = sweeps.Qm[rows], sweeps.J[rows]
+    cols = [t[1] for t in tags]
+    kin = Kinematics(mouse)
+
+    def residual(m, paths=None):
+        return moment_arm_residual(paths or MusclePaths(kin, [m]), Qm, J, cols, target)
+
+    before = residual(muscle)
+    result = {"muscle": muscle.name, "dofs": dofs, "via_points": 0, "rms_before_m": float(np.sqrt(np.mean(before ** 2))),
+              "target_rms_m": float(np.sqrt(np.mean(target ** 2)))}
+    if not cm.wraps:
+        result["rms_after_m"] = result["rms_before_m"]
+        return result
+    wraps = ref.wrap_points(cname, cnames, np.concatenate([np.zeros((1, len(cnames))), Qc]))
+    if not wraps:
+        result["rms_after_m"] = result["rms_before_m"]
+        result["note"] = "never wraps over the sweeps"
+        return result
+    mf, cf = _zero_pose_frames(mouse), _zero_pose_frames(charles)
+    # carry the tangent points like any other point; keep them on the bone of the path point they follow
+    inserted = []
+    for after, body, loc in wraps:
+        reg = regs[cfg["carried_by"][body]]
+        R, p = _in_frame(cf, body, reg.charles_body)
+        x = reg.apply(R @ loc + p)
+        host = muscle.waypoints[after].body if after >= 0 else muscle.waypoints[0].body
+        Rb, pb = _in_frame(mf, host, reg.frame_body) if host in cfg["targets"].get(body, [host]) else \
+            _in_frame(mf, cfg["targets"][body][0], reg.frame_body)
+        host = host if host in cfg["targets"].get(body, [host]) else cfg["targets"][body][0]
+        inserted.append((after, Waypoint(host, Rb.T @ (x - pb))))
+    wps = list(muscle.waypoints)
+    for offset, (after, w) in enumerate(sorted(inserted, key=lambda a: a[0])):
+        wps.insert(after + 1 + offset, w)
+    trial = Muscle(**{**muscle.__dict__, "waypoints": wps})
+    via_idx = [i for i, w in enumerate(wps) if any(w is v for _, v in inserted)]
+    x0 = np.concatenate([wps[i].point for i in via_idx])
+
+    paths = MusclePaths(kin, [trial])
+
+    def f(x):
+        paths.local[via_idx] = x.reshape(-1, 3)
+        return residual(trial, paths)
+
+    sol = least_squares(f, x0, bounds=(x0 - bound, x0 + bound), x_scale=1e-4, diff_step=1e-3)
+    after = f(sol.x)
+    for k, i in enumerate(via_idx):
+        trial.waypoints[i] = Waypoint(trial.waypoints[i].body, sol.x[3 * k: 3 * k + 3].copy())
+    if np.sqrt(np.mean(after ** 2)) < result["rms_before_m"]:
+        muscle.waypoints = trial.waypoints
+        result["via_points"] = len(via_idx)
+        result["rms_after_m"] = float(np.sqrt(np.mean(after ** 2)))
+    else:
+        result["rms_after_m"] = result["rms_before_m"]
+        result["note"] = "via points did not improve the fit; left out"
+    return result

@@ -1,0 +1,78 @@
+"""The hindlimb against the paper: every hindlimb muscle's parameters beside Table 2 with relative
+errors, and Fig. 6 (moment arms normalised by thigh length, this model against Charles et al.'s in
+OpenSim) with the RMS differences."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+
+from ..model import Model
+from ..stages.muscles import table2
+
+
+def table2_comparison(model: Model) -> dict:
+    rows, rel = [], {"f_max": [], "l_opt": [], "l_slack": [], "pennation": [], "ratio": []}
+    t2 = table2()["hindlimb"]
+    for m in model.muscles.values():
+        if m.group != "hindlimb" or not m.name.startswith("R_"):
+            continue
+        t = t2.get(m.name[2:])
+        if t is None:
+            continue
+        ours = {"f_max": m.f_max, "l_opt": m.l_opt * 1e3, "l_slack": m.l_slack * 1e3,
+                "pennation": math.degrees(m.pennation), "ratio": m.l_slack / m.l_opt}
+        paper = {"f_max": t["f_max_N"], "l_opt": t["l_opt_mm"], "l_slack": t["l_slack_mm"],
+                 "pennation": t["pennation_deg"], "ratio": t["ratio"]}
+        err = {k: (ours[k] - paper[k]) / paper[k] if paper[k] else None for k in ours}
+        for k, e in err.items():
+            if e is not None:
+                rel[k].append(abs(e))
+        rows.append({"muscle": m.name[2:], "model": ours, "paper": paper, "rel_error": err})
+    return {"rows": rows, "median_abs_rel_error": {k: float(np.median(v)) if v else None for k, v in rel.items()}}
+
+
+def fig6_rms(report: dict) -> dict:
+    ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
+    out = {}
+    for key, c in report["fig6"].items():
+        a = np.array(c["charles_m"]) / ratio_c
+        b = np.array(c["model_m"]) / ratio_m
+        out[key] = float(np.sqrt(np.mean((a - b) ** 2)))
+    return out
+
+
+def fig6_png(report: dict) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
+    rms = fig6_rms(report)
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
+    panels = {"Hip_flexion_r": 0, "Knee_extension_r": 1, "Ankle_flexion_r": 2}
+    titles = ["(A) hip flexion-extension", "(B) knee flexion-extension", "(C) ankle flexion-extension"]
+    for i, (key, c) in enumerate(report["fig6"].items()):
+        name, dof = key.split("/")
+        ax = axes[panels[dof]]
+        color = f"C{i % 2}"
+        ang = np.degrees(c["angle_rad"])
+        ax.plot(ang, np.array(c["charles_m"]) / ratio_c, ":", color=color, lw=2, label=f"{name} Charles")
+        ax.plot(ang, np.array(c["model_m"]) / ratio_m, "-", color=color, label=f"{name} this model (RMS {rms[key]:.3f})")
+    for ax, t in zip(axes, titles):
+        ax.set_title(t, fontsize=10)
+        ax.set_xlabel("Charles coordinate (deg)")
+        ax.axhline(0, color="0.7", lw=0.8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("moment arm dl/dq / thigh length")
+    fig.suptitle("Fig. 6 reproduced: moment arms normalised by thigh length "
+                 f"({ratio_c * 1e3:.2f} mm Charles, {ratio_m * 1e3:.1f} mm this model)", fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
