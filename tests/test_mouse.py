@@ -205,3 +205,22 @@ def test_pybullet_muscle_moves_the_elbow_as_its_moment_arm_says(built, data_root
     moved = r["end_rad"] - r["start_rad"]
     assert np.sign(predicted) == direction
     assert np.sign(moved) == np.sign(predicted) and abs(moved) > np.radians(1)
+
+
+def test_hindlimb_against_the_paper(built):
+    hl = results(built[0])["hindlimb"]
+    t2 = hl["table2"]
+    assert len(t2["rows"]) == 42
+    med = t2["median_abs_rel_error"]
+    # F_max and pennation are Charles's, which Table 2 reports (rounded)
+    assert med["f_max"] < 0.01 and med["pennation"] < 0.01
+    # l_opt and l_slack are scaled here independently of the paper's hand work
+    assert med["l_opt"] < 0.3 and med["l_slack"] < 0.5
+    assert set(hl["fig6_rms"]) == {"PECT/Hip_flexion_r", "BFA/Hip_flexion_r", "SM/Knee_extension_r",
+                                   "VI/Knee_extension_r", "MG/Ankle_flexion_r", "TA/Ankle_flexion_r"}
+    assert max(hl["fig6_rms"].values()) < 0.1 and np.median(list(hl["fig6_rms"].values())) < 0.03
+    vp = [v for v in hl["via_points"] if "rms_before_m" in v]
+    assert len(vp) == 42
+    assert all(v["rms_after_m"] <= v["rms_before_m"] for v in vp)
+    assert sum(v["via_points"] for v in vp) > 0
+    assert (built[0] / "report" / "fig6.png").is_file()

@@ -1,0 +1,94 @@
+"""Registration and scaling: exact recoveries on synthetic data, refusal of degenerate landmark
+sets, and a self-consistency check of the Modenese scaling on the Charles model itself."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mbuild.errors import MbuildError
+from mbuild.stages import register
+
+
+def test_sphere_fit_recovers_a_sphere():
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(200, 3))
+    P = np.array([1e-3, -2e-3, 5e-4]) + 7e-4 * d / np.linalg.norm(d, axis=1)[:, None]
+    c, r = register.sphere_fit(P)
+    assert np.allclose(c, [1e-3, -2e-3, 5e-4], atol=1e-15) and r == pytest.approx(7e-4, rel=1e-12)
+
+
+def test_affine_fit_is_exact_on_exact_data():
+    rng = np.random.default_rng(1)
+    A = np.eye(3) + 0.3 * rng.normal(size=(3, 3))
+    t = rng.normal(size=3) * 1e-3
+    X = rng.normal(size=(8, 3)) * 1e-2
+    A2, t2 = register.fit_affine(X, X @ A.T + t, "test")
+    assert np.allclose(A2, A, atol=1e-12) and np.allclose(t2, t, atol=1e-14)
+
+
+def test_anatomical_fit_recovers_axis_scales():
+    rng = np.random.default_rng(2)
+    Es = register.frame(np.zeros(3), np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, 1.0]))
+    Ed = register.frame(np.zeros(3), np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0]))
+    S = np.diag([1.5, 1.2, 0.9])
+    X = rng.normal(size=(9, 3)) * 1e-2
+    Y = (X @ Es.T) @ S @ Ed + np.array([1e-3, 0, 2e-3])
+    A, t = register.fit_anatomical(X, Y, Es, Ed, "test")
+    assert np.allclose(X @ A.T + t, Y, atol=1e-15)
+    assert np.allclose(np.sort(np.linalg.svd(A, compute_uv=False)), [0.9, 1.2, 1.5])
+
+
+@pytest.mark.parametrize("case", ["coplanar", "too few"])
+def test_degenerate_landmarks_are_refused(case):
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(8, 3))
+    if case == "coplanar":
+        X[:, 2] = 0.3 * X[:, 0] - 0.1 * X[:, 1]
+        with pytest.raises(MbuildError, match="coplanar"):
+            register.fit_affine(X, X, "bones.femur")
+    else:
+        with pytest.raises(MbuildError, match="at least six"):
+            register.fit_affine(X[:5], X[:5], "bones.femur")
+
+
+@pytest.mark.slow
+def test_registration_of_the_real_bones(data_root):
+    from mbuild import recipe
+    from mbuild.io import osim_read
+
+    model, _, manifest = recipe.load(__import__("conftest").REPO / "recipes" / "mouse.yaml", str(data_root))
+    charles = osim_read.read(data_root / "charles-hindlimb" / "charles_hindlimb.osim", warn=lambda s: None)
+    regs = register.register(model, charles, manifest)
+    assert set(regs) == {"pelvis", "femur", "tibia", "pedal"}
+    for bone, r in regs.items():
+        assert len(r.landmarks) >= 6
+        sv = np.linalg.svd(r.A, compute_uv=False)
+        assert np.linalg.det(r.A) > 0 and sv.min() > 0.5 and sv.max() < 2.5, (bone, sv)
+        # registered Charles bone points lie near this model's bone surface
+        assert r.surface_distance["median_m"] < 1e-3, bone
+    # the femur scales by about the thigh-length ratio along its axis (24.5 / 16.25 = 1.51)
+    assert regs["femur"].surface_distance["median_m"] < 4e-4
+    assert 1.3 < np.linalg.svd(regs["femur"].A, compute_uv=False).max() < 1.7
+
+
+@pytest.mark.slow
+def test_modenese_scaling_recovers_the_reference_on_itself(data_root):
+    """Scaling the Charles model onto itself must return Charles's own l_opt and l_slack."""
+    from mbuild.io import osim_read
+    from mbuild.model import Muscle
+    from mbuild.stages import scale, viapoints
+
+    path = data_root / "charles-hindlimb" / "charles_hindlimb.osim"
+    charles = osim_read.read(path, warn=lambda s: None)
+    ref = viapoints.OpenSimReference(path)
+    for name in ("TA", "EDL", "PT", "VI"):
+        cm = charles.muscles[name]
+        if cm.wraps:
+            continue
+        m = Muscle(**{**cm.__dict__, "name": f"R_{name}"})
+        dofs = [d for d in charles.spanned_dofs([w.body for w in cm.waypoints]) if d != "zR_TorsoToPelvis"]
+        r = scale.modenese(charles, charles, m, ref, lambda Q: Q, dofs, n=5)
+        assert r["l_opt_m"] == pytest.approx(cm.l_opt, rel=1e-9), name
+        assert r["l_slack_m"] == pytest.approx(cm.l_slack, rel=1e-9), name
+        assert r["rms_residual_m"] < 1e-12
