@@ -182,6 +182,47 @@ def validate(recipe, out, poses, data):
     sys.exit(0 if all(report.passed(results).values()) else 1)
 
 
+def _hindlimb_report(recipe, data):
+    from . import recipe as recipe_mod
+
+    model, _, _ = recipe_mod.load(Path(recipe), data, log=_log)
+    if "hindlimb" not in model.stage_reports:
+        raise MbuildError("the recipe has no hindlimb section", file=recipe, key="hindlimb")
+    return model, model.stage_reports["hindlimb"]
+
+
+@cli.command("register")
+@click.argument("recipe", type=click.Path())
+@data_option
+def register_cmd(recipe, data):
+    """Register the reference hindlimb's bones onto this model's; print the residuals."""
+    _, rep = _hindlimb_report(recipe, data)
+    for bone, r in rep["registration"].items():
+        sd = r["surface_distance"]
+        click.echo(f"{bone:<7} {r['method']:<10} {len(r['landmarks'])} landmarks, RMS {r['rms_landmark_residual_m'] * 1e3:.2f} mm; "
+                   f"surface distance median {sd['median_m'] * 1e3:.2f} mm, p95 {sd['p95_m'] * 1e3:.2f} mm")
+    for v in rep["via_points"]:
+        if "rms_before_m" in v:
+            click.echo(f"{v['muscle']:<14} via points {v['via_points']}: moment-arm residual "
+                       f"{v['rms_before_m'] * 1e3:.3f} -> {v['rms_after_m'] * 1e3:.3f} mm (target RMS {v['target_rms_m'] * 1e3:.3f})")
+
+
+@cli.command("scale")
+@click.argument("recipe", type=click.Path())
+@data_option
+def scale_cmd(recipe, data):
+    """Scale the hindlimb muscles' l_opt and l_slack (Modenese); print them beside Table 2."""
+    from .validate.hindlimb import table2_comparison
+
+    model, rep = _hindlimb_report(recipe, data)
+    t2 = table2_comparison(model)
+    for r in t2["rows"]:
+        mo, pa = r["model"], r["paper"]
+        click.echo(f"{r['muscle']:<12} l_opt {mo['l_opt']:6.2f} mm (Table 2 {pa['l_opt']:6.2f})  "
+                   f"l_slack {mo['l_slack']:6.2f} mm (Table 2 {pa['l_slack']:6.2f})")
+    click.echo("median |relative error|: " + ", ".join(f"{k} {v:.1%}" for k, v in t2["median_abs_rel_error"].items()))
+
+
 @cli.group()
 def analyse():
     """Analyses of a built model (CSV and PNG under build/<name>/analysis/)."""

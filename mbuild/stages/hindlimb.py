@@ -81,6 +81,12 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
                 if d in sweeps.dofs]
         r = scale.modenese(model, charles, m, ref, pose_map, dofs, settings.get("grid", 5), grid_cache)
         m.l_opt, m.l_slack = r["l_opt_m"], r["l_slack_m"]
+        # far from the thigh-ratio scaling of Charles's value: the grid barely varies the fibre length
+        # or this path's length, and the least squares is ill-determined; kept, but flagged
+        factor = r["l_opt_m"] / (ratio * r["charles_l_opt_m"])
+        if not 1 / 3 < factor < 3:
+            r["flag"] = f"l_opt {factor:.2f} x the thigh-ratio scaling of Charles's: ill-determined"
+            m.provisional["l_opt"] = r["flag"]
         m.v_max = 10.0 * m.l_opt
         m.wraps = []
         scaled.append(r)
