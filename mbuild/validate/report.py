@@ -98,9 +98,9 @@ def summary_lines(results: dict) -> list[str]:
             lines.append(f"via points       {sum(v['via_points'] for v in vp)} placed in {sum(1 for v in vp if v['via_points'])} "
                          f"muscles; moment-arm residual median {rel_b:.0%} -> {rel_a:.0%} of the target RMS")
         med = hl["table2"]["median_abs_rel_error"]
-        lines.append("Table 2 median  " + ", ".join(f"{k} {v:.1%}" for k, v in med.items() if v is not None)
+        lines.append("Table 2 median   " + ", ".join(f"{k} {v:.1%}" for k, v in med.items() if v is not None)
                      + f" |rel. error| over {len(hl['table2']['rows'])} hindlimb muscles")
-        lines.append("Fig. 6 RMS      " + ", ".join(f"{k.split('/')[0]} {v:.3f}" for k, v in hl["fig6_rms"].items())
+        lines.append("Fig. 6 RMS       " + ", ".join(f"{k.split('/')[0]} {v:.3f}" for k, v in hl["fig6_rms"].items())
                      + " (moment arm / thigh length)")
     for name, ok in passed(results).items():
         lines.append(f"{'PASS' if ok else 'FAIL'}             {name}")
