@@ -83,8 +83,8 @@ def export_all(model: Model, folder: Path) -> dict[str, Path]:
     for b in model.bones():
         shutil.copyfile(b.mesh.path, meshes / b.mesh.filename)
     urdf.export(model, files["urdf"])
-    if model.muscles:
-        sidecar.export(model, folder / f"{model.name}.muscles.yaml")
+    # the sidecar carries what URDF cannot say: the muscles and the limit springs
+    sidecar.export(model, folder / f"{model.name}.muscles.yaml")
     mjcf.export(model, files["mjcf"])
     osim.export(model, files["osim"])
     return files

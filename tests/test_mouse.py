@@ -224,3 +224,30 @@ def test_hindlimb_against_the_paper(built):
     assert all(v["rms_after_m"] <= v["rms_before_m"] for v in vp)
     assert sum(v["via_points"] for v in vp) > 0
     assert (built[0] / "report" / "fig6.png").is_file()
+
+
+def test_pybullet_limit_springs_push_a_joint_back_into_range(built, tmp_path):
+    import pybullet as pb
+
+    from mbuild.io import urdf
+    from mbuild.runtime.pybullet_limits import LimitSprings
+
+    part = tmp_path / "forelimb.urdf"
+    part.write_bytes(urdf.subtree(built[0] / "mouse.urdf", "Thoracic1", "RScapula"))
+    client = pb.connect(pb.DIRECT)
+    try:
+        uid = pb.loadURDF(str(part), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
+        pb.setGravity(0, 0, 0, physicsClientId=client)
+        pb.setTimeStep(1e-4, physicsClientId=client)
+        springs = LimitSprings(pb, uid, built[0] / "mouse.muscles.yaml", client, names=["RElbow_flexion"])
+        elbow = springs.joints[0]
+        upper = springs.upper[0]
+        pb.resetJointState(uid, elbow, upper + np.radians(12), physicsClientId=client)
+        for _ in range(1000):
+            springs.step()
+            pb.stepSimulation(physicsClientId=client)
+        q = pb.getJointState(uid, elbow, physicsClientId=client)[0]
+    finally:
+        pb.disconnect(client)
+    # pushed back into the range by the spring alone (the hard stop is gone)
+    assert q < upper

@@ -120,3 +120,29 @@ def test_bad_muscle_input(tmp_path, case):
     out = tmp_path / "out"
     res = run("build", recipe_path, "--data", tmp_path / "data", "--out", out)
     assert_clean_failure(res, "muscles.yaml", *needles, out=out)
+
+
+def test_limit_torque_matches_opensim_coordinate_limit_force():
+    """The pybullet runtime's limit law against OpenSim's CoordinateLimitForce on one coordinate."""
+    from mbuild.runtime.pybullet_limits import limit_torque
+    from mbuild.validate.crosssim import quiet_opensim
+
+    osim = quiet_opensim()
+    model = osim.Model()
+    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1, 1, 1))
+    model.addBody(body)
+    joint = osim.PinJoint("j", model.getGround(), body)
+    model.addJoint(joint)
+    K, B, tr = 0.01, 1e-4, math.radians(5)
+    deg = math.pi / 180
+    f = osim.CoordinateLimitForce("j_coord_0", 20.0, K * deg, -30.0, K * deg, B * deg, 5.0)
+    model.addForce(f)
+    state = model.initSystem()
+    c = joint.getCoordinate()
+    for q, qd in [(0.0, 0.0), (math.radians(21), 0.0), (math.radians(27), 0.3), (math.radians(-40), -0.2)]:
+        c.setValue(state, q)
+        c.setSpeedValue(state, qd)
+        model.realizeVelocity(state)
+        ours = limit_torque(q, qd, math.radians(-30), math.radians(20), K, B, tr)
+        ref = f.calcLimitForce(state)
+        assert ours == pytest.approx(ref, rel=1e-6, abs=1e-12), (q, qd)
