@@ -58,16 +58,19 @@ def landmarks(procedure: str, P: np.ndarray, proximal: np.ndarray, distal: np.nd
         E = frame(proximal, proximal + cranial, lateral)
         u = (P - proximal) @ E.T
         L = np.ptp(u[:, 0])
-        out = {"acetabulum_centre": proximal,
-               "cranial_tip_of_ilium": _pick(P, u, u[:, 0] > -np.inf, procedure, +1 * np.eye(3)[0] @ np.eye(3)[0]) if False else P[np.argmax(u[:, 0])],
-               "caudal_tip_of_ischium": P[np.argmin(u[:, 0])],
-               "dorsal_most": P[np.argmin(u[:, 2])],
-               "ventral_most": P[np.argmax(u[:, 2])],
-               "lateral_most": P[np.argmax(u[:, 1])]}
+        # extremes taken within the cranial (ilium) and caudal (ischium) parts: over the whole bone
+        # the dorsal- and lateral-most points fall on different anatomy in the two pelves
+        cranial_part = u[:, 0] > 0.5 * u[:, 0].max()
+        caudal_part = u[:, 0] < 0.5 * u[:, 0].min()
         ventral = u[:, 2] > np.median(u[:, 2])
-        out["pubic_symphysis"] = _pick(P, -u[:, 1], ventral & (u[:, 0] < 0), "pubic_symphysis", +1)
-        cranial_slab = u[:, 0] > 0.5 * u[:, 0].max()
-        out["iliac_wing_lateral"] = _pick(P, u[:, 1], cranial_slab, "iliac_wing_lateral", +1)
+        out = {"acetabulum_centre": proximal,
+               "cranial_tip_of_ilium": P[np.argmax(u[:, 0])],
+               "caudal_tip_of_ischium": P[np.argmin(u[:, 0])],
+               "ventral_most": P[np.argmax(u[:, 2])],
+               "pubic_symphysis": _pick(P, -u[:, 1], ventral & (u[:, 0] < 0), "pubic_symphysis", +1),
+               "iliac_wing_lateral": _pick(P, u[:, 1], cranial_part, "iliac_wing_lateral", +1),
+               "iliac_crest_dorsal": _pick(P, u[:, 2], cranial_part, "iliac_crest_dorsal", -1),
+               "ischium_dorsal": _pick(P, u[:, 2], caudal_part, "ischium_dorsal", -1)}
         return out
     E = frame(proximal, distal, lateral)
     u = (P - proximal) @ E.T
@@ -104,8 +107,23 @@ def landmarks(procedure: str, P: np.ndarray, proximal: np.ndarray, distal: np.nd
     raise MbuildError(f"unknown landmark procedure {procedure!r}", file=LANDMARKS, key="procedure")
 
 
-def fit_affine(src: np.ndarray, dst: np.ndarray, key: str) -> tuple[np.ndarray, np.ndarray]:
-    """A, t minimising sum |A src_i + t - dst_i|^2; refuses sets that do not span 3-D."""
+def _affine_lstsq(src, dst, w):
+    sw = np.sqrt(w)[:, None]
+    B, *_ = np.linalg.lstsq(np.c_[src, np.ones(len(src))] * sw, dst * sw, rcond=None)
+    return B[:3].T, B[3]
+
+
+# Joint centres are what moment arms are measured about: the fit holds them ten times as hard
+JOINT_CENTRE_WEIGHT = 3.0
+
+
+def landmark_weights(names: list[str]) -> np.ndarray:
+    return np.array([JOINT_CENTRE_WEIGHT if n.endswith("joint_centre") or n in ("acetabulum_centre",
+                     "femoral_head_centre") else 1.0 for n in names])
+
+
+def fit_affine(src: np.ndarray, dst: np.ndarray, key: str, w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A, t minimising sum w_i |A src_i + t - dst_i|^2; refuses sets that do not span 3-D."""
     if len(src) < 6:
         raise MbuildError(f"{len(src)} landmarks: at least six are needed", file=LANDMARKS, key=key)
     for name, X in (("Charles", src), ("this model's", dst)):
@@ -113,16 +131,16 @@ def fit_affine(src: np.ndarray, dst: np.ndarray, key: str) -> tuple[np.ndarray, 
         if sv[2] < 0.05 * sv[0]:
             raise MbuildError(f"{name} landmarks are (nearly) coplanar or collinear: singular values "
                               f"{sv[0]:.2e} {sv[1]:.2e} {sv[2]:.2e}", file=LANDMARKS, key=key)
-    B, *_ = np.linalg.lstsq(np.c_[src, np.ones(len(src))], dst, rcond=None)
-    return B[:3].T, B[3]
+    return _affine_lstsq(src, dst, np.ones(len(src)) if w is None else w)
 
 
-def fit_anatomical(src: np.ndarray, dst: np.ndarray, E_src: np.ndarray, E_dst: np.ndarray, key: str):
+def fit_anatomical(src: np.ndarray, dst: np.ndarray, E_src: np.ndarray, E_dst: np.ndarray, key: str,
+                   w: np.ndarray | None = None):
     """Affine restricted to the bones' anatomical frames: rotate the Charles frame onto this model's
     and scale each anatomical axis on its own, u_dst,k = s_k u_src,k + c_k, fitted by least squares
     per axis. Nine parameters instead of twelve, none of them able to shear or flatten the bone."""
     fit_affine(src, dst, key)  # the same refusal of degenerate sets
-    return _anatomical_lstsq(src, dst, np.ones(len(src)), E_src, E_dst, key)
+    return _anatomical_lstsq(src, dst, np.ones(len(src)) if w is None else w, E_src, E_dst, key)
 
 
 def _anatomical_lstsq(src, dst, w, E_src, E_dst, key):
@@ -165,15 +183,9 @@ def _in_frame(frames, body, ref):
     return Rr.T @ Rb, Rr.T @ (pb - pr)
 
 
-def _affine_lstsq(src, dst, w):
-    sw = np.sqrt(w)[:, None]
-    B, *_ = np.linalg.lstsq(np.c_[src, np.ones(len(src))] * sw, dst * sw, rcond=None)
-    return B[:3].T, B[3]
-
-
 def icp(P: np.ndarray, surface: trimesh.Trimesh, A: np.ndarray, t: np.ndarray,
         lm_src: np.ndarray, lm_dst: np.ndarray, solve, iterations: int = 30, trim: float = 90.0,
-        anchor: float = 1.0):
+        anchor: float = 1.0, weights: np.ndarray | None = None):
     """Refine a map of points P onto a surface: symmetric closest-point pairs (P to the surface, and
     the surface's vertices to the mapped P), the worst (100 - trim) % of each dropped, with the
     landmark pairs kept in as anchors weighted like all the surface pairs together. `solve(src, dst,
@@ -193,7 +205,8 @@ def icp(P: np.ndarray, surface: trimesh.Trimesh, A: np.ndarray, t: np.ndarray,
         keep_v = dv <= np.percentile(dv, trim)
         src = np.concatenate([P[keep], P[iv[keep_v]]])
         dst = np.concatenate([Y[keep], V[keep_v]])
-        w = np.concatenate([np.ones(len(src)), np.full(len(lm_src), anchor * len(src) / len(lm_src))])
+        lw = np.ones(len(lm_src)) if weights is None else weights / weights.mean()
+        w = np.concatenate([np.ones(len(src)), anchor * len(src) / len(lm_src) * lw])
         src = np.concatenate([src, lm_src])
         dst = np.concatenate([dst, lm_dst])
         A_new, t_new = solve(src, dst, w)
@@ -244,14 +257,15 @@ def register(mouse: Model, charles: Model, manifest: Manifest, config: dict | No
         names = list(lc)
         method = spec.get("method", cfg.get("method", "anatomical"))
         src_l, dst_l = np.array([lc[n] for n in names]), np.array([lm[n] for n in names])
+        w_l = landmark_weights(names)
         if method == "affine":
-            A, t = fit_affine(src_l, dst_l, key)
+            A, t = fit_affine(src_l, dst_l, key, w_l)
             solve = _affine_lstsq
         elif method == "anatomical":
             def E(prox, dist, lat, cran):
                 return frame(prox, prox + cran, lat) if dist is None else frame(prox, dist, lat)
             Es, Ed = E(c_prox, c_dist, c_lat, c_cran), E(m_prox, m_dist, m_lat, m_cran)
-            A, t = fit_anatomical(src_l, dst_l, Es, Ed, key)
+            A, t = fit_anatomical(src_l, dst_l, Es, Ed, key, w_l)
 
             def solve(src, dst, w, Es=Es, Ed=Ed, key=key):
                 return _anatomical_lstsq(src, dst, w, Es, Ed, key)
@@ -264,7 +278,7 @@ def register(mouse: Model, charles: Model, manifest: Manifest, config: dict | No
         surface = trimesh.Trimesh(*_union_mesh(mouse, m["bodies"], mf, ref), process=False)
         reg.method = method
         if refine:
-            reg.A, reg.t = icp(P, surface, A, t, src_l, dst_l, solve)
+            reg.A, reg.t = icp(P, surface, A, t, src_l, dst_l, solve, weights=w_l)
             res = reg.apply(src_l) - dst_l
             reg.rms_residual = float(np.sqrt((res ** 2).sum(1).mean()))
         d = np.abs(trimesh.proximity.ProximityQuery(surface).signed_distance(reg.apply(P)))
