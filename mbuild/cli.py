@@ -247,6 +247,50 @@ def moment_arms(recipe, out, poses, data):
     click.echo(f"wrote {len(files) - 1} plots and {files[0]} ({len(rows)} rows)")
 
 
+@analyse.command("fibre-lengths")
+@click.argument("recipe", type=click.Path())
+@click.option("--out", type=click.Path(file_okay=False), default=None, help="Default build/<name>/analysis/fibre_lengths.")
+@data_option
+def fibre_lengths(recipe, out, data):
+    """Range of each muscle's normalised fibre length over the DoFs it spans (paper Fig. 8)."""
+    from . import recipe as recipe_mod
+    from .analysis import fibre_lengths as fl
+
+    model, _, _ = recipe_mod.load(Path(recipe), data)
+    if not model.muscles:
+        raise MbuildError("the recipe has no muscles", file=recipe, key="muscles")
+    folder = Path(out) if out else Path("build") / model.name / "analysis" / "fibre_lengths"
+    rows = fl.compute(model)
+    fl.write(rows, folder)
+    counts = {}
+    for r in rows:
+        counts[r["region"]] = counts.get(r["region"], 0) + 1
+    click.echo(f"wrote {folder}/fibre_lengths.csv and .png: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+
+
+@analyse.command("sensitivity")
+@click.argument("recipe", type=click.Path())
+@click.option("--out", type=click.Path(file_okay=False), default=None, help="Default build/<name>/analysis/sensitivity.")
+@click.option("--muscle", "muscles", multiple=True, help="Only these muscles (repeatable); default all right-side ones.")
+@click.option("--samples", default=128, show_default=True, help="Sobol base samples (N); N (k + 2) evaluations.")
+@data_option
+def sensitivity(recipe, out, muscles, samples, data):
+    """Sobol indices of moment arms (attachment points) and moments (parameters), as paper Fig. 9."""
+    from . import recipe as recipe_mod
+    from .analysis import sensitivity as sa
+
+    model, _, _ = recipe_mod.load(Path(recipe), data)
+    chosen = list(muscles) or [n for n in model.muscles if n.startswith("R_")]
+    unknown = sorted(set(chosen) - set(model.muscles))
+    if unknown:
+        raise MbuildError(f"unknown muscle {unknown[0]!r}", key="--muscle")
+    folder = Path(out) if out else Path("build") / model.name / "analysis" / "sensitivity"
+    rows = sa.analyse(model, n_base=samples, muscles=set(chosen),
+                      progress=lambda i, n, what: click.echo(f"sensitivity: {i}/{n} {what}") if i % 25 == 0 or i == n else None)
+    sa.write(rows, folder)
+    click.echo(f"wrote {folder}/sensitivity.csv and .png ({len(rows)} muscle-DoF pairs)")
+
+
 @cli.command()
 def schema():
     """Print the recipe JSON Schema (for editors and other tools)."""

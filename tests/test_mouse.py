@@ -251,3 +251,18 @@ def test_pybullet_limit_springs_push_a_joint_back_into_range(built, tmp_path):
         pb.disconnect(client)
     # pushed back into the range by the spring alone (the hard stop is gone)
     assert q < upper
+
+
+def test_fibre_length_ranges_reproduce_paper_fig8_observations(data_root, tmp_path):
+    """Paper §III-C: gluteus maximus works in the active region only; EHL in the passive only."""
+    from mbuild import recipe
+    from mbuild.analysis import fibre_lengths
+
+    model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
+    rows = {r["muscle"]: r for r in fibre_lengths.compute(model)}
+    assert len(rows) == 120
+    for gm in ("R_GM_dorsal", "R_GM_mid", "R_GM_ventral"):
+        assert rows[gm]["region"] == "active only"
+    assert rows["R_EHL"]["region"] == "passive only"
+    fibre_lengths.write(list(rows.values()), tmp_path)
+    assert (tmp_path / "fibre_lengths.png").is_file()
