@@ -120,6 +120,10 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
              "waypoints": len(m.waypoints), "dofs": span(model, m), "length_range_m": list(ranges[m.name]),
              "provisional": m.provisional}
             for m in model.muscles.values()]
+        if "l_slack" in model.stage_reports:
+            from .validate import hindlimb as hl
+
+            results["forelimb_l_slack"] = hl.forelimb_slack_comparison(model.stage_reports["l_slack"])
         if "hindlimb" in model.stage_reports:
             from .validate import hindlimb as hl
 

@@ -28,15 +28,15 @@ limits:
   transition: 5.0
 muscles:
   # The paper's 18 right-forelimb muscles (Table 2's 17 + pronator quadratus), mirrored onto the left.
-  # The file has no l_slack: Table 2's values stand in, marked provisional, until the Appendix C
-  # stage estimates them; PQU (not in Table 2) gets fibres at optimal length in the rest pose.
+  # The file has no l_slack: it is estimated by the paper's Appendix C (Manal & Buchanan, modified),
+  # mbuild/stages/slack.py. `l_slack: table2` would take Table 2's values instead, as provisional.
   - source: farms-mouse/muscles/right_forelimb.yaml
     format: farms
     prefix: RIGHT_FORE_
     side: R
     group: forelimb
     mirror: true
-    l_slack: table2
+    l_slack: manal_buchanan
 hindlimb:
   # Charles et al.'s 42 right-hindlimb muscles carried onto this model's bones (paper §II-C2a):
   # landmark registration per bone (sources/landmarks/), refined by ICP; wrapping replaced by via

@@ -266,3 +266,11 @@ def test_fibre_length_ranges_reproduce_paper_fig8_observations(data_root, tmp_pa
     assert rows["R_EHL"]["region"] == "passive only"
     fibre_lengths.write(list(rows.values()), tmp_path)
     assert (tmp_path / "fibre_lengths.png").is_file()
+
+
+def test_forelimb_slack_by_appendix_c_against_table2(built):
+    fs = results(built[0])["forelimb_l_slack"]
+    assert len(fs["rows"]) == 18 and fs["compared"] == 17
+    assert fs["median_abs_rel_error"] < 0.2
+    # Table 2's own values lie among the solutions of the procedure that produced them
+    assert fs["table2_inside"] >= 14

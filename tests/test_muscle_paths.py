@@ -161,3 +161,21 @@ def test_sobol_sensitivity_on_the_arm(tmp_path):
     assert rows == sensitivity.analyse(model, n_poses=9, n_base=512)  # seeded: the same twice
     sensitivity.write(rows, tmp_path / "sa")
     assert (tmp_path / "sa" / "sensitivity.png").is_file()
+
+
+def test_appendix_c_inverts_the_equilibrium_and_lands_in_its_interval(tmp_path):
+    from mbuild import muscle as hill
+    from mbuild.stages import slack
+
+    # forward: a tendon of slack length ls carrying the fibres' isometric force at l~_m
+    l_opt, ls, a0 = 0.008, 0.006, math.radians(20)
+    lm = np.array([0.7, 1.0, 1.3])
+    sin_a = math.sin(a0) / lm
+    cos_a = np.sqrt(1 - sin_a ** 2)
+    f = (hill.active_force_length(lm) + hill.passive_force_length(lm)) * cos_a
+    lmt = lm * l_opt * cos_a + ls * hill.tendon_length_for_force(f)
+    assert np.allclose(slack.slack_from(lmt, lm, l_opt, a0), ls, rtol=1e-13)
+    model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    est = slack.estimate(model, model.muscles["R_FLEX"])
+    lo, hi = est["identifiable_interval_m"]
+    assert lo <= est["l_slack_m"] <= hi and est["spread_m"] < 1e-4 * est["l_slack_m"]

@@ -4,58 +4,42 @@ onto the left. The result is cached by the content of everything it depends on."
 
 from __future__ import annotations
 
-import hashlib
-import json
-import math
-from pathlib import Path
-
 import numpy as np
 import yaml
 
-from ..atomic import write_text
+from .. import cache
 from ..io import osim_read
 from ..model import Model, Muscle, Waypoint
-from ..sources import REPO_ROOT, Manifest
+from ..sources import Manifest
 from . import register, scale, transfer, viapoints
 from .muscles import mirror
 
-CACHE = REPO_ROOT / "build" / ".cache"
 # paper Fig. 6: two muscles per joint, moment arms about the joint's flexion
 FIG6 = [("PECT", "Hip_flexion_r"), ("BFA", "Hip_flexion_r"), ("SM", "Knee_extension_r"),
         ("VI", "Knee_extension_r"), ("MG", "Ankle_flexion_r"), ("TA", "Ankle_flexion_r")]
-PACKAGE = Path(__file__).resolve().parents[1]
 
 
-def _key(settings: dict, manifest: Manifest, recipe_doc_bodies: list) -> str:
-    h = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
-    h.update(json.dumps(recipe_doc_bodies, sort_keys=True).encode())
-    for k in sorted(manifest.sources):
-        h.update(f"{k}:{manifest.sources[k].sha256}".encode())
-    h.update(register.LANDMARKS.read_bytes())
-    for src in ("register.py", "transfer.py", "viapoints.py", "scale.py", "hindlimb.py", "muscles.py"):
-        h.update((PACKAGE / "stages" / src).read_bytes())
-    for src in ("kinematics.py", "muscle.py", "io/osim_read.py", "io/meshes.py"):
-        h.update((PACKAGE / src).read_bytes())
-    return h.hexdigest()[:20]
+CODE = ("stages/register.py", "stages/transfer.py", "stages/viapoints.py", "stages/scale.py",
+        "stages/hindlimb.py", "stages/muscles.py", "kinematics.py", "muscle.py", "io/osim_read.py", "io/meshes.py")
 
 
-def _muscle_to_json(m: Muscle) -> dict:
+def muscle_to_json(m: Muscle) -> dict:
     return {"name": m.name, "f_max": m.f_max, "l_opt": m.l_opt, "l_slack": m.l_slack, "pennation": m.pennation,
             "v_max": m.v_max, "group": m.group, "provisional": m.provisional,
             "waypoints": [[w.body, [float(x) for x in w.point]] for w in m.waypoints]}
 
 
-def _muscle_from_json(d: dict) -> Muscle:
+def muscle_from_json(d: dict) -> Muscle:
     return Muscle(d["name"], d["f_max"], d["l_opt"], d["l_slack"], d["pennation"], d["v_max"],
                   [Waypoint(b, np.array(p)) for b, p in d["waypoints"]], d["provisional"], d["group"])
 
 
 def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, log=None) -> tuple[list[Muscle], dict]:
-    key = _key(settings, manifest, bodies_doc)
-    cached = CACHE / f"hindlimb-{key}.json"
-    if cached.is_file():
-        doc = json.loads(cached.read_text())
-        return [_muscle_from_json(d) for d in doc["muscles"]], doc["report"]
+    k = cache.key(settings, bodies_doc, {s: src.sha256 for s, src in sorted(manifest.sources.items())},
+                  register.LANDMARKS.read_text(), code=CODE)
+    doc = cache.load("hindlimb", k)
+    if doc is not None:
+        return [muscle_from_json(d) for d in doc["muscles"]], doc["report"]
     say = log or (lambda s: None)
     ref_path = manifest.resolve(settings["reference"])
     charles = osim_read.read(ref_path, warn=lambda s: None)
@@ -117,6 +101,5 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
         "thigh_length_m": thigh,
         "fig6": fig6,
     }
-    doc = {"muscles": [_muscle_to_json(m) for m in muscles], "report": report}
-    write_text(cached, json.dumps(doc, indent=1) + "\n")
+    cache.store("hindlimb", k, {"muscles": [muscle_to_json(m) for m in muscles], "report": report})
     return muscles, report

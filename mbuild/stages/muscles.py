@@ -130,9 +130,14 @@ def load(model: Model, settings: list[dict], manifest: Manifest, recipe_file: st
         group = entry.get("group", "forelimb")
         muscles = read_farms(path, model, entry.get("prefix", ""), side)
         table = tables.get(group, {})
+        if entry.get("l_slack") == "manal_buchanan":
+            estimates = _manal_buchanan(model, muscles, entry, manifest)
+            model.stage_reports.setdefault("l_slack", []).extend(estimates)
         for m in muscles:
             m.group = group
             abbrev = m.name.split("_", 1)[1]
+            if entry.get("l_slack") == "manal_buchanan":
+                continue
             if entry.get("l_slack") == "table2" and abbrev in table:
                 m.l_slack = table[abbrev]["l_slack_mm"] * 1e-3
                 m.provisional["l_slack"] = "paper Table 2 (Appendix C estimation not yet run)"
@@ -149,6 +154,29 @@ def load(model: Model, settings: list[dict], manifest: Manifest, recipe_file: st
             if m.name in model.muscles:
                 raise MbuildError(f"duplicate muscle {m.name!r}", file=recipe_file, key=key)
             model.muscles[m.name] = m
+
+
+def skeleton_fingerprint(model: Model) -> list:
+    return [[j.name, j.parent, j.position.tolist(), j.rotation.tolist(),
+             [[d.name, d.axis.tolist(), d.lower, d.upper] for d in j.dofs]] for j in model.ordered_joints()]
+
+
+def _manal_buchanan(model: Model, muscles: list[Muscle], entry: dict, manifest: Manifest) -> list[dict]:
+    """l_slack by the paper's Appendix C for each muscle (cached by content); sets m.l_slack."""
+    from .. import cache
+    from . import slack
+
+    k = cache.key(entry, manifest.get(entry["source"]).sha256, skeleton_fingerprint(model),
+                  code=("stages/slack.py", "stages/muscles.py", "muscle.py", "kinematics.py"))
+    doc = cache.load("l_slack", k)
+    if doc is None:
+        doc = [slack.estimate(model, m) for m in muscles]
+        cache.store("l_slack", k, doc)
+    for m, est in zip(muscles, doc):
+        m.l_slack = est["l_slack_m"]
+        if est["identifiable_interval_m"] is None:
+            m.provisional["l_slack"] = "Appendix C found no l_slack that all lengths agree on; compromise"
+    return doc
 
 
 def span(model: Model, m: Muscle) -> list[str]:

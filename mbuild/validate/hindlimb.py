@@ -76,3 +76,21 @@ def fig6_png(report: dict) -> bytes:
     fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
     plt.close(fig)
     return buf.getvalue()
+
+
+def forelimb_slack_comparison(estimates: list[dict]) -> dict:
+    """Appendix C's l_slack beside Table 2's, and whether Table 2's lies in the interval of l_slack
+    values that the non-identifiable problem admits."""
+    t2 = table2()["forelimb"]
+    rows = []
+    for e in estimates:
+        paper = t2.get(e["muscle"][2:])
+        iv = e["identifiable_interval_m"]
+        paper_m = paper["l_slack_mm"] * 1e-3 if paper else None
+        rows.append({"muscle": e["muscle"], "l_slack_m": e["l_slack_m"], "table2_m": paper_m, "interval_m": iv,
+                     "rel_error": (e["l_slack_m"] - paper_m) / paper_m if paper_m else None,
+                     "table2_inside": bool(iv and paper_m and iv[0] <= paper_m <= iv[1]) if paper_m else None})
+    errs = [abs(r["rel_error"]) for r in rows if r["rel_error"] is not None]
+    return {"rows": rows, "median_abs_rel_error": float(np.median(errs)) if errs else None,
+            "table2_inside": sum(1 for r in rows if r["table2_inside"]),
+            "compared": sum(1 for r in rows if r["table2_m"] is not None)}

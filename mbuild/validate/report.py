@@ -85,6 +85,10 @@ def summary_lines(results: dict) -> list[str]:
         for engine, e in mc["engines"].items():
             parts = [f"{k.replace('_m', '').replace('_rel', ' rel')} {v['max']:.1e}" for k, v in e.items()]
             lines.append(f"{engine + ' muscles':<16} " + ", ".join(parts) + f" over {mc['pairs']} muscle-DoF pairs")
+    fs = results.get("forelimb_l_slack")
+    if fs:
+        lines.append(f"l_slack App. C   forelimb: median |rel. error| vs Table 2 {fs['median_abs_rel_error']:.1%}; "
+                     f"Table 2's value inside the admissible interval for {fs['table2_inside']}/{fs['compared']}")
     hl = results.get("hindlimb")
     if hl:
         for bone, r in hl["registration"].items():
@@ -140,7 +144,7 @@ def _ranges_png(ranges: list[dict]) -> bytes:
 
 def write(results: dict, folder: Path) -> None:
     folder = Path(folder)
-    write_text(folder / "validation.json", json.dumps(results, indent=1, sort_keys=True) + "\n")
+    write_text(folder / "validation.json", json.dumps(results, indent=1) + "\n")
     write_bytes(folder / "ranges.png", _ranges_png(results["ranges"]))
     md = [f"# Validation of `{results['model']}`", "", "## Summary", "", "```", *summary_lines(results), "```", ""]
     md += ["## Ranges of motion beside Table 1", "", "![ranges](ranges.png)", "",
@@ -157,6 +161,17 @@ def write(results: dict, folder: Path) -> None:
             md.append(f"| {m['name']} | {m['f_max_N']:.3g} | {m['l_opt_m'] * 1e3:.2f} | {m['l_slack_m'] * 1e3:.2f} | "
                       f"{m['pennation_deg']:.2f} | {lo * 1e3:.2f}–{hi * 1e3:.2f} | {', '.join(m['dofs'])} | "
                       f"{'; '.join(f'{k}: {v}' for k, v in m['provisional'].items())} |")
+    fs = results.get("forelimb_l_slack")
+    if fs:
+        md += ["", "## Forelimb tendon slack lengths (Appendix C)", "",
+               "l_slack by the paper's modified Manal & Buchanan procedure. The problem is not identifiable: every "
+               "l_slack in the interval makes the objective zero; the optimiser settles on one of them.", "",
+               "| muscle | l_slack (mm) | Table 2 (mm) | admissible interval (mm) | Table 2 inside |", "|---|---|---|---|---|"]
+        for r in fs["rows"]:
+            iv = "none (compromise)" if r["interval_m"] is None else f"{r['interval_m'][0] * 1e3:.2f}–{r['interval_m'][1] * 1e3:.2f}"
+            t2 = "—" if r["table2_m"] is None else f"{r['table2_m'] * 1e3:.2f}"
+            inside = "—" if r["table2_inside"] is None else ("yes" if r["table2_inside"] else "no")
+            md.append(f"| {r['muscle']} | {r['l_slack_m'] * 1e3:.2f} | {t2} | {iv} | {inside} |")
     hl = results.get("hindlimb")
     if hl:
         from . import hindlimb as hlmod
