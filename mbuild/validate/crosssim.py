@@ -38,18 +38,16 @@ PYBULLET_MAX_LINKS = 127
 
 def urdf_subtrees(urdf: Path, bodies: list[str], max_links: int = PYBULLET_MAX_LINKS) -> list[bytes]:
     """The URDF cut into documents of at most `max_links` non-base links that together hold `bodies`."""
-    from lxml import etree
+    from ..io.urdf import cut, parent_links
 
-    tree = etree.parse(str(urdf))
-    robot = tree.getroot()
-    parent_joint = {j.find("child").get("link"): j for j in robot.findall("joint")}
-    links = {l.get("name"): l for l in robot.findall("link")}
+    parents = parent_links(urdf)
+    roots = set(parents.values()) - set(parents)
 
     def path(link):
         out = []
-        while link in parent_joint:
+        while link in parents:
             out.append(link)
-            link = parent_joint[link].find("parent").get("link")
+            link = parents[link]
         return out
 
     groups, current = [], set()
@@ -60,21 +58,7 @@ def urdf_subtrees(urdf: Path, bodies: list[str], max_links: int = PYBULLET_MAX_L
             need = set(path(b))
         current = need
     groups.append(current)
-    base = Path(urdf).resolve().parent
-    docs = []
-    for group in groups:
-        keep = etree.Element("robot", name=robot.get("name"))
-        for name, link in links.items():
-            if name in group or name not in parent_joint:
-                el = etree.fromstring(etree.tostring(link))
-                for mesh in el.iter("mesh"):
-                    mesh.set("filename", str(base / mesh.get("filename")))
-                keep.append(el)
-        for child, j in parent_joint.items():
-            if child in group:
-                keep.append(etree.fromstring(etree.tostring(j)))
-        docs.append(etree.tostring(keep, pretty_print=True))
-    return docs
+    return [cut(urdf, group | roots, Path(urdf).stem) for group in groups]
 
 
 def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray):
