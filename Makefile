@@ -18,9 +18,11 @@ $(STAMP): pyproject.toml
 
 build/mouse/mouse.urdf: $(STAMP) recipes/mouse.yaml $(SRC)
 	$(BIN)/mbuild build recipes/mouse.yaml --out build/mouse
+	@touch $@
 
 build/mouse-paper/mouse-paper.urdf: $(STAMP) recipes/mouse-paper.yaml recipes/mouse.yaml $(SRC)
 	$(BIN)/mbuild build recipes/mouse-paper.yaml --out build/mouse-paper
+	@touch $@
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q

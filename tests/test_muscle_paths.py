@@ -179,3 +179,16 @@ def test_appendix_c_inverts_the_equilibrium_and_lands_in_its_interval(tmp_path):
     est = slack.estimate(model, model.muscles["R_FLEX"])
     lo, hi = est["identifiable_interval_m"]
     assert lo <= est["l_slack_m"] <= hi and est["spread_m"] < 1e-4 * est["l_slack_m"]
+
+
+def test_hindlimb_reference_not_in_manifest(tmp_path):
+    recipe_path = tiny_recipe(tmp_path, hindlimb={"reference": "nowhere/charles.osim",
+                                                  "thigh_length": {"reference": 0.016, "model": 0.024}})
+    res = run("build", recipe_path, "--data", tmp_path / "data", "--out", tmp_path / "out")
+    assert_clean_failure(res, "'nowhere/charles.osim' is not listed in the sources manifest", out=tmp_path / "out")
+
+
+def test_hindlimb_schema_error(tmp_path):
+    recipe_path = tiny_recipe(tmp_path, hindlimb={"reference": "x.osim", "thigh_length": {"reference": -1, "model": 0.02}})
+    res = run("build", recipe_path, "--data", tmp_path / "data", "--out", tmp_path / "out")
+    assert_clean_failure(res, "hindlimb.thigh_length.reference")
