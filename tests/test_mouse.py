@@ -91,6 +91,12 @@ def test_engines_load_the_files(built):
     out = built[0]
     m = mujoco.MjModel.from_xml_path(str(out / "mouse.xml"))
     assert m.njnt == 224 and m.nbody == 111  # 223 hinges + free joint; world + 110 bodies
+    d = mujoco.MjData(m)
+    for _ in range(10):
+        mujoco.mj_step(m, d)
+    # the ankle's two DoFs about one axis carry armature, so the mass matrix stays factorable
+    assert d.warning[mujoco.mjtWarning.mjWARN_INERTIA].number == 0
+    assert m.dof_armature[m.joint("RAnkle_inversion").dofadr[0]] > 0
     osm = opensim.Model(str(out / "mouse.osim"))
     osm.initSystem()
     assert osm.getNumCoordinates() == 223 + 6

@@ -18,6 +18,42 @@ from ..model import Model
 from .xmlfmt import num, sub, vec, write
 
 
+# the released ankle has two DoFs about one axis; their mass-matrix block is singular unless each
+# carries some armature: 1 % of the foot's inertia about that axis
+COLLINEAR_ARMATURE = 0.01
+
+
+def axis_inertia(model: Model, child: str, dof_index: int) -> float:
+    """Inertia of everything below joint `child` about DoF `dof_index`'s axis, at the zero pose."""
+    from ..kinematics import Kinematics
+
+    kin = Kinematics(model)
+    R, p, w, c = kin.forward(np.zeros(len(kin.dof_names)), dof_axes=True)
+    k = kin.dof_names.index(model.joints[child].dofs[dof_index].name)
+    axis, centre = w[0, k], c[0, k]
+    moved = kin.ancestry()[:, k]
+    total = 0.0
+    for b, i in kin.index.items():
+        body = model.bodies[b]
+        if not moved[i] or body.inertial is None:
+            continue
+        Rb = R[0, i]
+        com = Rb @ body.inertial.com + p[0, i]
+        r = np.cross(axis, com - centre)
+        total += float(axis @ (Rb @ body.inertial.inertia @ Rb.T) @ axis + body.inertial.mass * r @ r)
+    return total
+
+
+def collinear_armature(model: Model) -> dict[str, float]:
+    out = {}
+    for j in model.ordered_joints():
+        for k, (a, b) in enumerate(zip(j.dofs, j.dofs[1:])):
+            if abs(abs(float(a.axis @ b.axis)) - 1.0) < 1e-9:
+                arm = COLLINEAR_ARMATURE * axis_inertia(model, j.child, k)
+                out[a.name] = out[b.name] = arm
+    return out
+
+
 def limit_solref(model: Model) -> tuple[float, float]:
     """(timeconst, dampratio) of a spring K on the median bone's inertia, from the recipe's K and B."""
     inertias = [np.trace(b.inertial.inertia) / 3 + b.inertial.mass * float(b.inertial.com @ b.inertial.com)
@@ -43,6 +79,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
         sub(asset, "mesh", name=b.name, file=b.mesh.filename, scale=vec([b.mesh.scale] * 3))
     world = sub(root, "worldbody")
     elements = {}
+    armature = collinear_armature(model)
     for name in model.order():
         body = model.bodies[name]
         if name == model.root:
@@ -57,8 +94,9 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
                 attrs["quat"] = vec([w, x, y, z])
             el = sub(elements[j.parent], "body", **attrs)
             for d in j.dofs:
+                extra = {"armature": num(armature[d.name])} if d.name in armature else {}
                 sub(el, "joint", name=d.name, type="hinge", pos="0.0 0.0 0.0", axis=vec(d.axis),
-                    range=f"{num(d.lower)} {num(d.upper)}")
+                    range=f"{num(d.lower)} {num(d.upper)}", **extra)
         elements[name] = el
         if body.inertial is not None:
             I = body.inertial.inertia
