@@ -147,8 +147,12 @@ def write(results: dict, folder: Path) -> None:
     write_text(folder / "validation.json", json.dumps(results, indent=1) + "\n")
     write_bytes(folder / "ranges.png", _ranges_png(results["ranges"]))
     md = [f"# Validation of `{results['model']}`", "", "## Summary", "", "```", *summary_lines(results), "```", ""]
+    differs = [r for r in results["ranges"] if r["status"] == "differs" and not r["dof"].startswith("L")]
     md += ["## Ranges of motion beside Table 1", "", "![ranges](ranges.png)", "",
-           "| DoF | model (deg) | Table 1 (deg) | status |", "|---|---|---|---|"]
+           f"### Where the model differs from Table 1 ({len(differs)} DoFs, right side and midline; the left mirrors them)", ""]
+    md += [f"- {r['dof']}: model [{r['model'][0]:g}, {r['model'][1]:g}], Table 1 [{r['table1'][0]:g}, {r['table1'][1]:g}]"
+           for r in differs]
+    md += ["", "### Every DoF", "", "| DoF | model (deg) | Table 1 (deg) | status |", "|---|---|---|---|"]
     for r in results["ranges"]:
         t1 = "—" if r["table1"] is None else f"[{r['table1'][0]:g}, {r['table1'][1]:g}]"
         flag = f"**{r['status']}**" if r["status"] == "differs" else r["status"]
