@@ -6,6 +6,7 @@ the outputs (measured in the same run), printed as ratios.
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -24,12 +25,17 @@ def timed(fn):
 
 def main() -> None:
     out = Path(tempfile.mkdtemp()) / "mouse"
+    # a cold build: its own empty stage cache, so the hindlimb and Appendix C stages run too
+    env = {**os.environ, "MBUILD_CACHE": str(out.parent / "cache")}
     cmd = [sys.executable, "-m", "mbuild.cli", "build", "recipes/mouse.yaml", "--out", str(out)]
 
     def build():
-        subprocess.run(cmd, cwd=REPO, check=True, capture_output=True)
+        subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, env=env)
+
+    import resource
 
     cold = timed(build)
+    peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # kB on Linux
     noop = timed(build)
 
     import mujoco
@@ -47,7 +53,7 @@ def main() -> None:
         pb.disconnect(c)
 
     load_pybullet = timed(load_pb)
-    print(f"cold build (all stages + validation) {cold:7.2f} s")
+    print(f"cold build (all stages + validation) {cold:7.2f} s   (peak memory {peak_mb:.0f} MB)")
     print(f"no-op rebuild                        {noop:7.2f} s   ({cold / noop:.0f}x faster than cold)")
     print(f"MuJoCo compile of mouse.xml          {load_mj:7.2f} s   (cold build = {cold / load_mj:.1f}x)")
     print(f"OpenSim load + initSystem            {load_os:7.2f} s   (cold build = {cold / load_os:.1f}x)")

@@ -308,9 +308,9 @@ def main(argv=None) -> None:
     except click.ClickException as e:
         e.show()
         sys.exit(e.exit_code)
-    except click.exceptions.Abort:
+    except (click.exceptions.Abort, KeyboardInterrupt):
         click.echo("aborted", err=True)
-        sys.exit(1)
+        sys.exit(130)
     except click.exceptions.Exit as e:
         sys.exit(e.exit_code)
     sys.exit(0)

@@ -8,7 +8,6 @@ import csv
 import io
 from pathlib import Path
 
-import numpy as np
 
 from .. import muscle as hill
 from ..atomic import write_bytes, write_text

@@ -12,7 +12,6 @@ Charles points to this model's bone surface."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import trimesh
@@ -21,7 +20,7 @@ import yaml
 from ..errors import MbuildError
 from ..io import meshes
 from ..kinematics import Kinematics
-from ..model import Model, Muscle, Waypoint
+from ..model import Model
 from ..sources import REPO_ROOT, Manifest
 
 LANDMARKS = REPO_ROOT / "sources" / "landmarks" / "charles_to_mouse.yaml"

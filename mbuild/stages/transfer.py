@@ -72,12 +72,13 @@ class PoseMap:
         self.ckin = Kinematics(charles)
         self.mnames = mouse.dof_names()
         carried = cfg["carried_by"]
-        Q = {body: rotation_part(regs[carried[body]].A) for body in carried}
-        self.joints = []
-        chain = [("RFemur", "Thigh_r", "Pelvis"), ("RTibia", "Leg_r", "Thigh_r"), ("RTarsus", "Foot_r", "Leg_r")]
-        chain += [(f"RBPhalange{i}", "Toes_r", "Foot_r") for i in range(1, 6)]
         mf, cf = _zero_pose_frames(mouse), _zero_pose_frames(charles)
-        for mchild, cchild, cparent in chain:
+        # rotation part of each Charles body's registration, from the body's own frame (which may sit
+        # rotated in the registered bone's frame at the zero pose)
+        Q = {body: rotation_part(regs[carried[body]].A) @ _in_frame(cf, body, regs[carried[body]].charles_body)[0]
+             for body in carried}
+        self.joints = []
+        for mchild, cchild, cparent in cfg["pose_chain"]:
             j = mouse.joints[mchild]
             # the registrations map Charles bone frames to mouse frames of reg.frame_body; a mouse
             # body whose frame differs from it at the zero pose (the phalanges vs the tarsus) is

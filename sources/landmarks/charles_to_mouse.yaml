@@ -46,3 +46,15 @@ targets:
            RMetatarsus3, RMetatarsus4, RMetatarsus5]
 # which registration carries each Charles body's points
 carried_by: {Torso: pelvis, Pelvis: pelvis, Thigh_r: femur, Leg_r: tibia, Foot_r: pedal, Toes_r: pedal}
+# the joints whose Charles posture is reproduced here: [this model's child bone, Charles child body,
+# Charles parent body]; the bone's DoFs are solved so that it sits relative to its parent as the
+# registered Charles child does relative to the registered Charles parent
+pose_chain:
+  - [RFemur, Thigh_r, Pelvis]
+  - [RTibia, Leg_r, Thigh_r]
+  - [RTarsus, Foot_r, Leg_r]
+  - [RBPhalange1, Toes_r, Foot_r]
+  - [RBPhalange2, Toes_r, Foot_r]
+  - [RBPhalange3, Toes_r, Foot_r]
+  - [RBPhalange4, Toes_r, Foot_r]
+  - [RBPhalange5, Toes_r, Foot_r]
