@@ -137,10 +137,12 @@ def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, swe
         reg = regs[cfg["carried_by"][body]]
         R, p = _in_frame(cf, body, reg.charles_body)
         x = reg.apply(R @ loc + p)
-        host = muscle.waypoints[after].body if after >= 0 else muscle.waypoints[0].body
-        Rb, pb = _in_frame(mf, host, reg.frame_body) if host in cfg["targets"].get(body, [host]) else \
-            _in_frame(mf, cfg["targets"][body][0], reg.frame_body)
-        host = host if host in cfg["targets"].get(body, [host]) else cfg["targets"][body][0]
+        # the via point rides on the bone of the path point before it, if the wrap's bone may carry it
+        host = muscle.waypoints[max(after, 0)].body
+        allowed = cfg["targets"].get(body, [host])
+        if host not in allowed:
+            host = allowed[0]
+        Rb, pb = _in_frame(mf, host, reg.frame_body)
         inserted.append((after, Waypoint(host, Rb.T @ (x - pb))))
     wps = list(muscle.waypoints)
     for offset, (after, w) in enumerate(sorted(inserted, key=lambda a: a[0])):
