@@ -1,4 +1,5 @@
-"""Register stage (paper §II-C2a): a least-squares affine transform per bone, Charles et al.'s bone
+"""Register stage (paper §II-C2a): a least-squares affine transform per bone (by default restricted
+to the bones' anatomical frames: a rotation and a scale per axis), Charles et al.'s bone
 onto this model's, from corresponding landmarks that are derived by code, the same way on both
 bones; then every path point of the Charles muscles is carried onto this model's bones.
 
@@ -56,7 +57,6 @@ def landmarks(procedure: str, P: np.ndarray, proximal: np.ndarray, distal: np.nd
     if procedure == "pelvis":
         E = frame(proximal, proximal + cranial, lateral)
         u = (P - proximal) @ E.T
-        L = np.ptp(u[:, 0])
         # extremes taken within the cranial (ilium) and caudal (ischium) parts: over the whole bone
         # the dorsal- and lateral-most points fall on different anatomy in the two pelves
         cranial_part = u[:, 0] > 0.5 * u[:, 0].max()
