@@ -4,16 +4,14 @@ lies below 1 works on the ascending limb only (no passive force); above 1, passi
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 
 from .. import muscle as hill
-from ..atomic import write_bytes, write_text
 from ..kinematics import Kinematics, MusclePaths
 from ..model import Model
 from ..stages.muscles import sample_poses, span
+from .output import pyplot, write_csv, write_png
 
 
 def compute(model: Model, n_random: int = 512) -> list[dict]:
@@ -30,18 +28,9 @@ def compute(model: Model, n_random: int = 512) -> list[dict]:
 
 
 def write(rows: list[dict], folder: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     folder = Path(folder)
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    write_text(folder / "fibre_lengths.csv", buf.getvalue())
+    write_csv(rows, folder / "fibre_lengths.csv")
     right = [r for r in rows if r["muscle"].startswith("R_")]
     fig, ax = plt.subplots(figsize=(7, 0.2 * len(right) + 1.5))
     for i, r in enumerate(right):
@@ -54,7 +43,4 @@ def write(rows: list[dict], folder: Path) -> None:
     ax.set_title("Operating range of the fibres (blue hindlimb, orange forelimb; right side)", fontsize=9)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
-    png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=100, metadata={"Software": None})
-    plt.close(fig)
-    write_bytes(folder / "fibre_lengths.png", png.getvalue())
+    write_png(fig, folder / "fibre_lengths.png")

@@ -5,17 +5,15 @@ tau = -F_t r (N m): a muscle's tension F_t shortens it, so it turns the DoF the 
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
 from .. import muscle as hill
-from ..atomic import write_bytes, write_text
 from ..kinematics import Kinematics, MusclePaths
 from ..model import Model
 from ..validate.muscles import cases
+from .output import pyplot, write_csv, write_png
 
 
 def compute(model: Model, n: int = 25) -> list[dict]:
@@ -36,18 +34,9 @@ def compute(model: Model, n: int = 25) -> list[dict]:
 
 
 def write(rows: list[dict], folder: Path, progress=None) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     folder = Path(folder)
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in r.items()})
-    write_text(folder / "moment_arms.csv", buf.getvalue())
+    write_csv(rows, folder / "moment_arms.csv", digits=9)
     by_muscle: dict[str, dict[str, list[dict]]] = {}
     for r in rows:
         by_muscle.setdefault(r["muscle"], {}).setdefault(r["dof"], []).append(r)
@@ -67,10 +56,7 @@ def write(rows: list[dict], folder: Path, progress=None) -> list[Path]:
         axes[1, 0].set_ylabel("moment at a=1 (mN m)")
         fig.suptitle(f"{muscle}: moment arm and isometric moment over each DoF's range")
         fig.tight_layout()
-        png = io.BytesIO()
-        fig.savefig(png, format="png", dpi=90, metadata={"Software": None})
-        plt.close(fig)
-        write_bytes(folder / f"{muscle}.png", png.getvalue())
+        write_png(fig, folder / f"{muscle}.png", dpi=90)
         written.append(folder / f"{muscle}.png")
         if progress:
             progress(i + 1, len(by_muscle), muscle)

@@ -7,17 +7,15 @@
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
 from .. import muscle as hill
-from ..atomic import write_bytes, write_text
 from ..kinematics import Kinematics, MusclePaths
 from ..model import Model
 from ..validate.muscles import cases
+from .output import pyplot, write_csv, write_png
 
 
 def crossing_segment(paths: MusclePaths, col: int) -> tuple[int, int] | None:
@@ -71,18 +69,9 @@ def analyse(model: Model, n_poses: int = 25, n_base: int = 128, seed: int = 0, m
 
 
 def write(rows: list[dict], folder: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     folder = Path(folder)
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    write_text(folder / "sensitivity.csv", buf.getvalue())
+    write_csv(rows, folder / "sensitivity.csv")
     cols = ["P_WO", "P_WI", "f_max", "l_opt", "l_slack", "pennation"]
     M = np.clip(np.array([[r[c] for c in cols] for r in rows]), 0, 1)
     fig, ax = plt.subplots(figsize=(5.5, 0.14 * len(rows) + 1.5))
@@ -93,7 +82,4 @@ def write(rows: list[dict], folder: Path) -> None:
     fig.colorbar(im, ax=ax, label="first-order Sobol index")
     ax.set_title("Sensitivity of moment arms (left) and moments (right)", fontsize=9)
     fig.tight_layout()
-    png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=100, metadata={"Software": None})
-    plt.close(fig)
-    write_bytes(folder / "sensitivity.png", png.getvalue())
+    write_png(fig, folder / "sensitivity.png")

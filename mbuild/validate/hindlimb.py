@@ -4,7 +4,6 @@ OpenSim) with the RMS differences."""
 
 from __future__ import annotations
 
-import io
 import math
 
 import numpy as np
@@ -45,11 +44,9 @@ def fig6_rms(report: dict) -> dict:
 
 
 def fig6_png(report: dict) -> bytes:
-    import matplotlib
+    from ..analysis.output import png_bytes, pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
     rms = fig6_rms(report)
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
@@ -72,10 +69,7 @@ def fig6_png(report: dict) -> bytes:
     fig.suptitle("Fig. 6 reproduced: moment arms normalised by thigh length "
                  f"({ratio_c * 1e3:.2f} mm Charles, {ratio_m * 1e3:.1f} mm this model)", fontsize=10)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig)
 
 
 def forelimb_slack_comparison(estimates: list[dict]) -> dict:

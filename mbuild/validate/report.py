@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 from pathlib import Path
 
@@ -112,11 +111,9 @@ def summary_lines(results: dict) -> list[str]:
 
 
 def _ranges_png(ranges: list[dict]) -> bytes:
-    import matplotlib
+    from ..analysis.output import png_bytes, pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     first: dict[str, dict] = {}
     for r in ranges:
         if r["table1"] is not None and not r["dof"].startswith("L"):
@@ -136,10 +133,7 @@ def _ranges_png(ranges: list[dict]) -> bytes:
         ax.legend(loc="lower right", fontsize=8)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig, dpi=110)
 
 
 def write(results: dict, folder: Path) -> None:
