@@ -49,4 +49,5 @@ def modenese(mouse: Model, charles: Model, muscle: Muscle, ref, pose_map, dofs: 
     return {"muscle": muscle.name, "poses": int(len(Qc)), "l_opt_m": float(l_opt), "l_slack_m": float(l_slack),
             "charles_l_opt_m": cm.l_opt, "charles_l_slack_m": cm.l_slack,
             "rms_residual_m": float(np.sqrt(np.mean(resid ** 2))),
+            "l_mt_ratio": float(Lm.mean() / Lc.mean()),
             "norm_fibre_length_range": [float((lm / cm.l_opt).min()), float((lm / cm.l_opt).max())]}
