@@ -230,6 +230,12 @@ def test_hindlimb_against_the_paper(built):
     assert all(v["rms_after_m"] <= v["rms_before_m"] for v in vp)
     assert sum(v["via_points"] for v in vp) > 0
     assert (built[0] / "report" / "fig6.png").is_file()
+    # every scaled l_opt is within a factor 3 of the thigh-ratio scaling of Charles's (ill-determined
+    # least squares fall back to uniform scaling, and say so)
+    ratio = hl["thigh_length_m"]["model"] / hl["thigh_length_m"]["reference"]
+    for r in hl["scaling"]:
+        assert 1 / 3 < r["l_opt_m"] / (ratio * r["charles_l_opt_m"]) < 3, r["muscle"]
+        assert ("flag" in r) == (abs(r["l_opt_m"] / r["charles_l_opt_m"] - r["l_mt_ratio"]) < 1e-12), r["muscle"]
 
 
 def test_pybullet_limit_springs_push_a_joint_back_into_range(built, tmp_path):
