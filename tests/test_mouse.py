@@ -286,3 +286,14 @@ def test_forelimb_slack_by_appendix_c_against_table2(built):
     assert fs["median_abs_rel_error"] < 0.2
     # Table 2's own values lie among the solutions of the procedure that produced them
     assert fs["table2_inside"] >= 14
+
+
+@pytest.mark.parametrize("muscle,direction", [("R_BBS", 1), ("R_TBO", -1)])
+def test_mujoco_muscle_moves_the_elbow_as_its_moment_arm_says(built, muscle, direction):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("mujoco_elbow", REPO / "examples" / "mujoco_elbow.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    r = example.run(built[0], muscle, steps=200)
+    assert np.sign(r["end_rad"] - r["start_rad"]) == direction and abs(r["end_rad"] - r["start_rad"]) > np.radians(1)
