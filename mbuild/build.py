@@ -120,13 +120,11 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
              "waypoints": len(m.waypoints), "dofs": span(model, m), "length_range_m": list(ranges[m.name]),
              "provisional": m.provisional}
             for m in model.muscles.values()]
-        if "l_slack" in model.stage_reports:
-            from .validate import hindlimb as hl
+        from .validate import hindlimb as hl
 
+        if "l_slack" in model.stage_reports:
             results["forelimb_l_slack"] = hl.forelimb_slack_comparison(model.stage_reports["l_slack"])
         if "hindlimb" in model.stage_reports:
-            from .validate import hindlimb as hl
-
             rep = model.stage_reports["hindlimb"]
             results["hindlimb"] = {k: rep[k] for k in ("registration", "via_points", "scaling", "thigh_length_m", "fig6")}
             results["hindlimb"]["table2"] = hl.table2_comparison(model)

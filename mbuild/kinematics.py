@@ -99,6 +99,20 @@ class Kinematics:
         return A
 
 
+def zero_pose_frames(model: Model) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """(R, p) of every body in the root frame at the zero pose."""
+    kin = Kinematics(model)
+    R, p = kin.forward(np.zeros(len(kin.dof_names)))
+    return {b: (R[0, i], p[0, i]) for b, i in kin.index.items()}
+
+
+def frame_in(frames: dict, body: str, ref: str) -> tuple[np.ndarray, np.ndarray]:
+    """(R, p) of `body` in the frame of `ref`, from `zero_pose_frames`."""
+    Rb, pb = frames[body]
+    Rr, pr = frames[ref]
+    return Rr.T @ Rb, Rr.T @ (pb - pr)
+
+
 class MusclePaths:
     """Muscle-tendon lengths (eq. 1) and their derivatives dl/dq (eq. 2) for polyline paths, batched
     over poses and muscles.

@@ -9,6 +9,7 @@ import yaml
 
 from .. import cache
 from ..io import osim_read
+from ..kinematics import zero_pose_frames
 from ..model import Model, Muscle, Waypoint
 from ..sources import Manifest
 from . import register, scale, transfer, viapoints
@@ -92,7 +93,8 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
         fig6[f"{name}/{dof}"] = {"angle_rad": Qc[:, col].tolist(), "charles_m": dLc[:, 0].tolist(),
                                  "model_m": mine.tolist()}
     if settings.get("mirror", True):
-        muscles = muscles + [mirror(m, "L", model) for m in muscles]
+        frames = zero_pose_frames(model)
+        muscles = muscles + [mirror(m, "L", model, frames) for m in muscles]
     report = {
         "registration": {b: {"method": r.method, "charles_body": r.charles_body, "body": r.frame_body,
                              "rms_landmark_residual_m": r.rms_residual, "surface_distance": r.surface_distance,

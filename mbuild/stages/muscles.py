@@ -6,21 +6,22 @@ right ones with x negated, exactly; the left meshes mirror the right within 3.5 
 frame is parallel to the model frame at the zero pose, so a right waypoint (x, y, z) on RBone is the
 left waypoint (-x, y, z) on LBone.
 
-l_slack: the paper's forelimb file has none (estimating it is Appendix C, a later stage). Until then
-Table 2's value is used and marked provisional; PQU, which Table 2 lacks, gets the l_slack that puts
-its fibres at optimal length in the rest pose, l_slack = l_mt(rest) - l_opt cos(alpha_o), also
-marked provisional."""
+l_slack: the paper's forelimb file has none. `manal_buchanan` estimates it by the paper's Appendix C
+(stages/slack.py); `table2` takes Table 2's value, marked provisional; `rest_pose` (and a muscle
+Table 2 lacks) gets the l_slack that puts its fibres at optimal length in the rest pose,
+l_slack = l_mt(rest) - l_opt cos(alpha_o), also marked provisional."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from ..errors import MbuildError
-from ..kinematics import Kinematics, MusclePaths
+from ..kinematics import Kinematics, MusclePaths, zero_pose_frames
 from ..model import Model, Muscle, Waypoint
 from ..sources import REPO_ROOT, Manifest
 
@@ -95,27 +96,24 @@ def mirror_body(body: str, side: str) -> str:
     return side + body[1:] if body[:1] in "LR" and body[1:2].isupper() else body
 
 
-def mirror(m: Muscle, side: str, model: Model) -> Muscle:
+def mirror(m: Muscle, side: str, model: Model, frames: dict | None = None) -> Muscle:
     """The muscle reflected in the sagittal plane x = 0 of the model frame at the zero pose. Paired
     bones mirror each other's frames exactly; a midline bone's own frame may sit a few nm off the
-    plane (the spine's do), so its points are reflected in the model frame, not in the bone's."""
+    plane (the spine's do), so its points are reflected in the model frame, not in the bone's.
+    `frames` (from `zero_pose_frames`) saves recomputing them for every muscle."""
     wps = []
-    origins = None
     for w in m.waypoints:
         body = mirror_body(w.body, side)
         if body not in model.bodies:
             raise MbuildError(f"no mirror body {body!r} for waypoint on {w.body!r}", key=f"muscle {m.name}")
         point = w.point * MIRROR
         if body == w.body:
-            if origins is None:
-                kin = Kinematics(model)
-                R, p = kin.forward(np.zeros(len(kin.dof_names)))
-                origins = {b: (R[0, i], p[0, i]) for b, i in kin.index.items()}
-            Rb, pb = origins[body]
+            if frames is None:
+                frames = zero_pose_frames(model)
+            Rb, pb = frames[body]
             point = Rb.T @ (MIRROR * (Rb @ w.point + pb) - pb)
         wps.append(Waypoint(body, point))
-    return Muscle(name=side + m.name[1:], f_max=m.f_max, l_opt=m.l_opt, l_slack=m.l_slack, pennation=m.pennation,
-                  v_max=m.v_max, waypoints=wps, provisional=dict(m.provisional), group=m.group)
+    return replace(m, name=side + m.name[1:], waypoints=wps, provisional=dict(m.provisional))
 
 
 def load(model: Model, settings: list[dict], manifest: Manifest, recipe_file: str) -> None:
@@ -149,7 +147,8 @@ def load(model: Model, settings: list[dict], manifest: Manifest, recipe_file: st
                 m.provisional["l_slack"] = "fibres at optimal length in the rest pose (not in Table 2)"
         if entry.get("mirror"):
             other = "L" if side == "R" else "R"
-            muscles += [mirror(m, other, model) for m in muscles]
+            frames = zero_pose_frames(model)
+            muscles += [mirror(m, other, model, frames) for m in muscles]
         for m in muscles:
             if m.name in model.muscles:
                 raise MbuildError(f"duplicate muscle {m.name!r}", file=recipe_file, key=key)

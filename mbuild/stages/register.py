@@ -20,7 +20,8 @@ import yaml
 
 from ..errors import MbuildError
 from ..io import meshes
-from ..kinematics import Kinematics
+from ..kinematics import frame_in as _in_frame
+from ..kinematics import zero_pose_frames as _zero_pose_frames
 from ..model import Model
 from ..sources import REPO_ROOT, Manifest
 
@@ -167,19 +168,6 @@ class Registration:
 
     def apply(self, P: np.ndarray) -> np.ndarray:
         return P @ self.A.T + self.t
-
-
-def _zero_pose_frames(model: Model):
-    kin = Kinematics(model)
-    R, p = kin.forward(np.zeros(len(kin.dof_names)))
-    return {b: (R[0, i], p[0, i]) for b, i in kin.index.items()}
-
-
-def _in_frame(frames, body, ref):
-    """(R, p) of `body` in the frame of `ref` at the zero pose."""
-    Rb, pb = frames[body]
-    Rr, pr = frames[ref]
-    return Rr.T @ Rb, Rr.T @ (pb - pr)
 
 
 def icp(P: np.ndarray, surface: trimesh.Trimesh, A: np.ndarray, t: np.ndarray,

@@ -20,7 +20,9 @@ from scipy.optimize import least_squares
 from ..io import meshes
 from ..kinematics import Kinematics, axis_angle_matrices
 from ..model import Model, Muscle, Waypoint
-from .register import Registration, _in_frame, _zero_pose_frames
+from ..kinematics import frame_in as _in_frame
+from ..kinematics import zero_pose_frames as _zero_pose_frames
+from .register import Registration
 
 
 def rotation_part(A: np.ndarray) -> np.ndarray:

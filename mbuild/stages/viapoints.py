@@ -7,12 +7,15 @@ over sweeps of each coordinate's range. The residual per muscle is reported befo
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy.optimize import least_squares
 
 from ..kinematics import Kinematics, MusclePaths
 from ..model import Model, Muscle, Waypoint
-from .register import _in_frame, _zero_pose_frames
+from ..kinematics import frame_in as _in_frame
+from ..kinematics import zero_pose_frames as _zero_pose_frames
 
 
 def charles_sweeps(charles: Model, dofs: list[str], n: int) -> tuple[np.ndarray, list[tuple[str, int]]]:
@@ -147,7 +150,7 @@ def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, swe
     wps = list(muscle.waypoints)
     for offset, (after, w) in enumerate(sorted(inserted, key=lambda a: a[0])):
         wps.insert(after + 1 + offset, w)
-    trial = Muscle(**{**muscle.__dict__, "waypoints": wps})
+    trial = replace(muscle, waypoints=wps)
     via_idx = [i for i, w in enumerate(wps) if any(w is v for _, v in inserted)]
     x0 = np.concatenate([wps[i].point for i in via_idx])
 
