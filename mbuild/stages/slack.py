@@ -43,7 +43,7 @@ def lengths_of_interest(model: Model, m: Muscle, n: int = 21, significant: float
     names = model.dof_names()
     per_dof = {}
     for dof in span(model, m):
-        L, dL = MusclePaths(kin, [m]).lengths_and_derivatives(sweep(model, m.name, dof, n))
+        L, dL = MusclePaths(kin, [m]).lengths_and_derivatives(sweep(model, dof, n))
         per_dof[dof] = (L[:, 0], np.sqrt(np.mean(dL[:, 0, names.index(dof)] ** 2)))
     top = max(r for _, r in per_dof.values())
     used = [d for d, (_, r) in per_dof.items() if r >= significant * top]

@@ -14,21 +14,15 @@ from scipy.optimize import least_squares
 
 from ..kinematics import Kinematics, MusclePaths
 from ..model import Model, Muscle, Waypoint
+from ..validate.muscles import sweep
 from ..kinematics import frame_in as _in_frame
 from ..kinematics import zero_pose_frames as _zero_pose_frames
 
 
 def charles_sweeps(charles: Model, dofs: list[str], n: int) -> tuple[np.ndarray, list[tuple[str, int]]]:
     names = charles.dof_names()
-    by = {d.name: d for d in charles.dofs()}
-    rows, tags = [], []
-    for dof in dofs:
-        for v in np.linspace(by[dof].lower, by[dof].upper, n):
-            q = np.zeros(len(names))
-            q[names.index(dof)] = v
-            rows.append(q)
-            tags.append((dof, names.index(dof)))
-    return np.array(rows), tags
+    Q = np.concatenate([sweep(charles, dof, n) for dof in dofs])
+    return Q, [(dof, names.index(dof)) for dof in dofs for _ in range(n)]
 
 
 class OpenSimReference:

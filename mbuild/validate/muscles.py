@@ -17,7 +17,8 @@ from ..model import Model
 from ..stages.muscles import span
 
 
-def sweep(model: Model, name: str, dof: str, n: int) -> np.ndarray:
+def sweep(model: Model, dof: str, n: int) -> np.ndarray:
+    """n poses across `dof`'s range, every other DoF at zero."""
     names = model.dof_names()
     d = next(x for x in model.dofs() if x.name == dof)
     Q = np.zeros((n, len(names)))
@@ -28,7 +29,7 @@ def sweep(model: Model, name: str, dof: str, n: int) -> np.ndarray:
 def cases(model: Model, n: int):
     for m in model.muscles.values():
         for dof in span(model, m):
-            yield m, dof, sweep(model, m.name, dof, n)
+            yield m, dof, sweep(model, dof, n)
 
 
 def mbuild_values(model: Model, n: int) -> dict:
