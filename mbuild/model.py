@@ -126,6 +126,9 @@ class Model:
     wrap_objects: dict[str, WrapObject] = field(default_factory=dict)
     markers: dict[str, Waypoint] = field(default_factory=dict)
     stage_reports: dict[str, dict] = field(default_factory=dict)  # what stages measured, for the report
+    # the recipe's `simulation` section as written (schema-checked): each back end and simulator reads
+    # its own part (`mujoco`, `opensim`, `pybullet`, `contacts`, `activation`)
+    simulation: dict = field(default_factory=dict)
 
     def order(self) -> list[str]:
         """Bodies parents-first, siblings in declaration order."""

@@ -173,6 +173,7 @@ def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:
         bodies=bodies,
         joints=joints,
         limits=LimitSpring(lim["stiffness"], lim["damping"], float(np.radians(lim["transition"]))),
+        simulation=doc.get("simulation", {}),
     )
     for pname, pose in doc.get("poses", {}).items():
         unknown = sorted(set(pose) - dof_names)

@@ -49,74 +49,88 @@ hindlimb:
   thigh_length: {reference: 0.01625, model: 0.0245}
   mirror: true
 poses:
+  # The rest pose: the SDF's default_pose.yaml (the paper's standing posture), in degrees, brought
+  # inside the model's own ranges where it was not (each such value says so), with the forelimb's
+  # old joint names (Humerus, Radius, Ulna, Carpus) mapped to this skeleton's (Shoulder, Elbow, Wrist).
+  # Every engine starts here: MuJoCo keyframe `rest`, OpenSim default values, the URDF sidecar.
   rest:
-    Head_flexion: -32.000003167
-    Cervical1_flexion: -0.999997217
-    Cervical2_flexion: -5.000005404
-    Cervical3_flexion: -0.999996364
-    Cervical4_flexion: 10.000003124
-    Cervical5_flexion: 1.999999344
-    Cervical6_flexion: 9.999996294
-    Cervical7_flexion: 10.999994899
-    Cervical8_flexion: 13.000003208
-    Thoracic1_flexion: 16.999999335
-    Thoracic10_flexion: -3.999999969
-    Thoracic11_flexion: 3.000000297
-    Thoracic12_flexion: -12.000002041
-    Thoracic13_flexion: -1.999999131
-    Thoracic2_flexion: -1.000004048
-    Thoracic3_flexion: -4.999999855
-    Thoracic4_flexion: -3.999999969
-    Thoracic5_flexion: -2.999999657
-    Thoracic6_flexion: -1.999999771
-    Thoracic7_flexion: -2.999999443
-    Thoracic8_flexion: -6.000000594
-    Thoracic9_flexion: -1.999999771
-    Lumbar1_flexion: -6.000002301
-    Lumbar2_flexion: -8.000002499
-    Lumbar3_flexion: -6.000000594
-    Lumbar4_flexion: -3.000000724
-    Lumbar5_flexion: -0.999997324
-    Lumbar6_flexion: -3.757170522
-    LHip_rotation: 2.584246896
-    LHip_adduction: 16.495482289
-    LHip_flexion: 60.196840891
-    LKnee_flexion: -149.095311468
-    LAnkle_inversion: -1.513606846
-    LAnkle_adduction: 0.365347619
-    LAnkle_flexion: 13.463602298
-    RHip_rotation: 2.584246896
-    RHip_adduction: -16.495482289
-    RHip_flexion: 60.196840891
-    RKnee_flexion: -149.095311468
-    RAnkle_inversion: -1.513606846
-    RAnkle_adduction: -0.365347619
-    RAnkle_flexion: 13.463602298
-    LScapula_rotation: -20.0
-    RScapula_rotation: 20.0
-    Tail10_flexion: 0.999994656
-    Tail11_flexion: 4.999999428
-    Tail12_flexion: 8.999999397
-    Tail13_flexion: 6.000001448
-    Tail14_flexion: 10.000000563
-    Tail15_flexion: 15.000000417
-    Tail16_flexion: 12.000003749
-    Tail17_flexion: 10.999994045
-    Tail18_flexion: 11.000000875
-    Tail19_flexion: 6.999997491
-    Tail1_flexion: 2.85753301
-    Tail20_flexion: 7.000000479
-    Tail21_flexion: 7.999999084
-    Tail22_flexion: 8.000000792
-    Tail23_flexion: 17.00000275
-    Tail2_flexion: -11.000000875
-    Tail3_flexion: -15.000000417
-    Tail4_flexion: -16.000003291
-    Tail5_flexion: -18.000007331
-    Tail6_flexion: -11.999994358
-    Tail7_flexion: -11.000000875
-    Tail8_flexion: 1.000001593
-    Tail9_flexion: -3.00000051
+    Lumbar6_flexion: -3.757171
+    Lumbar5_flexion: -0.999997
+    Lumbar4_flexion: -3.000001
+    Lumbar3_flexion: -5.0  # default_pose -6.0 outside or on [-6, 6]: 1 deg inside the range
+    Lumbar2_flexion: -5.0  # default_pose -8.0 outside or on [-6, 6]: 1 deg inside the range
+    Lumbar1_flexion: -5.0  # default_pose -6.0 outside or on [-6, 6]: 1 deg inside the range
+    Thoracic13_flexion: -1.999999
+    Thoracic12_flexion: -4.0  # default_pose -12.0 outside or on [-5, 5]: 1 deg inside the range
+    Thoracic11_flexion: 3.0
+    Thoracic10_flexion: -4.0
+    Thoracic9_flexion: -2.0
+    Thoracic8_flexion: -4.0  # default_pose -6.0 outside or on [-5, 5]: 1 deg inside the range
+    Thoracic7_flexion: -2.999999
+    Thoracic6_flexion: -2.0
+    Thoracic5_flexion: -3.0
+    Thoracic4_flexion: -4.0
+    Thoracic3_flexion: -4.0  # default_pose -5.0 outside or on [-5, 5]: 1 deg inside the range
+    Thoracic2_flexion: -1.000004
+    Thoracic1_flexion: 4.0  # default_pose 17.0 outside or on [-5, 5]: 1 deg inside the range
+    Cervical8_flexion: 8.0  # default_pose 13.0 outside or on [-9, 9]: 1 deg inside the range
+    Cervical7_flexion: 8.0  # default_pose 11.0 outside or on [-9, 9]: 1 deg inside the range
+    Cervical6_flexion: 8.0  # default_pose 10.0 outside or on [-9, 9]: 1 deg inside the range
+    Cervical5_flexion: 1.999999
+    Cervical4_flexion: 8.0  # default_pose 10.0 outside or on [-9, 9]: 1 deg inside the range
+    Cervical3_flexion: -0.999996
+    Cervical2_flexion: -5.000005
+    Cervical1_flexion: -0.999997
+    Head_flexion: -9.0  # default_pose -32.0 outside or on [-10, 10]: 1 deg inside the range
+    LScapula_rotation: -9.0  # default_pose -20.0 outside or on [-10, 10]: 1 deg inside the range
+    LShoulder_adduction: 26.960264  # default_pose LHumerus_adduction
+    LShoulder_flexion: -44.0  # default_pose LHumerus_flexion -64.3 outside or on [-45, 45]: 1 deg inside the range
+    LElbow_flexion: 120.253692  # default_pose LRadius_flexion
+    LElbow_supination: 26.0  # default_pose LUlna_rotation
+    LWrist_flexion: 49.0  # default_pose LCarpus_flexion 50.0 outside or on [-20, 50]: 1 deg inside the range
+    RScapula_rotation: 9.0  # default_pose 20.0 outside or on [-10, 10]: 1 deg inside the range
+    RShoulder_adduction: -26.960264  # default_pose RHumerus_adduction
+    RShoulder_flexion: -44.0  # default_pose RHumerus_flexion -64.3 outside or on [-45, 45]: 1 deg inside the range
+    RElbow_flexion: 120.253692  # default_pose RRadius_flexion
+    RElbow_supination: -26.0  # default_pose RUlna_rotation
+    RWrist_flexion: 49.0  # default_pose RCarpus_flexion 50.0 outside or on [-20, 50]: 1 deg inside the range
+    LHip_rotation: 2.584247
+    LHip_adduction: 16.495482
+    LHip_flexion: 49.0  # default_pose 60.2 outside or on [-30, 50]: 1 deg inside the range
+    LKnee_flexion: -144.0  # default_pose -149.1 outside or on [-145, -40]: 1 deg inside the range
+    LAnkle_inversion: -1.513607
+    LAnkle_adduction: 0.365348
+    LAnkle_flexion: 13.463602
+    RHip_rotation: 2.584247
+    RHip_adduction: -16.495482
+    RHip_flexion: 49.0  # default_pose 60.2 outside or on [-30, 50]: 1 deg inside the range
+    RKnee_flexion: -144.0  # default_pose -149.1 outside or on [-145, -40]: 1 deg inside the range
+    RAnkle_inversion: -1.513607
+    RAnkle_adduction: -0.365348
+    RAnkle_flexion: 13.463602
+    Tail1_flexion: 2.857533
+    Tail2_flexion: -11.000001
+    Tail3_flexion: -15.0
+    Tail4_flexion: -16.000003
+    Tail5_flexion: -18.000007
+    Tail6_flexion: -11.999994
+    Tail7_flexion: -11.000001
+    Tail8_flexion: 1.000002
+    Tail9_flexion: -3.000001
+    Tail10_flexion: 0.999995
+    Tail11_flexion: 4.999999
+    Tail12_flexion: 8.999999
+    Tail13_flexion: 6.000001
+    Tail14_flexion: 10.000001
+    Tail15_flexion: 15.0
+    Tail16_flexion: 12.000004
+    Tail17_flexion: 10.999994
+    Tail18_flexion: 11.000001
+    Tail19_flexion: 6.999997
+    Tail20_flexion: 7.0
+    Tail21_flexion: 7.999999
+    Tail22_flexion: 8.000001
+    Tail23_flexion: 17.000003
 bodies:
 - name: Pelvis
   group: pelvis
