@@ -19,6 +19,9 @@ Start here:
   mbuild build recipes/mouse.yaml        build/mouse/: mouse.urdf, mouse.xml, mouse.osim,
                                          meshes/, report/validation.md
   mbuild build recipes/mouse-paper.yaml  the paper's released variant (bounding-box inertias)
+  mbuild build recipes/mouse-pybullet.yaml  a whole-body URDF that stock pybullet simulates
+  mbuild simulate build/mouse --engine mujoco --seconds 2
+                                         drop the built mouse onto a floor (mujoco|pybullet|opensim)
 
 The input data (bone meshes, skeleton) is read from the data root: --data DIR, else
 $MBUILD_DATA, else ../shared/data beside this repository; every file is checked against
@@ -289,6 +292,41 @@ def sensitivity(recipe, out, muscles, samples, data):
                       progress=lambda i, n, what: click.echo(f"sensitivity: {i}/{n} {what}") if i % 25 == 0 or i == n else None)
     sa.write(rows, folder)
     click.echo(f"wrote {folder}/sensitivity.csv and .png ({len(rows)} muscle-DoF pairs)")
+
+
+@cli.command()
+@click.argument("folder", type=click.Path())
+@click.option("--engine", type=click.Choice(["mujoco", "pybullet", "opensim"]), default="mujoco", show_default=True)
+@click.option("--seconds", type=click.FloatRange(min=0.0, min_open=True), default=2.0, show_default=True,
+              help="Simulated time.")
+@click.option("--excite", default=None, metavar="SPEC",
+              help="Muscle excitations: random:HI:PERIOD (uniform in [0, HI], resampled every PERIOD s), "
+                   "or NAME=VALUE,... (the others at the default activation). Default: all at the default.")
+@click.option("--drop", type=click.FloatRange(min=0.0), default=0.02, show_default=True,
+              help="Height of the lowest bone (or paw) point above the floor at the start, m.")
+@click.option("--seed", default=0, show_default=True, help="Seed of random excitations.")
+@click.option("--frames", type=click.Path(file_okay=False), default=None,
+              help="MuJoCo only: write PNG frames (every 0.1 s) into this folder (offscreen EGL rendering).")
+@click.option("--json", "as_json", type=click.Path(dir_okay=False), default=None, help="Also write the results as JSON.")
+def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
+    """Drop the model built in FOLDER (e.g. build/mouse) from its rest pose onto a floor and report
+    what to check before trusting a run: engine warnings, NaN, the worst excursion beyond a joint
+    range, contacts, kinetic energy at the end, realtime factor. Exit code 1 if it was unstable."""
+    from .simulate import run
+
+    options = {"drop": drop, "seed": seed}
+    if frames:
+        if engine != "mujoco":
+            raise MbuildError("--frames: only the MuJoCo engine renders offscreen", key="--frames")
+        options["frames"] = Path(frames)
+    res = run(Path(folder), engine, seconds, excite, log=_log, **options)
+    for line in res.lines():
+        click.echo(line)
+    if as_json:
+        from .atomic import write_text
+
+        write_text(Path(as_json), json.dumps(res.as_dict(), indent=1) + "\n")
+    sys.exit(0 if res.stable else 1)
 
 
 @cli.command()

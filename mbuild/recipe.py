@@ -90,6 +90,16 @@ def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Ma
                 raise MbuildError(f"duplicate muscle {m.name!r}", file=str(path), key="hindlimb")
             model.muscles[m.name] = m
         model.stage_reports["hindlimb"] = report
+    if model.muscles and doc.get("muscle_lengths", {}).get("max_at_rest"):
+        from .stages import rest_stretch
+
+        model.stage_reports["rest_stretch"] = rest_stretch.bound(model, doc["muscle_lengths"]["max_at_rest"])
+    if doc.get("reduce"):
+        # welds DoFs last: the muscle stages (registration, pose maps, scaling) see the whole skeleton,
+        # and muscles reference bodies only, so welding leaves them as they are
+        from .stages import reduce
+
+        model.stage_reports["reduce"] = reduce.apply(model, doc["reduce"], model.poses.get("rest", {}), str(path))
     return model, doc, manifest
 
 

@@ -48,6 +48,102 @@ hindlimb:
   grid: 5
   thigh_length: {reference: 0.01625, model: 0.0245}
   mirror: true
+muscle_lengths:
+  # Some of Charles et al.'s muscles work far beyond l_opt over their whole range (EHL 2.3-3.0 l_opt,
+  # the vasti 1.2-1.9), and carry that over: at rest EHL was at 2.6 l_opt (824 F_max passive) and the
+  # passive forces totalled 197 N, 580x the body weight, so that no engine could simulate the model.
+  # 1.5 l_opt keeps every fibre on the active limb of the force-length curve, inside MuJoCo's
+  # [0.5, 1.6] band, with a passive force of at most ~0.4 F_max at rest; the few muscles beyond it get
+  # a longer tendon (mbuild/stages/rest_stretch.py, flagged provisional, listed in the report).
+  max_at_rest: 1.5
+simulation:
+  # Physics choices for running the exported models; every engine reads its own part.
+  # Muscles start nearly relaxed: 0.01 rather than OpenSim's default 0.5, which would pull every limb
+  # against its limits before the user has excited anything.
+  activation: 0.01
+  mujoco:
+    # 0.5 ms, implicitfast. At 1 ms the joint limits cannot be stiffer than a 2 ms time constant
+    # (MuJoCo's floor is two steps) and a 20 mm drop drove the neck and shoulders 4-6 deg past
+    # their ranges on landing (6.3 deg worst over 4 excitation seeds, and an inertia warning under
+    # full excitation); at 0.5 ms with a 1 ms limit time constant the worst is ~2.3 deg. 2 ms made
+    # the tail's mass matrix singular. implicitfast integrates the joint damping implicitly.
+    timestep: 0.0005
+    integrator: implicitfast
+    # The distal tail and the phalanges have axis inertias down to 2e-14 kg m^2, against 5e-5 at the
+    # lumbar spine: the mass matrix' condition number was 2.7e12 and MuJoCo's factorisation failed.
+    # Every DoF whose own inertia (all it moves, about its axis, at rest) is below 1e-8 kg m^2 gets
+    # the difference as armature: the digits, the wrists, the distal tail. The hip (1.8e-6), knee
+    # (4.3e-7), elbow (3.1e-8) and ankle (2.6e-8) are above it and keep their own dynamics. Light
+    # DoFs loaded by the floor contacts otherwise gave way through their soft limits (toes 9-23 deg).
+    min_inertia: 1.0e-8
+    # a floor under every DoF's armature (kg m^2): keeps every pivot of the factorisation positive
+    armature: 1.0e-10
+    # Passive joint damping (N m s/rad), integrated implicitly. 3e-4 held every limit within 2.3 deg
+    # on landing where 1e-4 allowed 4.5 deg (neck); a 0.01 N m moment (one hindlimb muscle) still
+    # turns an unloaded joint at 33 rad/s.
+    damping: 3.0e-4
+    # Joint limits as MuJoCo soft constraints: the ligament stiffness of `limits` on the median bone
+    # gives a time constant of 1.3e-4 s, below MuJoCo's two-step minimum, which MuJoCo silently
+    # replaced (the limits gave way by up to 74 deg). Two steps (1 ms), critically damped, with a stiff
+    # impedance (0.95 -> 0.99 over 1 mrad).
+    limit_solref: [0.001, 1.0]
+    limit_solimp: [0.95, 0.99, 0.001]
+    # Collisions: every bone collides with the world (the floor), none with another bone. At the zero
+    # pose 62 bone pairs already interpenetrate (vertebrae, scapulae on the ribs, metatarsals): the
+    # meshes are digitised bones without their cartilage and soft tissue, so a bone-bone contact is
+    # an artefact, not anatomy, and the joint limits already keep the bones where they belong.
+    bone_contacts: none
+    floor: {size: 0.5, friction: [1.0, 0.005, 0.0001]}
+    # The keyframes put the lowest bone point this far above the floor: no contact at rest.
+    rest_clearance: 0.001
+  opensim:
+    # The default state: the lowest paw sphere this far above the floor (m), so nothing touches at t=0.
+    start_clearance: 0.002
+    # Floor on every bone's principal moments of inertia (kg m^2), same principal axes, mass and com
+    # unchanged. The distal tail, metacarpals and phalanges have moments down to 2e-14: the fibre
+    # damping of the digit muscles (~2e-6 N m s/rad at the joint) then decays in ~1e-7 s and the
+    # limit springs ring at 1e6 rad/s, so RungeKuttaMerson shrank its step to ~1e-8 s and stalled at
+    # 1.1 ms. 1e-10 (as MuJoCo's armature above) brings both below ~2e4 /s.
+    min_inertia: 1.0e-10
+    # Passive joint damping, N m s/rad, a SpringGeneralizedForce (zero stiffness) per coordinate:
+    # OpenSim has no joint damping. 1e-6 limits a 1e-3 N m moment to 1000 rad/s, so it shapes no
+    # movement, and on the 1e-10 inertia floor it decays in 1e-4 s, which the integrator resolves.
+    coordinate_damping: 1.0e-6
+    contact:
+      # SmoothSphereHalfSpaceForce (Hertz + Hunt-Crossley). Stiffness (Pa): each 0.5 mm paw sphere
+      # carries ~0.02 N standing (0.08 N per paw over its digits), indenting ~0.1 mm at 1e6.
+      stiffness: 1.0e+6
+      # Hunt-Crossley dissipation (s/m): a 20 mm drop lands at 0.6 m/s; c = 2 loses most of that
+      # rebound (c * v ~ 1) without the discontinuity of a larger value.
+      dissipation: 2.0
+      # Paw on a laboratory floor: a grippy contact.
+      static_friction: 0.8
+      dynamic_friction: 0.6
+      viscous_friction: 0.5
+      # Stick-slip transition (m/s): 5 cm/s, below a mouse's paw speeds in a stride, yet not so
+      # small that friction becomes as stiff as the contact itself.
+      transition_velocity: 0.05
+      # OpenSim's defaults for the smoothing of the contact onset and of the dissipation.
+      hertz_smoothing: 300.0
+      hunt_crossley_smoothing: 50.0
+    integrator:
+      # Explicit, error-controlled (4th order, 5 stages): CPodes (implicit) also ran the stiff
+      # model but took ~70 s wall for 5 ms (its Jacobian over 229 DoFs is numerical).
+      method: RungeKuttaMerson
+      # relative accuracy; 1e-3 is OpenSim's usual forward-simulation setting
+      accuracy: 1.0e-3
+      # s; the minimum keeps a collapse of the step from running forever, the maximum resolves
+      # the contacts' onset (0.6 m/s x 1e-4 s = 0.06 mm, below the 0.1 mm indentation)
+      min_step: 1.0e-8
+      max_step: 1.0e-4
+  contacts:
+    # Contact spheres (mbuild/stages/contacts.py), placed at each bone's distal tip (the mesh vertex
+    # farthest from its joint centre), pulled in by the radius: the tips of the 20 digits, on which
+    # a mouse stands. 0.5 mm is about the width of a distal phalanx.
+    spheres:
+      - bodies: "^[LR][FB]Phalange[0-9]+$"
+        radius: 0.0005
+        at: distal
 poses:
   # The rest pose: the SDF's default_pose.yaml (the paper's standing posture), in degrees, brought
   # inside the model's own ranges where it was not (each such value says so), with the forelimb's

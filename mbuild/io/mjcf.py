@@ -23,34 +23,54 @@ from .xmlfmt import num, sub, vec, write
 COLLINEAR_ARMATURE = 0.01
 
 
-def axis_inertia(model: Model, child: str, dof_index: int) -> float:
-    """Inertia of everything below joint `child` about DoF `dof_index`'s axis, at the zero pose."""
+def axis_inertias(model: Model, q: np.ndarray | None = None) -> dict[str, float]:
+    """Each DoF's inertia: everything the DoF moves, about its axis, at pose q (default zero)."""
     from ..kinematics import Kinematics
 
     kin = Kinematics(model)
-    R, p, w, c = kin.forward(np.zeros(len(kin.dof_names)), dof_axes=True)
-    k = kin.dof_names.index(model.joints[child].dofs[dof_index].name)
-    axis, centre = w[0, k], c[0, k]
-    moved = kin.ancestry()[:, k]
-    total = 0.0
+    q = np.zeros(len(kin.dof_names)) if q is None else np.asarray(q, float)
+    R, p, w, c = kin.forward(q, dof_axes=True)
+    B = len(kin.index)
+    mass, com, inertia = np.zeros(B), np.zeros((B, 3)), np.zeros((B, 3, 3))
     for b, i in kin.index.items():
         body = model.bodies[b]
-        if not moved[i] or body.inertial is None:
+        if body.inertial is None:
             continue
-        Rb = R[0, i]
-        com = Rb @ body.inertial.com + p[0, i]
-        r = np.cross(axis, com - centre)
-        total += float(axis @ (Rb @ body.inertial.inertia @ Rb.T) @ axis + body.inertial.mass * r @ r)
-    return total
+        mass[i] = body.inertial.mass
+        com[i] = R[0, i] @ body.inertial.com + p[0, i]
+        inertia[i] = R[0, i] @ body.inertial.inertia @ R[0, i].T
+    moved = kin.ancestry()  # (B, D): body i moves with DoF k
+    axes, centres = w[0], c[0]  # (D, 3)
+    rot = np.einsum("da,bac,dc->db", axes, inertia, axes)  # (D, B)
+    arm = np.cross(axes[:, None, :], com[None] - centres[:, None, :])  # (D, B, 3)
+    total = ((rot + mass[None] * (arm ** 2).sum(-1)) * moved.T).sum(axis=1)
+    return dict(zip(kin.dof_names, total.tolist()))
 
 
-def collinear_armature(model: Model) -> dict[str, float]:
+def axis_inertia(model: Model, child: str, dof_index: int) -> float:
+    """Inertia of everything below joint `child` about DoF `dof_index`'s axis, at the zero pose."""
+    return axis_inertias(model)[model.joints[child].dofs[dof_index].name]
+
+
+def collinear_armature(model: Model, inertias: dict[str, float] | None = None) -> dict[str, float]:
     out = {}
     for j in model.ordered_joints():
         for k, (a, b) in enumerate(zip(j.dofs, j.dofs[1:])):
             if abs(abs(float(a.axis @ b.axis)) - 1.0) < 1e-9:
-                arm = COLLINEAR_ARMATURE * axis_inertia(model, j.child, k)
-                out[a.name] = out[b.name] = arm
+                I = (inertias or axis_inertias(model))[a.name]
+                out[a.name] = out[b.name] = COLLINEAR_ARMATURE * I
+    return out
+
+
+def armatures(model: Model, cfg: dict) -> dict[str, float]:
+    """Per-DoF armature: the recipe's floor for every DoF, raised where a DoF's own inertia (at the
+    rest pose) is below `min_inertia`, and the collinear pairs' share."""
+    inertias = axis_inertias(model, model.pose_vector(model.poses.get("rest", {})))
+    floor = float(cfg.get("armature", 0.0))
+    low = float(cfg.get("min_inertia", 0.0))
+    out = {n: max(floor, low - I) for n, I in inertias.items()}
+    for n, a in collinear_armature(model, inertias).items():
+        out[n] += a
     return out
 
 
@@ -66,20 +86,69 @@ def limit_solref(model: Model) -> tuple[float, float]:
     return float(timeconst), float(min(max(dampratio, 0.1), 10.0))
 
 
+# MuJoCo replaces any solref time constant below two timesteps by two timesteps (mjENBL_REFSAFE)
+MIN_TIMECONST_STEPS = 2.0
+
+
+def settings(model: Model) -> dict:
+    """The recipe's `simulation.mujoco` choices with the defaults of a recipe that states none."""
+    cfg = dict(model.simulation.get("mujoco", {}))
+    cfg.setdefault("timestep", 0.001)
+    cfg.setdefault("integrator", "implicitfast")
+    cfg.setdefault("armature", 0.0)
+    cfg.setdefault("damping", 0.0)
+    if "limit_solref" not in cfg:
+        tc, dr = limit_solref(model)
+        cfg["limit_solref"] = [max(tc, MIN_TIMECONST_STEPS * cfg["timestep"]), dr]
+    cfg.setdefault("limit_solimp", [0.9, 0.95, 0.001])
+    cfg.setdefault("bone_contacts", "none")
+    cfg.setdefault("floor", {})
+    cfg["floor"] = {"size": 0.5, "friction": [1.0, 0.005, 0.0001], **cfg["floor"]}
+    cfg.setdefault("rest_clearance", 0.001)
+    return cfg
+
+
+def keyframes(model: Model, clearance: float) -> dict[str, np.ndarray]:
+    """qpos of the `rest` and `zero` keyframes: the free root (if any) placed so that the lowest bone
+    point is `clearance` above the floor, unrotated; then every hinge in body order."""
+    from ..placement import root_height
+
+    out = {}
+    for name, pose in (("rest", model.poses.get("rest", {})), ("zero", {})):
+        q = model.pose_vector(pose)
+        if model.floating:
+            q = np.r_[0.0, 0.0, root_height(model, q, clearance), 1.0, 0.0, 0.0, 0.0, q]
+        out[name] = q
+    return out
+
+
 def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
+    cfg = settings(model)
+    if 0 < cfg["limit_solref"][0] < MIN_TIMECONST_STEPS * cfg["timestep"] * (1 - 1e-12):
+        from ..errors import MbuildError
+
+        raise MbuildError(f"limit time constant {cfg['limit_solref'][0]} s is below two timesteps "
+                          f"({MIN_TIMECONST_STEPS * cfg['timestep']} s): MuJoCo would silently replace it",
+                          key="simulation.mujoco.limit_solref")
     root = etree.Element("mujoco", model=model.name)
     sub(root, "compiler", angle="radian", meshdir=mesh_dir, autolimits="true", inertiafromgeom="false")
-    sub(root, "option", timestep="0.0001", gravity="0 0 -9.81")
+    sub(root, "option", timestep=num(cfg["timestep"]), gravity="0 0 -9.81", integrator=cfg["integrator"])
     default = sub(root, "default")
-    tc, dr = limit_solref(model)
-    sub(default, "joint", limited="true", solreflimit=f"{num(tc)} {num(dr)}", armature="0.0")
-    sub(default, "geom", contype="1", conaffinity="1", density="0")
+    sub(default, "joint", limited="true", solreflimit=vec(cfg["limit_solref"]),
+        solimplimit=vec(cfg["limit_solimp"]), armature=num(cfg["armature"]), damping=num(cfg["damping"]))
+    # bones collide with the floor (conaffinity 1) and, only if the recipe says so, with each other
+    sub(default, "geom", contype="1", conaffinity="1" if cfg["bone_contacts"] == "all" else "0", density="0")
     asset = sub(root, "asset")
     for b in model.bones():
         sub(asset, "mesh", name=b.name, file=b.mesh.filename, scale=vec([b.mesh.scale] * 3))
     world = sub(root, "worldbody")
+    if model.floating:
+        fl = cfg["floor"]
+        sub(world, "geom", name="floor", type="plane", size=f"{num(fl['size'])} {num(fl['size'])} 0.01",
+            contype="0", conaffinity="1", friction=vec(fl["friction"]), rgba="0.8 0.8 0.8 1")
+        sub(world, "light", name="sun", pos="0 0 1", dir="0 0 -1", directional="true")
     elements = {}
-    armature = collinear_armature(model)
+    armature = armatures(model, cfg)
     for name in model.order():
         body = model.bodies[name]
         if name == model.root:
@@ -94,7 +163,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
                 attrs["quat"] = vec([w, x, y, z])
             el = sub(elements[j.parent], "body", **attrs)
             for d in j.dofs:
-                extra = {"armature": num(armature[d.name])} if d.name in armature else {}
+                extra = {"armature": num(armature[d.name])} if armature[d.name] != cfg["armature"] else {}
                 sub(el, "joint", name=d.name, type="hinge", pos="0.0 0.0 0.0", axis=vec(d.axis),
                     range=f"{num(d.lower)} {num(d.upper)}", **extra)
         elements[name] = el
@@ -110,6 +179,13 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
                     sub(el, "site", name=site_name(m.name, i), pos=vec(w.point), size="0.0002")
     if model.muscles:
         _muscles(root, model)
+    keys = sub(root, "keyframe")
+    activation = float(model.simulation.get("activation", 0.0))
+    for name, q in keyframes(model, cfg["rest_clearance"]).items():
+        extra = {}
+        if model.muscles:
+            extra = {"act": vec([activation] * len(model.muscles)), "ctrl": vec([activation] * len(model.muscles))}
+        sub(keys, "key", name=name, qpos=vec(q), **extra)
     write(root, path, comment=f"generated by mbuild from recipe '{model.name}'; do not edit")
 
 

@@ -84,11 +84,11 @@ def _coordinate(coords, name, lower, upper, default=0.0):
     return c
 
 
-def _custom_joint(jointset, name, parent_path, child_path, translation, orientation, dofs):
+def _custom_joint(jointset, name, parent_path, child_path, translation, orientation, dofs, defaults=None):
     j = sub(jointset, "CustomJoint", name=name)
     coords = sub(j, "coordinates")
     for d in dofs:
-        _coordinate(coords, d.name, d.lower, d.upper)
+        _coordinate(coords, d.name, d.lower, d.upper, (defaults or {}).get(d.name, 0.0))
     _frames(j, parent_path, child_path, translation, orientation)
     st = sub(j, "SpatialTransform")
     axes = _complete([d.axis for d in dofs])
@@ -110,7 +110,57 @@ def _custom_joint(jointset, name, parent_path, child_path, translation, orientat
     return j
 
 
+# OpenSim options read from the recipe's `simulation.opensim` (each value is documented there); these
+# defaults apply when the recipe leaves one out
+DEFAULTS = {
+    "start_clearance": 0.002,  # m between the lowest contact sphere and the floor in the default state
+    "coordinate_damping": 0.0,  # N m s/rad, a SpringGeneralizedForce (viscosity only) per coordinate
+    "min_inertia": 0.0,  # kg m^2, floor on each bone's principal moments (0: none)
+    "contact": {"stiffness": 1e6, "dissipation": 2.0, "static_friction": 0.8, "dynamic_friction": 0.6,
+                "viscous_friction": 0.5, "transition_velocity": 0.05, "hertz_smoothing": 300.0,
+                "hunt_crossley_smoothing": 50.0},
+    "integrator": {"method": "RungeKuttaMerson", "accuracy": 1e-3, "min_step": 1e-8, "max_step": 1e-3},
+}
+SETTINGS_TAG = "mbuild-simulation:"
+
+
+def settings(model: Model) -> dict:
+    """`simulation.opensim` over DEFAULTS (nested dicts merged), plus the shared `activation`."""
+    given = (model.simulation or {}).get("opensim", {}) or {}
+    out = {k: ({**v, **given.get(k, {})} if isinstance(v, dict) else given.get(k, v)) for k, v in DEFAULTS.items()}
+    out["activation"] = float((model.simulation or {}).get("activation", 0.01))
+    return out
+
+
+def read_settings(path: Path) -> dict:
+    """The settings export() recorded in the file's leading comment (what mbuild.simulate reads)."""
+    import json
+
+    root = etree.parse(str(path)).getroot()
+    node = root.getprevious()
+    while node is not None:
+        if isinstance(node, etree._Comment) and SETTINGS_TAG in (node.text or ""):
+            return json.loads(node.text.split(SETTINGS_TAG, 1)[1])
+        node = node.getprevious()
+    return {}
+
+
+def _min_inertia(I: np.ndarray, floor: float) -> np.ndarray:
+    """I with each principal moment raised to at least `floor` (same principal axes)."""
+    if floor <= 0:
+        return I
+    w, V = np.linalg.eigh(np.asarray(I, float))
+    return (V * np.maximum(w, floor)) @ V.T
+
+
 def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
+    import json
+
+    from ..stages import contacts
+
+    opts = settings(model)
+    rest = model.poses.get("rest", {})
+    spheres = contacts.paw_spheres(model) if model.floating else []
     doc = etree.Element("OpenSimDocument", Version="40000")
     m = sub(doc, "Model", name=model.name)
     sub(m, "gravity", "0 0 -9.81")
@@ -126,7 +176,8 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
     for name in model.order():
         b = model.bodies[name]
         if b.inertial is not None:
-            _body(bodyset, name, b.inertial.mass, b.inertial.com, b.inertial.inertia,
+            _body(bodyset, name, b.inertial.mass, b.inertial.com,
+                  _min_inertia(b.inertial.inertia, float(opts["min_inertia"])),
                   f"{mesh_dir}/{b.mesh.filename}" if b.mesh else None, b.mesh.scale if b.mesh else 1.0)
         else:
             _body(bodyset, name, INTERIM_MASS, np.zeros(3), np.eye(3) * INTERIM_INERTIA)
@@ -134,9 +185,11 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
             if model.floating:
                 j = sub(jointset, "FreeJoint", name=f"{name}_free")
                 coords = sub(j, "coordinates")
+                # start above the floor: the lowest sphere `start_clearance` above z = 0
+                height = (float(opts["start_clearance"]) - contacts.lowest_point(model, spheres)) if spheres else 0.0
                 for c in FREE_COORDS:
                     big = math.pi if c.startswith("r") else 1.0
-                    _coordinate(coords, f"{name}_{c}", -big, big)
+                    _coordinate(coords, f"{name}_{c}", -big, big, height if c == "tz" else 0.0)
             else:
                 j = sub(jointset, "WeldJoint", name=f"{name}_fixed")
             _frames(j, "/ground", body_path(name), np.zeros(3), np.zeros(3))
@@ -157,7 +210,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
             jname = joint.name if len(runs) == 1 else f"{joint.name}_{r}"
             _custom_joint(jointset, jname, body_path(parent), body_path(child),
                           joint.position if r == 0 else np.zeros(3),
-                          orientation if r == 0 else np.zeros(3), [joint.dofs[k] for k in run])
+                          orientation if r == 0 else np.zeros(3), [joint.dofs[k] for k in run], rest)
             parent = child
     deg = math.pi / 180.0
     lim = model.limits
@@ -172,12 +225,50 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
         sub(f, "damping", num(lim.damping * deg))
         sub(f, "transition", num(math.degrees(lim.transition)))
         sub(f, "compute_dissipation_energy", "false")
-    for m in model.muscles.values():
-        _muscle(forceset, m)
-    write(doc, path, comment=f"generated by mbuild from recipe '{model.name}'; do not edit")
+    damping = float(opts["coordinate_damping"])
+    if damping > 0:
+        for d in model.dofs():
+            # OpenSim has no joint damping: a spring of zero stiffness with viscosity only
+            f = sub(forceset, "SpringGeneralizedForce", name=f"{d.name}_damping")
+            sub(f, "coordinate", d.name)
+            sub(f, "stiffness", "0")
+            sub(f, "rest_length", "0")
+            sub(f, "viscosity", num(damping))
+    if spheres:
+        _contacts(m, forceset, spheres, opts["contact"])
+    for mu in model.muscles.values():
+        _muscle(forceset, mu, opts["activation"])
+    recorded = {**opts, "spheres": [b for b, _, _ in spheres]}
+    write(doc, path, comment=f"generated by mbuild from recipe '{model.name}'; do not edit\n"
+                             f"{SETTINGS_TAG} {json.dumps(recorded)}")
 
 
-def _muscle(forceset, m) -> None:
+def _contacts(m, forceset, spheres, c: dict) -> None:
+    """A z-up ContactHalfSpace on the ground (OpenSim's half-space normal is its frame's -x axis: a
+    +90 degree rotation about y takes -x to +z) and a SmoothSphereHalfSpaceForce per paw sphere."""
+    geometry = sub(m, "ContactGeometrySet", name="contactgeometryset")
+    objs = sub(geometry, "objects")
+    floor = sub(objs, "ContactHalfSpace", name="floor")
+    sub(floor, "socket_frame", "/ground")
+    sub(floor, "location", "0 0 0")
+    sub(floor, "orientation", vec([0.0, math.pi / 2, 0.0]))
+    for body, centre, radius in spheres:
+        s = sub(objs, "ContactSphere", name=f"{body}_contact")
+        sub(s, "socket_frame", f"/bodyset/{body}")
+        sub(s, "location", vec(centre))
+        sub(s, "orientation", "0 0 0")
+        sub(s, "radius", num(radius))
+    for body, _, _ in spheres:
+        f = sub(forceset, "SmoothSphereHalfSpaceForce", name=f"{body}_floor")
+        sub(f, "socket_sphere", f"/contactgeometryset/{body}_contact")
+        sub(f, "socket_half_space", "/contactgeometryset/floor")
+        for k in ("stiffness", "dissipation", "static_friction", "dynamic_friction", "viscous_friction",
+                  "transition_velocity", "hertz_smoothing", "hunt_crossley_smoothing"):
+            sub(f, k, num(float(c[k])))
+        sub(f, "constant_contact_force", "1e-5")
+
+
+def _muscle(forceset, m, activation: float = 0.01) -> None:
     """DeGrooteFregly2016Muscle with a rigid tendon: De Groote's curves, as the paper's. Its f_v and
     f_PE are OpenSim's re-fits of the published constants (see mbuild.muscle.OPENSIM_CURVES); the
     tendon strain is chosen so that OpenSim's k_T = log(6) / strain equals Table 3's 35."""
@@ -202,3 +293,4 @@ def _muscle(forceset, m) -> None:
     sub(el, "passive_fiber_strain_at_one_norm_force", num(hill.EPS0))
     sub(el, "tendon_strain_at_one_norm_force", num(math.log(6.0) / hill.K_T))
     sub(el, "fiber_damping", num(hill.BETA))
+    sub(el, "default_activation", num(activation))

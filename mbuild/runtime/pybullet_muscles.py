@@ -4,7 +4,9 @@ links' frames, computes l_mt and its rate, the tendon force at the current activ
 equal and opposite forces at consecutive waypoints along each segment.
 
 pybullet 3.2.7 answers no state query on a multibody of 128 links or more (the whole mouse has 225),
-so the runtime is meant for a part of the mouse: `mbuild.io.urdf.subtree` cuts one out of the URDF."""
+so the runtime works on a part of the mouse cut out of the URDF (`mbuild.io.urdf.subtree`) or on the
+whole reduced mouse (recipes/mouse-pybullet.yaml, 104 links). The sidecar gives every waypoint in the
+frame of the URDF link that carries it, so bones merged into another link need nothing here."""
 
 from __future__ import annotations
 
@@ -43,8 +45,21 @@ class MuscleRuntime:
             pos, orn = s[4], s[5]
         return np.array(pos), np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
 
+    def frames(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """(position, rotation) of every link the muscles use, in one batched query."""
+        used = sorted({k for links in self.links for k in links})
+        out = {}
+        if -1 in used:
+            out[-1] = self._frame(-1)
+        rest = [k for k in used if k != -1]
+        if rest:
+            states = self.pb.getLinkStates(self.uid, rest, computeForwardKinematics=1, physicsClientId=self.client)
+            for k, s in zip(rest, states):
+                out[k] = (np.array(s[4]), np.array(self.pb.getMatrixFromQuaternion(s[5])).reshape(3, 3))
+        return out
+
     def waypoints(self) -> list[np.ndarray]:
-        frames = {}
+        frames = self.frames()
         out = []
         for links, pts in zip(self.links, self.points):
             world = []

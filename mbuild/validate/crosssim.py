@@ -30,9 +30,11 @@ def mbuild_frames(model: Model, bodies: list[str], Q: np.ndarray):
     return _relative(R[:, idx], p[:, idx])
 
 
-# pybullet 3.2.7 answers no state query (getLinkState, getJointState) on a multibody of 128 links
-# or more, and the mouse's URDF has 225. The check therefore cuts the exported URDF into sub-trees
-# of fewer links, each the union of root-to-bone paths, and asks pybullet about each.
+# pybullet 3.2.7 answers no state query (getLinkState, getJointState, getBasePositionAndOrientation)
+# on a multibody of 128 links or more (links besides the base, i.e. getNumJoints, fixed-joint links
+# included, a floating base not counted: measured), and the mouse's URDF has 225. The check therefore
+# cuts such a URDF into sub-trees of fewer links, each the union of root-to-bone paths, and asks
+# pybullet about each; a URDF within the limit (mouse-pybullet) is queried whole.
 PYBULLET_MAX_LINKS = 127
 
 
@@ -61,7 +63,18 @@ def urdf_subtrees(urdf: Path, bodies: list[str], max_links: int = PYBULLET_MAX_L
     return [cut(urdf, group | roots, Path(urdf).stem) for group in groups]
 
 
-def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray):
+def urdf_link_count(urdf: Path) -> int:
+    """Links of the URDF's multibody besides its base (pybullet's getNumJoints): one per <joint>."""
+    from lxml import etree
+
+    return len(etree.parse(str(urdf)).getroot().findall("joint"))
+
+
+def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray,
+                    link_of: dict | None = None):
+    """Frames of `bodies` relative to the first, from pybullet. `link_of` (mbuild.io.urdf.link_frames)
+    maps a body merged into another URDF link to (link, R, p): its frame is the link's frame times that
+    fixed offset. A URDF of fewer than 128 links is queried whole, a larger one in sub-trees."""
     import tempfile
 
     import pybullet as pb
@@ -69,14 +82,32 @@ def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.n
     P, B = len(Q), len(bodies)
     R = np.empty((P, B, 3, 3))
     p = np.empty((P, B, 3))
-    column = {b: i for i, b in enumerate(bodies)}
+    link_of = link_of or {}
+    carrier = {b: link_of.get(b, (b, np.eye(3), np.zeros(3))) for b in bodies}
+    columns: dict[str, list[int]] = {}  # URDF link -> the body columns it carries
+    for i, b in enumerate(bodies):
+        columns.setdefault(carrier[b][0], []).append(i)
     dof_col = {n: i for i, n in enumerate(dof_names)}
     client = pb.connect(pb.DIRECT)
+
+    def put(k, link, pos, Rm):
+        for c in columns.get(link, []):
+            _, Ro, po = carrier[bodies[c]]
+            p[k, c] = pos + Rm @ po
+            R[k, c] = Rm @ Ro
+
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            for g, doc in enumerate(urdf_subtrees(urdf, bodies)):
-                sub_urdf = Path(tmp) / f"part{g}.urdf"
-                sub_urdf.write_bytes(doc)
+            links_needed = list(dict.fromkeys(carrier[b][0] for b in bodies))
+            if urdf_link_count(urdf) <= PYBULLET_MAX_LINKS:
+                parts = [Path(urdf)]
+            else:
+                parts = []
+                for g, doc in enumerate(urdf_subtrees(urdf, links_needed)):
+                    sub_urdf = Path(tmp) / f"part{g}.urdf"
+                    sub_urdf.write_bytes(doc)
+                    parts.append(sub_urdf)
+            for sub_urdf in parts:
                 uid = pb.loadURDF(str(sub_urdf), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE,
                                   physicsClientId=client)
                 joints, links = [], {}
@@ -84,8 +115,8 @@ def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.n
                     info = pb.getJointInfo(uid, i, physicsClientId=client)
                     if info[1].decode() in dof_col:
                         joints.append((i, dof_col[info[1].decode()]))
-                    if info[12].decode() in column:
-                        links[i] = column[info[12].decode()]
+                    if info[12].decode() in columns:
+                        links[i] = info[12].decode()
                 base = pb.getBodyInfo(uid, physicsClientId=client)[0].decode()
                 # the base's reported pose is its inertial frame; the link frame is recovered from it
                 dyn = pb.getDynamicsInfo(uid, -1, physicsClientId=client)
@@ -95,13 +126,11 @@ def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.n
                 for k, q in enumerate(Q):
                     for i, c in joints:
                         pb.resetJointState(uid, i, float(q[c]), physicsClientId=client)
-                    if base in column:
-                        p[k, column[base]] = base_p
-                        R[k, column[base]] = _quat_xyzw_to_matrix(base_q)
-                    for i, c in links.items():
+                    if base in columns:
+                        put(k, base, np.array(base_p), _quat_xyzw_to_matrix(base_q))
+                    for i, name in links.items():
                         s = pb.getLinkState(uid, i, computeForwardKinematics=1, physicsClientId=client)
-                        p[k, c] = s[4]
-                        R[k, c] = _quat_xyzw_to_matrix(s[5])
+                        put(k, name, np.array(s[4]), _quat_xyzw_to_matrix(s[5]))
                 pb.removeBody(uid, physicsClientId=client)
     finally:
         pb.disconnect(client)
@@ -176,7 +205,12 @@ def compare(model: Model, files: dict[str, Path], n_poses: int = 50, seed: int =
     for engine, (fn, fmt) in engines.items():
         if fmt not in files:
             continue
-        R, p = fn(files[fmt], bodies, names, Q)
+        if engine == "pybullet":
+            from ..io.urdf import link_frames
+
+            R, p = fn(files[fmt], bodies, names, Q, link_of=link_frames(model))
+        else:
+            R, p = fn(files[fmt], bodies, names, Q)
         dp = np.linalg.norm(p - ref_p, axis=-1)
         dr = rotation_angle(R, ref_R)
         worst = np.unravel_index(np.argmax(dp), dp.shape)

@@ -52,6 +52,9 @@ def opensim_values(path: Path, model: Model, n: int) -> dict:
     om = osim.Model(str(path))
     state = om.initSystem()
     coords = om.getCoordinateSet()
+    # the file's default state is the rest pose; the sweeps hold every other DoF at zero
+    for i in range(coords.getSize()):
+        coords.get(i).setValue(state, 0.0, False)
     muscles = om.getMuscles()
     out = {}
     for m, dof, Q in cases(model, n):

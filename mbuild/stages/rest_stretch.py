@@ -1,0 +1,90 @@
+"""Rest-stretch stage: no muscle starts a simulation far beyond its optimal fibre length.
+
+The transferred and scaled muscles inherit the reference model's operating ranges, and some of
+Charles et al.'s own muscles work far beyond l_opt over the whole grid (EHL 2.3-3.0 l_opt, the vasti
+1.2-1.9). With the paper's exponential passive curve, such a fibre carries several times F_max at
+rest: the whole model is then held by its passive muscles, and every engine must integrate forces
+tens of times the body weight. The recipe may therefore bound the normalised fibre length at the
+rest pose (`muscle_lengths.max_at_rest`): a muscle beyond it gets the l_slack that puts its fibre
+exactly at the bound at rest (the tendon takes up the excess), flagged as provisional with the old
+value. Mirror pairs (R_/L_) get one value, from the longer of the two, so the model stays symmetric.
+
+The stage also measures what a user checks: the distribution of normalised fibre lengths over each
+muscle's range of motion."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import muscle as hill
+from ..kinematics import Kinematics, MusclePaths
+from ..model import Model
+from .muscles import sample_poses, span
+
+# MuJoCo's muscle produces active force on [0.5, 1.6] l_opt (its lmin, lmax)
+BAND = (0.5, 1.6)
+
+
+def pair_key(name: str) -> str:
+    for prefix in ("R_", "L_"):
+        if name.startswith(prefix):
+            return name[len(prefix):]
+    return name
+
+
+def rest_lengths(model: Model) -> dict[str, float]:
+    """Each muscle's normalised fibre length at the rest pose (rigid tendon)."""
+    kin = Kinematics(model)
+    muscles = list(model.muscles.values())
+    q = model.pose_vector(model.poses.get("rest", {}))[None]
+    L = MusclePaths(kin, muscles).lengths(q)[0]
+    return {m.name: float(hill.fibre_geometry(l, m.l_opt, m.l_slack, m.pennation)[0] / m.l_opt)
+            for m, l in zip(muscles, L)}
+
+
+def bound(model: Model, max_at_rest: float) -> dict:
+    """Lengthen the tendon of every muscle beyond `max_at_rest` l_opt at rest; returns the changes."""
+    kin = Kinematics(model)
+    q = model.pose_vector(model.poses.get("rest", {}))[None]
+    muscles = list(model.muscles.values())
+    L = dict(zip((m.name for m in muscles), MusclePaths(kin, muscles).lengths(q)[0]))
+    need: dict[str, float] = {}
+    for m in muscles:
+        along = np.sqrt((max_at_rest * m.l_opt) ** 2 - (m.l_opt * np.sin(m.pennation)) ** 2)
+        slack = float(L[m.name] - along)
+        if slack > m.l_slack:
+            key = pair_key(m.name)
+            need[key] = max(need.get(key, -np.inf), slack)
+    changed = {}
+    before = rest_lengths(model)
+    for m in muscles:
+        key = pair_key(m.name)
+        if key in need and need[key] > m.l_slack:
+            old = m.l_slack
+            m.l_slack = need[key]
+            m.provisional["l_slack"] = (f"lengthened from {old * 1e3:.3f} mm so that the fibre is at most "
+                                        f"{max_at_rest:g} l_opt at rest (it was {before[m.name]:.2f})")
+            changed[m.name] = {"old_m": old, "new_m": m.l_slack, "rest_norm_fibre_length_before": before[m.name]}
+    return {"max_at_rest": max_at_rest, "changed": changed}
+
+
+def distribution(model: Model, n_random: int = 256) -> dict:
+    """Normalised fibre length over each muscle's spanned DoFs' ranges (corners and random poses):
+    quantiles per muscle and the share of samples outside MuJoCo's active band."""
+    kin = Kinematics(model)
+    rest = rest_lengths(model)
+    per, outside, total = {}, 0, 0
+    for m in model.muscles.values():
+        Q = sample_poses(model, span(model, m), n_random=n_random)
+        base = model.pose_vector(model.poses.get("rest", {}))
+        dofs = [model.dof_names().index(d) for d in span(model, m)]
+        Q2 = np.tile(base, (len(Q), 1))
+        Q2[:, dofs] = Q[:, dofs]
+        L = MusclePaths(kin, [m]).lengths(Q2)[:, 0]
+        ln = hill.fibre_geometry(L, m.l_opt, m.l_slack, m.pennation)[0] / m.l_opt
+        outside += int(((ln < BAND[0]) | (ln > BAND[1])).sum())
+        total += len(ln)
+        per[m.name] = {"rest": rest[m.name], "min": float(ln.min()), "p50": float(np.median(ln)),
+                       "max": float(ln.max()),
+                       "passive_at_rest_f_max": float(hill.passive_force_length(np.array(rest[m.name])))}
+    return {"band": list(BAND), "outside_share": outside / max(total, 1), "samples": total, "muscles": per}

@@ -1,0 +1,66 @@
+# The whole mouse for stock pybullet 3.2.7, which answers no state query (getLinkState,
+# getBasePositionAndOrientation, getJointState) on a multibody of 128 links or more. Measured on
+# synthetic chains: the limit counts the multibody's links besides the base (getNumJoints), fixed-joint
+# links included; a floating base is not counted (127 revolute links on a free base answer, 128 do
+# not). mouse.yaml's URDF has 225 (a link per DoF through interim links, + 2 fixed wrist frames).
+# Here DoFs are welded at the rest pose (`reduce`) and welded bodies merged into their parent's link
+# (`simulation.pybullet.merge_fixed`), so the URDF has one link per kept DoF: 75, a margin of 52.
+schema: mbuild-recipe/1
+extends: mouse.yaml
+name: mouse-pybullet
+description: >-
+  The whole-body mouse reduced for pybullet 3.2.7 (< 128 links): the limb DoFs (but the redundant ankle
+  inversion), four spine flexions and the head kept; the rest welded at the rest pose.
+validate:
+  # the paper's counts (225 joints) do not apply to a reduced model
+  paper: false
+reduce:
+  weld:
+    # Spine: weld lateral bending and axial rotation (±5° each) of every vertebra (they lead each
+    # joint's DoF order bending, rotation, flexion, so they fold into the joint frame), the whole
+    # thoracic spine (the rib cage is stiff) and all but four flexions. Measured: with the 27 flexions
+    # kept, pybullet's hard limits (its iterative constraint solver over a 27-joint chain carrying the
+    # body weight) leaked 30-45° beyond the ±5-9° ranges after the drop; the limit springs
+    # (K = 0.01 N m/rad, ~1 rad of sag under the mouse's own weight on a 3 cm lever) cannot hold it.
+    # Kept: the lumbosacral and mid-lumbar flexions, the neck's base and middle flexions.
+    - Cervical*_bending
+    - Cervical*_rotation
+    - Thoracic*
+    - Lumbar*_bending
+    - Lumbar*_rotation
+    - Lumbar[12]_flexion
+    - Lumbar[45]_flexion
+    - Cervical[1235-7]_flexion
+    # Tail: no muscles act on it; its 23 light vertebrae leaked 30° through their hard limits on
+    # the floor. Welded whole at the rest curve (merged into the pelvis link).
+    - Tail*
+    # Ankle inversion rotates about the same axis as ankle adduction (the released model's
+    # duplicate, README): kinematically one DoF, and pybullet's solver let the redundant pair drift
+    # 32° beyond their separate ranges. Inversion leads the joint's DoFs, so it folds into the joint
+    # frame at its rest value (-1.5°); adduction's [-30, 30]° keeps the joint's motion about that axis.
+    - LAnkle_inversion
+    - RAnkle_inversion
+    # Kept whole: the head (3), every forelimb DoF (36: scapulae, shoulders, elbows, wrists, digits)
+    # and hindlimb DoF (34: hips, knees, ankles, digits): the 120 muscles span them.
+simulation:
+  # default muscle activation/excitation of `mbuild simulate` (a resting tone)
+  activation: 0.01
+  pybullet:
+    # welded bodies join their parent's link: the URDF has 75 links instead of 225
+    merge_fixed: true
+    # 1 kHz, the control rate of a muscle-driven mouse; the heavy bones integrate stably at it
+    timestep: 0.001
+    # no URDF joint damping (`joint_damping`): pybullet applies it explicitly, and even 1e-6 N m s/rad
+    # made the spine of a free-falling mouse ring at +-100 rad/s (alternating signs) within 50 ms at
+    # 1 kHz: inside a free body a spine joint's effective inertia is far below its vertebra's
+    # the digits' principal moments are 2e-14 .. 2e-12 kg m^2 (sqrt(K/I) up to 7e5 rad/s); pybullet's
+    # explicit external forces (muscles, springs) on them need steps < 1 us. Every URDF link's
+    # principal moments are floored at 1e-9 kg m^2 (an armature-like 'minimum inertia'): 60 links
+    # x 1e-9 add < 0.3 % to the whole body's ~3e-5 kg m^2; masses and centres of mass are unchanged.
+    min_inertia: 1.0e-9
+    # LimitSprings (K = 0.01, B = 1e-4) act only on DoFs where max(sqrt(K / I_eff) dt, B dt / I_eff)
+    # <= this. Measured on the 2 s drop: with 0.5 (14 heavy DoFs sprung) the model blew up (13 m/s);
+    # with no springs (pybullet's hard <limit>s everywhere) it settled. 1e-3 leaves no DoF sprung.
+    spring_max_omega_dt: 1.0e-3
+    # the model starts at rest with its lowest point this far above the plane
+    drop_height: 0.02

@@ -1,0 +1,139 @@
+"""The whole mouse in stock pybullet 3.2.7 (recipes/mouse-pybullet.yaml: DoFs welded at rest, fixed
+bodies merged into their parent links, < 128 links), and the welding stage on the tiny model."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import subprocess
+import sys
+
+from mbuild import recipe
+from mbuild.kinematics import Kinematics
+
+from conftest import tiny_recipe
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def built(data_root, tmp_path_factory):
+    from mbuild.build import build
+
+    out = tmp_path_factory.mktemp("mouse-pybullet") / "mouse-pybullet"
+    code, folder = build(REPO / "recipes" / "mouse-pybullet.yaml", out=out, data=str(data_root), log=lambda *a: None)
+    assert code == 0
+    return folder
+
+
+@pytest.mark.slow
+def test_whole_urdf_loads_and_every_link_state_answers(built):
+    import pybullet as pb
+
+    urdf = built / "mouse-pybullet.urdf"
+    c = pb.connect(pb.DIRECT)
+    try:
+        uid = pb.loadURDF(str(urdf), flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        n = pb.getNumJoints(uid, physicsClientId=c)
+        assert n < 128
+        assert np.all(np.isfinite(pb.getBasePositionAndOrientation(uid, physicsClientId=c)[0]))
+        for i in range(n):
+            s = pb.getLinkState(uid, i, computeForwardKinematics=1, physicsClientId=c)
+            assert all(np.all(np.isfinite(x)) for x in s)
+            assert np.isfinite(pb.getJointState(uid, i, physicsClientId=c)[0])
+    finally:
+        pb.disconnect(c)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="not yet stable: muscles on the digits blow up at 1 kHz; without them the "
+                          "hard limits leak ~34 deg (RShoulder_rotation)", strict=False)
+def test_two_second_drop_settles(built):
+    from mbuild.simulate.pybullet import simulate
+
+    r = simulate(built, 2.0, None, log=lambda *a: None)
+    print("\n".join(r.lines()))
+    assert r.finite and not r.warnings
+    assert r.timestep == pytest.approx(0.001)
+    assert r.extra["activation"] == pytest.approx(0.01) and r.extra["muscles"] == 120
+    assert r.mean_link_speed_m_s < 0.05
+    assert r.max_limit_excess_deg < 5.0
+    assert r.contacts > 0
+
+
+def test_welded_joint_frames_equal_unwelded_kinematics(tmp_path):
+    rest = {"Hip_rotation": 5.0, "Hip_adduction": -12.0, "Knee_flexion": -70.0}  # degrees
+    full_path = tiny_recipe(tmp_path / "full", poses={"rest": rest})
+    full, _, _ = recipe.load(full_path, str(tmp_path / "full" / "data"))
+    red_path = tiny_recipe(tmp_path / "red", poses={"rest": rest},
+                           reduce={"weld": ["Hip_rot*", "Hip_adduction", "Knee_flexion"]})
+    red, _, _ = recipe.load(red_path, str(tmp_path / "red" / "data"))
+    rep = red.stage_reports["reduce"]
+    assert red.dof_names() == ["Hip_flexion"] and rep["kept_dofs"] == ["Hip_flexion"]
+    assert set(rep["welded_dofs"]) == {"Hip_rotation", "Hip_adduction", "Knee_flexion"}
+    assert red.joints["Lower"].fixed and red.poses["rest"] == {}
+    kin_f, kin_r = Kinematics(full), Kinematics(red)
+    for flex in (-0.4, 0.0, 0.7):
+        qf = full.pose_vector({k: math.radians(v) for k, v in rest.items()} | {"Hip_flexion": flex})
+        Rf, pf = kin_f.forward(qf)
+        Rr, pr = kin_r.forward(red.pose_vector({"Hip_flexion": flex}))
+        for b in full.order():
+            i, k = kin_f.index[b], kin_r.index[b]
+            np.testing.assert_allclose(Rr[0, k], Rf[0, i], atol=1e-14)
+            np.testing.assert_allclose(pr[0, k], pf[0, i], atol=1e-14)
+
+
+def test_merged_urdf_frames_match_in_pybullet(tmp_path):
+    """Welded bodies merged into their parent link: pybullet's frames (link frame x offset) agree."""
+    from mbuild.io import urdf
+    from mbuild.stages import inertia
+    from mbuild.validate import crosssim
+
+    path = tiny_recipe(tmp_path, poses={"rest": {"Knee_flexion": -70.0}},
+                       reduce={"weld": ["Knee_flexion"]}, simulation={"pybullet": {"merge_fixed": True}})
+    model, doc, _ = recipe.load(path, str(tmp_path / "data"))
+    inertia.compute(model, doc["inertia"])
+    import shutil
+
+    (tmp_path / "meshes").mkdir()
+    for b in model.bones():
+        shutil.copyfile(b.mesh.path, tmp_path / "meshes" / b.mesh.filename)
+    out = tmp_path / "arm.urdf"
+    urdf.export(model, out)
+    assert out.read_text().count("<link ") == 4  # Base, Upper's 2 interim links, Upper (+ Lower, Tip)
+    frames = urdf.link_frames(model)
+    assert frames["Tip"][0] == "Upper" and frames["Lower"][0] == "Upper"
+    bodies = ["Base", "Upper", "Lower", "Tip"]
+    Q = model.random_poses(5, seed=3)
+    R, p = crosssim.pybullet_frames(out, bodies, model.dof_names(), Q, link_of=frames)
+    Rm, pm = crosssim.mbuild_frames(model, bodies, Q)
+    assert np.abs(p - pm).max() < 5e-8 and crosssim.rotation_angle(R, Rm).max() < 5e-6
+    # the merged link carries the three bodies' mass
+    total = sum(model.bodies[b].inertial.mass for b in ("Upper", "Lower", "Tip"))
+    assert abs(_mass(out, "Upper") - total) < 1e-12
+
+
+def _mass(urdf_path, link):
+    from lxml import etree
+
+    el = etree.parse(str(urdf_path)).getroot().find(f"link[@name='{link}']")
+    return float(el.find("inertial/mass").get("value"))
+
+
+def test_weld_after_kept_dof_is_refused(tmp_path):
+    from mbuild.errors import MbuildError
+
+    path = tiny_recipe(tmp_path, reduce={"weld": ["Hip_flexion"]})
+    with pytest.raises(MbuildError, match="Hip_flexion"):
+        recipe.load(path, str(tmp_path / "data"))
+
+
+def test_weld_pattern_matching_nothing_exits_2(tmp_path):
+    path = tiny_recipe(tmp_path, reduce={"weld": ["Hip_*", "Nothing*"]})
+    res = subprocess.run([sys.executable, "-m", "mbuild.cli", "build", str(path), "--data", str(tmp_path / "data"),
+                          "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert res.returncode == 2, res.stderr
+    assert "reduce.weld[1]" in res.stderr and "Nothing*" in res.stderr
