@@ -120,6 +120,10 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
              "waypoints": len(m.waypoints), "dofs": span(model, m), "length_range_m": list(ranges[m.name]),
              "provisional": m.provisional}
             for m in model.muscles.values()]
+        from .stages import rest_stretch
+
+        results["fibre_lengths"] = {**rest_stretch.distribution(model),
+                                    "rest_stretch": model.stage_reports.get("rest_stretch")}
         from .validate import hindlimb as hl
 
         if "l_slack" in model.stage_reports:

@@ -40,6 +40,12 @@ reduce:
     # frame at its rest value (-1.5°); adduction's [-30, 30]° keeps the joint's motion about that axis.
     - LAnkle_inversion
     - RAnkle_inversion
+    # Digits: metacarpals, metatarsals and phalanges (ranges +-5 deg, principal moments 2e-14 ..
+    # 2e-12 kg m^2) welded at rest and merged into the wrist's / the tarsus' link.
+    - ?MetaCarpus*
+    - ?FPhalange*
+    - ?Metatarsus*
+    - ?BPhalange*
     # Kept whole: the head (3), every forelimb DoF (36: scapulae, shoulders, elbows, wrists, digits)
     # and hindlimb DoF (34: hips, knees, ankles, digits): the 120 muscles span them.
 simulation:

@@ -52,10 +52,13 @@ muscle_lengths:
   # Some of Charles et al.'s muscles work far beyond l_opt over their whole range (EHL 2.3-3.0 l_opt,
   # the vasti 1.2-1.9), and carry that over: at rest EHL was at 2.6 l_opt (824 F_max passive) and the
   # passive forces totalled 197 N, 580x the body weight, so that no engine could simulate the model.
-  # 1.5 l_opt keeps every fibre on the active limb of the force-length curve, inside MuJoCo's
-  # [0.5, 1.6] band, with a passive force of at most ~0.4 F_max at rest; the few muscles beyond it get
-  # a longer tendon (mbuild/stages/rest_stretch.py, flagged provisional, listed in the report).
-  max_at_rest: 1.5
+  # The bound is the paper's own: Appendix C keeps the normalised fibre length within [0.6, 1.4] at
+  # the extremes of the range, and the rest pose's knee (-144 deg) is one. A muscle beyond 1.4 at
+  # rest gets the tendon that puts it at 1.4 (mbuild/stages/rest_stretch.py, flagged provisional,
+  # listed in the report); the passive forces at rest then total 7.0 N (paper curves), of which the
+  # knee extensors held by the crouched knee carry most. 1.5 left 12.6 N, 1.3 would leave 3.8 N but
+  # change 30 muscles' Table 2 values.
+  max_at_rest: 1.4
 simulation:
   # Physics choices for running the exported models; every engine reads its own part.
   # Muscles start nearly relaxed: 0.01 rather than OpenSim's default 0.5, which would pull every limb

@@ -82,3 +82,41 @@ def random_rotation(seed: int) -> np.ndarray:
     from scipy.spatial.transform import Rotation
 
     return Rotation.random(random_state=seed).as_matrix()
+
+
+def _build_once(recipe: str, base: Path, data_root: Path) -> Path:
+    """Build `recipe` into `base/<name>` once per test session, shared by the xdist workers (a file
+    lock serialises them; the first one builds, the others find the stamp)."""
+    import fcntl
+    import subprocess
+    import sys
+
+    name = Path(recipe).stem
+    out = base / name
+    with open(base / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = base / f"{name}.stdout"
+        if not done.is_file():
+            res = subprocess.run([sys.executable, "-m", "mbuild.cli", "build", recipe, "--data", str(data_root),
+                                  "--out", str(out)], capture_output=True, text=True, cwd=REPO)
+            (base / f"{name}.log").write_text(res.stdout + res.stderr)
+            assert res.returncode == 0, res.stdout + res.stderr
+            done.write_text(res.stdout)
+    return out
+
+
+@pytest.fixture(scope="session")
+def built_mouse(tmp_path_factory, data_root) -> Path:
+    """build/mouse of recipes/mouse.yaml, built once for the whole session, into a temporary folder."""
+    return _build_once("recipes/mouse.yaml", _shared(tmp_path_factory), data_root)
+
+
+@pytest.fixture(scope="session")
+def built_mouse_pybullet(tmp_path_factory, data_root) -> Path:
+    return _build_once("recipes/mouse-pybullet.yaml", _shared(tmp_path_factory), data_root)
+
+
+def _shared(tmp_path_factory) -> Path:
+    # under xdist every worker has its own base temp inside one shared parent
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base

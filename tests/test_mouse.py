@@ -23,11 +23,8 @@ def mbuild(*args):
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory, data_root):
-    out = tmp_path_factory.mktemp("mouse") / "mouse"
-    res = mbuild("build", "recipes/mouse.yaml", "--data", data_root, "--out", out)
-    assert res.returncode == 0, res.stdout + res.stderr
-    return out, res.stdout
+def built(built_mouse):
+    return built_mouse, (built_mouse.parent / "mouse.stdout").read_text()
 
 
 def results(out: Path) -> dict:

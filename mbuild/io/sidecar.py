@@ -55,6 +55,10 @@ def export(model: Model, path: Path) -> None:
     for k in ("spring_max_omega_dt", "drop_height"):
         if k in pyb:
             simulation[k] = float(pyb[k])
+    # pybullet's own settings, passed as they are: setPhysicsEngineParameter / changeDynamics keywords
+    for k in ("engine_parameters", "dynamics", "plane_dynamics"):
+        if pyb.get(k):
+            simulation[k] = dict(pyb[k])
     # bones merged into another URDF link (fixed joints, `merge_fixed`): frame in that link's frame
     merged = {b: {"link": link, "xyz": [float(x) for x in p], "rotation": [[float(x) for x in r] for r in R]}
               for b, (link, R, p) in frames.items() if link != b}

@@ -84,12 +84,25 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
     try:
         pb.setGravity(0.0, 0.0, -9.81, physicsClientId=client)  # the model's -z is down
         pb.setTimeStep(dt, physicsClientId=client)
+        # the recipe's `simulation.pybullet.engine_parameters` (setPhysicsEngineParameter keywords), updated
+        # by the `engine_parameters` option; numSubSteps splits each user step of dt into that many internal steps
+        engine = {**sim.get("engine_parameters", {}), **(options.get("engine_parameters") or {})}
         if options.get("solver_iterations"):
-            pb.setPhysicsEngineParameter(numSolverIterations=int(options["solver_iterations"]), physicsClientId=client)
+            engine["numSolverIterations"] = int(options["solver_iterations"])
+        if engine:
+            pb.setPhysicsEngineParameter(**engine, physicsClientId=client)
         plane = pb.createMultiBody(0.0, pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=client),
                                    physicsClientId=client)
         uid = pb.loadURDF(str(urdf), flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
         n = pb.getNumJoints(uid, physicsClientId=client)
+        # the recipe's `simulation.pybullet.dynamics` (changeDynamics keywords) on every link and the
+        # base, `plane_dynamics` on the plane
+        dynamics = {**sim.get("dynamics", {}), **(options.get("dynamics") or {})}
+        for i in range(-1, n) if dynamics else ():
+            pb.changeDynamics(uid, i, **dynamics, physicsClientId=client)
+        plane_dynamics = {**sim.get("plane_dynamics", {}), **(options.get("plane_dynamics") or {})}
+        if plane_dynamics:
+            pb.changeDynamics(plane, -1, **plane_dynamics, physicsClientId=client)
         if n > PYBULLET_MAX_LINKS:
             raise MbuildError(f"the URDF has {n} links; pybullet 3.2.7 answers no state query on 128 or more "
                               "(build a reduced recipe, e.g. recipes/mouse-pybullet.yaml)", file=urdf)

@@ -84,6 +84,13 @@ def summary_lines(results: dict) -> list[str]:
         for engine, e in mc["engines"].items():
             parts = [f"{k.replace('_m', '').replace('_rel', ' rel')} {v['max']:.1e}" for k, v in e.items()]
             lines.append(f"{engine + ' muscles':<16} " + ", ".join(parts) + f" over {mc['pairs']} muscle-DoF pairs")
+    fl = results.get("fibre_lengths")
+    if fl:
+        rest = [m["rest"] for m in fl["muscles"].values()]
+        changed = len((fl.get("rest_stretch") or {}).get("changed", {}))
+        lines.append(f"fibre lengths    at rest {min(rest):.2f}-{max(rest):.2f} l_opt ({changed} tendons lengthened to "
+                     f"<= {(fl.get('rest_stretch') or {}).get('max_at_rest', float('nan')):g}); over the ranges "
+                     f"{fl['outside_share']:.1%} of {fl['samples']} samples outside [{fl['band'][0]:g}, {fl['band'][1]:g}]")
     fs = results.get("forelimb_l_slack")
     if fs:
         lines.append(f"l_slack App. C   forelimb: median |rel. error| vs Table 2 {fs['median_abs_rel_error']:.1%}; "
@@ -159,6 +166,20 @@ def write(results: dict, folder: Path) -> None:
             md.append(f"| {m['name']} | {m['f_max_N']:.3g} | {m['l_opt_m'] * 1e3:.2f} | {m['l_slack_m'] * 1e3:.2f} | "
                       f"{m['pennation_deg']:.2f} | {lo * 1e3:.2f}–{hi * 1e3:.2f} | {', '.join(m['dofs'])} | "
                       f"{'; '.join(f'{k}: {v}' for k, v in m['provisional'].items())} |")
+    fl = results.get("fibre_lengths")
+    if fl:
+        rs = fl.get("rest_stretch") or {"changed": {}}
+        md += ["", "## Fibre lengths at rest and over the ranges of motion", "",
+               f"Normalised fibre length l_m / l_opt (rigid tendon) at the rest pose and over each muscle's spanned DoFs "
+               f"(corners and random poses, other DoFs at rest); {fl['outside_share']:.1%} of {fl['samples']} samples fall "
+               f"outside MuJoCo's active band [{fl['band'][0]:g}, {fl['band'][1]:g}]. Tendons lengthened so that no fibre "
+               f"exceeds {rs.get('max_at_rest', '—')} l_opt at rest: "
+               + (", ".join(f"{k} {v['old_m'] * 1e3:.2f} → {v['new_m'] * 1e3:.2f} mm (was {v['rest_norm_fibre_length_before']:.2f})"
+                            for k, v in rs["changed"].items()) or "none") + ".", "",
+               "| muscle | at rest | min | median | max | passive force at rest (F_max) |", "|---|---|---|---|---|---|"]
+        for name, r in fl["muscles"].items():
+            md.append(f"| {name} | {r['rest']:.2f} | {r['min']:.2f} | {r['p50']:.2f} | {r['max']:.2f} | "
+                      f"{r['passive_at_rest_f_max']:.3f} |")
     fs = results.get("forelimb_l_slack")
     if fs:
         md += ["", "## Forelimb tendon slack lengths (Appendix C)", "",
