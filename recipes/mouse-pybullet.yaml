@@ -40,14 +40,19 @@ reduce:
     # frame at its rest value (-1.5°); adduction's [-30, 30]° keeps the joint's motion about that axis.
     - LAnkle_inversion
     - RAnkle_inversion
-    # Digits: metacarpals, metatarsals and phalanges (ranges +-5 deg, principal moments 2e-14 ..
-    # 2e-12 kg m^2) welded at rest and merged into the wrist's / the tarsus' link.
+    # Digits: every metacarpal, metatarsal and phalanx flexion (40 DoFs, ranges +-5 deg, principal
+    # moments 2e-14 .. 2e-12 kg m^2), welded at rest and merged into the wrist's / the tarsus' link.
+    # Measured on the 2 s drop with the 120 muscles: with them kept, the digit muscles (EDL, FDL,
+    # PL, PB, PDQA, PDQI, EHL) on links of 1e-9 kg m^2 drove RAnkle_flexion 131 deg beyond its range;
+    # welded, those muscles pull on the tarsus link (the sidecar puts their waypoints in its frame)
+    # and act on the ankle, the model has 35 links.
     - ?MetaCarpus*
     - ?FPhalange*
     - ?Metatarsus*
     - ?BPhalange*
-    # Kept whole: the head (3), every forelimb DoF (36: scapulae, shoulders, elbows, wrists, digits)
-    # and hindlimb DoF (34: hips, knees, ankles, digits): the 120 muscles span them.
+    # Kept (35): 4 spine flexions (Lumbar3, Lumbar6, Cervical4, Cervical8), the head (3), per side the
+    # scapula rotation, shoulder (3), elbow flexion and supination, wrist adduction and flexion, hip
+    # (3), knee flexion, ankle adduction and flexion: the joints the 120 muscles span.
 simulation:
   # default muscle activation/excitation of `mbuild simulate` (a resting tone)
   activation: 0.01
@@ -70,3 +75,18 @@ simulation:
     spring_max_omega_dt: 1.0e-3
     # the model starts at rest with its lowest point this far above the plane
     drop_height: 0.02
+    # pybullet.setPhysicsEngineParameter keywords. numSubSteps: each 1 ms stepSimulation (the step the
+    # user and the muscles see; muscle forces are held over it, measured: an applied force acts on all
+    # internal steps) is 8 internal steps of 0.125 ms. Its hard <limit>s, not the explicit forces, need
+    # them: on the 2 s drop with muscles at 0.01 the worst excess beyond a range after 50 ms was
+    # 17.4 deg (RShoulder_rotation, a steady creep) with 1 step, 25.6 with 2, 1.05 with 4, 0.47 with 8
+    # (Cervical4_flexion); under random excitation (0.3, 50 ms, 0.5 s) 9.9 deg with 4, 0.84 with 8.
+    # numSolverIterations stays pybullet's 50: 200 iterations at 1 step still leaked 16 deg, 20
+    # iterations at 8 steps 9.6 deg; solverResidualThreshold 1e-14 (the mouse's impulses are small)
+    # changed nothing. Cost: stepSimulation ~7 ms per 1 ms step, realtime factor ~0.1.
+    engine_parameters:
+      numSubSteps: 8
+      numSolverIterations: 50
+    # changeDynamics: pybullet's default linear/angular damping (0.04 1/s) is kept: it is
+    # mass-proportional drag, a time constant of 25 s, negligible for a 2 s run (measured: setting it
+    # to 0 left the drop as it was within run-to-run differences, 25 vs 17 deg of leak at 1 sub-step).

@@ -65,13 +65,16 @@ simulation:
   # against its limits before the user has excited anything.
   activation: 0.01
   mujoco:
-    # 0.5 ms, implicitfast. At 1 ms the joint limits cannot be stiffer than a 2 ms time constant
-    # (MuJoCo's floor is two steps) and a 20 mm drop drove the neck and shoulders 4-6 deg past
-    # their ranges on landing (6.3 deg worst over 4 excitation seeds, and an inertia warning under
-    # full excitation); at 0.5 ms with a 1 ms limit time constant the worst is ~2.3 deg. 2 ms made
-    # the tail's mass matrix singular. implicitfast integrates the joint damping implicitly.
+    # 0.5 ms. At 1 ms the joint limits cannot be stiffer than a 2 ms time constant (MuJoCo's floor
+    # is two steps): a 20 mm drop then bent the thoracic spine 3.3-4.2 deg past its range on landing,
+    # and random excitations up to 1 drove the toes, shoulders and head 4.2-5.0 deg past theirs. At
+    # 0.5 ms with a 1 ms limit time constant the worst is 2.2-2.3 deg in every one of these runs.
+    # 2 ms made the tail's mass matrix singular.
     timestep: 0.0005
-    integrator: implicitfast
+    # Semi-implicit Euler, which integrates the joint damping implicitly: as stable here as
+    # implicitfast at a third of its integration cost (80 against 545 us a step), because the muscles'
+    # velocity dependence (which only implicitfast would take implicitly) is not what limits the step.
+    integrator: Euler
     # The distal tail and the phalanges have axis inertias down to 2e-14 kg m^2, against 5e-5 at the
     # lumbar spine: the mass matrix' condition number was 2.7e12 and MuJoCo's factorisation failed.
     # Every DoF whose own inertia (all it moves, about its axis, at rest) is below 1e-8 kg m^2 gets

@@ -69,7 +69,7 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
 
     urdf = _find(Path(folder))
     sidecar = urdf.with_name(f"{urdf.stem}.muscles.yaml")
-    doc = yaml.safe_load(sidecar.read_text()) if sidecar.is_file() else {}
+    doc = yaml.load(sidecar.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader)) if sidecar.is_file() else {}
     sim = doc.get("simulation", {})
     dt = float(options.get("timestep") or sim.get("timestep", 0.001))
     activation = float(options.get("activation") if options.get("activation") is not None
@@ -132,7 +132,8 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
             muscles.activation[:] = activation
             excitation = Excitation(excite, muscles.names, rest=activation)
         steps = int(round(seconds / dt))
-        worst, worst_joint, finite = 0.0, "", True
+        worst, worst_joint, worst_t, finite = 0.0, "", 0.0, True
+        trace = options.get("trace")  # a list to append (t, max excess rad, its joint) to, each step
         for k in range(steps):
             t = k * dt
             if muscles is not None:
@@ -154,8 +155,11 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
                 excess = np.maximum(q - upper, lower - q)
                 i = int(np.argmax(excess))
                 if excess[i] > worst:
-                    worst, worst_joint = float(excess[i]), names[i]
+                    worst, worst_joint, worst_t = float(excess[i]), names[i], t + dt
+                if trace is not None:
+                    trace.append((t + dt, float(excess[i]), names[i]))
         done = (k + 1) if steps else 0
+        end_excess = float(np.max(np.maximum(q - upper, lower - q))) if steps and finite else float("nan")
 
         # every link state must answer, and with finite values
         failures = 0
@@ -179,7 +183,9 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
         contacts = len(pb.getContactPoints(uid, plane, physicsClientId=client) or ())
         wall = time.perf_counter() - t0
         extra = {"links": n, "revolute": len(revolute), "activation": activation,
-                 "lowest_start_m": drop, "muscles": len(muscles.names) if muscles else 0}
+                 "lowest_start_m": drop, "muscles": len(muscles.names) if muscles else 0,
+                 "worst excess at": f"{worst_t:.3f} s", "excess at end": f"{math.degrees(end_excess):.2f} deg",
+                 "engine": engine or "pybullet defaults"}
         if springs is not None:
             extra["limit springs"] = f"{len(springs.joints)} DoFs (K {springs.K:g} N m/rad); hard <limit> on " \
                                      f"{len(springs.hard)} light DoFs"
