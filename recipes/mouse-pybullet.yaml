@@ -4,13 +4,13 @@
 # links included; a floating base is not counted (127 revolute links on a free base answer, 128 do
 # not). mouse.yaml's URDF has 225 (a link per DoF through interim links, + 2 fixed wrist frames).
 # Here DoFs are welded at the rest pose (`reduce`) and welded bodies merged into their parent's link
-# (`simulation.pybullet.merge_fixed`), so the URDF has one link per kept DoF: 75, a margin of 52.
+# (`simulation.pybullet.merge_fixed`), so the URDF has one link per kept DoF: 35, a margin of 92.
 schema: mbuild-recipe/1
 extends: mouse.yaml
 name: mouse-pybullet
 description: >-
   The whole-body mouse reduced for pybullet 3.2.7 (< 128 links): the limb DoFs (but the redundant ankle
-  inversion), four spine flexions and the head kept; the rest welded at the rest pose.
+  inversion) but the digits, four spine flexions and the head kept; the rest welded at the rest pose.
 validate:
   # the paper's counts (225 joints) do not apply to a reduced model
   paper: false
@@ -57,7 +57,7 @@ simulation:
   # default muscle activation/excitation of `mbuild simulate` (a resting tone)
   activation: 0.01
   pybullet:
-    # welded bodies join their parent's link: the URDF has 75 links instead of 225
+    # welded bodies join their parent's link: the URDF has 35 links instead of 225
     merge_fixed: true
     # 1 kHz, the control rate of a muscle-driven mouse; the heavy bones integrate stably at it
     timestep: 0.001
@@ -66,8 +66,8 @@ simulation:
     # 1 kHz: inside a free body a spine joint's effective inertia is far below its vertebra's
     # the digits' principal moments are 2e-14 .. 2e-12 kg m^2 (sqrt(K/I) up to 7e5 rad/s); pybullet's
     # explicit external forces (muscles, springs) on them need steps < 1 us. Every URDF link's
-    # principal moments are floored at 1e-9 kg m^2 (an armature-like 'minimum inertia'): 60 links
-    # x 1e-9 add < 0.3 % to the whole body's ~3e-5 kg m^2; masses and centres of mass are unchanged.
+    # principal moments are floored at 1e-9 kg m^2 (an armature-like 'minimum inertia'): at most 35
+    # links x 1e-9 add < 0.2 % to the whole body's ~3e-5 kg m^2; masses and centres of mass are unchanged.
     min_inertia: 1.0e-9
     # LimitSprings (K = 0.01, B = 1e-4) act only on DoFs where max(sqrt(K / I_eff) dt, B dt / I_eff)
     # <= this. Measured on the 2 s drop: with 0.5 (14 heavy DoFs sprung) the model blew up (13 m/s);
@@ -88,5 +88,5 @@ simulation:
       numSubSteps: 8
       numSolverIterations: 50
     # changeDynamics: pybullet's default linear/angular damping (0.04 1/s) is kept: it is
-    # mass-proportional drag, a time constant of 25 s, negligible for a 2 s run (measured: setting it
-    # to 0 left the drop as it was within run-to-run differences, 25 vs 17 deg of leak at 1 sub-step).
+    # mass-proportional drag, a time constant of 25 s, no drag to speak of for a 34 g mouse over 2 s
+    # (measured at 1 sub-step: 0 made the leak worse, 25.4 instead of 17.4 deg).

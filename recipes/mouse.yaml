@@ -110,7 +110,7 @@ simulation:
     # damping of the digit muscles (~2e-6 N m s/rad at the joint) then decays in ~1e-7 s and the
     # limit springs ring at 1e6 rad/s, so RungeKuttaMerson shrank its step to ~1e-8 s and stalled at
     # 1.1 ms. 1e-10 (as MuJoCo's armature above) brings both below ~2e4 /s.
-    min_inertia: 1.0e-10
+    min_inertia: 1.0e-9
     # Passive joint damping, N m s/rad, a SpringGeneralizedForce (zero stiffness) per coordinate:
     # OpenSim has no joint damping. 1e-6 limits a 1e-3 N m moment to 1000 rad/s, so it shapes no
     # movement, and on the 1e-10 inertia floor it decays in 1e-4 s, which the integrator resolves.
@@ -129,8 +129,11 @@ simulation:
       # Stick-slip transition (m/s): 5 cm/s, below a mouse's paw speeds in a stride, yet not so
       # small that friction becomes as stiff as the contact itself.
       transition_velocity: 0.05
-      # OpenSim's defaults for the smoothing of the contact onset and of the dissipation.
-      hertz_smoothing: 300.0
+      # Smoothing of the contact onset (1/m): the force switches on over ~1/value. OpenSim's
+      # default 300 is for a human (3 mm); at 300 the spheres felt 3 mN 19 mm above the floor.
+      # 2e4: 0.05 mm, half the standing indentation.
+      hertz_smoothing: 2.0e+4
+      # Smoothing of the dissipation (s/m): over ~2 cm/s, well below the 0.6 m/s landing (default).
       hunt_crossley_smoothing: 50.0
     integrator:
       # Explicit, error-controlled (4th order, 5 stages): CPodes (implicit) also ran the stiff

@@ -49,19 +49,95 @@ def test_whole_urdf_loads_and_every_link_state_answers(built):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not yet stable: muscles on the digits blow up at 1 kHz; without them the "
-                          "hard limits leak ~34 deg (RShoulder_rotation)", strict=False)
 def test_two_second_drop_settles(built):
+    """The issue's check: on a plane, 2 s at 1 kHz (8 internal sub-steps), motors off, the 120 muscles at
+    activation 0.01 through MuscleRuntime and LimitSprings running: every link state answers and is
+    finite, the mean link speed at the end is below 0.05 m/s, and after the first 50 ms every joint
+    stays within its range + 5 deg."""
     from mbuild.simulate.pybullet import simulate
 
     r = simulate(built, 2.0, None, log=lambda *a: None)
     print("\n".join(r.lines()))
-    assert r.finite and not r.warnings
-    assert r.timestep == pytest.approx(0.001)
+    assert r.finite and not r.warnings  # includes: every link state answered, with finite values
+    assert r.seconds == pytest.approx(2.0) and r.timestep == pytest.approx(0.001)
+    assert r.extra["engine"]["numSubSteps"] == 8
     assert r.extra["activation"] == pytest.approx(0.01) and r.extra["muscles"] == 120
+    assert "limit springs" in r.extra
     assert r.mean_link_speed_m_s < 0.05
     assert r.max_limit_excess_deg < 5.0
     assert r.contacts > 0
+
+
+@pytest.mark.slow
+def test_muscle_driven_run_stays_finite(built):
+    """Random excitations (uniform in [0, 0.3], resampled every 50 ms) for 0.5 s: finite, in range."""
+    from mbuild.simulate.pybullet import simulate
+
+    r = simulate(built, 0.5, "random:0.3:0.05", log=lambda *a: None)
+    print("\n".join(r.lines()))
+    assert r.finite and not r.warnings
+    assert r.seconds == pytest.approx(0.5)
+    assert r.max_limit_excess_deg < 5.0
+    assert r.mean_link_speed_m_s < 2.0
+
+
+@pytest.mark.slow
+def test_vectorised_muscles_match_per_segment_forces(built):
+    """MuscleRuntime (net force + torque per link, length rate from link velocities) moves the mouse as
+    the per-segment forces would, and its l_mt rate is the derivative of l_mt along the joint speeds."""
+    import pybullet as pb
+    from mbuild import muscle as hill
+    from mbuild.runtime.pybullet_muscles import MuscleRuntime
+
+    urdf, yml = built / "mouse-pybullet.urdf", built / "mouse-pybullet.muscles.yaml"
+    out = []
+    for mode in ("runtime", "segments"):
+        c = pb.connect(pb.DIRECT)
+        try:
+            uid = pb.loadURDF(str(urdf), flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+            pb.setGravity(0, 0, 0, physicsClientId=c)
+            n = pb.getNumJoints(uid, physicsClientId=c)
+            lo_hi = [pb.getJointInfo(uid, i, physicsClientId=c)[8:10] for i in range(n)]
+            q = np.array([0.5 * (a + b) for a, b in lo_hi])
+            qd = np.random.default_rng(1).normal(size=n) * 0.5
+            for i in range(n):
+                pb.resetJointState(uid, i, q[i], qd[i], physicsClientId=c)
+            pb.setJointMotorControlArray(uid, list(range(n)), pb.VELOCITY_CONTROL, forces=[0.0] * n,
+                                         physicsClientId=c)
+            m = MuscleRuntime(pb, uid, yml, c)
+            m.activation[:] = 0.5
+            length, rate, _ = m.lengths()
+            if mode == "runtime":
+                # central difference of l_mt along the joint speeds; pybullet's link orientations are
+                # good to ~1e-9 rad, so h is large and the tolerance 0.1 % of the largest rate
+                h, ends = 1e-3, []
+                for sign in (1, -1):
+                    for i in range(n):
+                        pb.resetJointState(uid, i, q[i] + sign * h * qd[i], qd[i], physicsClientId=c)
+                    ends.append(m.lengths()[0])
+                np.testing.assert_allclose(rate, (ends[0] - ends[1]) / (2 * h), rtol=0, atol=1e-3 * np.abs(rate).max())
+                for i in range(n):
+                    pb.resetJointState(uid, i, q[i], qd[i], physicsClientId=c)
+                F = m.step(0.5, 1e-3)
+            else:
+                m.activation = hill.activation_step(m.activation, 0.5, 1e-3)
+                P = m.params
+                F = np.maximum(hill.tendon_force(m.activation, length, rate, P["f_max"], P["l_opt"], P["l_slack"],
+                                                 P["pennation"], P["v_max"]), 0.0)
+                for f, p, links in zip(F, m.waypoints(), m.links):
+                    for k in range(len(p) - 1):
+                        u = (p[k + 1] - p[k]) / np.linalg.norm(p[k + 1] - p[k])
+                        pb.applyExternalForce(uid, links[k], (f * u).tolist(), p[k].tolist(), pb.WORLD_FRAME,
+                                              physicsClientId=c)
+                        pb.applyExternalForce(uid, links[k + 1], (-f * u).tolist(), p[k + 1].tolist(),
+                                              pb.WORLD_FRAME, physicsClientId=c)
+            pb.stepSimulation(physicsClientId=c)
+            out.append((F, np.array([s[1] for s in pb.getJointStates(uid, range(n), physicsClientId=c)])))
+        finally:
+            pb.disconnect(c)
+    assert out[0][0].max() > 0.1  # the muscles pull
+    np.testing.assert_allclose(out[0][0], out[1][0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(out[0][1], out[1][1], rtol=0, atol=1e-9)
 
 
 def test_welded_joint_frames_equal_unwelded_kinematics(tmp_path):

@@ -137,16 +137,23 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
     sub(default, "joint", limited="true", solreflimit=vec(cfg["limit_solref"]),
         solimplimit=vec(cfg["limit_solimp"]), armature=num(cfg["armature"]), damping=num(cfg["damping"]))
     # bones collide with the floor (conaffinity 1) and, only if the recipe says so, with each other
-    sub(default, "geom", contype="1", conaffinity="1" if cfg["bone_contacts"] == "all" else "0", density="0")
+    sub(default, "geom", contype="1", conaffinity="1" if cfg["bone_contacts"] == "all" else "0", density="0",
+        rgba="0.89 0.85 0.76 1")
+    visual = sub(root, "visual")
+    sub(visual, "quality", shadowsize="4096")
+    sub(visual, "headlight", ambient="0.35 0.35 0.35", diffuse="0.5 0.5 0.5")
     asset = sub(root, "asset")
+    sub(asset, "texture", name="floor", type="2d", builtin="checker", rgb1="0.32 0.36 0.42", rgb2="0.22 0.25 0.3",
+        width="256", height="256")
+    sub(asset, "material", name="floor", texture="floor", texrepeat="40 40")
     for b in model.bones():
         sub(asset, "mesh", name=b.name, file=b.mesh.filename, scale=vec([b.mesh.scale] * 3))
     world = sub(root, "worldbody")
     if model.floating:
         fl = cfg["floor"]
         sub(world, "geom", name="floor", type="plane", size=f"{num(fl['size'])} {num(fl['size'])} 0.01",
-            contype="0", conaffinity="1", friction=vec(fl["friction"]), rgba="0.8 0.8 0.8 1")
-        sub(world, "light", name="sun", pos="0 0 1", dir="0 0 -1", directional="true")
+            contype="0", conaffinity="1", friction=vec(fl["friction"]), material="floor")
+        sub(world, "light", name="sun", pos="0.1 -0.1 0.5", dir="-0.2 0.2 -1", directional="true", castshadow="true")
     elements = {}
     armature = armatures(model, cfg)
     for name in model.order():

@@ -159,6 +159,9 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
     from ..stages import contacts
 
     opts = settings(model)
+    # the massless links that split a joint get the inertia floor too: at the ankle, whose inversion
+    # and adduction share an axis, their difference moves the interim link alone
+    interim_inertia = max(INTERIM_INERTIA, float(opts["min_inertia"]))
     rest = model.poses.get("rest", {})
     spheres = contacts.paw_spheres(model) if model.floating else []
     doc = etree.Element("OpenSimDocument", Version="40000")
@@ -180,7 +183,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
                   _min_inertia(b.inertial.inertia, float(opts["min_inertia"])),
                   f"{mesh_dir}/{b.mesh.filename}" if b.mesh else None, b.mesh.scale if b.mesh else 1.0)
         else:
-            _body(bodyset, name, INTERIM_MASS, np.zeros(3), np.eye(3) * INTERIM_INERTIA)
+            _body(bodyset, name, INTERIM_MASS, np.zeros(3), np.eye(3) * interim_inertia)
         if name == model.root:
             if model.floating:
                 j = sub(jointset, "FreeJoint", name=f"{name}_free")
@@ -206,7 +209,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
             last = r == len(runs) - 1
             child = name if last else interim_name(name, run[-1])
             if not last:
-                _body(bodyset, child, INTERIM_MASS, np.zeros(3), np.eye(3) * INTERIM_INERTIA)
+                _body(bodyset, child, INTERIM_MASS, np.zeros(3), np.eye(3) * interim_inertia)
             jname = joint.name if len(runs) == 1 else f"{joint.name}_{r}"
             _custom_joint(jointset, jname, body_path(parent), body_path(child),
                           joint.position if r == 0 else np.zeros(3),

@@ -76,26 +76,27 @@ class _Probe:
                 worst, name = e, c.getName()
         return math.degrees(worst), name
 
-    def lowest_sphere(self, state) -> float | None:
-        """Lowest z of any contact sphere's surface in ground."""
-        if not self.spheres:
-            return None
+    def sphere_heights(self, state) -> np.ndarray:
+        """z of every contact sphere's lowest surface point in ground (negative: pressed into the floor)."""
         self.model.realizePosition(state)
         z = []
         for s in self.spheres:
             centre = s.getFrame().findStationLocationInGround(state, s.get_location())
             z.append(centre.get(2) - s.getRadius())
-        return min(z)
+        return np.array(z)
 
-    def contacts_on(self, state, threshold: float = 1e-4) -> int:
-        """Spheres pressing on the floor with more than `threshold` N (the smooth force is never zero)."""
+    def lowest_sphere(self, state) -> float | None:
+        return float(self.sphere_heights(state).min()) if self.spheres else None
+
+    def contacts_on(self, state) -> int:
+        """Spheres touching the floor (surface at or below z = 0; the smooth force is never exactly zero)."""
+        return int(np.count_nonzero(self.sphere_heights(state) <= 0.0)) if self.spheres else 0
+
+    def floor_force(self, state) -> float:
+        """Total vertical force of the floor on the spheres, N."""
         self.model.realizeVelocity(state)
-        n = 0
-        for f in self.contacts:
-            # record values: the force on the sphere's body (x y z) in ground, its torque, then the floor's
-            values = f.getRecordValues(state)
-            n += values.get(2) > threshold
-        return int(n)
+        # record values: the force on the sphere's body (x y z) in ground, its torque, then the floor's
+        return float(sum(f.getRecordValues(state).get(2) for f in self.contacts))
 
     def speeds(self, state) -> float:
         self.model.realizeVelocity(state)
@@ -179,6 +180,7 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
             warnings.append(f"integration failed at t={t * 1e3:.2f} ms: {str(e).splitlines()[0][:200]}")
             break
         steps = _steps(manager, steps)
+        probe.lowest_seen = min(getattr(probe, "lowest_seen", np.inf), probe.lowest_sphere(state) or np.inf)
         t = state.getTime()
         q, u = _vec(state.getQ()), _vec(state.getU())
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(u))):
@@ -206,7 +208,10 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
             res.kinetic_energy_J = float(model.calcKineticEnergy(state))
             res.mean_link_speed_m_s = probe.speeds(state)
             res.contacts = probe.contacts_on(state)
-            res.extra["pelvis_z_m"] = f"{z_start:.4f} -> {probe.root_height(state):.4f}"
+            res.extra["root_z_m"] = f"{z_start:.4f} -> {probe.root_height(state):.4f}"
+            res.extra["floor_force_N"] = f"{probe.floor_force(state):.3g} (weight {model.getTotalMass(state) * 9.81:.3g})"
+            if probe.spheres:
+                res.extra["lowest_sphere_m"] = f"{probe.lowest_sphere(state):.4g} at the end, {probe.lowest_seen:.4g} lowest"
         except Exception as e:
             res.warnings.append(f"final state: {str(e).splitlines()[0][:200]}")
     res.extra["integrator"] = (f"{integ['method']}, accuracy {integ['accuracy']:g}, "
@@ -214,11 +219,13 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
     res.extra["excitation"] = excite or f"off (activation {activation:g})"
     res.extra["z_start_m"] = z_start
     res.extra["z_end_m"] = probe.root_height(state) if finite else float("nan")
+    res.extra["spheres"] = len(probe.spheres)
     return res
 
 
 def _steps(manager, previous: int) -> int:
+    """Steps taken so far: the Manager records one state per integrator step."""
     try:
-        return int(manager.getIntegrator().getNumStepsTaken())
+        return int(manager.getStatesTable().getNumRows()) - 1
     except Exception:
         return previous

@@ -4,9 +4,13 @@ point `drop_height` above a plane, motors off, and step it with the Hill muscles
 (mbuild.runtime.pybullet_muscles) and the ligament-like limit springs (mbuild.runtime.pybullet_limits).
 
 Settings come from the sidecar's `simulation:` (written from the recipe's `simulation.pybullet`):
-timestep (default 0.001 s), activation (default 0.01), spring_max_omega_dt, drop_height (0.02 m).
-Keyword options override them: timestep, activation, drop, max_omega_dt, springs (False: no springs,
-pybullet's hard limits everywhere), muscles (False: no muscle forces)."""
+timestep (default 0.001 s), activation (default 0.01), spring_max_omega_dt, drop_height (0.02 m),
+engine_parameters (setPhysicsEngineParameter keywords, e.g. numSubSteps: the user's step stays
+`timestep`, pybullet integrates it in numSubSteps internal steps with the muscle forces held),
+dynamics / plane_dynamics (changeDynamics keywords for every link / the plane).
+Keyword options override them: timestep, activation, drop, max_omega_dt, engine_parameters, dynamics,
+plane_dynamics, springs (False: no springs, pybullet's hard limits everywhere), muscles (False: no
+muscle forces), trace (a list that receives (t, worst excess rad, joint) every step)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,133 @@
+"""Regenerate the README's simulation figures from the built models and the examples, so that the
+numbers there are the code's as it is, never typed by hand.
+
+    .venv/bin/python examples/simulation_figures.py [--readme README.md] [--images docs/img]
+
+It runs the whole-body drop in each engine (`mbuild.simulate`), the muscle-driven elbow examples,
+renders the MuJoCo drop (offscreen, EGL), and rewrites the block between the README's
+`<!-- simulation:begin -->` and `<!-- simulation:end -->` markers."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import re
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+BEGIN, END = "<!-- simulation:begin -->", "<!-- simulation:end -->"
+
+
+def example(name: str):
+    spec = importlib.util.spec_from_file_location(name, REPO / "examples" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def drops(folders: dict[str, Path]) -> list[dict]:
+    from mbuild.simulate import run
+
+    plan = [("mujoco", 2.0, None), ("mujoco", 0.5, "random:0.3:0.05"), ("pybullet", 2.0, None),
+            ("pybullet", 0.5, "random:0.3:0.05"), ("opensim", 0.05, None)]
+    rows = []
+    for engine, seconds, excite in plan:
+        if not folders[engine].is_dir():
+            continue
+        r = run(folders[engine], engine, seconds, excite, log=lambda s: None)
+        rows.append({"engine": engine, "file": Path(r.model).name, "seconds": seconds, "excite": excite or "rest (0.01)",
+                     "step": r.timestep, "warnings": r.warnings, "finite": r.finite, "excess": r.max_limit_excess_deg,
+                     "worst": r.worst_joint, "speed": r.mean_link_speed_m_s, "contacts": r.contacts,
+                     "rtf": r.realtime_factor, "stable": r.stable})
+        print(f"{engine} {seconds} s {excite}: {'stable' if r.stable else 'UNSTABLE'}", file=sys.stderr)
+    return rows
+
+
+def elbows(folders: dict[str, Path]) -> list[dict]:
+    rows = []
+    for engine, name, folder in (("MuJoCo", "mujoco_elbow", folders["mujoco"]),
+                                 ("pybullet", "pybullet_elbow", folders["mujoco"]),
+                                 ("OpenSim", "opensim_elbow", folders["opensim"])):
+        if not (REPO / "examples" / f"{name}.py").is_file() or not folder.is_dir():
+            continue
+        mod = example(name)
+        for muscle in ("R_BBS", "R_TBO"):
+            r = mod.run(folder, muscle)
+            rows.append({"engine": engine, "muscle": muscle, "start": np.degrees(r["start_rad"]),
+                         "end": np.degrees(r["end_rad"]), "seconds": r.get("seconds")})
+    return rows
+
+
+def render(folder: Path, out: Path) -> Path:
+    """The MuJoCo drop at three instants, side by side: rest, landing, after 2 s."""
+    import mujoco
+    from PIL import Image
+
+    from mbuild.simulate import mujoco as sm
+
+    _, m = sm.load(folder)
+    d = sm.start(m)
+    r = mujoco.Renderer(m, 360, 480)
+    cam = mujoco.MjvCamera()
+    cam.azimuth, cam.elevation, cam.distance = 20.0, -12.0, 0.22
+    frames = []
+    for t in (0.0, 0.12, 2.0):
+        while d.time < t - 1e-9:
+            mujoco.mj_step(m, d)
+        cam.lookat[:] = [d.qpos[0], d.qpos[1], 0.02]
+        r.update_scene(d, cam)
+        frames.append(r.render())
+    out.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(np.concatenate(frames, axis=1)).save(out, optimize=True)
+    return out
+
+
+def block(drop_rows, elbow_rows, image: Path | None) -> str:
+    lines = [BEGIN, "", "Produced by `examples/simulation_figures.py` from the built models (do not edit by hand).", ""]
+    if image is not None:
+        lines += [f"![MuJoCo drop: rest, landing, after 2 s]({image.as_posix()})", ""]
+    lines += ["| engine | file | run | step | verdict | warnings | worst beyond a range (after 50 ms) | mean link speed at the end | contacts at the end | realtime factor |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in drop_rows:
+        lines.append(f"| {r['engine']} | {r['file']} | {r['seconds']:g} s, muscles {r['excite']} | {r['step'] * 1e3:.3g} ms | "
+                     f"{'stable' if r['stable'] else '**unstable**'} | {'; '.join(r['warnings']) or 'none'} | "
+                     f"{r['excess']:.1f}° ({r['worst']}) | {r['speed']:.3g} m/s | {r['contacts']} | {r['rtf']:.2f} |")
+    if elbow_rows:
+        lines += ["", "Muscle-driven elbow, gravity off, one muscle fully excited, the others switched off:", "",
+                  "| engine | muscle | elbow start | elbow end |", "|---|---|---|---|"]
+        for r in elbow_rows:
+            lines.append(f"| {r['engine']} | {r['muscle']} | {r['start']:.1f}° | {r['end']:.1f}° |")
+    lines += ["", "The realtime factors are this machine's, measured while the table was made; "
+              "`benchmarks/simulate.py` measures them alone.", "", END]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--readme", default=str(REPO / "README.md"))
+    ap.add_argument("--images", default="docs/img")
+    ap.add_argument("--mujoco", default=str(REPO / "build" / "mouse"))
+    ap.add_argument("--pybullet", default=str(REPO / "build" / "mouse-pybullet"))
+    ap.add_argument("--opensim", default=str(REPO / "build" / "mouse"))
+    args = ap.parse_args()
+    folders = {k: Path(getattr(args, k)) for k in ("mujoco", "pybullet", "opensim")}
+    image = render(folders["mujoco"], REPO / args.images / "mujoco_drop.png").relative_to(REPO)
+    text = block(drops(folders), elbows(folders), image)
+    readme = Path(args.readme)
+    old = readme.read_text()
+    if BEGIN in old and END in old:
+        new = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: text, old, flags=re.S)
+    else:
+        new = old.rstrip("\n") + "\n\n" + text + "\n"
+    readme.write_text(new)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
