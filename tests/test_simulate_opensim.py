@@ -1,0 +1,115 @@
+"""The exported OpenSim model simulates: contact spheres on the paws (synthetic arm), and on the real
+mouse a 0.05 s drop with the muscles on, finite, without warnings, from the rest pose."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from mbuild import recipe
+from mbuild.io import osim
+from mbuild.stages import contacts
+
+from conftest import REPO, tiny_recipe
+
+
+def test_paw_sphere_at_distal_tip(tmp_path):
+    """On the synthetic arm the Tip box hangs from its joint along -y: the sphere sits at the
+    farthest corner of the box, pulled in by its radius, and touches that corner."""
+    path = tiny_recipe(tmp_path, simulation={"contacts": {"spheres": [{"bodies": "^(Tip|Lower)$", "radius": 0.001}]}})
+    model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
+    spheres = contacts.paw_spheres(model)
+    assert [b for b, _, _ in spheres] == ["Lower", "Tip"]
+    for body, centre, r in spheres:
+        v = trimesh.load(model.bodies[body].mesh.path, force="mesh").vertices
+        tip = v[np.argmax(np.linalg.norm(v, axis=1))]
+        assert r == 0.001
+        assert np.linalg.norm(tip - centre) == pytest.approx(r)
+        # pulled towards the joint centre (the body origin)
+        assert np.linalg.norm(centre) == pytest.approx(np.linalg.norm(tip) - r)
+        assert centre[1] < -0.002  # the distal end of a bone hanging along -y
+
+
+def test_sphere_pattern_must_match(tmp_path):
+    from mbuild.errors import MbuildError
+
+    path = tiny_recipe(tmp_path, simulation={"contacts": {"spheres": [{"bodies": "^Paw$", "radius": 0.001}]}})
+    model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
+    with pytest.raises(MbuildError, match="no body matches"):
+        contacts.paw_spheres(model)
+
+
+def test_osim_contacts_and_defaults_on_arm(tmp_path):
+    """The arm's .osim loads in OpenSim with a floor, a sphere per matched body above it, the recipe's
+    activation and the inertia floor."""
+    opensim = pytest.importorskip("opensim")
+    sim = {"activation": 0.02, "opensim": {"min_inertia": 1e-9, "start_clearance": 0.003},
+           "contacts": {"spheres": [{"bodies": "^Tip$", "radius": 0.001}]}}
+    path = tiny_recipe(tmp_path, simulation=sim)
+    model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
+    from mbuild.stages import inertia
+
+    inertia.compute(model, {"method": "convex_hull", "density": 1000.0})
+    out = tmp_path / "arm.osim"
+    osim.export(model, out)
+    opensim.Logger.setLevelString("error")
+    m = opensim.Model(str(out))
+    s = m.initSystem()
+    assert m.getContactGeometrySet().getSize() == 2
+    sphere = opensim.ContactSphere.safeDownCast(m.getContactGeometrySet().get("Tip_contact"))
+    m.realizePosition(s)
+    z = sphere.getFrame().findStationLocationInGround(s, sphere.get_location()).get(2) - sphere.getRadius()
+    assert z == pytest.approx(0.003, abs=1e-9)
+    # the half-space's outward normal (its frame's -x axis) is ground +z
+    floor = m.getContactGeometrySet().get("floor")
+    assert floor.getFrame().getName() == "ground"
+    orient = floor.get_orientation()
+    Rh = trimesh.transformations.euler_matrix(orient.get(0), orient.get(1), orient.get(2), "sxyz")[:3, :3]
+    assert Rh @ np.array([-1.0, 0, 0]) == pytest.approx([0, 0, 1], abs=1e-12)
+    b = m.getBodySet().get("Tip")
+    I = b.getInertia().getMoments()
+    assert min(I.get(k) for k in range(3)) >= 1e-9 * (1 - 1e-9)
+    assert osim.read_settings(out)["activation"] == 0.02
+
+
+@pytest.mark.slow
+def test_mouse_drop_opensim(tmp_path, data_root):
+    opensim = pytest.importorskip("opensim")
+    from mbuild.build import build
+    from mbuild.simulate import opensim as engine
+
+    build(REPO / "recipes" / "mouse.yaml", out=tmp_path / "mouse", data=str(data_root))
+    folder = tmp_path / "mouse"
+    model, doc, _ = recipe.load(REPO / "recipes" / "mouse.yaml", data=str(data_root))
+
+    # the default state is the recipe's rest pose, the muscles at the recipe's activation
+    opensim.Logger.setLevelString("error")
+    om = opensim.Model(str(folder / "mouse.osim"))
+    coords = om.getCoordinateSet()
+    rest = model.poses["rest"]
+    assert rest
+    for name in model.dof_names():
+        assert coords.get(name).getDefaultValue() == pytest.approx(rest.get(name, 0.0), abs=1e-9), name
+    act = doc["simulation"].get("activation", 0.01)
+    mus = om.getMuscles()
+    for i in range(mus.getSize()):
+        assert opensim.DeGrooteFregly2016Muscle.safeDownCast(mus.get(i)).get_default_activation() == act
+    assert om.getForceSet().getSize() > len(model.dofs()) + len(model.muscles) + 20  # limits, damping, contacts
+
+    res = engine.simulate(folder, 0.05, None, log=lambda *_: None)
+    assert res.finite and not res.warnings, res.lines()
+    assert res.seconds == pytest.approx(0.05)
+    assert res.wall_s < 60.0
+    assert res.steps > 0
+    assert math.isfinite(res.kinetic_energy_J) and res.kinetic_energy_J > 0
+    assert res.extra["spheres"] == 20
+    # dropped from 20 mm: in free fall the body sinks 12.3 mm in 50 ms, before the paws land (64 ms)
+    fall = res.extra["z_start_m"] - res.extra["z_end_m"]
+    assert 0.008 < fall < 0.02, res.lines()
+    # excited muscles (uniform in [0, 1]) integrate too
+    res2 = engine.simulate(folder, 0.005, "random:1.0:0.005", log=lambda *_: None)
+    assert res2.finite and not res2.warnings, res2.lines()
