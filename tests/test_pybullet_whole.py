@@ -20,13 +20,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def built(data_root, tmp_path_factory):
-    from mbuild.build import build
-
-    out = tmp_path_factory.mktemp("mouse-pybullet") / "mouse-pybullet"
-    code, folder = build(REPO / "recipes" / "mouse-pybullet.yaml", out=out, data=str(data_root), log=lambda *a: None)
-    assert code == 0
-    return folder
+def built(built_mouse_pybullet):
+    return built_mouse_pybullet
 
 
 @pytest.mark.slow

@@ -171,3 +171,16 @@ def test_bad_excitation_is_a_clear_error(spec, words):
 def test_simulate_without_a_build_is_a_clear_error(tmp_path):
     res = mbuild("simulate", tmp_path / "nothing", "--seconds", "0.1")
     assert res.returncode == 2 and "mbuild build" in res.stderr and "Traceback" not in res.stderr
+
+
+@pytest.mark.slow
+def test_simulate_renders_frames_offscreen(built_mouse, tmp_path):
+    from PIL import Image
+
+    res = mbuild("simulate", built_mouse, "--seconds", "0.15", "--frames", tmp_path / "frames")
+    assert res.returncode == 0, res.stdout + res.stderr
+    frames = sorted((tmp_path / "frames").glob("frame_*.png"))
+    assert len(frames) == 2  # t = 0 and 0.1 s
+    img = np.asarray(Image.open(frames[0]))
+    assert img.shape == (480, 640, 3) and img.std() > 10  # a picture, not a blank
+    assert not np.array_equal(img, np.asarray(Image.open(frames[1])))  # the mouse moved
