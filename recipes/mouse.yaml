@@ -21,11 +21,15 @@ inertia:
   density: 1000.0
   target_mass: 0.03432
 limits:
-  # Ligament-like spring-dampers beyond each DoF's range (paper §II-B3; the paper gives no values).
-  # K = 0.01 N m/rad resists a mouse hip's peak muscle moment (~2e-3 N m) within ~10 degrees.
-  stiffness: 0.01
-  damping: 0.0001
-  transition: 5.0
+  # Ligament-like spring-dampers beyond each DoF's range (paper §II-B3; the paper gives no values):
+  # OpenSim's CoordinateLimitForce and the pybullet LimitSprings (MuJoCo's limits are in
+  # simulation.mujoco). The passive muscles at rest push the knees 2e-3 N m and the hips 4e-3 N m
+  # outwards; K = 0.01 with a 5 deg transition let the knee sag 11 deg past its range within 50 ms of
+  # a drop in OpenSim. K = 0.1 N m/rad holds 4e-3 N m within 2.3 deg; the 1 deg transition engages
+  # it at once; B = 3e-4 N m s/rad damps the knee (4.3e-7 kg m^2) critically.
+  stiffness: 0.1
+  damping: 0.0003
+  transition: 1.0
 muscles:
   # The paper's 18 right-forelimb muscles (Table 2's 17 + pronator quadratus), mirrored onto the left.
   # The file has no l_slack: it is estimated by the paper's Appendix C (Manal & Buchanan, modified),

@@ -153,6 +153,19 @@ def _min_inertia(I: np.ndarray, floor: float) -> np.ndarray:
     return (V * np.maximum(w, floor)) @ V.T
 
 
+def limit_damping(model: Model, min_inertia: float) -> dict[str, float]:
+    """The recipe's limit damping B per coordinate, but never above critical damping 2 sqrt(K I) on the
+    DoF's own inertia I (all it moves, about its axis, at rest; at least the inertia floor): on a
+    digit B = 3e-4 would decay in microseconds, and the explicit integrator's step with it."""
+    from .mjcf import axis_inertias
+
+    if not any(b.inertial is not None for b in model.bodies.values()):
+        return {d.name: model.limits.damping for d in model.dofs()}
+    inertias = axis_inertias(model, model.pose_vector(model.poses.get("rest", {})))
+    K, B = model.limits.stiffness, model.limits.damping
+    return {n: min(B, 2.0 * math.sqrt(K * max(I, min_inertia))) for n, I in inertias.items()}
+
+
 def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
     import json
 
@@ -217,6 +230,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
             parent = child
     deg = math.pi / 180.0
     lim = model.limits
+    damping = limit_damping(model, float(opts["min_inertia"]))
     for d in model.dofs():
         f = sub(forceset, "CoordinateLimitForce", name=f"{d.name}_limit")
         sub(f, "coordinate", d.name)
@@ -225,7 +239,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
         sub(f, "upper_limit", num(math.degrees(d.upper)))
         sub(f, "lower_stiffness", num(lim.stiffness * deg))
         sub(f, "lower_limit", num(math.degrees(d.lower)))
-        sub(f, "damping", num(lim.damping * deg))
+        sub(f, "damping", num(damping[d.name] * deg))
         sub(f, "transition", num(math.degrees(lim.transition)))
         sub(f, "compute_dissipation_energy", "false")
     damping = float(opts["coordinate_damping"])

@@ -88,9 +88,10 @@ class _Probe:
     def lowest_sphere(self, state) -> float | None:
         return float(self.sphere_heights(state).min()) if self.spheres else None
 
-    def contacts_on(self, state) -> int:
-        """Spheres touching the floor (surface at or below z = 0; the smooth force is never exactly zero)."""
-        return int(np.count_nonzero(self.sphere_heights(state) <= 0.0)) if self.spheres else 0
+    def contacts_on(self, state, gap: float = 1e-4) -> int:
+        """Spheres touching the floor: surface within `gap` of z = 0 (the smooth Hertz force switches on
+        over ~1/hertz_smoothing = 0.05 mm, so a loaded sphere may rest just above the plane)."""
+        return int(np.count_nonzero(self.sphere_heights(state) <= gap)) if self.spheres else 0
 
     def floor_force(self, state) -> float:
         """Total vertical force of the floor on the spheres, N."""

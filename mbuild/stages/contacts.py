@@ -38,6 +38,8 @@ def paw_spheres(model: Model, settings: dict | None = None) -> list[tuple[str, n
 
     if settings is None:
         settings = (model.simulation or {}).get("contacts", {})
+    # the default (the mouse's digits) applies quietly where it matches; a recipe's own list must match
+    explicit = "spheres" in settings
     specs = settings.get("spheres", DEFAULT_SPHERES)
     out = []
     for k, spec in enumerate(specs):
@@ -48,6 +50,8 @@ def paw_spheres(model: Model, settings: dict | None = None) -> list[tuple[str, n
             raise MbuildError(f"unknown sphere placement {at!r}: expected 'distal'",
                               key=f"simulation.contacts.spheres[{k}].at")
         found = [b for b in model.order() if pattern.search(b)]
+        if not found and not explicit:
+            continue
         if not found:
             raise MbuildError(f"no body matches {spec['bodies']!r}", key=f"simulation.contacts.spheres[{k}].bodies")
         for name in found:
