@@ -97,7 +97,8 @@ def test_engines_load_the_files(built):
     osm = opensim.Model(str(out / "mouse.osim"))
     osm.initSystem()
     assert osm.getNumCoordinates() == 223 + 6
-    assert osm.getForceSet().getSize() == 223 + 120  # limit forces + 36 forelimb and 84 hindlimb muscles
+    # a limit force and a damper per DoF, 36 forelimb and 84 hindlimb muscles, 20 paw contacts
+    assert osm.getForceSet().getSize() == 223 + 223 + 120 + 20
     assert osm.getMuscles().getSize() == 120
     assert m.ntendon == 120 and m.nu == 120
 

@@ -77,13 +77,11 @@ def test_osim_contacts_and_defaults_on_arm(tmp_path):
 
 
 @pytest.mark.slow
-def test_mouse_drop_opensim(tmp_path, data_root):
+def test_mouse_drop_opensim(built_mouse, data_root):
     opensim = pytest.importorskip("opensim")
-    from mbuild.build import build
     from mbuild.simulate import opensim as engine
 
-    build(REPO / "recipes" / "mouse.yaml", out=tmp_path / "mouse", data=str(data_root))
-    folder = tmp_path / "mouse"
+    folder = built_mouse
     model, doc, _ = recipe.load(REPO / "recipes" / "mouse.yaml", data=str(data_root))
 
     # the default state is the recipe's rest pose, the muscles at the recipe's activation
@@ -103,8 +101,8 @@ def test_mouse_drop_opensim(tmp_path, data_root):
     res = engine.simulate(folder, 0.05, None, log=lambda *_: None)
     assert res.finite and not res.warnings, res.lines()
     assert res.seconds == pytest.approx(0.05)
-    assert res.wall_s < 60.0
-    assert res.steps > 0
+    # the wall time (under a minute) is measured in benchmarks/simulate.py
+    assert res.max_limit_excess_deg < 5.0, res.lines()
     assert math.isfinite(res.kinetic_energy_J) and res.kinetic_energy_J > 0
     assert res.extra["spheres"] == 20
     # dropped from 20 mm: in free fall the body sinks 12.3 mm in 50 ms, before the paws land (64 ms)
@@ -113,3 +111,16 @@ def test_mouse_drop_opensim(tmp_path, data_root):
     # excited muscles (uniform in [0, 1]) integrate too
     res2 = engine.simulate(folder, 0.005, "random:1.0:0.005", log=lambda *_: None)
     assert res2.finite and not res2.warnings, res2.lines()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("muscle, direction", [("R_BBS", 1), ("R_TBO", -1)])
+def test_opensim_muscle_moves_the_elbow_as_its_moment_arm_says(built_mouse, muscle, direction):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("opensim_elbow", REPO / "examples" / "opensim_elbow.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    r = example.run(built_mouse, muscle, seconds=0.02)
+    moved = r["end_rad"] - r["start_rad"]
+    assert np.sign(moved) == direction and abs(moved) > np.radians(1)

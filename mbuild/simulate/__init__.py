@@ -47,8 +47,9 @@ class Result:
     def lines(self) -> list[str]:
         out = [
             f"engine           {self.engine} ({self.model})",
-            f"simulated        {self.seconds:.3f} s in {self.steps} steps of {self.timestep * 1e3:.3g} ms, "
-            f"{self.wall_s:.2f} s wall, realtime factor {self.realtime_factor:.2f}",
+            f"simulated        {self.seconds:.3f} s "
+            + (f"in {self.steps} steps of {self.timestep * 1e3:.3g} ms, " if self.steps > 0 else "(variable step), ")
+            + f"{self.wall_s:.2f} s wall, realtime factor {self.realtime_factor:.3g}",
             f"finite           {'yes' if self.finite else 'NO (NaN or inf in the state)'}",
             f"warnings         {'; '.join(self.warnings) if self.warnings else 'none'}",
             f"limit excess     {self.max_limit_excess_deg:.2f} deg worst beyond range"

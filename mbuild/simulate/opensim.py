@@ -163,6 +163,11 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
     z_start = probe.root_height(state)
 
     manager = osim.Manager(model)
+    # no recorded states: converting them to a table after every chunk made a 0.2 s run spend most
+    # of its time copying, and recording alone doubles the cost; OpenSim's Python API exposes no
+    # step counter, so the steps stay unknown (0)
+    manager.setRecordStatesTrajectory(False)
+    manager.setWriteToStorage(False)
     manager.setIntegratorMethod(getattr(osim.Manager, f"IntegratorMethod_{integ['method']}"))
     manager.setIntegratorAccuracy(float(integ["accuracy"]))
     manager.setIntegratorMinimumStepSize(float(integ["min_step"]))
@@ -171,7 +176,6 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
     manager.initialize(state)
 
     worst, worst_name, t, finite = 0.0, "", 0.0, True
-    steps = 0
     last_log = time.perf_counter()
     while t < seconds - 1e-12:
         t_next = min(seconds, t + chunk)
@@ -180,7 +184,6 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
         except Exception as e:  # OpenSim raises RuntimeError with SimTK's message
             warnings.append(f"integration failed at t={t * 1e3:.2f} ms: {str(e).splitlines()[0][:200]}")
             break
-        steps = _steps(manager, steps)
         probe.lowest_seen = min(getattr(probe, "lowest_seen", np.inf), probe.lowest_sphere(state) or np.inf)
         t = state.getTime()
         q, u = _vec(state.getQ()), _vec(state.getU())
@@ -196,12 +199,12 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
             warnings.append(f"integrator stopped at t={t * 1e3:.3f} ms before {t_next * 1e3:.3f} ms")
             break
         if time.perf_counter() - last_log > 2.0 or t >= seconds - 1e-12:
-            log(f"opensim: t = {t * 1e3:.1f} ms, {steps} steps, {time.perf_counter() - t0:.1f} s wall")
+            log(f"opensim: t = {t * 1e3:.1f} ms, {time.perf_counter() - t0:.1f} s wall")
             last_log = time.perf_counter()
     wall = time.perf_counter() - t0
 
-    res = Result(engine="opensim", model=path.name, seconds=float(t), timestep=float(t / steps) if steps else 0.0,
-                 steps=int(steps), wall_s=wall, finite=finite, warnings=warnings,
+    res = Result(engine="opensim", model=path.name, seconds=float(t), timestep=0.0, steps=0, wall_s=wall,
+                 finite=finite, warnings=warnings,
                  max_limit_excess_deg=float(worst), worst_joint=worst_name)
     if finite:
         try:
@@ -222,11 +225,3 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
     res.extra["z_end_m"] = probe.root_height(state) if finite else float("nan")
     res.extra["spheres"] = len(probe.spheres)
     return res
-
-
-def _steps(manager, previous: int) -> int:
-    """Steps taken so far: the Manager records one state per integrator step."""
-    try:
-        return int(manager.getStatesTable().getNumRows()) - 1
-    except Exception:
-        return previous
