@@ -175,3 +175,31 @@ def read_pose(path: Path) -> dict[str, float]:
     if not isinstance(doc, dict):
         raise MbuildError("expected a mapping joint name -> angle (degrees)", file=path)
     return {k: round(float(v), 9) + 0.0 for k, v in doc.items() if float(v) != 0.0}
+
+
+# The SDF's default_pose.yaml still uses the forelimb joint names of an earlier skeleton
+OLD_FORELIMB_NAMES = {"Humerus_rotation": "Shoulder_rotation", "Humerus_adduction": "Shoulder_adduction",
+                      "Humerus_flexion": "Shoulder_flexion", "Radius_flexion": "Elbow_flexion",
+                      "Ulna_rotation": "Elbow_supination", "Carpus_inversion": "Wrist_adduction",
+                      "Carpus_flexion": "Wrist_flexion"}
+
+
+def rest_pose(raw: dict[str, float], ranges: dict[str, tuple[float, float]], margin: float = 1.0):
+    """A rest pose the model can start from: `raw` (degrees) with the old forelimb names mapped to this
+    skeleton's, and every value brought `margin` degrees inside its DoF's range (a value at or beyond
+    a limit would start the simulation on the limit spring). Returns (pose, notes: DoF -> why)."""
+    pose, notes = {}, {}
+    for k, v in raw.items():
+        name = k[0] + OLD_FORELIMB_NAMES[k[1:]] if k[1:] in OLD_FORELIMB_NAMES else k
+        if name != k:
+            notes[name] = f"default_pose {k}"
+        pose[name] = float(v)
+    for name, (lo, hi) in ranges.items():
+        v = pose.get(name, 0.0)
+        if lo + margin <= v <= hi - margin:
+            continue
+        new = 0.5 * (lo + hi) if hi - lo < 2 * margin else min(max(v, lo + margin), hi - margin)
+        source = notes.get(name, "default_pose") if name in pose else "0"
+        notes[name] = f"{source} {v:.1f} outside or on [{lo:g}, {hi:g}]: {margin:g} deg inside the range"
+        pose[name] = new
+    return {k: round(v, 6) + 0.0 for k, v in pose.items() if k in ranges and round(v, 6) != 0.0}, notes
