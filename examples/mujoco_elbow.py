@@ -31,7 +31,7 @@ def run(build_dir: Path, muscle: str, steps: int = 200) -> dict:
     d.ctrl[m.actuator(muscle).id] = 1.0
     for _ in range(steps):
         mujoco.mj_step(m, d)
-    return {"start_rad": q0, "end_rad": float(d.qpos[elbow.qposadr[0]])}
+    return {"start_rad": q0, "end_rad": float(d.qpos[elbow.qposadr[0]]), "seconds": float(d.time)}
 
 
 if __name__ == "__main__":

@@ -44,7 +44,7 @@ def run(build_dir: Path, muscle: str, steps: int = 200, dt: float = 1e-4) -> dic
         q1 = pb.getJointState(uid, elbow, physicsClientId=client)[0]
     finally:
         pb.disconnect(client)
-    return {"start_rad": q0, "end_rad": q1}
+    return {"start_rad": q0, "end_rad": q1, "seconds": steps * dt}
 
 
 def predicted_direction(recipe_path: Path, muscle: str, q_elbow: float) -> float:

@@ -1,5 +1,5 @@
-"""Regenerate the README's simulation figures from the built models and the examples, so that the
-numbers there are the code's as it is, never typed by hand.
+"""Regenerate the README's figures from the built models and the examples (the validation summary
+and the simulation block), so that the numbers there are the code's as it is, never typed by hand.
 
     .venv/bin/python examples/simulation_figures.py [--readme README.md] [--images docs/img]
 
@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- simulation:begin -->", "<!-- simulation:end -->"
+SUMMARY = "<!-- summary:begin -->", "<!-- summary:end -->"
 
 
 def example(name: str):
@@ -95,17 +96,35 @@ def block(drop_rows, elbow_rows, image: Path | None) -> str:
     lines += ["| engine | file | run | step | verdict | warnings | worst beyond a range (after 50 ms) | mean link speed at the end | contacts at the end | realtime factor |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     for r in drop_rows:
-        lines.append(f"| {r['engine']} | {r['file']} | {r['seconds']:g} s, muscles {r['excite']} | {r['step'] * 1e3:.3g} ms | "
+        step = f"{r['step'] * 1e3:.3g} ms" if r["step"] > 0 else "variable"
+        lines.append(f"| {r['engine']} | {r['file']} | {r['seconds']:g} s, muscles {r['excite']} | {step} | "
                      f"{'stable' if r['stable'] else '**unstable**'} | {'; '.join(r['warnings']) or 'none'} | "
                      f"{r['excess']:.1f}° ({r['worst']}) | {r['speed']:.3g} m/s | {r['contacts']} | {r['rtf']:.2f} |")
     if elbow_rows:
         lines += ["", "Muscle-driven elbow, gravity off, one muscle fully excited, the others switched off:", "",
-                  "| engine | muscle | elbow start | elbow end |", "|---|---|---|---|"]
+                  "| engine | muscle | elbow start | elbow end | after |", "|---|---|---|---|---|"]
         for r in elbow_rows:
-            lines.append(f"| {r['engine']} | {r['muscle']} | {r['start']:.1f}° | {r['end']:.1f}° |")
+            lines.append(f"| {r['engine']} | {r['muscle']} | {r['start']:.1f}° | {r['end']:.1f}° | {r['seconds'] * 1e3:.0f} ms |")
     lines += ["", "The realtime factors are this machine's, measured while the table was made; "
               "`benchmarks/simulate.py` measures them alone.", "", END]
     return "\n".join(lines)
+
+
+def summary(folder: Path) -> str:
+    """The build's validation summary, as `mbuild build` prints it, from its report."""
+    import json
+
+    from mbuild.validate.report import summary_lines
+
+    results = json.loads((folder / "report" / "validation.json").read_text())
+    return "\n".join([SUMMARY[0], "```", *summary_lines(results), "```", SUMMARY[1]])
+
+
+def replace(text: str, markers: tuple[str, str], block_text: str) -> str:
+    begin, end = markers
+    if begin in text and end in text:
+        return re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: block_text, text, flags=re.S)
+    return text.rstrip("\n") + "\n\n" + block_text + "\n"
 
 
 def main() -> None:
@@ -120,12 +139,8 @@ def main() -> None:
     image = render(folders["mujoco"], REPO / args.images / "mujoco_drop.png").relative_to(REPO)
     text = block(drops(folders), elbows(folders), image)
     readme = Path(args.readme)
-    old = readme.read_text()
-    if BEGIN in old and END in old:
-        new = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: text, old, flags=re.S)
-    else:
-        new = old.rstrip("\n") + "\n\n" + text + "\n"
-    readme.write_text(new)
+    new = replace(readme.read_text(), (BEGIN, END), text)
+    readme.write_text(replace(new, SUMMARY, summary(folders["mujoco"])))
     print(text)
 
 
