@@ -111,6 +111,17 @@ class Excitation:
         return self._rng_cache[k]
 
 
+def model_file(folder: Path, suffix: str, kind: str) -> Path:
+    """The built model of one format in `folder`: `<folder name><suffix>`, else the only such file
+    (files starting with `_` are scratch copies, not models)."""
+    folder = Path(folder)
+    files = sorted(f for f in folder.glob(f"*{suffix}") if not f.name.startswith("_"))
+    if not files:
+        raise MbuildError(f"no {kind} ({suffix}) model in the folder (run `mbuild build` first)", file=folder)
+    named = [f for f in files if f.stem == folder.name]
+    return named[0] if named else files[0]
+
+
 def run(folder: Path, engine: str, seconds: float, excite: str | None = None, log=print, **options) -> Result:
     if engine not in ENGINES:
         raise MbuildError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")

@@ -12,18 +12,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MbuildError
-from . import Excitation, Result
+from . import Excitation, Result, model_file
 
 SETTLE_S = 0.05  # limit excursions are counted after this time (the drop's first impact)
 
 
 def find(folder: Path) -> Path:
-    folder = Path(folder)
-    files = sorted(f for f in folder.glob("*.xml") if not f.name.startswith("_"))
-    named = [f for f in files if f.stem == folder.name]
-    if named or files:
-        return (named or files)[0]
-    raise MbuildError("no MJCF (.xml) model in the folder (run `mbuild build` first)", file=folder)
+    return model_file(folder, ".xml", "MJCF")
 
 
 def lowest_geom_point(m, d) -> float:

@@ -15,19 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MbuildError
-from . import Excitation, Result
+from . import Excitation, Result, model_file
 
 SETTLE_S = 0.05  # limit excursions are counted after this time (the drop's first impact)
 METHODS = ("CPodes", "ExplicitEuler", "RungeKutta2", "RungeKutta3", "RungeKuttaFeldberg", "RungeKuttaMerson",
            "SemiExplicitEuler2", "Verlet")
-
-
-def _find(folder: Path) -> Path:
-    files = sorted(Path(folder).glob("*.osim"))
-    if not files:
-        raise MbuildError("no .osim model in the folder (run `mbuild build` first)", file=folder)
-    named = [f for f in files if f.stem == Path(folder).name]
-    return named[0] if named else files[0]
 
 
 def _quiet():
@@ -115,7 +107,7 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
     from ..io.osim import DEFAULTS, read_settings
 
     osim = _quiet()
-    path = _find(Path(folder))
+    path = model_file(folder, ".osim", "OpenSim")
     recorded = read_settings(path)
     integ = {**DEFAULTS["integrator"], **recorded.get("integrator", {}),
              **{k: options[k] for k in ("method", "accuracy", "min_step", "max_step") if options.get(k) is not None}}

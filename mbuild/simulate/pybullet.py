@@ -21,18 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MbuildError
-from . import Excitation, Result
+from . import Excitation, Result, model_file
 
 SETTLE_S = 0.05  # limit excursions are counted after this time (the drop's first impact)
 PYBULLET_MAX_LINKS = 127  # pybullet 3.2.7 answers no state query on 128 links or more
-
-
-def _find(folder: Path) -> Path:
-    files = sorted(Path(folder).glob("*.urdf"))
-    if not files:
-        raise MbuildError("no .urdf model in the folder (run `mbuild build` first)", file=folder)
-    named = [f for f in files if f.stem == Path(folder).name]
-    return named[0] if named else files[0]
 
 
 def _base_frame(pb, uid, client):
@@ -71,7 +63,7 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
     from ..runtime.pybullet_limits import LimitSprings
     from ..runtime.pybullet_muscles import MuscleRuntime
 
-    urdf = _find(Path(folder))
+    urdf = model_file(folder, ".urdf", "URDF")
     sidecar = urdf.with_name(f"{urdf.stem}.muscles.yaml")
     doc = yaml.load(sidecar.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader)) if sidecar.is_file() else {}
     sim = doc.get("simulation", {})
