@@ -8,7 +8,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 SRC    := $(shell find mbuild -name '*.py' -o -name '*.json') sources/manifest.yaml $(wildcard sources/tables/*.yaml)
 
-.PHONY: all venv test bench analysis clean figures render-deps
+.PHONY: all venv test bench analysis clean figures render-deps pybullet-512
 all: build/mouse/mouse.urdf build/mouse-paper/mouse-paper.urdf build/mouse-pybullet/mouse-pybullet.urdf
 
 venv: $(STAMP)
@@ -34,6 +34,20 @@ build/mouse-pybullet/mouse-pybullet.urdf: $(STAMP) recipes/mouse-pybullet.yaml r
 RENDER_PKGS := libegl1 libgl1-mesa-dri libgles2
 render-deps:
 	@dpkg -s $(RENDER_PKGS) >/dev/null 2>&1 || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(RENDER_PKGS) >/dev/null; }
+
+# Optional: pybullet 3.2.7 from its source distribution with its compile-time link limit raised from
+# 128 to 512, replacing the stock wheel in .venv, for users who need all 223 DoFs of build/mouse in
+# pybullet (about 8 min on 2 cores). To go back to the stock wheel, which the tests are written for:
+# .venv/bin/python -m pip install --force-reinstall --no-deps pybullet==3.2.7
+PYBULLET_SRC := build/pybullet-src
+pybullet-512: $(STAMP)
+	rm -rf $(PYBULLET_SRC) && mkdir -p $(PYBULLET_SRC)
+	$(BIN)/python -m pip download --quiet --no-deps --no-binary :all: pybullet==3.2.7 -d $(PYBULLET_SRC)
+	tar xzf $(PYBULLET_SRC)/pybullet-3.2.7.tar.gz -C $(PYBULLET_SRC)
+	sed -i 's/^#define MAX_DEGREE_OF_FREEDOM 128$$/#define MAX_DEGREE_OF_FREEDOM 512/' \
+	  $(PYBULLET_SRC)/pybullet-3.2.7/examples/SharedMemory/SharedMemoryCommands.h
+	grep -q '^#define MAX_DEGREE_OF_FREEDOM 512$$' $(PYBULLET_SRC)/pybullet-3.2.7/examples/SharedMemory/SharedMemoryCommands.h
+	$(BIN)/python -m pip install --quiet --force-reinstall --no-deps $(PYBULLET_SRC)/pybullet-3.2.7
 
 figures: all render-deps
 	$(BIN)/python examples/simulation_figures.py
