@@ -105,6 +105,8 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
         "masses": {b.name: b.inertial.mass for b in model.bones()},
         "length": skeleton.nose_to_tail(model, rest),
     }
+    if "reduce" in model.stage_reports:
+        results["reduce"] = model.stage_reports["reduce"]
     log("validate: meshes")
     results["meshes"] = skeleton.mesh_report(model)
     if files:

@@ -84,6 +84,11 @@ def summary_lines(results: dict) -> list[str]:
         for engine, e in mc["engines"].items():
             parts = [f"{k.replace('_m', '').replace('_rel', ' rel')} {v['max']:.1e}" for k, v in e.items()]
             lines.append(f"{engine + ' muscles':<16} " + ", ".join(parts) + f" over {mc['pairs']} muscle-DoF pairs")
+    rd = results.get("reduce")
+    if rd:
+        lines.append(f"reduced          {len(rd['kept_dofs'])} DoFs kept, {len(rd['welded_dofs'])} welded at rest; "
+                     + ", ".join(f"{g} {c['kept']}/{c['kept'] + c['welded']}" for g, c in rd["groups"].items())
+                     + f"; {rd['urdf_links_merged']} URDF links")
     fl = results.get("fibre_lengths")
     if fl:
         rest = [m["rest"] for m in fl["muscles"].values()]
@@ -166,6 +171,14 @@ def write(results: dict, folder: Path) -> None:
             md.append(f"| {m['name']} | {m['f_max_N']:.3g} | {m['l_opt_m'] * 1e3:.2f} | {m['l_slack_m'] * 1e3:.2f} | "
                       f"{m['pennation_deg']:.2f} | {lo * 1e3:.2f}–{hi * 1e3:.2f} | {', '.join(m['dofs'])} | "
                       f"{'; '.join(f'{k}: {v}' for k, v in m['provisional'].items())} |")
+    rd = results.get("reduce")
+    if rd:
+        md += ["", "## Reduced model: DoFs kept and welded", "",
+               f"{len(rd['kept_dofs'])} DoFs kept, {len(rd['welded_dofs'])} welded at their rest values "
+               f"(recipe `reduce.weld`); welded bodies merge into their parent's URDF link: "
+               f"{rd['urdf_links_merged']} links.", "", "| group | kept | welded |", "|---|---|---|"]
+        md += [f"| {g} | {c['kept']} | {c['welded']} |" for g, c in rd["groups"].items()]
+        md += ["", "Kept: " + ", ".join(rd["kept_dofs"]), ""]
     fl = results.get("fibre_lengths")
     if fl:
         rs = fl.get("rest_stretch") or {"changed": {}}
