@@ -104,10 +104,15 @@ def test_mouse_drop_opensim(built_mouse, data_root):
     # the wall time (under a minute) is measured in benchmarks/simulate.py
     assert res.max_limit_excess_deg < 5.0, res.lines()
     assert math.isfinite(res.kinetic_energy_J) and res.kinetic_energy_J > 0
-    assert res.extra["spheres"] == 20
+    assert res.data["spheres"] == 20
     # dropped from 20 mm: in free fall the body sinks 12.3 mm in 50 ms, before the paws land (64 ms)
-    fall = res.extra["z_start_m"] - res.extra["z_end_m"]
+    fall = res.data["z_start_m"] - res.data["z_end_m"]
     assert 0.008 < fall < 0.02, res.lines()
+    # dropped from 2 mm, the paws land within 20 ms and carry the mouse; the limits hold
+    landed = engine.simulate(folder, 0.05, None, log=lambda *_: None, drop=0.002)
+    assert landed.finite and not landed.warnings, landed.lines()
+    assert landed.contacts > 0 and landed.data["floor_force_N"] > 0.01, landed.lines()
+    assert landed.max_limit_excess_deg < 5.0, landed.lines()
     # excited muscles (uniform in [0, 1]) integrate too
     res2 = engine.simulate(folder, 0.005, "random:1.0:0.005", log=lambda *_: None)
     assert res2.finite and not res2.warnings, res2.lines()

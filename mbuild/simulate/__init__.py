@@ -34,7 +34,8 @@ class Result:
     contacts: int = 0  # at the end
     kinetic_energy_J: float = float("nan")  # at the end
     mean_link_speed_m_s: float = float("nan")  # at the end
-    extra: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)  # further lines to print, label -> text
+    data: dict = field(default_factory=dict)  # further measurements as numbers, for tests and scripts
 
     @property
     def realtime_factor(self) -> float:

@@ -80,10 +80,11 @@ class _Probe:
     def lowest_sphere(self, state) -> float | None:
         return float(self.sphere_heights(state).min()) if self.spheres else None
 
-    def contacts_on(self, state, gap: float = 1e-4) -> int:
-        """Spheres touching the floor: surface within `gap` of z = 0 (the smooth Hertz force switches on
-        over ~1/hertz_smoothing = 0.05 mm, so a loaded sphere may rest just above the plane)."""
-        return int(np.count_nonzero(self.sphere_heights(state) <= gap)) if self.spheres else 0
+    def contacts_on(self, state, threshold: float = 1e-4) -> int:
+        """Spheres the floor pushes on with more than `threshold` N (the smooth Hertz force switches on
+        over ~1/hertz_smoothing, so a loaded sphere may rest just above the plane)."""
+        self.model.realizeVelocity(state)
+        return int(sum(1 for f in self.contacts if f.getRecordValues(state).get(2) > threshold))
 
     def floor_force(self, state) -> float:
         """Total vertical force of the floor on the spheres, N."""
@@ -204,16 +205,19 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
             res.kinetic_energy_J = float(model.calcKineticEnergy(state))
             res.mean_link_speed_m_s = probe.speeds(state)
             res.contacts = probe.contacts_on(state)
-            res.extra["root_z_m"] = f"{z_start:.4f} -> {probe.root_height(state):.4f}"
-            res.extra["floor_force_N"] = f"{probe.floor_force(state):.3g} (weight {model.getTotalMass(state) * 9.81:.3g})"
+            res.extra["root height"] = f"{z_start * 1e3:.1f} -> {probe.root_height(state) * 1e3:.1f} mm"
+            res.extra["floor force"] = f"{probe.floor_force(state):.3g} N (weight {model.getTotalMass(state) * 9.81:.3g} N)"
+            res.data["floor_force_N"] = probe.floor_force(state)
             if probe.spheres:
-                res.extra["lowest_sphere_m"] = f"{probe.lowest_sphere(state):.4g} at the end, {probe.lowest_seen:.4g} lowest"
+                res.extra["lowest sphere"] = (f"{probe.lowest_sphere(state) * 1e3:.3f} mm above the floor at the end, "
+                                              f"{probe.lowest_seen * 1e3:.3f} mm lowest")
         except Exception as e:
             res.warnings.append(f"final state: {str(e).splitlines()[0][:200]}")
     res.extra["integrator"] = (f"{integ['method']}, accuracy {integ['accuracy']:g}, "
                                f"steps {integ['min_step']:g}..{integ['max_step']:g} s")
     res.extra["excitation"] = excite or f"off (activation {activation:g})"
-    res.extra["z_start_m"] = z_start
-    res.extra["z_end_m"] = probe.root_height(state) if finite else float("nan")
-    res.extra["spheres"] = len(probe.spheres)
+    res.data["z_start_m"] = z_start
+    res.data["z_end_m"] = probe.root_height(state) if finite else float("nan")
+    res.extra["spheres"] = f"{len(probe.spheres)} paw contact spheres"
+    res.data["spheres"] = len(probe.spheres)
     return res
