@@ -57,6 +57,10 @@ simulation:
   # default muscle activation/excitation of `mbuild simulate` (a resting tone)
   activation: 0.01
   pybullet:
+    # Collisions: every link's bone meshes (pybullet uses their convex hulls) collide with the plane,
+    # none with another link of the mouse: pybullet skips self-collision unless a URDF is loaded with
+    # URDF_USE_SELF_COLLISION, which mbuild.simulate does not set, for the reason given in mouse.yaml's
+    # simulation.mujoco.bone_contacts (digitised bones interpenetrate at rest).
     # welded bodies join their parent's link: the URDF has 35 links instead of 225
     merge_fixed: true
     # 1 kHz, the control rate of a muscle-driven mouse; the heavy bones integrate stably at it

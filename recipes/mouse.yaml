@@ -157,6 +157,22 @@ simulation:
       - bodies: "^[LR][FB]Phalange[0-9]+$"
         radius: 0.0005
         at: distal
+      # The trunk, so that a mouse that lies down rests on the floor instead of sinking through it
+      # (with paw spheres only, a 0.15 s drop ended with the pelvis 6 mm below the floor). One sphere
+      # at each bone's hull centre, about half the bone's smallest width: the skull (13 mm wide), the
+      # pelvis (8 mm deep), the thoracic segments with their ribs (18 mm), the lumbar vertebrae (4 mm).
+      - bodies: "^Head$"
+        radius: 0.006
+        at: centroid
+      - bodies: "^Pelvis$"
+        radius: 0.004
+        at: centroid
+      - bodies: "^Thoracic([1-9]|1[0-3])$"
+        radius: 0.006
+        at: centroid
+      - bodies: "^Lumbar[1-6]$"
+        radius: 0.002
+        at: centroid
 poses:
   # The rest pose: the SDF's default_pose.yaml (the paper's standing posture), in degrees, brought
   # inside the model's own ranges where it was not (each such value says so), with the forelimb's

@@ -97,8 +97,9 @@ def test_engines_load_the_files(built):
     osm = opensim.Model(str(out / "mouse.osim"))
     osm.initSystem()
     assert osm.getNumCoordinates() == 223 + 6
-    # a limit force and a damper per DoF, 36 forelimb and 84 hindlimb muscles, 20 paw contacts
-    assert osm.getForceSet().getSize() == 223 + 223 + 120 + 20
+    # a limit force and a damper per DoF, 36 forelimb and 84 hindlimb muscles, and the contacts of
+    # the 20 digits, the head, the pelvis, 13 thoracic and 6 lumbar segments
+    assert osm.getForceSet().getSize() == 223 + 223 + 120 + 20 + 1 + 1 + 13 + 6
     assert osm.getMuscles().getSize() == 120
     assert m.ntendon == 120 and m.nu == 120
 

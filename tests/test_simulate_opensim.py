@@ -104,7 +104,7 @@ def test_mouse_drop_opensim(built_mouse, data_root):
     # the wall time (under a minute) is measured in benchmarks/simulate.py
     assert res.max_limit_excess_deg < 5.0, res.lines()
     assert math.isfinite(res.kinetic_energy_J) and res.kinetic_energy_J > 0
-    assert res.data["spheres"] == 20
+    assert res.data["spheres"] == len(contacts.paw_spheres(model)) > 20  # the digits and the trunk
     # dropped from 20 mm: in free fall the body sinks 12.3 mm in 50 ms, before the paws land (64 ms)
     fall = res.data["z_start_m"] - res.data["z_end_m"]
     assert 0.008 < fall < 0.02, res.lines()

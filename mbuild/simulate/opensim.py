@@ -218,6 +218,6 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
     res.extra["excitation"] = excite or f"off (activation {activation:g})"
     res.data["z_start_m"] = z_start
     res.data["z_end_m"] = probe.root_height(state) if finite else float("nan")
-    res.extra["spheres"] = f"{len(probe.spheres)} paw contact spheres"
+    res.extra["spheres"] = f"{len(probe.spheres)} contact spheres"
     res.data["spheres"] = len(probe.spheres)
     return res

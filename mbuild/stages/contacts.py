@@ -6,11 +6,13 @@ The recipe's `simulation.contacts` says which bodies carry a sphere and how larg
       spheres:
         - bodies: "^[LR][FB]Phalange[1-5]$"   # a regular expression over body names
           radius: 0.0005                      # m
-          at: distal                          # where on the bone (only `distal` so far)
+          at: distal                          # where on the bone: distal | centroid
 
 `distal`: the mesh vertex farthest from the joint centre (the body frame's origin, which is the joint
 frame in the mouse) is the bone's tip; the sphere's centre is pulled back from it towards the joint
-by the radius, so that the sphere's surface touches the tip."""
+by the radius, so that the sphere's surface touches the tip. `centroid`: the centre of the bone's
+convex hull, for the trunk (a sphere inscribed in the body, so that it cannot sink through the floor
+when it lies down)."""
 
 from __future__ import annotations
 
@@ -46,8 +48,8 @@ def paw_spheres(model: Model, settings: dict | None = None) -> list[tuple[str, n
         pattern = re.compile(spec["bodies"])
         radius = float(spec["radius"])
         at = spec.get("at", "distal")
-        if at != "distal":
-            raise MbuildError(f"unknown sphere placement {at!r}: expected 'distal'",
+        if at not in ("distal", "centroid"):
+            raise MbuildError(f"unknown sphere placement {at!r}: expected 'distal' or 'centroid'",
                               key=f"simulation.contacts.spheres[{k}].at")
         found = [b for b in model.order() if pattern.search(b)]
         if not found and not explicit:
@@ -59,7 +61,11 @@ def paw_spheres(model: Model, settings: dict | None = None) -> list[tuple[str, n
             if b.mesh is None:
                 raise MbuildError(f"body {name!r} has no mesh to place a contact sphere on",
                                   key=f"simulation.contacts.spheres[{k}].bodies")
-            v = np.asarray(meshes.load(b.mesh.path, b.mesh.scale).vertices, float)
+            mesh = meshes.load(b.mesh.path, b.mesh.scale)
+            if at == "centroid":
+                out.append((name, np.asarray(mesh.convex_hull.centroid, float), radius))
+                continue
+            v = np.asarray(mesh.vertices, float)
             origin = _origin_in_body(model, name)
             d = np.linalg.norm(v - origin, axis=1)
             tip = v[int(np.argmax(d))]
