@@ -1,9 +1,11 @@
 """`mbuild build`: recipe -> IR -> stages -> back ends -> validation, into one output folder.
 
-Outputs are assembled in a staging folder beside the output folder and moved in file by file with
-atomic renames only once every stage has succeeded, so a failed build leaves the previous outputs
-as they were. A stamp of the inputs (recipe, manifest, mbuild's code, options) lets a rebuild with
-nothing changed return at once."""
+The outputs are one set: everything, the stamp included, is written into a staging folder beside
+the output folder, which then replaces the old folder whole (mbuild.atomic.swap_in), and only if
+validation passed (unless --keep-failed). Files in the old folder that no build wrote (analysis/)
+are carried over. The stamp holds a hash of the inputs (recipe, manifest, mbuild's code, options),
+whether validation passed and the size and sha256 of every output file; a rebuild returns at once
+only if all of that still holds. Builds into one folder take turns (a lock file beside it)."""
 
 from __future__ import annotations
 
@@ -16,8 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
+from . import atomic
 from . import recipe as recipe_mod
 from .atomic import write_text
+from .errors import MbuildError
 from .io import mjcf, osim, sidecar, urdf
 from .model import Model
 from .stages import inertia
@@ -141,30 +145,100 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
     return results
 
 
+STAMP = ".mbuild-stamp"
+STAMP_SCHEMA = "mbuild-stamp/2"
+# what a build writes at the top of its folder besides <name>.*; anything else found in an old
+# folder (e.g. analysis/ from `mbuild analyse`) is carried over into the new one
+_BUILT_DIRS = ("meshes", "report", "stages")
+
+
+def read_stamp(out: Path) -> dict | None:
+    """The stamp of the build in `out` (None if missing, unreadable or of an older format)."""
+    try:
+        doc = json.loads((out / STAMP).read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict) or doc.get("schema") != STAMP_SCHEMA or not isinstance(doc.get("files"), dict):
+        return None
+    return doc
+
+
+def up_to_date(out: Path, inputs: str) -> bool:
+    """The stamp says these inputs, a passing validation, and every output file it lists is there unchanged."""
+    doc = read_stamp(out)
+    return bool(doc and doc.get("inputs") == inputs and doc.get("passed") is True and doc["files"]
+                and atomic.matches(out, doc["files"]))
+
+
+def _extras(old: Path, new: Path, model_name: str) -> list[str]:
+    """Top-level entries of the old output folder that no build wrote and the new build does not
+    write either: they are the user's (analysis/, notes) and are carried over."""
+    if not old.is_dir():
+        return []
+    doc = read_stamp(old)
+    if doc:
+        built = {rel.split("/", 1)[0] for rel in doc["files"]}
+    else:  # a folder stamped by an older mbuild: recognise its outputs by name
+        built = {p.name for p in old.iterdir() if p.name in _BUILT_DIRS or p.name.startswith(f"{model_name}.")}
+    built |= {STAMP}
+    return sorted(p.name for p in old.iterdir() if p.name not in built and not (new / p.name).exists())
+
+
+def _check_writable(out: Path) -> None:
+    """Fail early and cleanly (naming the path) if the output folder cannot be written."""
+    parent = out.parent
+    existing = next(p for p in [parent, *parent.parents] if p.exists() or p == Path(p.anchor) or p == Path("."))
+    if not existing.is_dir():
+        raise MbuildError("cannot write the outputs: this is a file, not a folder", file=existing)
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise MbuildError("cannot write the outputs: the folder is read-only", file=existing)
+    if out.exists() and not out.is_dir():
+        raise MbuildError("cannot write the outputs: the output folder is a file", file=out)
+    if out.is_dir() and not os.access(out, os.W_OK | os.X_OK):
+        raise MbuildError("cannot replace the outputs: the output folder is read-only", file=out)
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise MbuildError(f"cannot create the output folder's parent: {e.strerror}", file=e.filename or parent) from e
+
+
 def build(recipe_path: Path, out: Path | None = None, data: str | None = None, fix_root: bool = False,
-          n_poses: int = 50, force: bool = False, log=print) -> tuple[int, Path]:
-    """Run every stage; return (exit code, output folder). Raises MbuildError on bad input."""
+          n_poses: int = 50, force: bool = False, log=print, keep_failed: Path | None = None) -> tuple[int, Path]:
+    """Run every stage; return (exit code, output folder). Raises MbuildError on bad input.
+
+    The outputs replace the folder `out` as one set, and only if validation passed (else they are
+    discarded, or written to `keep_failed` if given)."""
     recipe_path = Path(recipe_path)
+    if out is not None:
+        _check_writable(Path(out))
     model, doc, manifest = recipe_mod.load(recipe_path, data, log=log)
     if fix_root:
         model.floating = False
     out = Path(out) if out else Path("build") / model.name
-    stamp = _stamp(recipe_path, doc, manifest.path, {"fix_root": fix_root, "poses": n_poses, "data": str(manifest.root)})
-    stamp_file = out / ".mbuild-stamp"
-    files = output_files(model.name, out)
-    if not force and stamp_file.is_file() and stamp_file.read_text().strip() == stamp and all(
-        f.is_file() for f in files.values()
-    ):
-        log(f"{out}: up to date")
-        for line in report.summary_lines(json.loads((out / "report" / "validation.json").read_text())):
-            log("  " + line)
-        return 0, out
+    _check_writable(out)
+    if keep_failed is not None:
+        keep_failed = Path(keep_failed)
+        _check_writable(keep_failed)
+    inputs = _stamp(recipe_path, doc, manifest.path, {"fix_root": fix_root, "poses": n_poses, "data": str(manifest.root)})
+    with atomic.locked(out, log=log):
+        atomic.clean_litter(out, log=log)
+        if not force and up_to_date(out, inputs):
+            log(f"{out}: up to date")
+            for line in report.summary_lines(json.loads((out / "report" / "validation.json").read_text())):
+                log("  " + line)
+            return 0, out
+        return _build_into(model, doc, out, inputs, n_poses, log, keep_failed)
 
+
+def _build_into(model: Model, doc: dict, out: Path, inputs: str, n_poses: int, log, keep_failed) -> tuple[int, Path]:
     log(f"inertia: {doc['inertia']['method']} at {doc['inertia'].get('density', 1000.0)} kg/m^3")
     summary = inertia.compute(model, doc["inertia"], progress=_progress(log, "inertia"))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
     try:
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-{os.getpid()}-", dir=out.parent))
+    except OSError as e:
+        raise MbuildError(f"cannot write the outputs: {e.strerror}", file=out.parent) from e
+    try:
+        os.chmod(staging, 0o755)  # mkdtemp makes it private; it becomes the output folder
         write_text(staging / "stages" / "skeleton.json", _dump(skeleton_artefact(model)))
         write_text(staging / "stages" / "inertia.json", _dump(inertia_artefact(model, summary)))
         log("export: URDF, MJCF, OpenSim")
@@ -173,21 +247,61 @@ def build(recipe_path: Path, out: Path | None = None, data: str | None = None, f
                            compare_paper=doc.get("validate", {}).get("paper", False))
         results["inertia"] = summary
         report.write(results, staging / "report")
-        _move_into(staging, out)
+        ok = all(report.passed(results).values())
+        # the stamp lists every file the build wrote; "up to date" needs them all, unchanged
+        stamp = {"schema": STAMP_SCHEMA, "inputs": inputs, "passed": ok, "files": atomic.manifest(staging)}
+        write_text(staging / STAMP, json.dumps(stamp, indent=1) + "\n")
+        if not ok and keep_failed is None:
+            log(f"validation failed: the new outputs are discarded (they would have gone to {out}/); "
+                f"{'the previous outputs there are unchanged' if out.exists() else 'nothing was written'}. "
+                "Use --keep-failed DIR to keep a failed build.")
+            for line in report.summary_lines(results):
+                log("  " + line)
+            return 1, out
+        dest = out if ok or keep_failed.resolve() == out.resolve() else keep_failed
+        if dest != out:
+            _place_elsewhere(staging, dest)
+        else:
+            _test_hook("before-carry-over")
+            atomic.carry_over(out, staging, _extras(out, staging, model.name))
+            try:
+                atomic.swap_in(staging, out)
+            except OSError as e:
+                raise MbuildError(f"cannot replace the output folder: {e.strerror}", file=e.filename or out) from e
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    write_text(stamp_file, stamp + "\n")
-    log(f"built {out}/")
+    if ok:
+        log(f"built {dest}/")
+    else:
+        log(f"validation failed: the failed build was written to {dest}/ (--keep-failed)")
     for line in report.summary_lines(results):
         log("  " + line)
-    return (0 if all(report.passed(results).values()) else 1), out
+    return (0 if ok else 1), dest
 
 
-def _move_into(staging: Path, out: Path) -> None:
-    for src in sorted(p for p in staging.rglob("*") if p.is_file()):
-        dst = out / src.relative_to(staging)
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(src, dst)
+def _place_elsewhere(staging: Path, dest: Path) -> None:
+    """--keep-failed DIR: put the failed build at DIR, replacing only an earlier build or an empty folder."""
+    if dest.exists() and any(dest.iterdir()) and not (dest / STAMP).is_file():
+        raise MbuildError("--keep-failed: the folder exists and is not an mbuild output folder; "
+                          "name a new or empty folder", file=dest)
+    try:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.staging-{os.getpid()}-", dir=dest.parent))
+        try:
+            shutil.copytree(staging, tmp, dirs_exist_ok=True)
+            if dest.exists() and not any(dest.iterdir()):
+                dest.rmdir()
+            atomic.swap_in(tmp, dest)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    except OSError as e:
+        raise MbuildError(f"--keep-failed: cannot write the failed build: {e.strerror}", file=e.filename or dest) from e
+
+
+def _test_hook(point: str) -> None:
+    """Test hook only: MBUILD_TEST_INTERNAL_ERROR=POINT raises an unforeseen error at POINT."""
+    if os.environ.get("MBUILD_TEST_INTERNAL_ERROR") == point:
+        raise RuntimeError(f"test hook: unforeseen failure at {point}")
 
 
 def _progress(log, stage: str):

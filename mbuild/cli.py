@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -26,6 +27,8 @@ Start here:
 The input data (bone meshes, skeleton) is read from the data root: --data DIR, else
 $MBUILD_DATA, else ../shared/data beside this repository; every file is checked against
 sources/manifest.yaml. Bad input stops with a message naming the file and key (exit code 2).
+A failed validation check is exit code 1 (the previous outputs stay); an internal error is exit
+code 3, its traceback in $XDG_CACHE_HOME/mbuild/last-error.log (default ~/.cache/mbuild/).
 """
 
 
@@ -48,13 +51,22 @@ def _log(msg: str) -> None:
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="Output folder (default build/<name>).")
 @data_option
 @click.option("--fixed-root", is_flag=True, help="Weld the root (Pelvis) to the world instead of letting it float.")
-@click.option("--poses", default=50, show_default=True, help="Random poses for the cross-simulator check.")
+@click.option("--poses", type=click.IntRange(min=1), default=50, show_default=True,
+              help="Random poses for the cross-simulator check (at least 1).")
 @click.option("--force", is_flag=True, help="Rebuild even if nothing changed.")
-def build(recipe, out, data, fixed_root, poses, force):
-    """Run every stage on RECIPE and write the URDF, MJCF, .osim, meshes and validation report."""
+@click.option("--keep-failed", type=click.Path(file_okay=False), default=None, metavar="DIR",
+              help="If validation fails, write the failed build to DIR (DIR may be the output folder "
+                   "itself). By default a failed build is discarded and the previous outputs stay.")
+def build(recipe, out, data, fixed_root, poses, force, keep_failed):
+    """Run every stage on RECIPE and write the URDF, MJCF, .osim, meshes and validation report.
+
+    The output folder is replaced as a whole, only by a build that passed validation; files in it
+    that the build does not write (e.g. analysis/) are kept. A second build into the same folder
+    waits for the first."""
     from .build import build as run
 
-    code, _ = run(Path(recipe), Path(out) if out else None, data, fixed_root, poses, force, log=_log)
+    code, _ = run(Path(recipe), Path(out) if out else None, data, fixed_root, poses, force, log=_log,
+                  keep_failed=Path(keep_failed) if keep_failed else None)
     sys.exit(code)
 
 
@@ -166,7 +178,7 @@ def inertia(recipe, data):
 @cli.command()
 @click.argument("recipe", type=click.Path())
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="Folder with the built files (default build/<name>).")
-@click.option("--poses", default=50, show_default=True)
+@click.option("--poses", type=click.IntRange(min=1), default=50, show_default=True, help="Random poses (at least 1).")
 @data_option
 def validate(recipe, out, poses, data):
     """Check built files against the paper and across pybullet, MuJoCo and OpenSim."""
@@ -239,7 +251,8 @@ def analyse():
 @analyse.command("moment-arms")
 @click.argument("recipe", type=click.Path())
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="Default build/<name>/analysis/moment_arms.")
-@click.option("--poses", default=25, show_default=True, help="Poses across each DoF's range.")
+@click.option("--poses", type=click.IntRange(min=2), default=25, show_default=True,
+              help="Poses across each DoF's range (at least 2).")
 @data_option
 def moment_arms(recipe, out, poses, data):
     """Moment arm and isometric moment (a = 1) of every muscle over each DoF it spans."""
@@ -280,7 +293,8 @@ def fibre_lengths(recipe, out, data):
 @click.argument("recipe", type=click.Path())
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="Default build/<name>/analysis/sensitivity.")
 @click.option("--muscle", "muscles", multiple=True, help="Only these muscles (repeatable); default all right-side ones.")
-@click.option("--samples", default=128, show_default=True, help="Sobol base samples (N); N (k + 2) evaluations.")
+@click.option("--samples", type=click.IntRange(min=1), default=128, show_default=True,
+              help="Sobol base samples (N, at least 1); N (k + 2) evaluations.")
 @data_option
 def sensitivity(recipe, out, muscles, samples, data):
     """Sobol indices of moment arms (attachment points) and moments (parameters), as paper Fig. 9."""
@@ -334,6 +348,19 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
     sys.exit(0 if res.stable else 1)
 
 
+@cli.command("check")
+@click.argument("recipe", type=click.Path())
+@data_option
+def check_cmd(recipe, data):
+    """Check RECIPE without building: safe YAML (no duplicate keys), the schema, finite and sensible
+    numbers, names and the joint graph, the sources (inside the data root, unchanged, unique file
+    names) and that every mesh is readable. Exit 0 if all is well, 2 with the first problem."""
+    from .check import check as run
+
+    counts = run(Path(recipe), data)
+    click.echo(f"ok: {recipe} ({counts['bodies']} bodies, {counts['dofs']} DoFs, {counts['sources']} sources verified)")
+
+
 @cli.command()
 def schema():
     """Print the recipe JSON Schema (for editors and other tools)."""
@@ -342,8 +369,39 @@ def schema():
     click.echo(json.dumps(get(), indent=2))
 
 
+def error_log_path() -> Path:
+    """Where an internal error's traceback goes: $XDG_CACHE_HOME/mbuild/last-error.log
+    (default ~/.cache/mbuild/last-error.log)."""
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "mbuild" / "last-error.log"
+
+
+def _internal_error(e: BaseException) -> None:
+    """The last guard: one line on the terminal, the traceback in a log file, exit code 3."""
+    import tempfile
+    import traceback
+
+    text = f"mbuild {__version__}: {' '.join(map(str, sys.argv))}\n" + "".join(
+        traceback.format_exception(type(e), e, e.__traceback__))
+    where = None
+    for path in (error_log_path(), Path(tempfile.gettempdir()) / f"mbuild-last-error-{os.getuid()}.log"):
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text)
+            where = path
+            break
+        except OSError:
+            continue
+    msg = " ".join(str(e).split()) or "(no message)"
+    tail = f"the traceback is in {where}" if where else "the traceback could not be saved"
+    click.echo(f"error: internal error: {type(e).__name__}: {msg} \u2014 please report it; {tail}", err=True)
+    sys.exit(3)
+
+
 def main(argv=None) -> None:
     try:
+        if os.environ.get("MBUILD_TEST_INTERNAL_ERROR") == "cli":  # test hook only
+            raise RuntimeError("test hook: unforeseen failure")
         cli.main(args=argv, prog_name="mbuild", standalone_mode=False)
     except MbuildError as e:
         click.echo(f"error: {e.format()}", err=True)
@@ -356,6 +414,8 @@ def main(argv=None) -> None:
         sys.exit(130)
     except click.exceptions.Exit as e:
         sys.exit(e.exit_code)
+    except Exception as e:  # noqa: BLE001 - the last guard: nothing unforeseen prints a traceback
+        _internal_error(e)
     sys.exit(0)
 
 

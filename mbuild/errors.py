@@ -6,7 +6,14 @@ from __future__ import annotations
 class MbuildError(Exception):
     """A problem with the user's input. The CLI prints it without a traceback and exits with code 2."""
 
+    MAX_LEN = 2000  # an error message stays readable whatever the input put into it
+
     def __init__(self, message: str, file: str | None = None, key: str | None = None):
+        message = str(message)
+        if len(message) > self.MAX_LEN:
+            message = message[: self.MAX_LEN] + f"... ({len(message)} characters)"
+        if key is not None and len(str(key)) > 400:
+            key = str(key)[:400] + "..."
         self.message = message
         self.file = str(file) if file is not None else None
         self.key = key

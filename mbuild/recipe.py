@@ -13,6 +13,7 @@ import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
+from . import check
 from .errors import MbuildError
 from .model import Body, Dof, Joint, LimitSpring, MeshRef, Model
 from .sources import Manifest, data_root
@@ -32,30 +33,56 @@ def _key(path) -> str:
     return out or "(top level)"
 
 
+def _as_recipe(doc, path: Path) -> dict:
+    if doc is None:
+        raise MbuildError("the file is empty: expected a recipe (a mapping of keys such as schema, name, "
+                          "bodies)", file=path)
+    if not isinstance(doc, dict):
+        raise MbuildError(f"not a recipe: expected a mapping of keys, got a {type(doc).__name__}", file=path)
+    return doc
+
+
 def _read_yaml(path: Path, seen: tuple = ()) -> dict:
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise MbuildError("recipe not found", file=path) from None
-    except yaml.YAMLError as e:
-        raise MbuildError(f"not valid YAML: {e}".replace("\n", " "), file=path) from None
-    if isinstance(doc, dict) and "extends" in doc:
-        base_path = (path.parent / str(doc["extends"])).resolve()
+    doc = _as_recipe(check.read_yaml(path, "recipe"), path)
+    if "extends" in doc:
+        ext = doc["extends"]
+        if not isinstance(ext, str) or not ext.strip():
+            raise MbuildError(f"expected the path of a recipe file, got {check.shorten(ext, 80)}", file=path,
+                              key="extends")
+        try:
+            base_path = (path.parent / ext).resolve()
+        except (OSError, RuntimeError, ValueError) as e:
+            raise MbuildError(f"not a usable path: {e}", file=path, key="extends") from None
         if base_path in seen:
             raise MbuildError("recipes extend each other in a cycle", file=path, key="extends")
-        base = _read_yaml(base_path, seen + (base_path,))
+        if not base_path.is_file():
+            what = "is a directory, not a recipe file" if base_path.is_dir() else "not found"
+            raise MbuildError(f"the recipe it extends {what}: {base_path}", file=path, key="extends")
+        try:
+            base = _read_yaml(base_path, seen + (base_path,))
+        except MbuildError as e:
+            if e.file != str(base_path):
+                raise
+            raise MbuildError(f"{e.message} (extended by {path}, key extends)", file=e.file, key=e.key) from None
+        if "schema" not in base:
+            raise MbuildError(f"{base_path} is not a recipe (no 'schema' key)", file=path, key="extends")
         # a variant recipe replaces whole top-level sections of the recipe it extends; paths it
         # inherits stay relative to the file that wrote them
-        if "sources" in base and "sources" not in doc:
+        if "sources" in base and "sources" not in doc and isinstance(base["sources"], str):
             doc["sources"] = str((base_path.parent / base["sources"]).resolve())
         doc = {**base, **{k: v for k, v in doc.items() if k != "extends"}}
     return doc
 
 
 def read(path: Path) -> dict:
-    """Parse and schema-check a recipe file (following `extends`)."""
+    """Parse and check a recipe file (following `extends`): safe YAML, the schema, finite and
+    physically sensible numbers."""
     path = Path(path)
-    doc = _read_yaml(path.resolve(), (path.resolve(),))
+    try:
+        resolved = path.resolve()
+    except (OSError, RuntimeError, ValueError) as e:
+        raise MbuildError(f"not a usable path: {e}", file=path) from None
+    doc = _read_yaml(resolved, (resolved,))
     validator = jsonschema.Draft202012Validator(schema())
     errors = sorted(validator.iter_errors(doc), key=lambda e: (len(e.path), list(map(str, e.path))))
     if errors:
@@ -67,16 +94,51 @@ def read(path: Path) -> dict:
                 key += f" (body {doc['bodies'][e.absolute_path[1]]['name']})"
             except (KeyError, TypeError, IndexError):
                 pass
-        raise MbuildError(f"{e.message} (schema: {'/'.join(map(str, e.schema_path))})", file=path, key=key)
+        message = e.message
+        try:
+            shown = repr(e.instance)
+        except RecursionError:
+            shown = ""
+        if len(shown) > check.MAX_SHOWN and shown in message:
+            message = message.replace(shown, check.shorten(shown))
+        raise MbuildError(f"{check.shorten(message, 600)} (schema: {'/'.join(map(str, e.schema_path))})",
+                          file=path, key=key)
+    check.check_numbers(doc, path)
     return doc
+
+
+def prepare(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest, int]:
+    """Every check that needs no expensive stage: the recipe (see `read`), names and graph, the
+    sources (inside the data root, listed, checksums), unique mesh file names, readable meshes, and
+    the bodies the hindlimb landmarks need. Returns (IR, raw recipe, manifest, sources verified)."""
+    path = Path(path)
+    doc = read(path)
+    try:
+        manifest_path = (path.parent / doc["sources"]).resolve()
+    except (OSError, RuntimeError, ValueError) as e:
+        raise MbuildError(f"not a usable path: {e}", file=path, key="sources") from None
+    manifest = Manifest(manifest_path, data_root(data), referrer=str(path))
+    model = build_model(doc, path, manifest)
+    f = str(path)
+    for i, m in enumerate(doc.get("muscles") or []):
+        check.data_path(m["source"], manifest.root, f, f"muscles[{i}].source", "muscle source")
+        manifest.resolve(m["source"], f, f"muscles[{i}].source")
+    if doc.get("hindlimb"):
+        from .stages import register
+
+        ref = doc["hindlimb"]["reference"]
+        check.data_path(ref, manifest.root, f, "hindlimb.reference", "reference model")
+        manifest.resolve(ref, f, "hindlimb.reference")
+        check.check_landmarks(model, f, register.LANDMARKS)
+    for b in model.bones():
+        check.check_mesh(b.mesh.path, b.mesh.scale)
+    return model, doc, manifest, len(manifest.verified)
 
 
 def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Manifest]:
     """Recipe file -> (IR, raw recipe, manifest with the data root)."""
     path = Path(path)
-    doc = read(path)
-    manifest = Manifest((path.parent / doc["sources"]).resolve(), data_root(data))
-    model = build_model(doc, path, manifest)
+    model, doc, manifest, _ = prepare(path, data)
     if doc.get("muscles"):
         from .stages import muscles
 
@@ -109,6 +171,7 @@ def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:
     joints: dict[str, Joint] = {}
     joint_names: set[str] = set()
     dof_names: set[str] = set()
+    out_names: dict[str, tuple[str, str]] = {}
     for i, b in enumerate(doc["bodies"]):
         key = f"bodies[{i}]"
         name = b["name"]
@@ -116,8 +179,18 @@ def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:
             raise MbuildError(f"duplicate body name {name!r}", file=f, key=f"{key}.name")
         mesh = None
         if "mesh" in b:
-            src = manifest.get(b["mesh"], f, f"{key}.mesh (body {name})")
-            mesh = MeshRef(src.key, manifest.resolve(src.key, f, f"{key}.mesh"), src.scale)
+            mkey = f"{key}.mesh (body {name})"
+            check.data_path(b["mesh"], manifest.root, f, mkey, "mesh")
+            src = manifest.get(b["mesh"], f, mkey)
+            mesh = MeshRef(src.key, manifest.resolve(src.key, f, mkey), src.scale)
+            # every mesh is copied into meshes/ under its file name: two different files with one
+            # name would overwrite each other
+            other = out_names.get(mesh.filename.lower())
+            if other is not None and other[1] != src.key:
+                raise MbuildError(
+                    f"mesh file name {mesh.filename!r} of body {name!r} ({src.key}) is also that of body "
+                    f"{other[0]!r} ({other[1]}): they would overwrite each other in meshes/", file=f, key=mkey)
+            out_names[mesh.filename.lower()] = (name, src.key)
         bodies[name] = Body(name=name, group=b["group"], mesh=mesh)
         if "joint" not in b:
             continue
@@ -133,15 +206,20 @@ def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:
                 raise MbuildError(f"duplicate DoF name {d['name']!r}", file=f, key=f"{dkey}.name")
             dof_names.add(d["name"])
             axis = np.asarray(d["axis"], float)
-            norm = np.linalg.norm(axis)
-            if norm < 1e-12:
+            # normalise without overflow or underflow: scale by the largest component first
+            big = float(np.max(np.abs(axis))) if np.all(np.isfinite(axis)) else float("nan")
+            if not np.isfinite(big):
+                raise MbuildError("axis must be a finite vector", file=f, key=f"{dkey}.axis")
+            if big < 1e-12 or np.linalg.norm(axis / big) * big < 1e-12:
                 raise MbuildError("axis must be a non-zero vector", file=f, key=f"{dkey}.axis")
+            unit = axis / big
+            unit = unit / np.linalg.norm(unit)
             lo, hi = d["range"]
             if lo > hi:
                 raise MbuildError(
                     f"range min {lo} > max {hi}: expected [min, max] in degrees", file=f, key=f"{dkey}.range"
                 )
-            dofs.append(Dof(d["name"], axis / norm, float(np.radians(lo)), float(np.radians(hi))))
+            dofs.append(Dof(d["name"], unit, float(np.radians(lo)), float(np.radians(hi))))
         rot = Rotation.from_euler("xyz", jd.get("orientation", [0, 0, 0]), degrees=True).as_matrix()
         if not jd.get("orientation"):
             rot = np.eye(3)

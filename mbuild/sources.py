@@ -57,19 +57,25 @@ class Source:
 class Manifest:
     """sources/manifest.yaml: `files: {relative/path: {sha256: ..., units: m}}`."""
 
-    def __init__(self, path: Path, root: Path):
+    def __init__(self, path: Path, root: Path, referrer: str | None = None):
+        from .check import data_path, read_yaml, shorten
+
         self.path = Path(path)
         self.root = root
-        try:
-            doc = yaml.safe_load(self.path.read_text())
-        except FileNotFoundError:
-            raise MbuildError("sources manifest not found", file=self.path) from None
-        except yaml.YAMLError as e:
-            raise MbuildError(f"not valid YAML: {e}", file=self.path) from None
+        if referrer and self.path.is_dir():
+            raise MbuildError(f"sources manifest is a directory, not a file: {self.path}", file=referrer,
+                              key="sources")
+        if referrer and not self.path.exists():
+            raise MbuildError(f"sources manifest not found: {self.path}", file=referrer, key="sources")
+        doc = read_yaml(self.path, "sources manifest")
         if not isinstance(doc, dict) or not isinstance(doc.get("files"), dict):
             raise MbuildError("expected a mapping with a 'files' mapping", file=self.path, key="files")
         self.sources: dict[str, Source] = {}
         for key, entry in doc["files"].items():
+            if not isinstance(key, str):
+                raise MbuildError(f"expected a path under the data root, got {shorten(key, 80)}", file=self.path,
+                                  key="files")
+            data_path(key, root, str(self.path), f"files.{shorten(key, 200)}")
             if not isinstance(entry, dict) or not isinstance(entry.get("sha256"), str):
                 raise MbuildError("expected {sha256: <hex>, units: ...}", file=self.path, key=f"files.{key}")
             units = entry.get("units")
@@ -80,6 +86,11 @@ class Manifest:
                 )
             self.sources[key] = Source(key, entry["sha256"], units)
         self._verified: set[str] = set()
+
+    @property
+    def verified(self) -> set[str]:
+        """The sources whose existence and checksum have been verified so far."""
+        return set(self._verified)
 
     def get(self, key: str, referrer: str | None = None, ref_key: str | None = None) -> Source:
         if key not in self.sources:
@@ -94,14 +105,24 @@ class Manifest:
         path = self.root / key
         if key in self._verified:
             return path
+        from .check import data_path
+
+        data_path(key, self.root, str(self.path), f"files.{key}")
+        if path.is_dir():
+            raise MbuildError(f"source is a directory, not a file (listed in {self.path})", file=path)
         if not path.is_file():
             raise MbuildError(
                 f"source file missing under the data root {self.root} (listed in {self.path})", file=path
             )
-        digest = sha256(path)
+        try:
+            digest = sha256(path)
+        except PermissionError:
+            raise MbuildError("source file is not readable (permission denied)", file=path) from None
+        except OSError as e:
+            raise MbuildError(f"source file cannot be read: {e.strerror or e}", file=path) from None
         if digest != src.sha256:
             raise MbuildError(
-                f"source file altered or corrupt: sha256 {digest[:16]}..., manifest expects {src.sha256[:16]}...",
+                f"source file altered or corrupt: sha256 {digest}, manifest {self.path} expects {src.sha256}",
                 file=path,
             )
         self._verified.add(key)

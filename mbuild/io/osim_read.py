@@ -25,12 +25,42 @@ MUSCLE_TYPES = ("Millard2012EquilibriumMuscle", "Thelen2003Muscle", "DeGrooteFre
 WRAP_TYPES = ("WrapCylinder", "WrapEllipsoid", "WrapSphere", "WrapTorus")
 
 
+class _Bad(ValueError):
+    """A malformed value in the .osim: (message, key)."""
+
+
+def _where(el, tag) -> str:
+    name = el.get("name")
+    return f"{el.tag}{' ' + name if name else ''}.{tag}"
+
+
+def _finite(values, el, tag):
+    try:
+        v = np.array([float(x) for x in values], float)
+    except ValueError:
+        raise _Bad(f"expected numbers, got {' '.join(values)[:200]!r}", _where(el, tag)) from None
+    if not np.all(np.isfinite(v)):
+        raise _Bad(f"non-finite value {' '.join(values)[:200]!r}", _where(el, tag))
+    return v
+
+
 def _vec(el, tag, default=None, n=3):
     t = el.findtext(tag)
     if t is None or not t.strip():
         return np.array(default, float) if default is not None else None
-    v = np.array([float(x) for x in t.split()])
-    return v
+    return _finite(t.split(), el, tag)
+
+
+def _num(el, tag, default=None) -> float:
+    t = el.findtext(tag)
+    if t is None or not t.strip():
+        if default is None:
+            raise _Bad("missing value", _where(el, tag))
+        return float(default)
+    v = _finite(t.split(), el, tag)
+    if v.size != 1:
+        raise _Bad(f"expected one number, got {t.strip()[:200]!r}", _where(el, tag))
+    return float(v[0])
 
 
 def _body_fixed_xyz(angles) -> np.ndarray:
@@ -41,21 +71,35 @@ def _function(el, f, key):
     """(kind, value): 'identity' for LinearFunction 1 0, ('constant', v) for Constant."""
     lin = el.find("LinearFunction")
     if lin is not None:
-        a, b = (float(x) for x in lin.findtext("coefficients").split())
+        a, b = _finite((lin.findtext("coefficients") or "").split(), lin, "coefficients")
         if a == 1.0 and b == 0.0:
             return ("identity", None)
         raise MbuildError(f"LinearFunction {a} x + {b} is not supported (only the identity)", file=f, key=key)
     const = el.find("Constant")
     if const is not None:
-        return ("constant", float(const.findtext("value", "0")))
+        return ("constant", _num(const, "value", 0.0))
     other = next((c.tag for c in el if c.tag not in ("coordinates", "axis")), "none")
     raise MbuildError(f"transform function {other} is not supported", file=f, key=key)
 
 
 def read(path: Path, warn=print) -> Model:
+    """The .osim as an IR model; a malformed document (missing elements, non-numbers, NaN) is a clean
+    MbuildError naming the element."""
     path = Path(path)
     f = str(path)
     try:
+        return _read(path, f, warn)
+    except _Bad as e:
+        raise MbuildError(f"malformed .osim: {e.args[0]}", file=f, key=e.args[1]) from None
+    except (AttributeError, TypeError, ValueError, KeyError, IndexError, ZeroDivisionError, StopIteration) as e:
+        raise MbuildError(f"malformed .osim (a required element or value is missing or wrong): "
+                          f"{type(e).__name__}: {str(e)[:200]}", file=f) from None
+
+
+def _read(path: Path, f: str, warn) -> Model:
+    try:
+        if path.is_dir():
+            raise MbuildError("the .osim is a directory, not a file", file=f)
         root = etree.parse(f).getroot()
     except (OSError, etree.XMLSyntaxError) as e:
         raise MbuildError(f"cannot read .osim: {e}", file=f) from None
@@ -68,7 +112,7 @@ def read(path: Path, warn=print) -> Model:
         I = _vec(b, "inertia", [0] * 6)
         inertia = np.array([[I[0], I[3], I[4]], [I[3], I[1], I[5]], [I[4], I[5], I[2]]])
         bodies[name] = Body(name, "hindlimb", None,
-                            Inertial(float(b.findtext("mass", "0")), _vec(b, "mass_center", [0, 0, 0]), inertia))
+                            Inertial(_num(b, "mass", 0.0), _vec(b, "mass_center", [0, 0, 0]), inertia))
         for mesh in b.iterfind(".//Mesh"):
             mf = mesh.findtext("mesh_file")
             if mf and not (path.parent / mf).is_file() and not (path.parent / "Geometry" / mf).is_file():
@@ -95,6 +139,8 @@ def read(path: Path, warn=print) -> Model:
         def dof(name, axis):
             c = coords[name]
             lo, hi = _vec(c, "range", [-math.pi, math.pi])
+            if not np.linalg.norm(axis) > 0:
+                raise _Bad("zero rotation axis", f"{key}.{name}")
             return Dof(name, np.asarray(axis, float) / np.linalg.norm(axis), float(lo), float(hi),
                        locked=c.findtext("locked", "false").strip() == "true")
 
@@ -163,10 +209,10 @@ def read(path: Path, warn=print) -> Model:
             if pp.tag != "PathPoint":
                 warn(f"warning: {f}: muscle {name}: {pp.tag} {pp.get('name')} read at its fixed location")
             pts.append(Waypoint(pp.findtext("socket_parent_frame").strip().split("/")[-1], _vec(pp, "location")))
-        l_opt = float(el.findtext("optimal_fiber_length"))
-        vmax = float(el.findtext("max_contraction_velocity") or 10.0)
+        l_opt = _num(el, "optimal_fiber_length")
+        vmax = _num(el, "max_contraction_velocity", 10.0)
         model.muscles[name] = Muscle(
-            name, float(el.findtext("max_isometric_force")), l_opt, float(el.findtext("tendon_slack_length")),
-            float(el.findtext("pennation_angle_at_optimal") or 0.0), vmax * l_opt, pts,
+            name, _num(el, "max_isometric_force"), l_opt, _num(el, "tendon_slack_length"),
+            _num(el, "pennation_angle_at_optimal", 0.0), vmax * l_opt, pts,
             group="hindlimb", wraps=[pw.findtext("wrap_object").strip() for pw in el.iterfind(".//PathWrap")])
     return model
