@@ -117,7 +117,8 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
         log(f"validate: cross-simulator check, {n_poses} random poses (pybullet, MuJoCo, OpenSim)")
         results["crosssim"] = crosssim.compare(model, files, n_poses=n_poses)
     if model.muscles:
-        from .stages.muscles import length_ranges, span
+        from .kinematics import span
+        from .stages.muscles import length_ranges
 
         ranges = length_ranges(model)
         results["muscles"] = [

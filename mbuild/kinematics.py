@@ -179,3 +179,40 @@ class MusclePaths:
         dL = np.zeros((x.shape[0], len(self.names), len(self.kin.dof_names)))
         dL[:, :, self.cols] = np.einsum("mw,pwd->pmd", self.S, per_point)
         return L, dL
+
+
+# Poses over a muscle's DoFs: what analysis, validation and the muscle stages sample the paths at
+
+def span(model: Model, m) -> list[str]:
+    """The DoFs muscle `m` spans: those that move some of its waypoints' bodies relative to the others."""
+    return model.spanned_dofs([w.body for w in m.waypoints])
+
+
+def sample_poses(model: Model, dofs: list[str], n_random: int = 512, seed: int = 0) -> np.ndarray:
+    """Poses over the spanned DoFs (others at zero): every corner of their ranges (up to 2^8) and
+    uniform random poses inside them."""
+    import itertools
+
+    names = model.dof_names()
+    index = {n: i for i, n in enumerate(names)}
+    by_name = {d.name: d for d in model.dofs()}
+    cols = [index[d] for d in dofs]
+    lo = np.array([by_name[d].lower for d in dofs])
+    hi = np.array([by_name[d].upper for d in dofs])
+    rows = []
+    if len(dofs) <= 8:
+        rows += [np.where(np.array(c), hi, lo) for c in itertools.product([0, 1], repeat=len(dofs))]
+    rng = np.random.default_rng(seed)
+    rows += list(lo + (hi - lo) * rng.random((n_random, len(dofs))))
+    Q = np.zeros((len(rows), len(names)))
+    Q[:, cols] = np.array(rows)
+    return Q
+
+
+def sweep(model: Model, dof: str, n: int) -> np.ndarray:
+    """n poses across `dof`'s range, every other DoF at zero."""
+    names = model.dof_names()
+    d = next(x for x in model.dofs() if x.name == dof)
+    Q = np.zeros((n, len(names)))
+    Q[:, names.index(dof)] = np.linspace(d.lower, d.upper, n)
+    return Q

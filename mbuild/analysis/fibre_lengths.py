@@ -8,9 +8,8 @@ from pathlib import Path
 
 
 from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths
+from ..kinematics import Kinematics, MusclePaths, sample_poses, span
 from ..model import Model
-from ..stages.muscles import sample_poses, span
 from .output import pyplot, write_csv, write_png
 
 

@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 
 from ..errors import MbuildError
-from ..kinematics import Kinematics, MusclePaths, zero_pose_frames
+from ..kinematics import Kinematics, MusclePaths, sample_poses, span, zero_pose_frames
 from ..model import Model, Muscle, Waypoint
 from ..sources import REPO_ROOT, Manifest
 
@@ -176,31 +176,6 @@ def _manal_buchanan(model: Model, muscles: list[Muscle], entry: dict, manifest: 
         if est["identifiable_interval_m"] is None:
             m.provisional["l_slack"] = "Appendix C found no l_slack that all lengths agree on; compromise"
     return doc
-
-
-def span(model: Model, m: Muscle) -> list[str]:
-    return model.spanned_dofs([w.body for w in m.waypoints])
-
-
-def sample_poses(model: Model, dofs: list[str], n_random: int = 512, seed: int = 0) -> np.ndarray:
-    """Poses over the spanned DoFs (others at zero): every corner of their ranges (up to 2^8) and
-    uniform random poses inside them."""
-    import itertools
-
-    names = model.dof_names()
-    index = {n: i for i, n in enumerate(names)}
-    by_name = {d.name: d for d in model.dofs()}
-    cols = [index[d] for d in dofs]
-    lo = np.array([by_name[d].lower for d in dofs])
-    hi = np.array([by_name[d].upper for d in dofs])
-    rows = []
-    if len(dofs) <= 8:
-        rows += [np.where(np.array(c), hi, lo) for c in itertools.product([0, 1], repeat=len(dofs))]
-    rng = np.random.default_rng(seed)
-    rows += list(lo + (hi - lo) * rng.random((n_random, len(dofs))))
-    Q = np.zeros((len(rows), len(names)))
-    Q[:, cols] = np.array(rows)
-    return Q
 
 
 def length_ranges(model: Model) -> dict[str, tuple[float, float]]:

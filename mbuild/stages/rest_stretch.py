@@ -17,9 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths
+from ..kinematics import Kinematics, MusclePaths, sample_poses, span
 from ..model import Model
-from .muscles import sample_poses, span
 
 # MuJoCo's muscle produces active force on [0.5, 1.6] l_opt (its lmin, lmax)
 BAND = (0.5, 1.6)

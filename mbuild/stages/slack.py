@@ -22,10 +22,8 @@ import numpy as np
 from scipy.optimize import differential_evolution
 
 from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths
+from ..kinematics import Kinematics, MusclePaths, span, sweep
 from ..model import Model, Muscle
-from ..validate.muscles import sweep
-from .muscles import span
 
 LM_BOUNDS = (0.6, 1.4)
 

@@ -12,9 +12,8 @@ from dataclasses import replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..kinematics import Kinematics, MusclePaths
+from ..kinematics import Kinematics, MusclePaths, sweep
 from ..model import Model, Muscle, Waypoint
-from ..validate.muscles import sweep
 from ..kinematics import frame_in as _in_frame
 from ..kinematics import zero_pose_frames as _zero_pose_frames
 

@@ -12,18 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths
+from ..kinematics import Kinematics, MusclePaths, span, sweep
 from ..model import Model
-from ..stages.muscles import span
-
-
-def sweep(model: Model, dof: str, n: int) -> np.ndarray:
-    """n poses across `dof`'s range, every other DoF at zero."""
-    names = model.dof_names()
-    d = next(x for x in model.dofs() if x.name == dof)
-    Q = np.zeros((n, len(names)))
-    Q[:, names.index(dof)] = np.linspace(d.lower, d.upper, n)
-    return Q
 
 
 def cases(model: Model, n: int):
