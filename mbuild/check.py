@@ -306,12 +306,20 @@ def check_stl(path: Path) -> None:
     raise MbuildError(f"not a readable STL: {len(raw)} bytes is shorter than any STL", file=path)
 
 
-def check_mesh(path: Path, scale: float) -> None:
+# a bone smaller than this or larger than that (m) is a mesh in another unit than its manifest says
+MESH_EXTENT_M = (1e-5, 5.0)
+
+
+def check_mesh(path: Path, scale: float, key: str | None = None) -> None:
     from .io import meshes
 
     if Path(path).suffix.lower() == ".stl":
         check_stl(path)
-    meshes.load(path, scale)
+    size = float(max(meshes.load(path, scale).extents))
+    if not MESH_EXTENT_M[0] <= size <= MESH_EXTENT_M[1]:
+        raise MbuildError(f"the mesh is {size:.3g} m across at the manifest's scale ({scale:g} m per unit): "
+                          f"expected a bone between {MESH_EXTENT_M[0]:g} and {MESH_EXTENT_M[1]:g} m; are its "
+                          "`units` in the sources manifest right?", file=path, key=key)
 
 
 # ---------------------------------------------------------------------------------------- landmarks

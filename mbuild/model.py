@@ -8,8 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-GROUPS = ("pelvis", "spine", "head", "tail", "hindlimb", "forelimb")
-
 
 @dataclass
 class Dof:

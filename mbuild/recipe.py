@@ -131,7 +131,7 @@ def prepare(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest,
         manifest.resolve(ref, f, "hindlimb.reference")
         check.check_landmarks(model, f, register.LANDMARKS)
     for b in model.bones():
-        check.check_mesh(b.mesh.path, b.mesh.scale)
+        check.check_mesh(b.mesh.path, b.mesh.scale, key=f"{b.mesh.key} (units, body {b.name})")
     return model, doc, manifest, len(manifest.verified)
 
 
@@ -167,6 +167,8 @@ def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Ma
 
 def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:
     f = str(path)
+    # an animal's body groups are the recipe's to declare (the mouse's: pelvis, spine, head, ...)
+    groups = doc.get("groups")
     bodies: dict[str, Body] = {}
     joints: dict[str, Joint] = {}
     joint_names: set[str] = set()
@@ -191,6 +193,9 @@ def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:
                     f"mesh file name {mesh.filename!r} of body {name!r} ({src.key}) is also that of body "
                     f"{other[0]!r} ({other[1]}): they would overwrite each other in meshes/", file=f, key=mkey)
             out_names[mesh.filename.lower()] = (name, src.key)
+        if groups is not None and b["group"] not in groups:
+            raise MbuildError(f"group {b['group']!r} of body {name!r} is not among the recipe's groups "
+                              f"({', '.join(groups)})", file=f, key=f"{key}.group")
         bodies[name] = Body(name=name, group=b["group"], mesh=mesh)
         if "joint" not in b:
             continue

@@ -256,6 +256,8 @@ poses:
     Tail21_flexion: 7.999999
     Tail22_flexion: 8.000001
     Tail23_flexion: 17.000003
+# the mouse's body groups: per-group inertia expansion, reports, muscle sides
+groups: [pelvis, spine, head, tail, hindlimb, forelimb]
 bodies:
 - name: Pelvis
   group: pelvis

@@ -212,6 +212,8 @@ CASES = {
         (t / "sources" / "manifest.yaml").read_text() + "files: {}\n"), ["!manifest.yaml", "duplicate key 'files'"]),
     "manifest not utf-8": (lambda t, r: (t / "sources" / "manifest.yaml").write_bytes(b"files: {\xff: 1}\n"),
                            ["!manifest.yaml", "not UTF-8"]),
+    "mesh in another unit": (lambda t, r: edit_manifest(t, lambda m: m["files"]["meshes/Tip.stl"].update(units="mm")),
+                             ["!Tip.stl", "units", "between 1e-05 and 5 m"]),
     "manifest a directory": (lambda t, r: edit(r, lambda d: d.update(sources="data")), ["is a directory"]),
     "manifest missing": (lambda t, r: edit(r, lambda d: d.update(sources="nowhere.yaml")),
                          ["sources manifest not found", "sources"]),
@@ -544,3 +546,15 @@ if __name__ == "__main__":  # python tests/test_bad_inputs.py [N]: a longer fuzz
             total[k] += c[k]
     print(f"{sum(total.values())} cases in {time.perf_counter() - t0:.1f} s: {total['ok']} ok, "
           f"{total['MbuildError']} MbuildError, 0 crashes")
+
+
+def test_sources_lock_on_a_bad_recipe_is_clean(tmp_path):
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: a\nname: b\n")
+    res = subprocess.run([sys.executable, "-m", "mbuild.cli", "sources", "lock", str(bad), "--manifest",
+                          str(tmp_path / "m.yaml")], capture_output=True, text=True, cwd=REPO)
+    assert res.returncode == 2 and "duplicate key 'name'" in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "m.yaml").exists()

@@ -37,6 +37,8 @@ def assert_clean_failure(res, *needles, out: Path | None = None):
 CASES = {
     "unknown parent": (lambda d: d["bodies"][2].update(parent="Femur"), ["unknown parent 'Femur'", "bodies[2].parent"]),
     "duplicate body": (lambda d: d["bodies"][3].update(name="Lower"), ["duplicate body name 'Lower'", "bodies[3].name"]),
+    "undeclared group": (lambda d: d.update(groups=["pelvis", "hindlimb"]) or d["bodies"][3].update(group="wing"),
+                         ["group 'wing' of body 'Tip' is not among the recipe's groups", "bodies[3].group"]),
     "duplicate dof": (lambda d: d["bodies"][2]["joint"]["dofs"][0].update(name="Hip_flexion"),
                       ["duplicate DoF name 'Hip_flexion'"]),
     "min > max": (lambda d: d["bodies"][2]["joint"]["dofs"][0].update(range=[10, -10]),

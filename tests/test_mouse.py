@@ -140,6 +140,7 @@ def test_import_sdf_reproduces_committed_recipe(data_root, tmp_path):
     fresh = yaml.safe_load(out.read_text())
     committed = yaml.safe_load((REPO / "recipes" / "mouse.yaml").read_text())
     assert fresh["bodies"] == committed["bodies"]
+    assert fresh["groups"] == committed["groups"]
     assert fresh["poses"] == committed["poses"]
 
 
