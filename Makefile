@@ -31,7 +31,7 @@ build/mouse-pybullet/mouse-pybullet.urdf: $(STAMP) recipes/mouse-pybullet.yaml r
 	@touch $@
 
 # MuJoCo renders offscreen through EGL (MUJOCO_GL=egl); Mesa's software EGL needs no GPU
-RENDER_PKGS := libegl1 libgl1-mesa-dri libgles2
+RENDER_PKGS := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2
 render-deps:
 	@dpkg -s $(RENDER_PKGS) >/dev/null 2>&1 || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(RENDER_PKGS) >/dev/null; }
 
