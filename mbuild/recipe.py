@@ -66,10 +66,13 @@ def _read_yaml(path: Path, seen: tuple = ()) -> dict:
             raise MbuildError(f"{e.message} (extended by {path}, key extends)", file=e.file, key=e.key) from None
         if "schema" not in base:
             raise MbuildError(f"{base_path} is not a recipe (no 'schema' key)", file=path, key="extends")
-        # a variant recipe replaces whole top-level sections of the recipe it extends; paths it
-        # inherits stay relative to the file that wrote them
+        # a variant recipe replaces whole top-level sections of the recipe it extends, except
+        # `simulation`, whose engines it replaces one by one (a pybullet variant keeps the MuJoCo and
+        # OpenSim choices of its base); paths it inherits stay relative to the file that wrote them
         if "sources" in base and "sources" not in doc and isinstance(base["sources"], str):
             doc["sources"] = str((base_path.parent / base["sources"]).resolve())
+        if isinstance(base.get("simulation"), dict) and isinstance(doc.get("simulation"), dict):
+            doc["simulation"] = {**base["simulation"], **doc["simulation"]}
         doc = {**base, **{k: v for k, v in doc.items() if k != "extends"}}
     return doc
 

@@ -184,3 +184,12 @@ def test_simulate_renders_frames_offscreen(built_mouse, tmp_path):
     img = np.asarray(Image.open(frames[0]))
     assert img.shape == (480, 640, 3) and img.std() > 10  # a picture, not a blank
     assert not np.array_equal(img, np.asarray(Image.open(frames[1])))  # the mouse moved
+
+
+@pytest.mark.slow
+def test_reduced_variant_drops_stably_in_mujoco_too(built_mouse_pybullet):
+    # the pybullet variant inherits the MuJoCo choices of recipes/mouse.yaml (`simulation` merges per
+    # engine under `extends`), so its MJCF simulates as well
+    r = run(built_mouse_pybullet, "mujoco", 1.0, excite="random:0.3:0.05", log=lambda s: None)
+    assert r.finite and not r.warnings, r.lines()
+    assert r.max_limit_excess_deg < LIMIT_SLACK_DEG, r.lines()
