@@ -66,6 +66,13 @@ def main() -> None:
             print(f"{engine:9s} {seconds:5.2f} s {row['excitation']:16s} step {r.timestep * 1e3:6.3g} ms  "
                   f"wall {r.wall_s:7.2f} s  realtime factor {r.realtime_factor:6.3f}  "
                   f"{'stable' if r.stable else 'UNSTABLE'}, limits +{r.max_limit_excess_deg:.1f} deg")
+    if folders["pybullet"].is_dir():
+        # the same 35-DoF reduced model in MuJoCo: what the size of the model costs
+        r = run(folders["pybullet"], "mujoco", 2.0, None, log=lambda s: None)
+        out["mujoco_reduced"] = {"realtime_factor": r.realtime_factor, "stable": r.stable,
+                                 "nv_note": "recipes/mouse-pybullet.yaml, 35 DoFs"}
+        print(f"{'mujoco':9s} {2.0:5.2f} s {'rest':16s} step {r.timestep * 1e3:6.3g} ms  wall {r.wall_s:7.2f} s  "
+              f"realtime factor {r.realtime_factor:6.3f}  (the 35-DoF pybullet variant)")
     ref = {row["excitation"]: row["realtime_factor"] for row in out["runs"] if row["engine"] == "mujoco"}
     for row in out["runs"]:
         base = ref.get(row["excitation"]) or ref.get("rest")
