@@ -48,12 +48,16 @@ _AT_FDCWD = -100
 
 
 def test_pause(point: str) -> None:
-    """Test hook only: MBUILD_TEST_PAUSE=POINT=SECONDS sleeps at POINT (announced on stderr)."""
+    """Test hook only: MBUILD_TEST_PAUSE=POINT=SECONDS[:FILE] sleeps at POINT (announced on stderr),
+    for SECONDS or until FILE exists, whichever comes first."""
     spec = os.environ.get("MBUILD_TEST_PAUSE", "")
-    name, _, seconds = spec.partition("=")
+    name, _, rest = spec.partition("=")
     if name == point:
+        seconds, _, until = rest.partition(":")
         print(f"test-pause: {point}", file=sys.stderr, flush=True)
-        time.sleep(float(seconds or 5))
+        deadline = time.monotonic() + float(seconds or 5)
+        while time.monotonic() < deadline and not (until and os.path.exists(until)):
+            time.sleep(0.02)
 
 
 def _exchange(a: Path, b: Path) -> bool:

@@ -181,17 +181,18 @@ def test_kill_leaves_old_or_new(arm, arm_data, tmp_path, moment):
 
 def test_concurrent_builds_take_turns(arm, arm_data, tmp_path):
     out = tmp_path / "out"
-    first = _start(arm, out, arm_data, MBUILD_TEST_PAUSE="before-swap=3")
-    time.sleep(0.2)
-    # make sure the first holds the lock before the second starts
-    deadline = time.time() + 30
-    while not list(tmp_path.glob(".out.staging-*")) and time.time() < deadline:
-        time.sleep(0.05)
+    release = tmp_path / "release"
+    assert build(arm, out, arm_data).returncode == 0
+    nudge(arm)  # so that the next build swaps a new folder in (and pauses there)
+    # the first build holds the lock, paused before its swap, until the second is seen waiting for it
+    first = _start(arm, out, arm_data, MBUILD_TEST_PAUSE=f"before-swap=120:{release}")
+    _wait_for(first.stderr, "test-pause: before-swap")
     second = _start(arm, out, arm_data)
+    _wait_for(second.stdout, "waiting for it")
+    release.touch()
     o1, _ = first.communicate(timeout=120)
     o2, _ = second.communicate(timeout=120)
     assert first.returncode == 0 and second.returncode == 0, o1 + o2
-    assert "waiting for it" in o2
     assert f"built {out}/" in o1 and "up to date" in o2 and "built " not in o2
     assert complete(out) and not litter(out)
 
