@@ -181,6 +181,27 @@ class MusclePaths:
         return L, dL
 
 
+def axis_inertias(model: Model, q: np.ndarray | None = None) -> dict[str, float]:
+    """Each DoF's inertia: everything the DoF moves, about its axis, at pose q (default zero)."""
+    kin = Kinematics(model)
+    q = np.zeros(len(kin.dof_names)) if q is None else np.asarray(q, float)
+    R, p, w, c = kin.forward(q, dof_axes=True)
+    B = len(kin.index)
+    mass, com, inertia = np.zeros(B), np.zeros((B, 3)), np.zeros((B, 3, 3))
+    for b, i in kin.index.items():
+        body = model.bodies[b]
+        if body.inertial is None:
+            continue
+        mass[i] = body.inertial.mass
+        com[i] = R[0, i] @ body.inertial.com + p[0, i]
+        inertia[i] = R[0, i] @ body.inertial.inertia @ R[0, i].T
+    moved = kin.ancestry()  # (B, D): body i moves with DoF k
+    axes, centres = w[0], c[0]  # (D, 3)
+    rot = np.einsum("da,bac,dc->db", axes, inertia, axes)  # (D, B)
+    arm = np.cross(axes[:, None, :], com[None] - centres[:, None, :])  # (D, B, 3)
+    total = ((rot + mass[None] * (arm ** 2).sum(-1)) * moved.T).sum(axis=1)
+    return dict(zip(kin.dof_names, total.tolist()))
+
 # Poses over a muscle's DoFs: what analysis, validation and the muscle stages sample the paths at
 
 def span(model: Model, m) -> list[str]:

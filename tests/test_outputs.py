@@ -65,12 +65,17 @@ def nudge(recipe: Path) -> Path:
     return recipe
 
 
+def built_with_user_file(arm, out, data, name: str, text: str) -> dict:
+    """A good build of `arm` into `out` plus a file of the user's in `out/analysis`; its snapshot."""
+    assert build(arm, out, data).returncode == 0
+    (out / "analysis").mkdir()
+    (out / "analysis" / name).write_text(text)
+    return snapshot(out)
+
+
 def test_failed_validation_keeps_previous_outputs(arm, arm_data, tmp_path):
     out = tmp_path / "out"
-    assert build(arm, out, arm_data).returncode == 0
-    (out / "analysis").mkdir()
-    (out / "analysis" / "notes.csv").write_text("mine\n")
-    before = snapshot(out)
+    before = built_with_user_file(arm, out, arm_data, "notes.csv", "mine\n")
     failing(arm)
     res = build(arm, out, arm_data)
     assert res.returncode == 1, res.stdout + res.stderr
@@ -149,10 +154,7 @@ def _wait_for(stream, needle: str, timeout: float = 60.0) -> None:
 @pytest.mark.parametrize("moment", ["export", "before-swap", "mid-swap", "after-swap"])
 def test_kill_leaves_old_or_new(arm, arm_data, tmp_path, moment):
     out = tmp_path / "out"
-    assert build(arm, out, arm_data).returncode == 0
-    (out / "analysis").mkdir()
-    (out / "analysis" / "keep.txt").write_text("keep\n")
-    before = snapshot(out)
+    before = built_with_user_file(arm, out, arm_data, "keep.txt", "keep\n")
     nudge(arm)
     extra = {"MBUILD_TEST_NO_EXCHANGE": "1"} if moment == "mid-swap" else {}
     if moment == "export":

@@ -14,6 +14,7 @@ import numpy as np
 from lxml import etree
 from scipy.spatial.transform import Rotation
 
+from ..kinematics import axis_inertias
 from ..model import Model
 from .xmlfmt import num, sub, vec, write
 
@@ -23,42 +24,13 @@ from .xmlfmt import num, sub, vec, write
 COLLINEAR_ARMATURE = 0.01
 
 
-def axis_inertias(model: Model, q: np.ndarray | None = None) -> dict[str, float]:
-    """Each DoF's inertia: everything the DoF moves, about its axis, at pose q (default zero)."""
-    from ..kinematics import Kinematics
-
-    kin = Kinematics(model)
-    q = np.zeros(len(kin.dof_names)) if q is None else np.asarray(q, float)
-    R, p, w, c = kin.forward(q, dof_axes=True)
-    B = len(kin.index)
-    mass, com, inertia = np.zeros(B), np.zeros((B, 3)), np.zeros((B, 3, 3))
-    for b, i in kin.index.items():
-        body = model.bodies[b]
-        if body.inertial is None:
-            continue
-        mass[i] = body.inertial.mass
-        com[i] = R[0, i] @ body.inertial.com + p[0, i]
-        inertia[i] = R[0, i] @ body.inertial.inertia @ R[0, i].T
-    moved = kin.ancestry()  # (B, D): body i moves with DoF k
-    axes, centres = w[0], c[0]  # (D, 3)
-    rot = np.einsum("da,bac,dc->db", axes, inertia, axes)  # (D, B)
-    arm = np.cross(axes[:, None, :], com[None] - centres[:, None, :])  # (D, B, 3)
-    total = ((rot + mass[None] * (arm ** 2).sum(-1)) * moved.T).sum(axis=1)
-    return dict(zip(kin.dof_names, total.tolist()))
-
-
-def axis_inertia(model: Model, child: str, dof_index: int) -> float:
-    """Inertia of everything below joint `child` about DoF `dof_index`'s axis, at the zero pose."""
-    return axis_inertias(model)[model.joints[child].dofs[dof_index].name]
-
-
-def collinear_armature(model: Model, inertias: dict[str, float] | None = None) -> dict[str, float]:
+def collinear_armature(model: Model, inertias: dict[str, float]) -> dict[str, float]:
+    """Armature of each DoF of a collinear pair, from the DoFs' axis inertias (`axis_inertias`)."""
     out = {}
     for j in model.ordered_joints():
-        for k, (a, b) in enumerate(zip(j.dofs, j.dofs[1:])):
+        for a, b in zip(j.dofs, j.dofs[1:]):
             if abs(abs(float(a.axis @ b.axis)) - 1.0) < 1e-9:
-                I = (inertias or axis_inertias(model))[a.name]
-                out[a.name] = out[b.name] = COLLINEAR_ARMATURE * I
+                out[a.name] = out[b.name] = COLLINEAR_ARMATURE * inertias[a.name]
     return out
 
 

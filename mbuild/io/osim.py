@@ -16,6 +16,7 @@ import numpy as np
 from lxml import etree
 from scipy.spatial.transform import Rotation
 
+from ..kinematics import axis_inertias
 from ..model import Dof, Model
 from .xmlfmt import INTERIM_INERTIA, INTERIM_MASS, interim_name, num, sub, vec, write
 
@@ -157,8 +158,6 @@ def limit_damping(model: Model, min_inertia: float) -> dict[str, float]:
     """The recipe's limit damping B per coordinate, but never above critical damping 2 sqrt(K I) on the
     DoF's own inertia I (all it moves, about its axis, at rest; at least the inertia floor): on a
     digit B = 3e-4 would decay in microseconds, and the explicit integrator's step with it."""
-    from .mjcf import axis_inertias
-
     if not any(b.inertial is not None for b in model.bodies.values()):
         return {d.name: model.limits.damping for d in model.dofs()}
     inertias = axis_inertias(model, model.pose_vector(model.poses.get("rest", {})))

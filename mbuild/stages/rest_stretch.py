@@ -31,22 +31,28 @@ def pair_key(name: str) -> str:
     return name
 
 
-def rest_lengths(model: Model) -> dict[str, float]:
-    """Each muscle's normalised fibre length at the rest pose (rigid tendon)."""
-    kin = Kinematics(model)
+def _rest_mt_lengths(model: Model) -> dict[str, float]:
+    """Each muscle's muscle-tendon length at the rest pose."""
     muscles = list(model.muscles.values())
     q = model.pose_vector(model.poses.get("rest", {}))[None]
-    L = MusclePaths(kin, muscles).lengths(q)[0]
-    return {m.name: float(hill.fibre_geometry(l, m.l_opt, m.l_slack, m.pennation)[0] / m.l_opt)
-            for m, l in zip(muscles, L)}
+    return dict(zip((m.name for m in muscles), MusclePaths(Kinematics(model), muscles).lengths(q)[0]))
+
+
+def _normalised(m, lmt: float) -> float:
+    return float(hill.fibre_geometry(lmt, m.l_opt, m.l_slack, m.pennation)[0] / m.l_opt)
+
+
+def rest_lengths(model: Model) -> dict[str, float]:
+    """Each muscle's normalised fibre length at the rest pose (rigid tendon)."""
+    L = _rest_mt_lengths(model)
+    return {m.name: _normalised(m, L[m.name]) for m in model.muscles.values()}
 
 
 def bound(model: Model, max_at_rest: float) -> dict:
     """Lengthen the tendon of every muscle beyond `max_at_rest` l_opt at rest; returns the changes."""
-    kin = Kinematics(model)
-    q = model.pose_vector(model.poses.get("rest", {}))[None]
     muscles = list(model.muscles.values())
-    L = dict(zip((m.name for m in muscles), MusclePaths(kin, muscles).lengths(q)[0]))
+    L = _rest_mt_lengths(model)
+    before = {m.name: _normalised(m, L[m.name]) for m in muscles}
     need: dict[str, float] = {}
     for m in muscles:
         along = np.sqrt((max_at_rest * m.l_opt) ** 2 - (m.l_opt * np.sin(m.pennation)) ** 2)
@@ -55,7 +61,6 @@ def bound(model: Model, max_at_rest: float) -> dict:
             key = pair_key(m.name)
             need[key] = max(need.get(key, -np.inf), slack)
     changed = {}
-    before = rest_lengths(model)
     for m in muscles:
         key = pair_key(m.name)
         if key in need and need[key] > m.l_slack:
@@ -73,10 +78,12 @@ def distribution(model: Model, n_random: int = 256) -> dict:
     kin = Kinematics(model)
     rest = rest_lengths(model)
     per, outside, total = {}, 0, 0
+    base = model.pose_vector(model.poses.get("rest", {}))
+    index = {n: i for i, n in enumerate(model.dof_names())}
     for m in model.muscles.values():
-        Q = sample_poses(model, span(model, m), n_random=n_random)
-        base = model.pose_vector(model.poses.get("rest", {}))
-        dofs = [model.dof_names().index(d) for d in span(model, m)]
+        spanned = span(model, m)
+        Q = sample_poses(model, spanned, n_random=n_random)
+        dofs = [index[d] for d in spanned]
         Q2 = np.tile(base, (len(Q), 1))
         Q2[:, dofs] = Q[:, dofs]
         L = MusclePaths(kin, [m]).lengths(Q2)[:, 0]
