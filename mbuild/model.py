@@ -85,6 +85,15 @@ class Waypoint:
 
 
 @dataclass
+class PathWrap:
+    """How a muscle's path uses one wrap object (OpenSim's PathWrap): the wrapping `method` and the
+    `range` of path points (1-based, inclusive; (-1, -1) is the whole path) it may act between."""
+
+    method: str = "hybrid"
+    range: tuple[int, int] = (-1, -1)
+
+
+@dataclass
 class Muscle:
     """A Hill-type muscle-tendon unit on a polyline path (origin, via points, insertion)."""
 
@@ -98,6 +107,8 @@ class Muscle:
     provisional: dict[str, str] = field(default_factory=dict)  # parameter -> why it is provisional
     group: str = ""
     wraps: list[str] = field(default_factory=list)  # wrap objects of a reference model's path
+    # the PathWrap settings of those wraps that state them (a wrap missing here: hybrid, whole path)
+    path_wraps: dict[str, PathWrap] = field(default_factory=dict)
 
 
 @dataclass
@@ -108,7 +119,8 @@ class WrapObject:
     position: np.ndarray  # body frame
     rotation: np.ndarray  # body frame
     quadrant: str
-    dimensions: np.ndarray  # radius (sphere), [radius, length] (cylinder), semi-axes (ellipsoid)
+    dimensions: np.ndarray  # radius (sphere), [radius, length] (cylinder), semi-axes (ellipsoid),
+    # [inner_radius, outer_radius] (torus)
 
 
 @dataclass

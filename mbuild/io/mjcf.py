@@ -94,7 +94,9 @@ def keyframes(model: Model, clearance: float) -> dict[str, np.ndarray]:
     return out
 
 
-def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
+def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -> None:
+    """`wrap_plan`: how wrapped muscles' tendons use wrapping geoms (`wrapping.Plan`); by default
+    planned here when some muscle has wraps (none: polylines through the waypoint sites)."""
     cfg = settings(model)
     if 0 < cfg["limit_solref"][0] < MIN_TIMECONST_STEPS * cfg["timestep"] * (1 - 1e-12):
         from ..errors import MbuildError
@@ -102,6 +104,10 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
         raise MbuildError(f"limit time constant {cfg['limit_solref'][0]} s is below two timesteps "
                           f"({MIN_TIMECONST_STEPS * cfg['timestep']} s): MuJoCo would silently replace it",
                           key="simulation.mujoco.limit_solref")
+    if wrap_plan is None:
+        from .wrapping import plan_for
+
+        wrap_plan = plan_for(model)
     root = etree.Element("mujoco", model=model.name)
     sub(root, "compiler", angle="radian", meshdir=mesh_dir, autolimits="true", inertiafromgeom="false")
     sub(root, "option", timestep=num(cfg["timestep"]), gravity="0 0 -9.81", integrator=cfg["integrator"])
@@ -156,8 +162,9 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
             for i, w in enumerate(m.waypoints):
                 if w.body == name:
                     sub(el, "site", name=site_name(m.name, i), pos=vec(w.point), size="0.0002")
+        wrap_plan.write_body(el, name)
     if model.muscles:
-        _muscles(root, model)
+        _muscles(root, model, wrap_plan)
     keys = sub(root, "keyframe")
     activation = float(model.simulation.get("activation", 0.0))
     for name, q in keyframes(model, cfg["rest_clearance"]).items():
@@ -195,14 +202,15 @@ def site_name(muscle: str, i: int) -> str:
     return f"{muscle}_p{i}"
 
 
-def _muscles(root, model: Model) -> None:
+def _muscles(root, model: Model, wrap_plan) -> None:
     """Spatial tendons through the waypoint sites and MuJoCo muscle actuators on them.
 
     MuJoCo's muscle has no l_opt or l_slack of its own: it derives them from the tendon's
     `lengthrange` [l0, l1] and the normalised operating `range` [r0, r1] as
     L0 = (l1 - l0) / (r1 - r0) and LT = l0 - r0 L0. Choosing r = (l - l_slack) / l_opt makes
     L0 = l_opt and LT = l_slack exactly. lengthrange is the muscle's l_mt range over the DoFs it
-    spans, computed by mbuild's kinematics. MuJoCo's fibre lies along the tendon (no pennation) and
+    spans, computed by mbuild's kinematics (a wrapped muscle's: by MuJoCo on the wrapped tendon, see
+    `wrapping`). MuJoCo's fibre lies along the tendon (no pennation) and
     its force-length-velocity curves are its own; F_max is `force`."""
     from .. import muscle as hill
     from ..stages.muscles import length_ranges
@@ -213,9 +221,14 @@ def _muscles(root, model: Model) -> None:
     fpmax = fitted_fpmax()
     for m in model.muscles.values():
         t = sub(tendons, "spatial", name=m.name, width="0.0001")
-        for i in range(len(m.waypoints)):
-            sub(t, "site", site=site_name(m.name, i))
-        l0, l1 = ranges[m.name]
+        if m.name in wrap_plan.tendons:
+            # wrapped: its l_mt range is the wrapped path's, as MuJoCo measures it
+            wrap_plan.write_tendon(t, m.name)
+            l0, l1 = wrap_plan.tendons[m.name].lengthrange
+        else:
+            for i in range(len(m.waypoints)):
+                sub(t, "site", site=site_name(m.name, i))
+            l0, l1 = ranges[m.name]
         # MuJoCo needs 0 < r0 < r1; a muscle that goes slack inside its range gets its lower end
         # moved up, which leaves L0 = l_opt and LT = l_slack exactly as they were
         l0 = max(l0, m.l_slack + 0.05 * m.l_opt)

@@ -227,6 +227,8 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
                           joint.position if r == 0 else np.zeros(3),
                           orientation if r == 0 else np.zeros(3), [joint.dofs[k] for k in run], rest)
             parent = child
+    if model.wrap_objects:
+        _wrap_objects(bodyset, model)
     deg = math.pi / 180.0
     lim = model.limits
     damping = limit_damping(model, float(opts["min_inertia"]))
@@ -284,6 +286,47 @@ def _contacts(m, forceset, spheres, c: dict) -> None:
         sub(f, "constant_contact_force", "1e-5")
 
 
+# OpenSim's size properties of each wrap object kind, in the order of WrapObject.dimensions
+WRAP_DIMENSIONS = {"WrapSphere": ("radius",), "WrapCylinder": ("radius", "length"),
+                   "WrapEllipsoid": ("dimensions",), "WrapTorus": ("inner_radius", "outer_radius")}
+
+
+def _wrap_objects(bodyset, model: Model) -> None:
+    """Each body's WrapObjectSet, as the IR holds it (a body frame pose, quadrant and size)."""
+    by_body: dict[str, list] = {}
+    for w in model.wrap_objects.values():
+        by_body.setdefault(w.body, []).append(w)
+    for b in bodyset:
+        if b.get("name") not in by_body:
+            continue
+        objs = sub(sub(b, "WrapObjectSet", name="wrapobjectset"), "objects")
+        for w in by_body[b.get("name")]:
+            el = sub(objs, w.kind, name=w.name)
+            sub(el, "xyz_body_rotation", vec(Rotation.from_matrix(w.rotation).as_euler("XYZ")))
+            sub(el, "translation", vec(w.position))
+            sub(el, "active", "true")
+            sub(el, "quadrant", w.quadrant)
+            props = WRAP_DIMENSIONS[w.kind]
+            if len(props) == 1 and w.kind == "WrapEllipsoid":
+                sub(el, "dimensions", vec(w.dimensions))
+            else:
+                for prop, value in zip(props, np.ravel(w.dimensions)):
+                    sub(el, prop, num(value))
+
+
+def _path_wraps(path, m) -> None:
+    """The muscle's PathWrapSet: its wrap objects in path order, with their method and point range."""
+    from ..model import PathWrap
+
+    objs = sub(sub(path, "PathWrapSet"), "objects")
+    for k, name in enumerate(m.wraps):
+        pw = m.path_wraps.get(name, PathWrap())
+        el = sub(objs, "PathWrap", name=f"{m.name}_wrap{k}")
+        sub(el, "wrap_object", name)
+        sub(el, "method", pw.method)
+        sub(el, "range", f"{int(pw.range[0])} {int(pw.range[1])}")
+
+
 def _muscle(forceset, m, activation: float = 0.01) -> None:
     """DeGrooteFregly2016Muscle with a rigid tendon: De Groote's curves, as the paper's. Its f_v and
     f_PE are OpenSim's re-fits of the published constants (see mbuild.muscle.OPENSIM_CURVES); the
@@ -298,6 +341,8 @@ def _muscle(forceset, m, activation: float = 0.01) -> None:
         pp = sub(points, "PathPoint", name=f"{m.name}_p{i}")
         sub(pp, "socket_parent_frame", f"/bodyset/{w.body}")
         sub(pp, "location", vec(w.point))
+    if m.wraps:
+        _path_wraps(path, m)
     sub(el, "max_isometric_force", num(m.f_max))
     sub(el, "optimal_fiber_length", num(m.l_opt))
     sub(el, "tendon_slack_length", num(m.l_slack))

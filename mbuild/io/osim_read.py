@@ -18,7 +18,7 @@ from lxml import etree
 from scipy.spatial.transform import Rotation
 
 from ..errors import MbuildError
-from ..model import Body, Dof, Inertial, Joint, LimitSpring, Model, Muscle, Waypoint, WrapObject
+from ..model import Body, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, Waypoint, WrapObject
 
 MUSCLE_TYPES = ("Millard2012EquilibriumMuscle", "Thelen2003Muscle", "DeGrooteFregly2016Muscle",
                 "Millard2012AccelerationMuscle")
@@ -209,10 +209,16 @@ def _read(path: Path, f: str, warn) -> Model:
             if pp.tag != "PathPoint":
                 warn(f"warning: {f}: muscle {name}: {pp.tag} {pp.get('name')} read at its fixed location")
             pts.append(Waypoint(pp.findtext("socket_parent_frame").strip().split("/")[-1], _vec(pp, "location")))
+        wraps, path_wraps = [], {}
+        for pw in el.iterfind(".//PathWrap"):
+            wname = pw.findtext("wrap_object").strip()
+            wraps.append(wname)
+            rng = _vec(pw, "range", [-1, -1])
+            path_wraps[wname] = PathWrap((pw.findtext("method") or "hybrid").strip(), (int(rng[0]), int(rng[1])))
         l_opt = _num(el, "optimal_fiber_length")
         vmax = _num(el, "max_contraction_velocity", 10.0)
         model.muscles[name] = Muscle(
             name, _num(el, "max_isometric_force"), l_opt, _num(el, "tendon_slack_length"),
             _num(el, "pennation_angle_at_optimal", 0.0), vmax * l_opt, pts,
-            group="hindlimb", wraps=[pw.findtext("wrap_object").strip() for pw in el.iterfind(".//PathWrap")])
+            group="hindlimb", wraps=wraps, path_wraps=path_wraps)
     return model
