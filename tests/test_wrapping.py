@@ -1,0 +1,160 @@
+"""Native wrapping against OpenSim as the oracle: a two-body model made with OpenSim's own API (a pin
+joint, one muscle over a WrapCylinder, one over a WrapSphere), read by mbuild and exported to .osim
+(wrap objects) and MJCF (wrapping geoms with side sites)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mbuild.io import mjcf, osim, osim_read, wrapping
+
+N = 21  # poses across the elbow's range
+
+
+def _synthetic(path):
+    from mbuild.validate.crosssim import quiet_opensim
+
+    o = quiet_opensim()
+    m = o.Model()
+    m.setName("wrap_synth")
+    base = o.Body("base", 1.0, o.Vec3(0), o.Inertia(0.01, 0.01, 0.01))
+    arm = o.Body("arm", 0.5, o.Vec3(0, -0.15, 0), o.Inertia(0.004, 0.001, 0.004))
+    m.addBody(base)
+    m.addBody(arm)
+    m.addJoint(o.WeldJoint("base_weld", m.getGround(), o.Vec3(0), o.Vec3(0), base, o.Vec3(0), o.Vec3(0)))
+    pin = o.PinJoint("elbow", base, o.Vec3(0, 0, 0), o.Vec3(0), arm, o.Vec3(0), o.Vec3(0))
+    c = pin.upd_coordinates(0)
+    c.setName("elbow_flex")
+    c.setRangeMin(-1.5)
+    c.setRangeMax(0.6)
+    m.addJoint(pin)
+    cyl = o.WrapCylinder()
+    cyl.setName("cyl")
+    cyl.set_radius(0.025)
+    cyl.set_length(0.2)
+    cyl.set_quadrant("+x")
+    base.addWrapObject(cyl)
+    sph = o.WrapSphere()
+    sph.setName("sph")
+    sph.set_radius(0.03)
+    sph.set_quadrant("-x")
+    sph.set_translation(o.Vec3(0.0, 0.0, 0.01))
+    base.addWrapObject(sph)
+    for name, origin, insertion, wrap in (("flexor", (0.03, 0.15, 0.0), (0.02, -0.12, 0.0), cyl),
+                                          ("extensor", (-0.04, 0.15, 0.0), (-0.04, -0.12, 0.01), sph)):
+        mu = o.Thelen2003Muscle(name, 100.0, 0.1, 0.15, 0.0)
+        mu.addNewPathPoint("origin", base, o.Vec3(*origin))
+        mu.addNewPathPoint("insertion", arm, o.Vec3(*insertion))
+        mu.updGeometryPath().addPathWrap(wrap)
+        m.addForce(mu)
+    m.finalizeConnections()
+    m.initSystem()
+    m.printToXML(str(path))
+
+
+def _opensim(path, Q):
+    from mbuild.validate.crosssim import quiet_opensim
+
+    o = quiet_opensim()
+    m = o.Model(str(path))
+    s = m.initSystem()
+    c = m.getCoordinateSet().get("elbow_flex")
+    L, MA = np.empty((len(Q), 2)), np.empty((len(Q), 2))
+    for r, q in enumerate(Q):
+        c.setValue(s, float(q))
+        m.realizePosition(s)
+        for k, name in enumerate(("flexor", "extensor")):
+            gp = m.getMuscles().get(name).getGeometryPath()
+            L[r, k] = gp.getLength(s)
+            MA[r, k] = gp.computeMomentArm(s, c)
+    return L, MA
+
+
+def _mujoco(path, Q, h=1e-7):
+    """Tendon lengths and moment arms -dl/dq (central differences) in MuJoCo."""
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    adr = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "elbow_flex")]
+    tid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, n) for n in ("flexor", "extensor")]
+
+    def length(q):
+        d.qpos[:] = m.qpos0
+        d.qpos[adr] = q
+        mujoco.mj_fwdPosition(m, d)
+        return d.ten_length[tid].copy()
+
+    L = np.array([length(q) for q in Q])
+    MA = np.array([-(length(q + h) - length(q - h)) / (2 * h) for q in Q])
+    return L, MA
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("wrap")
+    _synthetic(tmp / "source.osim")
+    model = osim_read.read(tmp / "source.osim", warn=lambda s: None)
+    model.simulation = {"mujoco": {"limit_solref": [0.02, 1.0]}}  # the reader sets no limit stiffness
+    plan = wrapping.plan(model)
+    mjcf.export(model, tmp / "model.xml", wrap_plan=plan)
+    osim.export(model, tmp / "model.osim")
+    return tmp, model, plan
+
+
+def test_reader_keeps_the_path_wraps(exported):
+    _, model, _ = exported
+    assert model.muscles["flexor"].wraps == ["cyl"] and model.muscles["extensor"].wraps == ["sph"]
+    assert model.muscles["flexor"].path_wraps["cyl"].range == (-1, -1)
+    assert {w.kind for w in model.wrap_objects.values()} == {"WrapCylinder", "WrapSphere"}
+
+
+def test_exported_osim_wraps_as_the_source(exported):
+    tmp, _, _ = exported
+    Q = np.linspace(-1.5, 0.6, N)
+    L0, MA0 = _opensim(tmp / "source.osim", Q)
+    L1, MA1 = _opensim(tmp / "model.osim", Q)
+    assert np.ptp(MA0[:, 0]) > 0.01 and np.ptp(MA0[:, 1]) > 0.01  # the wraps engage and let go
+    assert np.max(np.abs(MA1 - MA0)) <= 1e-9 and np.max(np.abs(L1 - L0)) <= 1e-9
+
+
+def test_mujoco_moment_arms_within_the_bar(exported):
+    tmp, _, plan = exported
+    Q = np.linspace(-1.5, 0.6, N)
+    L0, MA0 = _opensim(tmp / "source.osim", Q)
+    L2, MA2 = _mujoco(tmp / "model.xml", Q)
+    for k in range(2):
+        bar = max(0.05 * np.max(np.abs(MA0[:, k])), 1e-4)
+        rms = np.sqrt(np.mean((MA2[:, k] - MA0[:, k]) ** 2))
+        assert rms <= bar, (k, rms, bar)
+    # exact shapes with their quadrant as a side site: lengths agree too
+    assert np.max(np.abs(L2 - L0)) <= 1e-3
+    assert plan.report["summary"]["within"] == plan.report["summary"]["pairs"] == 2
+
+
+def test_mjcf_has_wrapping_geoms_with_side_sites(exported):
+    from lxml import etree
+
+    tmp, _, _ = exported
+    root = etree.parse(str(tmp / "model.xml")).getroot()
+    geoms = {g.get("name"): g for g in root.iter("geom") if g.get("name") in ("cyl", "sph")}
+    assert geoms["cyl"].get("type") == "cylinder" and geoms["sph"].get("type") == "sphere"
+    assert all(g.get("contype") == "0" and g.get("conaffinity") == "0" for g in geoms.values())
+    flexor = root.find("tendon/spatial[@name='flexor']")
+    assert [e.tag for e in flexor] == ["site", "geom", "site"] and flexor[1].get("sidesite")
+
+
+def test_no_wraps_no_change(exported, tmp_path):
+    """A model whose muscles do not wrap: no plan is made and the outputs are the polyline ones."""
+    _, model, _ = exported
+    for m in model.muscles.values():
+        m.wraps, m.path_wraps = [], {}
+    model.wrap_objects = {}
+    assert not wrapping.plan_for(model).tendons
+    mjcf.export(model, tmp_path / "a.xml")
+    mjcf.export(model, tmp_path / "b.xml", wrap_plan=wrapping.Plan())
+    osim.export(model, tmp_path / "a.osim")
+    assert (tmp_path / "a.xml").read_bytes() == (tmp_path / "b.xml").read_bytes()
+    text = (tmp_path / "a.xml").read_text() + (tmp_path / "a.osim").read_text()
+    assert "sidesite" not in text and "WrapObjectSet" not in text and "PathWrapSet" not in text
