@@ -58,6 +58,8 @@ SIDE_DISTANCE = 3.0  # side sites this many radii from the centre: outside even 
 RADIUS_BOUNDS = (0.5, 2.0)  # fitted radius of an approximated shape, times its initial one
 BAR_FRACTION, BAR_FLOOR = 0.05, 1e-4  # the moment-arm bar: max(5 % of the peak, 0.1 mm)
 LENGTH_WEIGHT = 0.3  # lengths count less than moment arms: 2 % of l_mt weighs as 0.3 bar
+ROBUST_SCALE = 0.3  # residuals beyond about one bar per pose count linearly (soft l1)
+MAX_NFEV = 30  # least-squares iterations per fit (each costs a Jacobian by finite differences)
 GEOM_GROUP = "3"  # MuJoCo hides groups 3-5 by default: wrapping geoms are not bones
 GEOM_RGBA = "0.4 0.6 0.9 0.3"
 
@@ -138,6 +140,13 @@ class Shape:
     half_length: float
     exact: bool
     note: str
+    # an approximated shape keeps the ellipsoid's surface point toward the quadrant (`pole`) while its
+    # radius is fitted: centre = pole - radius * direction
+    pole: np.ndarray | None = None
+    direction: np.ndarray | None = None
+
+    def centre(self, radius: float) -> np.ndarray:
+        return self.pos if self.pole is None else self.pole - radius * self.direction
 
 
 def quadrant_axis(q: str) -> tuple[int, int] | None:
@@ -162,18 +171,38 @@ def shapes(w: WrapObject) -> list[Shape]:
     if w.kind != "WrapEllipsoid":
         raise ValueError(f"wrap object kind {w.kind}")
     out = []
+    pole = direction = None
+    if q is not None:
+        direction = rot[:, q[0]] * q[1]
+        pole = pos + d[q[0]] * direction
     for c in range(3):
         if q is not None and c == q[0]:
             continue
         others = [k for k in range(3) if k != c]
-        r = d[q[0]] if q is not None else float(np.mean(d[others]))
         P = np.eye(3)[:, [others[0], others[1], c]]
         if np.linalg.det(P) < 0:
             P[:, 0] *= -1
-        out.append(Shape("cylinder", pos, rot @ P, r, d[c], False,
-                         f"ellipsoid as a cylinder along its {'xyz'[c]} axis, radius {r:.3g} m"))
-    r = d[q[0]] if q is not None else float(np.exp(np.mean(np.log(d))))
-    out.append(Shape("sphere", pos, rot, r, 0.0, False, f"ellipsoid as a sphere, radius {r:.3g} m"))
+        if q is None:
+            r = float(np.mean(d[others]))
+            out.append(Shape("cylinder", pos, rot @ P, r, d[c], False,
+                             f"ellipsoid as a cylinder along its {'xyz'[c]} axis, radius {r:.3g} m"))
+            continue
+        j = next(k for k in others if k != q[0])
+        # the semi-axis toward the quadrant, or the ellipsoid's curvature radius at that pole in the
+        # plane the path wraps in (a_j^2 / a_q): both touch the ellipsoid's pole
+        for r, how in ((d[q[0]], "semi-axis"), (d[j] ** 2 / d[q[0]], "curvature at the pole")):
+            out.append(Shape("cylinder", pole - r * direction, rot @ P, float(r), d[c], False,
+                             f"ellipsoid as a cylinder along its {'xyz'[c]} axis, radius {r:.3g} m ({how})",
+                             pole, direction))
+    if q is None:
+        r = float(np.exp(np.mean(np.log(d))))
+        out.append(Shape("sphere", pos, rot, r, 0.0, False, f"ellipsoid as a sphere, radius {r:.3g} m"))
+        return out
+    a, b = [d[k] for k in range(3) if k != q[0]]
+    # the geometric mean of the two principal curvature radii at the pole: a b / a_q
+    for r, how in ((d[q[0]], "semi-axis"), (a * b / d[q[0]], "mean curvature at the pole")):
+        out.append(Shape("sphere", pole - r * direction, rot, float(r), 0.0, False,
+                         f"ellipsoid as a sphere, radius {r:.3g} m ({how})", pole, direction))
     return out
 
 
@@ -388,28 +417,38 @@ class Trial:
 
         m, d = self.mj, self.data
         tid = np.array([self.id("tendon", n) for n in tendons])
+        where = self._jacobian_index(tid)
         L = np.empty((len(Q), len(tid)))
-        MA = np.empty((len(Q), len(tid)))
+        MA = np.zeros((len(Q), len(tid)))
+        d.qpos[:] = m.qpos0
         for r, q in enumerate(Q):
-            d.qpos[:] = m.qpos0
             d.qpos[self.qadr] = q
-            mujoco.mj_fwdPosition(m, d)
+            # what tendon lengths and Jacobians need, and no more (no collisions, no mass matrix)
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_tendon(m, d)
             L[r] = d.ten_length[tid]
             if tags is not None:
-                MA[r] = -tendon_jacobian(m, d, tid)[:, self.vadr[tags[r]]]
+                J = np.append(d.ten_J, 0.0)
+                MA[r] = -J[where[:, tags[r]]]
         return L, MA
 
-
-def tendon_jacobian(m, d, tendons) -> np.ndarray:
-    """Rows of dl/dqvel for `tendons` (MuJoCo keeps the tendon Jacobian sparse: per row, nonzeros
-    at ten_J_rowadr and columns ten_J_colind)."""
-    J = np.zeros((len(tendons), m.nv))
-    if d.ten_J.size == m.ntendon * m.nv and not hasattr(m, "ten_J_rownnz"):
-        return d.ten_J.reshape(m.ntendon, m.nv)[tendons]
-    for k, t in enumerate(tendons):
-        a, n = m.ten_J_rowadr[t], m.ten_J_rownnz[t]
-        J[k, m.ten_J_colind[a:a + n]] = d.ten_J[a:a + n]
-    return J
+    def _jacobian_index(self, tid: np.ndarray) -> np.ndarray:
+        """Where dl/dq of each tendon about each IR DoF sits in MuJoCo's sparse ten_J (a row's
+        nonzeros at ten_J_rowadr, columns in ten_J_colind: fixed by the model), or at the zero
+        appended after it."""
+        m = self.mj
+        nnz = int(m.nJten) if hasattr(m, "nJten") else m.ntendon * m.nv
+        out = np.full((len(tid), len(self.vadr)), nnz, dtype=int)
+        for k, t in enumerate(tid):
+            if hasattr(m, "ten_J_rowadr"):
+                a, n = int(m.ten_J_rowadr[t]), int(m.ten_J_rownnz[t])
+                cols = {int(c): a + i for i, c in enumerate(m.ten_J_colind[a:a + n])}
+            else:
+                cols = {c: t * m.nv + c for c in range(m.nv)}
+            for j, v in enumerate(self.vadr):
+                out[k, j] = cols.get(int(v), nnz)
+        return out
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -429,7 +468,7 @@ class Choice:
 class _Muscle:
     """One wrapped muscle's candidates, reference and current choice."""
 
-    def __init__(self, model: Model, m: Muscle, rows, tags, ref, frames):
+    def __init__(self, model: Model, m: Muscle, rows, tags, ref, frames, Q):
         self.m, self.model = m, model
         self.rows, self.tags = rows, tags[rows]
         self.ref_L, self.ref_MA = ref["L"], ref["MA"]
@@ -439,6 +478,7 @@ class _Muscle:
             peak = float(np.max(np.abs(self.ref_MA[self.tags == t]))) if np.any(self.tags == t) else 0.0
             self.bars[t] = max(BAR_FRACTION * peak, BAR_FLOOR)
         self.L_scale = 0.02 * float(np.mean(np.abs(self.ref_L)))
+        self.jumps = self._jumps(Q)
         n = len(m.waypoints)
         counts, orders, observed, between = {}, {}, {}, {}
         for rec in ref["events"]:
@@ -528,12 +568,12 @@ class _Muscle:
                     path.append(("site", sname))
                     prev = None  # a site already separates what follows
                     continue
-                gname = f"{c.wrap}~s{c.shape}~{m.name}" if (own and not s.exact) else f"{c.wrap}~s{c.shape}"
+                gname = f"{c.wrap}~s{c.shape}~{m.name}~{tag}" if (own and not s.exact) else f"{c.wrap}~s{c.shape}"
                 geoms[gname] = Geom(gname, w.body, s.kind, s.pos, s.rot, s.radius, max(s.half_length, 1e-4))
                 direction = self.sides[c.wrap][c.shape][c.side][0]
                 side = None
                 if direction is not None:
-                    side = f"{c.wrap}~s{c.shape}~d{c.side}" + (f"~{m.name}" if own else "")
+                    side = f"{c.wrap}~s{c.shape}~d{c.side}" + (f"~{m.name}~{tag}" if own else "")
                     sites[side] = Site(side, w.body, s.pos + direction * SIDE_DISTANCE * s.radius)
                 path.append(("geom", gname, side))
                 prev = c
@@ -569,7 +609,21 @@ class _Muscle:
             rms = float(np.sqrt(np.mean((MA[sel] - self.ref_MA[sel]) ** 2)))
             out[dof_names[t]] = {"rms_m": rms, "bar_m": self.bars[t], "peak_m": float(np.max(np.abs(self.ref_MA[sel]))),
                                  "within": bool(rms <= self.bars[t]),
-                                 "max_length_error_m": float(np.max(np.abs(L[sel] - self.ref_L[sel])))}
+                                 "max_length_error_m": float(np.max(np.abs(L[sel] - self.ref_L[sel]))),
+                                 "opensim_jump_m": self.jumps.get(t, 0.0)}
+        return out
+
+    def _jumps(self, Q: np.ndarray) -> dict[int, float]:
+        """Per swept DoF, how far OpenSim's l_mt steps from the integral of its own moment arm
+        (trapezoid between sweep poses): a wrapped path that jumps (a wrap engaging or switching
+        side at once) has no moment arm there for any smooth path to match."""
+        out = {}
+        for t in self.dofs:
+            sel = np.flatnonzero(self.tags == t)
+            q = Q[self.rows[sel], t]
+            dL = np.diff(self.ref_L[sel])
+            pred = -0.5 * (self.ref_MA[sel][1:] + self.ref_MA[sel][:-1]) * np.diff(q)
+            out[t] = float(np.max(np.abs(dL - pred))) if len(dL) else 0.0
         return out
 
 
@@ -616,7 +670,7 @@ def plan(model: Model, reference: Path | None = None, n: int = 11, fit: bool = T
         ref = Reference(reference, model).measure(muscles, Q, tags, rows)
         base = _base(model, tmp)
     frames = zero_pose_frames(model)
-    ms = {m.name: _Muscle(model, m, rows[m.name], tags, ref[m.name], frames) for m in muscles}
+    ms = {m.name: _Muscle(model, m, rows[m.name], tags, ref[m.name], frames, Q) for m in muscles}
     say(f"wrapping: OpenSim reference over {len(Q)} poses for {len(ms)} muscles")
 
     def score(trial, keyed):
@@ -626,7 +680,7 @@ def plan(model: Model, reference: Path | None = None, n: int = 11, fit: bool = T
         for mname, tnames in keyed.items():
             mm = ms[mname]
             L, MA = trial.run(Q[mm.rows], tags[mm.rows], tnames)
-            out[mname] = [float(np.sum(mm.residual(L[:, k], MA[:, k]) ** 2)) for k in range(len(tnames))]
+            out[mname] = [objective(mm.residual(L[:, k], MA[:, k])) for k in range(len(tnames))]
         return out
 
     most = max(len(mm.choices) for mm in ms.values())
@@ -658,31 +712,55 @@ def plan(model: Model, reference: Path | None = None, n: int = 11, fit: bool = T
         if not changed:
             break
 
-    # the fit: approximated radii and in-between sites, for muscles still off the bar
-    trial = Trial(base, model)
+    # the fit, for muscles still off the bar: the chosen configuration and, each in turn, every
+    # left-out wrap OpenSim engages put back in each of its shapes, fitted (`_fit`); the best is kept.
+    # Each such muscle gets a MuJoCo model of its own: the fit evaluates it thousands of times
+    def candidates(trial, mname, configs):
+        for k, choices in enumerate(configs):
+            path, geoms, sites = ms[mname].path(choices, f"f{k}", own=True)
+            trial.geoms.update(geoms)
+            trial.sites.update(sites)
+            trial.tendons[f"{mname}~f{k}"] = path
+        return trial
+
+    shared = Trial(base, model)
     for mname, mm in ms.items():
-        path, geoms, sites = mm.path(mm.choices, "f", own=True)
-        trial.geoms.update(geoms)
-        trial.sites.update(sites)
-        trial.tendons[mname] = path
-    trial.compile()
-    fitted = {}
+        candidates(shared, mname, [mm.choices])
+    shared.compile()
+    trial_of = {mname: shared for mname in ms}
+    fitted, chosen = {}, {mname: "f0" for mname in ms}
     for mname, mm in ms.items():
-        L, MA = trial.run(Q[mm.rows], tags[mm.rows], [mname])
+        L, MA = shared.run(Q[mm.rows], tags[mm.rows], [f"{mname}~f0"])
         if not fit or all(v["within"] for v in mm.pairs(L[:, 0], MA[:, 0], names).values()):
             continue
-        fitted[mname] = _fit(trial, mm, mname, Q, tags)
+        configs = [mm.choices]
+        for i, c in enumerate(mm.choices):
+            if c.omit and mm.engaged.get(c.wrap, 0):
+                for si in range(len(mm.shapes[c.wrap])):
+                    configs.append(mm.choices[:i] + [replace(c, omit=False, shape=si, side=0)] + mm.choices[i + 1:])
+        trial = candidates(Trial(base, model), mname, configs).compile()
+        best = None
+        for k in range(len(configs)):
+            r = _fit(trial, mm, mname, f"f{k}", Q, tags)
+            if best is None or r["objective_after"] < best[0]["objective_after"]:
+                best = (r, k)
+        fitted[mname] = {**best[0], "configurations_tried": len(configs)}
+        chosen[mname] = f"f{best[1]}"
+        mm.choices = configs[best[1]]
+        trial_of[mname] = trial
     say(f"wrapping: fitted {len(fitted)} muscles")
 
     # the plan, with final names, and its report
     out = Plan()
     summary = {"pairs": 0, "within": 0, "muscles": len(ms), "fitted": sorted(fitted)}
     for mname, mm in ms.items():
-        L, MA = trial.run(Q[mm.rows], tags[mm.rows], [mname])
+        tname = f"{mname}~{chosen[mname]}"
+        trial = trial_of[mname]
+        L, MA = trial.run(Q[mm.rows], tags[mm.rows], [tname])
         pairs = mm.pairs(L[:, 0], MA[:, 0], names)
         rename = {}
         tpath = []
-        for item in trial.tendons[mname]:
+        for item in trial.tendons[tname]:
             if item[0] == "site" and item[1] in trial.sites:
                 rename.setdefault(item[1], f"{mname}_w{len(rename)}")
                 s = trial.sites[item[1]]
@@ -695,16 +773,17 @@ def plan(model: Model, reference: Path | None = None, n: int = 11, fit: bool = T
                 wrap, shape = item[1].split("~")[0], int(item[1].split("~")[1][1:])
                 exact = mm.shapes[wrap][shape].exact
                 gname = wrap if exact else f"{wrap}_{mname}"
-                radius = float(trial.mj.geom_size[trial.id("geom", item[1])][0])
-                out.geoms[gname] = replace(g, name=gname, radius=radius)
+                gid = trial.id("geom", item[1])
+                out.geoms[gname] = replace(g, name=gname, radius=float(trial.mj.geom_size[gid][0]),
+                                           pos=trial.mj.geom_pos[gid].copy())
                 side = None
                 if item[2]:
                     side = f"{mname}_{wrap}_side"
                     s = trial.sites[item[2]]
-                    out.sites[side] = Site(side, s.body, s.pos)
+                    out.sites[side] = Site(side, s.body, trial.mj.site_pos[trial.id("site", item[2])].copy())
                 tpath.append(("geom", gname, side))
         Ps = sample_poses(model, span(model, mm.m), n_random=128)
-        Lr, _ = trial.run(Ps, None, [mname])
+        Lr, _ = trial.run(Ps, None, [tname])
         out.tendons[mname] = Tendon(tpath, (float(Lr.min()), float(Lr.max())))
         choices = []
         for c in mm.choices:
@@ -721,45 +800,70 @@ def plan(model: Model, reference: Path | None = None, n: int = 11, fit: bool = T
     return out
 
 
-def _fit(trial: Trial, mm: _Muscle, mname: str, Q, tags) -> dict:
-    """Least squares over this muscle's approximated radii and in-between sites (in place in the
-    trial model); kept only if it lowers the objective."""
+def objective(res: np.ndarray) -> float:
+    """Sum of soft-l1 costs (least_squares' loss): residuals are in bars / sqrt(poses), so a pose off
+    by several bars (where OpenSim's own path jumps) counts linearly, not quadratically."""
+    z = (res / ROBUST_SCALE) ** 2
+    return float(np.sum(2 * (np.sqrt(1 + z) - 1)) * ROBUST_SCALE ** 2)
+
+
+def _fit(trial: Trial, mm: _Muscle, mname: str, tag: str, Q, tags) -> dict:
+    """Least squares over this muscle's approximated shapes' radii (each keeping its pole; its side
+    site follows) and its in-between and torus sites, in place in the trial model; kept only if it
+    lowers the objective."""
     from scipy.optimize import least_squares
 
-    radii, vias = [], []
-    for item in trial.tendons[mname]:
-        if item[0] == "geom" and item[1].endswith(f"~{mname}"):
-            radii.append(trial.id("geom", item[1]))
-        elif item[0] == "site" and "_via_" in item[1] and item[1].startswith(f"{mname}_f_via_"):
+    geoms, vias = [], []
+    tname = f"{mname}~{tag}"
+    for item in trial.tendons[tname]:
+        if item[0] == "geom" and item[1].endswith(f"~{mname}~{tag}"):
+            wrap, k = item[1].split("~")[0], int(item[1].split("~")[1][1:])
+            side = trial.id("site", item[2]) if item[2] else None
+            direction = None
+            if item[2]:
+                direction = mm.sides[wrap][k][int(item[2].split("~")[2][1:])][0]
+            geoms.append((trial.id("geom", item[1]), mm.shapes[wrap][k], side, direction))
+        elif item[0] == "site" and item[1].startswith(f"{mname}_{tag}_"):  # in-between and torus sites
             vias.append(trial.id("site", item[1]))
-    if not radii and not vias:
-        return {"parameters": 0, "note": "nothing to fit: exact shapes, side sites chosen by search"}
+    if not geoms and not vias:
+        L, MA = trial.run(Q[mm.rows], tags[mm.rows], [tname])
+        obj = objective(mm.residual(L[:, 0], MA[:, 0]))
+        return {"parameters": 0, "objective_before": obj, "objective_after": obj,
+                "note": "nothing to fit: exact shapes, side sites chosen by search"}
     m = trial.mj
-    r0 = np.array([m.geom_size[g][0] for g in radii])
-    p0 = np.array([m.site_pos[s].copy() for s in vias]).reshape(-1)
-    box = max(float(np.max(r0)) if len(r0) else 0.0, 1e-3) * 2
+    r0 = np.array([m.geom_size[g][0] for g, _, _, _ in geoms])
+    p0 = np.array([m.site_pos[v].copy() for v in vias]).reshape(-1)
+    unit = max(float(np.max(r0)) if len(r0) else 0.0, 1e-3) / 5  # in-between sites move in these steps
     Qm, tm = Q[mm.rows], tags[mm.rows]
+    ng = len(geoms)
+    # per approximated geom its log radius factor; then each in-between site moved in steps of `unit`
 
     def apply(x):
-        for k, g in enumerate(radii):
-            m.geom_size[g][0] = r0[k] * math.exp(x[k])
+        for k, (g, shape, side, direction) in enumerate(geoms):
+            r = r0[k] * math.exp(x[k])
+            m.geom_size[g][0] = r
+            m.geom_pos[g] = shape.centre(r)
+            if side is not None:
+                m.site_pos[side] = m.geom_pos[g] + direction * SIDE_DISTANCE * r
         if vias:
-            m.site_pos[vias] = (p0 + x[len(radii):]).reshape(-1, 3)
+            m.site_pos[vias] = (p0 + unit * x[ng:]).reshape(-1, 3)
 
     def f(x):
         apply(x)
-        L, MA = trial.run(Qm, tm, [mname])
+        L, MA = trial.run(Qm, tm, [tname])
         return mm.residual(L[:, 0], MA[:, 0])
 
-    x0 = np.zeros(len(radii) + len(p0))
-    lo = np.r_[np.full(len(radii), math.log(RADIUS_BOUNDS[0])), np.full(len(p0), -box)]
-    hi = np.r_[np.full(len(radii), math.log(RADIUS_BOUNDS[1])), np.full(len(p0), box)]
-    before = float(np.sum(f(x0) ** 2))
-    sol = least_squares(f, x0, bounds=(lo, hi), x_scale=np.r_[np.full(len(radii), 0.1), np.full(len(p0), box / 10)],
-                        diff_step=1e-3, max_nfev=100)
-    after = float(np.sum(f(sol.x) ** 2))
+    x0 = np.zeros(ng + len(p0))
+    lo = np.r_[np.full(ng, math.log(RADIUS_BOUNDS[0])), np.full(len(p0), -10.0)]
+    hi = np.r_[np.full(ng, math.log(RADIUS_BOUNDS[1])), np.full(len(p0), 10.0)]
+    before = objective(f(x0))
+    sol = least_squares(f, x0, bounds=(lo, hi), diff_step=1e-4, max_nfev=MAX_NFEV, loss="soft_l1",
+                        f_scale=ROBUST_SCALE)
+    after = objective(f(sol.x))
     if after >= before:
         apply(x0)
-        after = before
-    return {"parameters": len(x0), "objective_before": before, "objective_after": after,
-            "radius_factors": [float(math.exp(v)) for v in sol.x[:len(radii)]] if after < before else []}
+        return {"parameters": len(x0), "objective_before": before, "objective_after": before, "kept": False}
+    apply(sol.x)
+    return {"parameters": len(x0), "objective_before": before, "objective_after": after, "kept": True,
+            "radius_factors": [float(math.exp(v)) for v in sol.x[:ng]],
+            "site_moves_m": [float(np.linalg.norm(unit * sol.x[ng + 3 * k: ng + 3 * k + 3])) for k in range(len(vias))]}
