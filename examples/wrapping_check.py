@@ -138,7 +138,8 @@ def check(path: Path, out: Path, n: int = 11) -> dict:
                           "mujoco_rms_mm": 1e3 * rms, "within": rms <= bar,
                           "mujoco_max_dl_mm": 1e3 * float(np.max(np.abs(Lm[sel, k] - Lo[sel, k]))),
                           "osim_export_max_dma_m": float(np.max(np.abs(MAe[sel, k] - MAo[sel, k]))),
-                          "osim_export_max_dl_m": float(np.max(np.abs(Le[sel, k] - Lo[sel, k])))})
+                          "osim_export_max_dl_m": float(np.max(np.abs(Le[sel, k] - Lo[sel, k]))),
+                          "opensim_jump_mm": 1e3 * plan.report[m.name]["pairs"][dof_names[t]]["opensim_jump_m"]})
     within = sum(p["within"] for p in pairs)
     res = {"model": str(path), "wrapped_muscles": len(muscles), "pairs": len(pairs), "within": within,
            "plan_seconds": t_plan, "max_osim_export_dma_m": max(p["osim_export_max_dma_m"] for p in pairs),
@@ -163,7 +164,8 @@ def main():
     print("worst (MuJoCo vs original OpenSim):")
     for p in res["worst"]:
         print(f"  {p['muscle']:12s} {p['dof']:22s} rms {p['mujoco_rms_mm']:.3f} mm  bar {p['bar_mm']:.3f} mm  "
-              f"peak {p['peak_mm']:.3f} mm  max dl {p['mujoco_max_dl_mm']:.3f} mm")
+              f"peak {p['peak_mm']:.3f} mm  max dl {p['mujoco_max_dl_mm']:.3f} mm  "
+              f"OpenSim's own l_mt jump {p['opensim_jump_mm']:.3f} mm")
     if a.json:
         a.json.write_text(json.dumps(res, indent=1, default=float))
 

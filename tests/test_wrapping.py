@@ -12,7 +12,9 @@ from mbuild.io import mjcf, osim, osim_read, wrapping
 N = 21  # poses across the elbow's range
 
 
-def _synthetic(path):
+def _synthetic(path, variant="exact"):
+    """`exact`: the cylinder and the sphere; `approximated`: the sphere as a round WrapEllipsoid, and
+    a third muscle threading a WrapTorus."""
     from mbuild.validate.crosssim import quiet_opensim
 
     o = quiet_opensim()
@@ -35,14 +37,28 @@ def _synthetic(path):
     cyl.set_length(0.2)
     cyl.set_quadrant("+x")
     base.addWrapObject(cyl)
-    sph = o.WrapSphere()
+    if variant == "exact":
+        sph = o.WrapSphere()
+        sph.set_radius(0.03)
+    else:
+        sph = o.WrapEllipsoid()
+        sph.set_dimensions(o.Vec3(0.03, 0.03, 0.03))
     sph.setName("sph")
-    sph.set_radius(0.03)
     sph.set_quadrant("-x")
     sph.set_translation(o.Vec3(0.0, 0.0, 0.01))
     base.addWrapObject(sph)
-    for name, origin, insertion, wrap in (("flexor", (0.03, 0.15, 0.0), (0.02, -0.12, 0.0), cyl),
-                                          ("extensor", (-0.04, 0.15, 0.0), (-0.04, -0.12, 0.01), sph)):
+    muscles = [("flexor", (0.03, 0.15, 0.0), (0.02, -0.12, 0.0), cyl),
+               ("extensor", (-0.04, 0.15, 0.0), (-0.04, -0.12, 0.01), sph)]
+    if variant != "exact":
+        ring = o.WrapTorus()
+        ring.setName("ring")
+        ring.set_inner_radius(0.004)
+        ring.set_outer_radius(0.008)
+        ring.set_translation(o.Vec3(0.0, 0.08, 0.03))
+        ring.set_xyz_body_rotation(o.Vec3(1.5707963267948966, 0, 0))
+        base.addWrapObject(ring)
+        muscles.append(("threader", (0.0, 0.15, 0.03), (0.03, -0.1, 0.03), ring))
+    for name, origin, insertion, wrap in muscles:
         mu = o.Thelen2003Muscle(name, 100.0, 0.1, 0.15, 0.0)
         mu.addNewPathPoint("origin", base, o.Vec3(*origin))
         mu.addNewPathPoint("insertion", arm, o.Vec3(*insertion))
@@ -158,3 +174,56 @@ def test_no_wraps_no_change(exported, tmp_path):
     assert (tmp_path / "a.xml").read_bytes() == (tmp_path / "b.xml").read_bytes()
     text = (tmp_path / "a.xml").read_text() + (tmp_path / "a.osim").read_text()
     assert "sidesite" not in text and "WrapObjectSet" not in text and "PathWrapSet" not in text
+
+
+@pytest.fixture(scope="module")
+def approximated(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("wrap_approx")
+    _synthetic(tmp / "source.osim", "approximated")
+    model = osim_read.read(tmp / "source.osim", warn=lambda s: None)
+    model.simulation = {"mujoco": {"limit_solref": [0.02, 1.0]}}
+    plan = wrapping.plan(model)
+    mjcf.export(model, tmp / "model.xml", wrap_plan=plan)
+    return tmp, model, plan
+
+
+def test_ellipsoid_and_torus_approximated_within_the_bar(approximated):
+    """A round ellipsoid has an exact stand-in among the candidates (a sphere that keeps its pole);
+    a torus becomes a site at its centre, where a path through a small hole runs."""
+    from lxml import etree
+
+    tmp, _, plan = approximated
+    assert plan.report["extensor"]["choices"][0]["shape"].startswith("ellipsoid as a sphere")
+    assert plan.report["threader"]["choices"][0]["shape"].startswith("torus as a site")
+    root = etree.parse(str(tmp / "model.xml")).getroot()
+    threader = root.find("tendon/spatial[@name='threader']")
+    assert [e.tag for e in threader] == ["site", "site", "site"]
+    Q = np.linspace(-1.5, 0.6, N)
+    from mbuild.validate.crosssim import quiet_opensim
+
+    o = quiet_opensim()
+    m = o.Model(str(tmp / "source.osim"))
+    s = m.initSystem()
+    c = m.getCoordinateSet().get("elbow_flex")
+    import mujoco
+
+    mm = mujoco.MjModel.from_xml_path(str(tmp / "model.xml"))
+    d = mujoco.MjData(mm)
+    adr = mm.jnt_qposadr[mujoco.mj_name2id(mm, mujoco.mjtObj.mjOBJ_JOINT, "elbow_flex")]
+    for name in ("extensor", "threader"):
+        gp = m.getMuscles().get(name).getGeometryPath()
+        tid = mujoco.mj_name2id(mm, mujoco.mjtObj.mjOBJ_TENDON, name)
+        ref, ours = [], []
+        for q in Q:
+            c.setValue(s, float(q))
+            m.realizePosition(s)
+            ref.append(gp.computeMomentArm(s, c))
+            lengths = []
+            for dq in (1e-7, -1e-7):
+                d.qpos[:] = mm.qpos0
+                d.qpos[adr] = q + dq
+                mujoco.mj_fwdPosition(mm, d)
+                lengths.append(d.ten_length[tid])
+            ours.append(-(lengths[0] - lengths[1]) / 2e-7)
+        ref, ours = np.array(ref), np.array(ours)
+        assert np.sqrt(np.mean((ours - ref) ** 2)) <= max(0.05 * np.max(np.abs(ref)), 1e-4), name
