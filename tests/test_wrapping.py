@@ -227,3 +227,22 @@ def test_ellipsoid_and_torus_approximated_within_the_bar(approximated):
             ours.append(-(lengths[0] - lengths[1]) / 2e-7)
         ref, ours = np.array(ref), np.array(ours)
         assert np.sqrt(np.mean((ours - ref) ** 2)) <= max(0.05 * np.max(np.abs(ref)), 1e-4), name
+
+
+def test_mirrored_wrap_object_reflects_the_surface():
+    """Points on a mirrored object's surface, on the quadrant's side, are the mirror images of the
+    original's; twice mirrored is the original."""
+    from scipy.spatial.transform import Rotation
+
+    from mbuild.model import WrapObject
+
+    R = Rotation.from_euler("XYZ", [0.3, -0.5, 1.1]).as_matrix()
+    w = WrapObject("c", "RThigh", "WrapCylinder", np.array([0.01, -0.02, 0.003]), R, "+x", np.array([0.002, 0.01]))
+    m = wrapping.mirrored(w, "c_L", "LThigh")
+    assert m.quadrant == "-x" and np.isclose(np.linalg.det(m.rotation), 1.0)
+    M = np.diag([-1.0, 1.0, 1.0])
+    side = w.position + w.rotation @ np.array([0.002, 0.0, 0.004])  # on the +x side, off-centre along z
+    image = m.position + m.rotation @ np.array([-0.002, 0.0, 0.004])  # on the mirrored object's -x side
+    assert np.allclose(M @ side, image, atol=1e-15)
+    back = wrapping.mirrored(m, "c", "RThigh")
+    assert back.quadrant == "x" and np.allclose(back.rotation, R) and np.allclose(back.position, w.position)

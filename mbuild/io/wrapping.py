@@ -34,6 +34,7 @@ API:
     plan(model, reference=None) -> Plan   reference: an .osim with the IR's body frames, coordinate
                                           and muscle names (default: the IR through io/osim.export)
     plan_for(model) -> Plan               plan() if some muscle has wraps, else Plan() (empty)
+    mirrored(w, name, body, frames)       a wrap object reflected onto the other side (as muscles are)
     mjcf.export(model, path, wrap_plan=None)   calls plan_for itself; pass a Plan to reuse one
     Plan.report                           per muscle the choices and per coordinate rms_m, bar_m,
                                           within; Plan.report["summary"] the counts
@@ -125,6 +126,24 @@ def _geom_xml(el, g: Geom) -> None:
 
 def plan_for(model: Model, **kw) -> Plan:
     return plan(model, **kw) if any(m.wraps for m in model.muscles.values()) else Plan()
+
+
+def mirrored(w: WrapObject, name: str, body: str, frames: dict | None = None) -> WrapObject:
+    """Wrap object `w` reflected in the sagittal plane x = 0, as `stages.muscles.mirror` reflects a
+    muscle's points: in the body frame onto the paired bone `body`, or (a midline bone, `body` ==
+    w.body) in the model frame at the zero pose (`frames` from `zero_pose_frames`). The reflected
+    frame is made a rotation again by turning its x axis round, so an x quadrant changes sign."""
+    M = np.diag([-1.0, 1.0, 1.0])
+    p, R = np.asarray(w.position, float), np.asarray(w.rotation, float)
+    if body == w.body:
+        Rb, pb = frames[body]
+        p, R = Rb.T @ (M @ (Rb @ p + pb) - pb), Rb.T @ M @ Rb @ R @ M
+    else:
+        p, R = M @ p, M @ R @ M
+    q = (w.quadrant or "all").strip()
+    if q.lstrip("+-").lower() == "x":
+        q = "x" if q.startswith("-") else "-x"
+    return WrapObject(name, body, w.kind, p, R, q, np.array(w.dimensions, float))
 
 
 # ----------------------------------------------------------------------------------------------------
