@@ -163,7 +163,9 @@ def test_mjcf_has_wrapping_geoms_with_side_sites(exported):
 
 def test_no_wraps_no_change(exported, tmp_path):
     """A model whose muscles do not wrap: no plan is made and the outputs are the polyline ones."""
-    _, model, _ = exported
+    import copy
+
+    model = copy.deepcopy(exported[1])
     for m in model.muscles.values():
         m.wraps, m.path_wraps = [], {}
     model.wrap_objects = {}
@@ -246,3 +248,14 @@ def test_mirrored_wrap_object_reflects_the_surface():
     assert np.allclose(M @ side, image, atol=1e-15)
     back = wrapping.mirrored(m, "c", "RThigh")
     assert back.quadrant == "x" and np.allclose(back.rotation, R) and np.allclose(back.position, w.position)
+
+
+def test_validation_compares_wrapped_muscles_opensim_against_mujoco(exported):
+    """The build's muscle check leaves wrapped muscles out of the polyline comparison and reports
+    them OpenSim beside MuJoCo."""
+    from mbuild.validate import muscles
+
+    tmp, model, _ = exported
+    res = muscles.compare(model, {"osim": tmp / "model.osim", "mjcf": tmp / "model.xml"})
+    assert res["pairs"] == 0  # no polyline muscle left
+    assert res["wrapped"]["pairs"] == 2 and res["wrapped"]["within"] == 2

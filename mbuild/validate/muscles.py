@@ -16,8 +16,12 @@ from ..kinematics import Kinematics, MusclePaths, span, sweep
 from ..model import Model
 
 
-def cases(model: Model, n: int):
+def cases(model: Model, n: int, wrapped: bool = False):
+    """(muscle, DoF, sweep poses) of the polyline muscles, or with `wrapped` of the muscles that wrap
+    (mbuild's polyline is not their path: they are compared OpenSim against MuJoCo, `compare`)."""
     for m in model.muscles.values():
+        if bool(m.wraps) != wrapped:
+            continue
         for dof in span(model, m):
             yield m, dof, sweep(model, dof, n)
 
@@ -35,7 +39,7 @@ def mbuild_values(model: Model, n: int) -> dict:
     return out
 
 
-def opensim_values(path: Path, model: Model, n: int) -> dict:
+def opensim_values(path: Path, model: Model, n: int, wrapped: bool = False) -> dict:
     from .crosssim import quiet_opensim
 
     osim = quiet_opensim()
@@ -47,7 +51,7 @@ def opensim_values(path: Path, model: Model, n: int) -> dict:
         coords.get(i).setValue(state, 0.0, False)
     muscles = om.getMuscles()
     out = {}
-    for m, dof, Q in cases(model, n):
+    for m, dof, Q in cases(model, n, wrapped):
         mu = muscles.get(m.name)
         c = coords.get(dof)
         L, dl, fib, force = [], [], [], []
@@ -67,13 +71,13 @@ def opensim_values(path: Path, model: Model, n: int) -> dict:
     return out
 
 
-def mujoco_values(path: Path, model: Model, n: int) -> dict:
+def mujoco_values(path: Path, model: Model, n: int, wrapped: bool = False) -> dict:
     import mujoco
 
     mm = mujoco.MjModel.from_xml_path(str(path))
     d = mujoco.MjData(mm)
     out = {}
-    for m, dof, Q in cases(model, n):
+    for m, dof, Q in cases(model, n, wrapped):
         t = mm.tendon(m.name).id
         j = mm.joint(dof)
         col = model.dof_names().index(dof)
@@ -124,4 +128,23 @@ def compare(model: Model, files: dict[str, Path], n: int = 11) -> dict:
                 if e >= worst[k][0]:
                     worst[k] = (float(e), f"{key[0]} / {key[1]}")
         out["engines"][engine] = {k: {"max": e, "where": w} for k, (e, w) in worst.items()}
+    if any(m.wraps for m in model.muscles.values()):
+        out["wrapped"] = compare_wrapped(model, files, n)
     return out
+
+
+def compare_wrapped(model: Model, files: dict[str, Path], n: int = 11) -> dict:
+    """Natively wrapped muscles, OpenSim (the .osim's wrap objects) beside MuJoCo (wrapping geoms):
+    per muscle x DoF the moment-arm RMS difference against the bar max(5 % of OpenSim's peak,
+    0.1 mm), and the largest l_mt difference."""
+    osim = opensim_values(files["osim"], model, n, wrapped=True)
+    mj = mujoco_values(files["mjcf"], model, n, wrapped=True)
+    pairs = {}
+    for key, o in osim.items():
+        ma_o, ma_m = -o["dl_dq"], -mj[key]["dl_dq"]
+        bar = max(0.05 * float(np.abs(ma_o).max()), 1e-4)
+        rms = float(np.sqrt(np.mean((ma_m - ma_o) ** 2)))
+        pairs[f"{key[0]} / {key[1]}"] = {"opensim_moment_arm_m": ma_o.tolist(), "mujoco_moment_arm_m": ma_m.tolist(),
+                                         "rms_m": rms, "bar_m": bar, "within": rms <= bar,
+                                         "max_length_m": float(np.abs(mj[key]["length"] - o["length"]).max())}
+    return {"pairs": len(pairs), "within": sum(p["within"] for p in pairs.values()), "by_pair": pairs}
