@@ -178,9 +178,17 @@ def quadrant_axis(q: str) -> tuple[int, int] | None:
 
 def shapes(w: WrapObject) -> list[Shape]:
     """MuJoCo stand-ins for wrap object `w`, body frame; exact for spheres and cylinders."""
+    from ..errors import MbuildError
+
     d = np.ravel(w.dimensions).astype(float)
     pos, rot = np.asarray(w.position, float), np.asarray(w.rotation, float)
-    q = quadrant_axis(w.quadrant)
+    try:
+        q = quadrant_axis(w.quadrant)
+    except ValueError:
+        raise MbuildError(f"quadrant {w.quadrant!r} is not supported (all, x, +x, -x, y, +y, -y, z, +z, -z)",
+                          key=f"{w.kind} {w.name}") from None
+    if not (np.all(np.isfinite(d)) and np.all(d > 0)):
+        raise MbuildError(f"sizes {d.tolist()} must be positive", key=f"{w.kind} {w.name}")
     if w.kind == "WrapSphere":
         return [Shape("sphere", pos, rot, d[0], 0.0, True, "sphere")]
     if w.kind == "WrapCylinder":
@@ -188,7 +196,8 @@ def shapes(w: WrapObject) -> list[Shape]:
     if w.kind == "WrapTorus":
         return [Shape("site", pos, rot, 0.0, 0.0, False, "torus as a site at its centre (the path threads its hole)")]
     if w.kind != "WrapEllipsoid":
-        raise ValueError(f"wrap object kind {w.kind}")
+        raise MbuildError(f"wrap object kind {w.kind} is not supported (WrapSphere, WrapCylinder, "
+                          "WrapEllipsoid, WrapTorus)", key=f"{w.kind} {w.name}")
     out = []
     pole = direction = None
     if q is not None:
@@ -316,8 +325,8 @@ class Reference:
         self.m.realizePosition(self.s)
 
     def measure(self, muscles: list[Muscle], Q: np.ndarray, tags: np.ndarray, rows: dict[str, np.ndarray]):
-        """Per muscle: length and moment arm about each row's swept DoF at its rows, and what the
-        wrapped path did there (`observe`)."""
+        """Per muscle: length and moment arm about each row's swept DoF at its rows, and where the
+        wrapped path ran there (`_positions`)."""
         out = {m.name: {"L": np.empty(len(rows[m.name])), "MA": np.empty(len(rows[m.name])), "events": []}
                for m in muscles}
         gps = {m.name: self.m.getMuscles().get(m.name).getGeometryPath() for m in muscles}
@@ -368,7 +377,7 @@ def _base(model: Model, tmp: Path):
     path = tmp / "base.xml"
     mjcf.export(model, path, wrap_plan=Plan())
     root = etree.parse(str(path)).getroot()
-    for tag in ("asset", "tendon", "actuator", "keyframe", "contact", "equality_"):
+    for tag in ("asset", "tendon", "actuator", "keyframe", "contact"):
         for el in root.findall(tag):
             root.remove(el)
     for g in list(root.iter("geom")):
@@ -384,7 +393,7 @@ def _base(model: Model, tmp: Path):
     opt = root.find("option")
     if opt is None:
         opt = etree.SubElement(root, "option")
-    opt.set("jacobian", "dense")
+    opt.set("jacobian", "dense")  # a MuJoCo before 3.3 then keeps ten_J dense (newer ones: see `run`)
     return root
 
 
@@ -457,7 +466,7 @@ class Trial:
         nonzeros at ten_J_rowadr, columns in ten_J_colind: fixed by the model), or at the zero
         appended after it."""
         m = self.mj
-        nnz = int(m.nJten) if hasattr(m, "nJten") else m.ntendon * m.nv
+        nnz = self.data.ten_J.size
         out = np.full((len(tid), len(self.vadr)), nnz, dtype=int)
         for k, t in enumerate(tid):
             if hasattr(m, "ten_J_rowadr"):
