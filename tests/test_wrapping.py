@@ -186,7 +186,29 @@ def approximated(tmp_path_factory):
     model.simulation = {"mujoco": {"limit_solref": [0.02, 1.0]}}
     plan = wrapping.plan(model)
     mjcf.export(model, tmp / "model.xml", wrap_plan=plan)
+    osim.export(model, tmp / "model.osim")
     return tmp, model, plan
+
+
+def test_exported_osim_writes_ellipsoids_and_tori_as_the_source(approximated):
+    from mbuild.validate.crosssim import quiet_opensim
+
+    tmp, _, _ = approximated
+    o = quiet_opensim()
+    out = []
+    for f in ("source.osim", "model.osim"):
+        m = o.Model(str(tmp / f))
+        s = m.initSystem()
+        c = m.getCoordinateSet().get("elbow_flex")
+        vals = []
+        for q in np.linspace(-1.5, 0.6, N):
+            c.setValue(s, float(q))
+            m.realizePosition(s)
+            for name in ("extensor", "threader"):
+                gp = m.getMuscles().get(name).getGeometryPath()
+                vals += [gp.getLength(s), gp.computeMomentArm(s, c)]
+        out.append(np.array(vals))
+    assert np.max(np.abs(out[1] - out[0])) <= 1e-9
 
 
 def test_ellipsoid_and_torus_approximated_within_the_bar(approximated):
