@@ -448,6 +448,7 @@ class Trial:
         where = self._jacobian_index(tid)
         L = np.empty((len(Q), len(tid)))
         MA = np.zeros((len(Q), len(tid)))
+        chain = _coupling_weights(self.model, Q, tags) if tags is not None else None
         d.qpos[:] = m.qpos0
         for r, q in enumerate(Q):
             d.qpos[self.qadr] = q
@@ -458,7 +459,7 @@ class Trial:
             L[r] = d.ten_length[tid]
             if tags is not None:
                 J = np.append(d.ten_J, 0.0)
-                MA[r] = -J[where[:, tags[r]]]
+                MA[r] = -J[where[:, tags[r]]] if chain is None else -(J[where] @ chain[r])
         return L, MA
 
     def _jacobian_index(self, tid: np.ndarray) -> np.ndarray:
@@ -477,6 +478,21 @@ class Trial:
             for j, v in enumerate(self.vadr):
                 out[k, j] = cols.get(int(v), nnz)
         return out
+
+
+def _coupling_weights(model: Model, Q: np.ndarray, tags: np.ndarray) -> np.ndarray | None:
+    """d q / d q_tag for every DoF at every row (P, D), where some DoFs follow others (a model's
+    `couplings`): a moment arm about a driver counts the DoFs it drives. None without couplings."""
+    if not getattr(model, "couplings", None):
+        return None
+    h = 1e-6
+    out = np.zeros(Q.shape)
+    for r, (q, t) in enumerate(zip(Q, tags)):
+        up, down = q.copy(), q.copy()
+        up[t] += h
+        down[t] -= h
+        out[r] = (model.apply_couplings(up[None])[0] - model.apply_couplings(down[None])[0]) / (2 * h)
+    return out
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -671,6 +687,8 @@ def _sweeps(model: Model, muscles: list[Muscle], n: int):
         Q[k * n:(k + 1) * n, names.index(dn)] = np.linspace(d.lower, d.upper, n)
         tags[k * n:(k + 1) * n] = names.index(dn)
     rows = {m.name: np.flatnonzero(np.isin(tags, [names.index(d) for d in spans[m.name]])) for m in muscles}
+    if getattr(model, "couplings", None):
+        Q = model.apply_couplings(Q)  # driven DoFs where their drivers put them, in both engines
     return Q, tags, rows
 
 
