@@ -111,7 +111,7 @@ def mujoco_curves(xml, model, muscles, Q, tags):
     return L, MA
 
 
-def check(path: Path, out: Path, n: int = 11) -> dict:
+def check(path: Path, out: Path, n: int = 21) -> dict:
     t0 = time.perf_counter()
     model = simulable(reframe(osim_read.read(path, warn=lambda s: None)))
     muscles = [m for m in model.muscles.values() if m.wraps]

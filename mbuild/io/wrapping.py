@@ -692,7 +692,7 @@ def _sweeps(model: Model, muscles: list[Muscle], n: int):
     return Q, tags, rows
 
 
-def plan(model: Model, reference: Path | None = None, n: int = 11, fit: bool = True, passes: int = 2,
+def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = True, passes: int = 2,
          say=lambda s: None) -> Plan:
     """Decide every wrapped muscle's MuJoCo tendon (see the module's docstring)."""
     from ..kinematics import sample_poses, span, zero_pose_frames
