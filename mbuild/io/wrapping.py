@@ -9,8 +9,8 @@ time, so this module decides, per wrapped muscle, its spatial tendon:
   segment gives MuJoCo moment arms closest to OpenSim's. A wrap OpenSim never engages may be left
   out if that fits better (reported).
 - **two wraps on one segment**: MuJoCo needs a site between any two geoms; one is placed where
-  OpenSim's path runs between them (mean over the poses where both engage) on the first wrap's body,
-  and fitted.
+  OpenSim's path runs between them (mean over the poses where both engage) on either wrap's body,
+  whichever fits better, and fitted.
 - **side site** from the OpenSim quadrant: `-y` puts a site on the object's -y side, three radii
   out; MuJoCo then wraps on that side (also when the straight line passes the other side, as the
   quadrant forces in OpenSim). A side site inside a sphere or cylinder would force MuJoCo's
@@ -361,7 +361,9 @@ class Reference:
                 here = self.osim.Vec3(*a)
                 v = frame.findStationLocationInAnotherFrame(self.s, here, pframe)
                 entry_in_prev = np.array([v.get(j) for j in range(3)])
-                item["between"] = (pname, (pexit + entry_in_prev) / 2)
+                v = pframe.findStationLocationInAnotherFrame(self.s, self.osim.Vec3(*pexit), frame)
+                exit_in_here = np.array([v.get(j) for j in range(3)])
+                item["between"] = (pname, (pexit + entry_in_prev) / 2, (exit_in_here + a) / 2)
             rec.append(item)
         return rec
 
@@ -486,13 +488,11 @@ def _coupling_weights(model: Model, Q: np.ndarray, tags: np.ndarray) -> np.ndarr
     if not getattr(model, "couplings", None):
         return None
     h = 1e-6
-    out = np.zeros(Q.shape)
-    for r, (q, t) in enumerate(zip(Q, tags)):
-        up, down = q.copy(), q.copy()
-        up[t] += h
-        down[t] -= h
-        out[r] = (model.apply_couplings(up[None])[0] - model.apply_couplings(down[None])[0]) / (2 * h)
-    return out
+    rows = np.arange(len(Q))
+    up, down = np.array(Q, float), np.array(Q, float)
+    up[rows, tags] += h
+    down[rows, tags] -= h
+    return (model.apply_couplings(up) - model.apply_couplings(down)) / (2 * h)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -507,6 +507,9 @@ class Choice:
     side: int
     order: float
     omit: bool = False
+    # after another wrap on the same segment: the site between them rides on this wrap's body
+    # (else on the other's)
+    via_here: bool = False
 
 
 class _Muscle:
@@ -533,9 +536,10 @@ class _Muscle:
                 w = model.wrap_objects[it["wrap"]]
                 observed.setdefault(it["wrap"], []).append(it["mid"] - np.asarray(w.position))
                 if "between" in it:
-                    between.setdefault((it["between"][0], it["wrap"]), []).append(it["between"][1])
+                    between.setdefault((it["between"][0], it["wrap"]), []).append(it["between"][1:])
         self.engaged = {w: sum(c.values()) for w, c in counts.items()}
-        self.between = {k: np.mean(v, axis=0) for k, v in between.items()}
+        # (in the first wrap's body frame, in the second's)
+        self.between = {k: tuple(np.mean([x[i] for x in v], axis=0) for i in range(2)) for k, v in between.items()}
         self.frames = frames
         self.shapes, self.sides, self.segments = {}, {}, {}
         choices = []
@@ -580,11 +584,17 @@ class _Muscle:
         for seg in self.segments[cur.wrap]:
             for si in range(len(self.shapes[cur.wrap])):
                 for di in range(len(self.sides[cur.wrap][si])):
-                    c = replace(cur, segment=seg, shape=si, side=di, omit=False)
-                    if c != cur:
-                        out.append(self.choices[:i] + [c] + self.choices[i + 1:])
+                    for here in (False, True):
+                        c = replace(cur, segment=seg, shape=si, side=di, omit=False, via_here=here)
+                        if c != cur and (not here or self._follows(c)):
+                            out.append(self.choices[:i] + [c] + self.choices[i + 1:])
         out.append(self.choices[:i] + [replace(cur, omit=True)] + self.choices[i + 1:])
         return out
+
+    def _follows(self, c: Choice) -> bool:
+        """Whether some other kept wrap comes before `c` on its segment (so a site separates them)."""
+        return any(o.wrap != c.wrap and not o.omit and o.segment == c.segment and o.order < c.order
+                   for o in self.choices)
 
     def path(self, choices: list[Choice], tag: str, own: bool = False):
         """(tendon path, geoms, sites) for `choices`; names carry `tag` where they are per candidate.
@@ -604,7 +614,8 @@ class _Muscle:
                 s = self.shapes[c.wrap][c.shape]
                 if prev is not None:
                     vname = f"{m.name}_{tag}_via_{prev.wrap}_{c.wrap}"
-                    sites[vname] = Site(vname, self.model.wrap_objects[prev.wrap].body, self._between(prev, c))
+                    host = c if c.via_here else prev
+                    sites[vname] = Site(vname, self.model.wrap_objects[host.wrap].body, self._between(prev, c))
                     path.append(("site", vname))
                 if s.kind == "site":
                     sname = f"{m.name}_{tag}_{c.wrap}" if own else f"{c.wrap}~s{c.shape}"
@@ -624,10 +635,12 @@ class _Muscle:
         return path, geoms, sites
 
     def _between(self, a: Choice, b: Choice) -> np.ndarray:
-        """Where OpenSim's path runs between wraps a and b (a's body frame); else between the two
-        surfaces, at the zero pose."""
+        """Where OpenSim's path runs between wraps a and b (in the host's body frame: a's, or b's if
+        b.via_here); else between the two surfaces, at the zero pose."""
         if (a.wrap, b.wrap) in self.between:
-            return self.between[(a.wrap, b.wrap)]
+            return self.between[(a.wrap, b.wrap)][1 if b.via_here else 0]
+        if b.via_here:
+            return self._between(replace(b, via_here=False), replace(a, via_here=False))
         wa, wb = self.model.wrap_objects[a.wrap], self.model.wrap_objects[b.wrap]
         Ra, ta = self.frames[wa.body]
         Rb, tb = self.frames[wb.body]
