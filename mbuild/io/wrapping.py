@@ -315,13 +315,17 @@ class Reference:
         self.m = self.osim.Model(str(path))
         self.s = self.m.initSystem()
         cs = self.m.getCoordinateSet()
-        self.coords = [cs.get(n) for n in model.dof_names()]
+        # an IR DoF that is no coordinate here (an axis the model drives by a function of another)
+        # follows from the coordinates OpenSim has
+        self.coords = [cs.get(n) if cs.contains(n) else None for n in model.dof_names()]
         for c in self.coords:
-            c.setLocked(self.s, False)
+            if c is not None:
+                c.setLocked(self.s, False)
 
     def pose(self, q) -> None:
         for c, v in zip(self.coords, q):
-            c.setValue(self.s, float(v), False)
+            if c is not None:
+                c.setValue(self.s, float(v), False)
         self.m.realizePosition(self.s)
 
     def measure(self, muscles: list[Muscle], Q: np.ndarray, tags: np.ndarray, rows: dict[str, np.ndarray]):
