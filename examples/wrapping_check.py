@@ -70,17 +70,27 @@ def simulable(model):
     return model
 
 
-def opensim_curves(path, model, muscles, Q, tags):
+def opensim_curves(path, model, muscles, Q, tags, h=3e-3):
+    """OpenSim's l_mt, computeMomentArm, and -dl/dq of its own l_mt by central differences (step h:
+    a wrapped length is solved to a tolerance, so smaller steps return its noise)."""
     ref = wrapping.Reference(path, model)
     gps = [ref.m.getMuscles().get(m).getGeometryPath() for m in muscles]
     L = np.empty((len(Q), len(muscles)))
     MA = np.empty((len(Q), len(muscles)))
+    FD = np.empty((len(Q), len(muscles)))
     for r, q in enumerate(Q):
         ref.pose(q)
         for k, gp in enumerate(gps):
             L[r, k] = gp.getLength(ref.s)
             MA[r, k] = gp.computeMomentArm(ref.s, ref.coords[tags[r]])
-    return L, MA
+        ends = []
+        for sgn in (1, -1):
+            x = np.array(q, float)
+            x[tags[r]] += sgn * h
+            ref.pose(x)
+            ends.append([gp.getLength(ref.s) for gp in gps])
+        FD[r] = -(np.array(ends[0]) - np.array(ends[1])) / (2 * h)
+    return L, MA, FD
 
 
 def mujoco_curves(xml, model, muscles, Q, tags):
@@ -123,8 +133,8 @@ def check(path: Path, out: Path, n: int = 21) -> dict:
     osim.export(model, out / f"{stem}.osim")
     Q, tags, rows = wrapping._sweeps(model, muscles, n)
     names = [m.name for m in muscles]
-    Lo, MAo = opensim_curves(path, model, names, Q, tags)
-    Le, MAe = opensim_curves(out / f"{stem}.osim", model, names, Q, tags)
+    Lo, MAo, FDo = opensim_curves(path, model, names, Q, tags)
+    Le, MAe, _ = opensim_curves(out / f"{stem}.osim", model, names, Q, tags)
     Lm, MAm = mujoco_curves(out / f"{stem}.xml", model, names, Q, tags)
     dof_names = model.dof_names()
     pairs = []
@@ -134,14 +144,21 @@ def check(path: Path, out: Path, n: int = 21) -> dict:
             peak = float(np.max(np.abs(MAo[sel, k])))
             bar = max(0.05 * peak, 1e-4)
             rms = float(np.sqrt(np.mean((MAm[sel, k] - MAo[sel, k]) ** 2)))
+            rms_fd = float(np.sqrt(np.mean((MAm[sel, k] - FDo[sel, k]) ** 2)))
+            self_rms = float(np.sqrt(np.mean((MAo[sel, k] - FDo[sel, k]) ** 2)))
             pairs.append({"muscle": m.name, "dof": dof_names[t], "peak_mm": 1e3 * peak, "bar_mm": 1e3 * bar,
                           "mujoco_rms_mm": 1e3 * rms, "within": rms <= bar,
+                          # against the derivative of OpenSim's own l_mt, and how far computeMomentArm
+                          # is from that derivative
+                          "mujoco_vs_opensim_dl_rms_mm": 1e3 * rms_fd, "within_vs_dl": rms_fd <= bar,
+                          "opensim_self_rms_mm": 1e3 * self_rms,
                           "mujoco_max_dl_mm": 1e3 * float(np.max(np.abs(Lm[sel, k] - Lo[sel, k]))),
                           "osim_export_max_dma_m": float(np.max(np.abs(MAe[sel, k] - MAo[sel, k]))),
                           "osim_export_max_dl_m": float(np.max(np.abs(Le[sel, k] - Lo[sel, k]))),
                           "opensim_jump_mm": 1e3 * plan.report[m.name]["pairs"][dof_names[t]]["opensim_jump_m"]})
     within = sum(p["within"] for p in pairs)
     res = {"model": str(path), "wrapped_muscles": len(muscles), "pairs": len(pairs), "within": within,
+           "within_vs_dl": sum(p["within_vs_dl"] for p in pairs),
            "plan_seconds": t_plan, "max_osim_export_dma_m": max(p["osim_export_max_dma_m"] for p in pairs),
            "max_osim_export_dl_m": max(p["osim_export_max_dl_m"] for p in pairs),
            "worst": sorted(pairs, key=lambda p: -p["mujoco_rms_mm"] / p["bar_mm"])[:10], "all": pairs,
@@ -159,13 +176,16 @@ def main():
     res = check(a.osim, out)
     print(f"{res['model']}: {res['within']}/{res['pairs']} muscle x coordinate pairs within the bar "
           f"({res['wrapped_muscles']} wrapped muscles, plan {res['plan_seconds']:.1f} s)")
+    print(f"against -dl/dq of OpenSim's own l_mt (central differences) instead of computeMomentArm: "
+          f"{res['within_vs_dl']}/{res['pairs']} within the bar")
     print(f"exported .osim vs original: max |d moment arm| {res['max_osim_export_dma_m']:.2e} m, "
           f"max |d l_mt| {res['max_osim_export_dl_m']:.2e} m")
     print("worst (MuJoCo vs original OpenSim):")
     for p in res["worst"]:
         print(f"  {p['muscle']:12s} {p['dof']:22s} rms {p['mujoco_rms_mm']:.3f} mm  bar {p['bar_mm']:.3f} mm  "
               f"peak {p['peak_mm']:.3f} mm  max dl {p['mujoco_max_dl_mm']:.3f} mm  "
-              f"OpenSim's own l_mt jump {p['opensim_jump_mm']:.3f} mm")
+              f"OpenSim's own l_mt jump {p['opensim_jump_mm']:.3f} mm; vs OpenSim -dl/dq rms "
+              f"{p['mujoco_vs_opensim_dl_rms_mm']:.3f} mm; computeMomentArm vs -dl/dq rms {p['opensim_self_rms_mm']:.3f} mm")
     if a.json:
         a.json.write_text(json.dumps(res, indent=1, default=float))
 
