@@ -17,18 +17,21 @@ time, so this module decides, per wrapped muscle, its spatial tendon:
   "inside" wrap instead, so it is always outside. Quadrant `all`: no side site (MuJoCo wraps only
   when the straight segment cuts the surface, on the shorter side, as OpenSim does), or one on the
   side OpenSim's path passes, if that fits better.
-- **shapes MuJoCo cannot wrap**: an ellipsoid becomes a cylinder along one of its axes (radius:
-  the semi-axis toward the quadrant; for `all` the mean of the two across the axis) or a sphere
-  (radius: that semi-axis; for `all` the geometric mean), whichever fits best, radius then fitted;
-  a torus (the path threads its hole) becomes a site at its centre, where a path through a hole
-  small against the muscle runs.
+- **shapes MuJoCo cannot wrap**: an ellipsoid becomes a cylinder along one of its two axes across
+  the quadrant's, or a sphere, each touching the ellipsoid's pole toward the quadrant, its radius
+  the semi-axis there or the ellipsoid's curvature radius there (for `all`: centred, radius the
+  mean of the semi-axes across the axis, or their geometric mean), whichever fits best; the radius
+  is then fitted with the pole held. A torus (the path threads its hole) becomes a site at its
+  centre, where a path through a hole small against the muscle runs.
 
-Fit: MuJoCo's moment arms (and, weighted lightly, lengths) against OpenSim's over sweeps of each
-unlocked coordinate the muscle spans, the others at zero. Bar per muscle x coordinate: RMS error <=
-max(5 % of OpenSim's peak |moment arm|, 0.1 mm). MuJoCo uses a side site only to pick between
-discrete solutions (no gradient), so side sites are chosen by search (quadrant direction, turned by
-+-30 degrees, and OpenSim's observed side); for muscles still off the bar a least-squares fit then
-moves the approximated shapes' radii and the in-between sites.
+Fit: MuJoCo's moment arms (and, weighted lightly, lengths) against OpenSim's `computeMomentArm` over
+21-pose sweeps of each unlocked coordinate the muscle spans, the others at zero (DoFs driven by
+couplings follow their drivers). Bar per muscle x coordinate: RMS error <= max(5 % of OpenSim's
+peak |moment arm|, 0.1 mm); the objective is soft-l1 in bars, so poses where OpenSim's own path
+jumps (reported per pair: `opensim_jump_m`) do not dominate. MuJoCo uses a side site only to pick
+between discrete solutions (no gradient), so side sites are chosen by search (quadrant direction,
+turned by +-30 degrees, and OpenSim's observed side); for muscles still off the bar a least-squares
+fit then moves the approximated shapes' radii and the in-between sites, and retries left-out wraps.
 
 API:
     plan(model, reference=None) -> Plan   reference: an .osim with the IR's body frames, coordinate
