@@ -75,6 +75,37 @@ def import_():
     """Turn a source model into a recipe."""
 
 
+@import_.command("osim")
+@click.argument("osim", type=click.Path())
+@click.option("--out", "out", type=click.Path(dir_okay=False), default=None,
+              help="Recipe file to write (default <stem>.recipe.yaml beside the model).")
+def import_osim(osim, out):
+    """Write the conversion recipe of an OpenSim model (what `mbuild convert` would make of it)."""
+    from .convert import import_recipe
+
+    out = out or str(Path(osim).with_suffix(".recipe.yaml"))
+    rec = import_recipe(Path(osim), Path(out), warn=lambda s: click.echo(s, err=True))
+    click.echo(f"wrote {out}: {len(rec['couplings'])} couplings, {len(rec['massless_bodies'])} massless bodies")
+
+
+@cli.command("convert")
+@click.argument("osim", type=click.Path())
+@click.option("--to", "to", default="mjcf,urdf,osim,recipe", show_default=True,
+              help="Comma-separated outputs: mjcf, urdf, osim, recipe.")
+@click.option("--out", "out", type=click.Path(file_okay=False), required=True,
+              help="Output folder (replaced as a whole): <stem>.xml, .urdf, .osim, recipe.yaml, meshes/, report/.")
+@click.option("--no-validate", is_flag=True, help="Skip the comparison with OpenSim (report/).")
+def convert_cmd(osim, to, out, no_validate):
+    """Convert an OpenSim model (.osim, read by OpenSim itself) into MJCF, URDF, .osim and a recipe."""
+    from .convert import convert
+
+    summary = convert(Path(osim), Path(out), to=to, progress=lambda s: None, validate=not no_validate,
+                      warn=lambda s: click.echo(s, err=True))
+    t = summary["timings_s"]
+    click.echo(f"wrote {out}: {summary['bodies']} bodies, {summary['dofs']} DoFs "
+               f"({summary['couplings']} coupled), {summary['muscles']} muscles in {t['total']:.1f} s")
+
+
 @import_.command("sdf")
 @click.argument("sdf", type=click.Path())
 @click.option("--out", "out", type=click.Path(dir_okay=False), required=True, help="Recipe file to write.")

@@ -47,7 +47,7 @@ class Kinematics:
                     self.index[j.parent],
                     np.asarray(j.position, float),
                     np.asarray(j.rotation, float),
-                    [(dof_index[d.name], np.asarray(d.axis, float)) for d in j.dofs],
+                    [(dof_index[d.name], np.asarray(d.axis, float), d.kind == "slide") for d in j.dofs],
                     # the child frame seen from the joint frame: inverse of the child offset
                     None if not np.any(j.child_position) and np.array_equal(j.child_rotation, np.eye(3))
                     else (j.child_rotation.T, -j.child_rotation.T @ j.child_position),
@@ -57,7 +57,7 @@ class Kinematics:
     def forward(self, q: np.ndarray, dof_axes: bool = False):
         """Rotations (P, B, 3, 3) and positions (P, B, 3) of each body frame in the root frame; with
         `dof_axes`, also each DoF's unit axis (P, D, 3) and a point on it (P, D, 3) in that frame."""
-        q = np.atleast_2d(np.asarray(q, float))
+        q = self.model.apply_couplings(np.atleast_2d(np.asarray(q, float)))
         P, B = q.shape[0], len(self.bodies)
         R = np.empty((P, B, 3, 3))
         p = np.empty((P, B, 3))
@@ -70,11 +70,14 @@ class Kinematics:
             Rp = R[:, parent]
             p[:, child] = p[:, parent] + Rp @ pos
             Rc = Rp @ rot
-            for k, axis in dofs:
+            for k, axis, slide in dofs:
                 if dof_axes:
                     axes[:, k] = Rc @ axis
                     centres[:, k] = p[:, child]
-                Rc = Rc @ axis_angle_matrices(axis, q[:, k])
+                if slide:
+                    p[:, child] = p[:, child] + (Rc @ axis) * q[:, k, None]
+                else:
+                    Rc = Rc @ axis_angle_matrices(axis, q[:, k])
             if inv_child is not None:
                 p[:, child] = p[:, child] + Rc @ inv_child[1]
                 Rc = Rc @ inv_child[0]
@@ -94,7 +97,7 @@ class Kinematics:
         A = np.zeros((len(self.bodies), len(self.dof_names)), bool)
         for child, parent, _, _, dofs, _ in self._steps:
             A[child] = A[parent]
-            for k, _ in dofs:
+            for k, _, _ in dofs:
                 A[child, k] = True
         return A
 
@@ -146,6 +149,7 @@ class MusclePaths:
             spanned |= rows.any(0) & ~rows.all(0)
         self.cols = np.flatnonzero(spanned)
         self.A = A[:, self.cols]
+        self._kinds = [d.kind for d in model.dofs()]
         self.S = np.zeros((len(muscles), len(self.body)))  # muscle x waypoint incidence
         self.S[self.owner, np.arange(len(self.body))] = 1.0
 
@@ -176,8 +180,23 @@ class MusclePaths:
         m = np.cross(x, v)  # (P, W, 3)
         n = np.cross(w, c)  # (P, D, 3)
         per_point = (np.einsum("pwk,pdk->pwd", m, w) - np.einsum("pwk,pdk->pwd", v, n)) * self.A
+        model = self.kin.model
+        slides = [i for i, k in enumerate(self.cols) if self._kinds[k] == "slide"]
+        if slides:  # a slide moves its points along w: dp/dq = w
+            per_point[:, :, slides] = np.einsum("pwk,pdk->pwd", v, w[:, slides]) * self.A[:, slides]
         dL = np.zeros((x.shape[0], len(self.names), len(self.kin.dof_names)))
         dL[:, :, self.cols] = np.einsum("mw,pwd->pmd", self.S, per_point)
+        if model.couplings:
+            # a driven DoF's share goes to its driver (chain rule), last couplings first
+            index = {n: i for i, n in enumerate(self.kin.dof_names)}
+            Q = model.apply_couplings(np.atleast_2d(np.asarray(q, float)))
+            for c in reversed(list(model.couplings.values())):
+                k = index[c.dof]
+                if c.driver is not None:
+                    slope = np.polynomial.polynomial.polyval(Q[:, index[c.driver]],
+                                                             np.polynomial.polynomial.polyder(c.coefs))
+                    dL[:, :, index[c.driver]] += dL[:, :, k] * slope[:, None]
+                dL[:, :, k] = 0.0
         return L, dL
 
 

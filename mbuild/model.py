@@ -16,6 +16,9 @@ class Dof:
     lower: float  # rad
     upper: float  # rad
     locked: bool = False  # a reference model's coordinate held fixed (OpenSim <locked>)
+    kind: str = "hinge"  # hinge: a rotation by the angle (rad); slide: a translation along the axis (m)
+    limited: bool = True  # the range is a limit (an OpenSim coordinate that is neither clamped nor
+    # limited by a CoordinateLimitForce moves freely beyond its range)
 
 
 @dataclass
@@ -37,6 +40,21 @@ class Joint:
     @property
     def fixed(self) -> bool:
         return not self.dofs
+
+
+@dataclass
+class Coupling:
+    """A DoF that follows another: q_dof = sum_k coefs[k] q_driver^k (MuJoCo's joint equality, up to
+    degree 4). With no driver the DoF is held at coefs[0] (a constant transform axis, a locked
+    coordinate). `source` says where it came from; `fit_rms` / `fit_max` the polynomial's error
+    against the reference model's own function over the driver's range (0 where exact)."""
+
+    dof: str
+    driver: str | None
+    coefs: np.ndarray
+    source: str = ""
+    fit_rms: float = 0.0
+    fit_max: float = 0.0
 
 
 @dataclass
@@ -127,6 +145,10 @@ class Model:
     # the recipe's `simulation` section as written (schema-checked): each back end and simulator reads
     # its own part (`mujoco`, `opensim`, `pybullet`, `contacts`, `activation`)
     simulation: dict = field(default_factory=dict)
+    # DoFs driven by others (reference models' coupled axes and constraints), applied by the
+    # kinematics in the order given (a driver is set before the DoFs it drives)
+    couplings: dict[str, Coupling] = field(default_factory=dict)
+    gravity: np.ndarray | None = None  # m/s^2 in the root frame; None: -9.81 along z (the mouse's)
 
     def order(self) -> list[str]:
         """Bodies parents-first, siblings in declaration order."""
@@ -157,11 +179,41 @@ class Model:
         return out
 
     def spanned_dofs(self, bodies: list[str]) -> list[str]:
-        """DoFs that move some of `bodies` relative to others (those a muscle on them spans)."""
+        """DoFs that move some of `bodies` relative to others (those a muscle on them spans); a DoF
+        driven by another counts as its independent driver (a held one not at all)."""
         chains = [set(self.ancestors(b)) for b in bodies]
         common = set.intersection(*chains)
         moving = set.union(*chains) - common
-        return [d.name for j in self.ordered_joints() if j.child in moving for d in j.dofs]
+        names = [d.name for j in self.ordered_joints() if j.child in moving for d in j.dofs]
+        if not self.couplings:
+            return names
+        out = []
+        for n in names:
+            n = self.independent(n)
+            if n is not None and n not in out:
+                out.append(n)
+        return out
+
+    def independent(self, dof: str) -> str | None:
+        """The independent DoF that `dof` follows through couplings (itself if free; None if held)."""
+        seen = set()
+        while dof in self.couplings and dof not in seen:
+            seen.add(dof)
+            dof = self.couplings[dof].driver
+            if dof is None:
+                return None
+        return dof
+
+    def apply_couplings(self, q: np.ndarray) -> np.ndarray:
+        """Poses (P, D) with every driven DoF set from its driver (a copy; q itself if no couplings)."""
+        if not self.couplings:
+            return q
+        q = np.array(q, float, copy=True)
+        index = {n: i for i, n in enumerate(self.dof_names())}
+        for c in self.couplings.values():
+            x = q[..., index[c.driver]] if c.driver is not None else np.zeros(q.shape[:-1])
+            q[..., index[c.dof]] = np.polynomial.polynomial.polyval(x, c.coefs)
+        return q
 
     def bones(self) -> list[Body]:
         return [self.bodies[b] for b in self.order() if self.bodies[b].is_bone]
