@@ -60,10 +60,12 @@ def _body(bodyset, name, mass, com, inertia, mesh_file=None, scale=1.0):
     return b
 
 
-def _frames(joint, parent_path, child_path, translation, orientation):
+def _frames(joint, parent_path, child_path, translation, orientation, child_t=None, child_o=None):
     frames = sub(joint, "frames")
+    child_t = np.zeros(3) if child_t is None else child_t
+    child_o = np.zeros(3) if child_o is None else child_o
     for suffix, path, t, o in (("parent", parent_path, translation, orientation),
-                               ("child", child_path, np.zeros(3), np.zeros(3))):
+                               ("child", child_path, child_t, child_o)):
         f = sub(frames, "PhysicalOffsetFrame", name=f"{joint.get('name')}_{suffix}_offset")
         sub(f, "socket_parent", path)
         sub(f, "translation", vec(t))
@@ -85,30 +87,67 @@ def _coordinate(coords, name, lower, upper, default=0.0):
     return c
 
 
-def _custom_joint(jointset, name, parent_path, child_path, translation, orientation, dofs, defaults=None):
+def _custom_joint(jointset, name, parent_path, child_path, translation, orientation, dofs, defaults=None,
+                  child=None):
+    """A CustomJoint: the IR's slides in the translation slots (OpenSim translates first, in the
+    parent offset frame, as the IR's leading slides do), its hinges in the rotation slots."""
     j = sub(jointset, "CustomJoint", name=name)
     coords = sub(j, "coordinates")
     for d in dofs:
         _coordinate(coords, d.name, d.lower, d.upper, (defaults or {}).get(d.name, 0.0))
-    _frames(j, parent_path, child_path, translation, orientation)
+    _frames(j, parent_path, child_path, translation, orientation, *(child or ()))
     st = sub(j, "SpatialTransform")
-    axes = _complete([d.axis for d in dofs])
-    for k in range(3):
-        ta = sub(st, "TransformAxis", name=f"rotation{k + 1}")
-        if k < len(dofs):
-            sub(ta, "coordinates", dofs[k].name)
-            sub(ta, "axis", vec(axes[k]))
-            sub(sub(ta, "LinearFunction"), "coefficients", "1 0")
-        else:
-            sub(ta, "coordinates", "")
-            sub(ta, "axis", vec(axes[k]))
-            sub(sub(ta, "Constant"), "value", "0")
-    for k, e in enumerate(np.eye(3)):
-        ta = sub(st, "TransformAxis", name=f"translation{k + 1}")
-        sub(ta, "coordinates", "")
-        sub(ta, "axis", vec(e))
-        sub(sub(ta, "Constant"), "value", "0")
+    hinges = [d for d in dofs if d.kind != "slide"]
+    slides = [d for d in dofs if d.kind == "slide"]
+    for prefix, group in (("rotation", hinges), ("translation", slides)):
+        axes = _complete([d.axis for d in group]) if group else list(np.eye(3))
+        for k in range(3):
+            ta = sub(st, "TransformAxis", name=f"{prefix}{k + 1}")
+            if k < len(group):
+                sub(ta, "coordinates", group[k].name)
+                sub(ta, "axis", vec(axes[k]))
+                sub(sub(ta, "LinearFunction"), "coefficients", "1 0")
+            else:
+                sub(ta, "coordinates", "")
+                sub(ta, "axis", vec(axes[k]))
+                sub(sub(ta, "Constant"), "value", "0")
     return j
+
+
+def _runs(dofs: list[Dof]) -> list[list[int]]:
+    """Joints a DoF list is split into: the leading slides (at most three, independent) go with the
+    first run of rotations; a slide after a rotation cannot be said in one CustomJoint."""
+    n = 0
+    while n < len(dofs) and dofs[n].kind == "slide":
+        n += 1
+    if any(d.kind == "slide" for d in dofs[n:]) or n > 3 or (
+            n and np.linalg.matrix_rank(np.array([d.axis for d in dofs[:n]]), tol=1e-9) < n):
+        from ..errors import MbuildError
+
+        raise MbuildError("a slide after a rotation (or dependent slides) cannot be written as an OpenSim "
+                          "CustomJoint", key=", ".join(d.name for d in dofs))
+    if n == len(dofs):
+        return [list(range(n))]
+    runs = [[n + i for i in r] for r in segments(dofs[n:])]
+    runs[0] = list(range(n)) + runs[0]
+    return runs
+
+
+def _couplings(m, model: Model) -> None:
+    """The IR's couplings as CoordinateCouplerConstraints (a PolynomialFunction of the driver); a
+    held DoF is a locked coordinate at the held value instead (see export)."""
+    driven = [c for c in model.couplings.values() if c.driver is not None]
+    if not driven:
+        return
+    objs = sub(sub(m, "ConstraintSet", name="constraintset"), "objects")
+    for c in driven:
+        el = sub(objs, "CoordinateCouplerConstraint", name=f"{c.dof}_coupling")
+        sub(el, "isEnforced", "true")
+        fn = sub(sub(el, "coupled_coordinates_function"), "PolynomialFunction")
+        sub(fn, "coefficients", vec(list(reversed(list(c.coefs)))))  # OpenSim: highest degree first
+        sub(el, "independent_coordinate_names", c.driver)
+        sub(el, "dependent_coordinate_name", c.dof)
+        sub(el, "scale_factor", "1")
 
 
 # OpenSim options read from the recipe's `simulation.opensim` (each value is documented there); these
@@ -178,18 +217,24 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
     spheres = contacts.paw_spheres(model) if model.floating else []
     doc = etree.Element("OpenSimDocument", Version="40000")
     m = sub(doc, "Model", name=model.name)
-    sub(m, "gravity", "0 0 -9.81")
+    sub(m, "gravity", "0 0 -9.81" if model.gravity is None else vec(model.gravity))
     sub(m, "length_units", "meters")
     sub(m, "force_units", "N")
     bodyset = sub(sub(m, "BodySet", name="bodyset"), "objects")
     jointset = sub(sub(m, "JointSet", name="jointset"), "objects")
     forceset = sub(sub(m, "ForceSet", name="forceset"), "objects")
 
+    from .mjcf import is_world
+
+    world = is_world(model)  # a reference model's ground is OpenSim's ground again
+
     def body_path(n):
-        return f"/bodyset/{n}"
+        return "/ground" if world and n == model.root else f"/bodyset/{n}"
 
     for name in model.order():
         b = model.bodies[name]
+        if world and name == model.root:
+            continue
         if b.inertial is not None:
             _body(bodyset, name, b.inertial.mass, b.inertial.com,
                   _min_inertia(b.inertial.inertia, float(opts["min_inertia"])),
@@ -211,11 +256,16 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
             continue
         joint = model.joints[name]
         orientation = Rotation.from_matrix(joint.rotation).as_euler("XYZ")
+        child = None
+        if np.any(joint.child_position) or not np.array_equal(joint.child_rotation, np.eye(3)):
+            child = (joint.child_position, Rotation.from_matrix(joint.child_rotation).as_euler("XYZ"))
         if joint.fixed:
             j = sub(jointset, "WeldJoint", name=joint.name)
-            _frames(j, body_path(joint.parent), body_path(name), joint.position, orientation)
+            _frames(j, body_path(joint.parent), body_path(name), joint.position, orientation, *(child or ()))
             continue
-        runs = segments(joint.dofs)
+        offset = child
+        runs = _runs(joint.dofs) if model.couplings or any(d.kind == "slide" for d in joint.dofs) \
+            else segments(joint.dofs)
         parent = joint.parent
         for r, run in enumerate(runs):
             last = r == len(runs) - 1
@@ -223,14 +273,21 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
             if not last:
                 _body(bodyset, child, INTERIM_MASS, np.zeros(3), np.eye(3) * interim_inertia)
             jname = joint.name if len(runs) == 1 else f"{joint.name}_{r}"
-            _custom_joint(jointset, jname, body_path(parent), body_path(child),
-                          joint.position if r == 0 else np.zeros(3),
-                          orientation if r == 0 else np.zeros(3), [joint.dofs[k] for k in run], rest)
+            cj = _custom_joint(jointset, jname, body_path(parent), body_path(child),
+                               joint.position if r == 0 else np.zeros(3),
+                               orientation if r == 0 else np.zeros(3), [joint.dofs[k] for k in run], rest,
+                               child=offset if last else None)
+            for c in cj.iterfind("coordinates/Coordinate"):
+                held = model.couplings.get(c.get("name"))
+                if held is not None and held.driver is None:
+                    c.find("default_value").text = num(held.coefs[0])
+                    c.find("locked").text = "true"
             parent = child
     deg = math.pi / 180.0
     lim = model.limits
     damping = limit_damping(model, float(opts["min_inertia"]))
-    for d in model.dofs():
+    # a reference model without limit springs gets none (its own limits are its coordinates' ranges)
+    for d in (model.dofs() if lim.stiffness > 0 else []):
         f = sub(forceset, "CoordinateLimitForce", name=f"{d.name}_limit")
         sub(f, "coordinate", d.name)
         # OpenSim wants these per degree
@@ -253,7 +310,9 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
     if spheres:
         _contacts(m, forceset, spheres, opts["contact"])
     for mu in model.muscles.values():
-        _muscle(forceset, mu, opts["activation"])
+        _muscle(forceset, mu, opts["activation"], body_path)
+    if model.couplings:
+        _couplings(m, model)
     recorded = {**opts, "spheres": [b for b, _, _ in spheres]}
     write(doc, path, comment=f"generated by mbuild from recipe '{model.name}'; do not edit\n"
                              f"{SETTINGS_TAG} {json.dumps(recorded)}")
@@ -284,7 +343,7 @@ def _contacts(m, forceset, spheres, c: dict) -> None:
         sub(f, "constant_contact_force", "1e-5")
 
 
-def _muscle(forceset, m, activation: float = 0.01) -> None:
+def _muscle(forceset, m, activation: float = 0.01, body_path=lambda n: f"/bodyset/{n}") -> None:
     """DeGrooteFregly2016Muscle with a rigid tendon: De Groote's curves, as the paper's. Its f_v and
     f_PE are OpenSim's re-fits of the published constants (see mbuild.muscle.OPENSIM_CURVES); the
     tendon strain is chosen so that OpenSim's k_T = log(6) / strain equals Table 3's 35."""
@@ -296,7 +355,7 @@ def _muscle(forceset, m, activation: float = 0.01) -> None:
     points = sub(sub(path, "PathPointSet"), "objects")
     for i, w in enumerate(m.waypoints):
         pp = sub(points, "PathPoint", name=f"{m.name}_p{i}")
-        sub(pp, "socket_parent_frame", f"/bodyset/{w.body}")
+        sub(pp, "socket_parent_frame", body_path(w.body))
         sub(pp, "location", vec(w.point))
     sub(el, "max_isometric_force", num(m.f_max))
     sub(el, "optimal_fiber_length", num(m.l_opt))
