@@ -1,0 +1,125 @@
+"""`mbuild.convert.validate` itself, OpenSim as the oracle: on OpenSim's Arm26 written to MJCF by the
+existing reader and exporter (exact frames, straight-line paths where OpenSim wraps), and on copies of
+that MJCF broken on purpose, which it must catch."""
+
+from __future__ import annotations
+
+import filecmp
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lxml import etree
+
+from mbuild.convert.twin import Twin
+from mbuild.convert.validate import validate
+
+
+def arm26(data_root: Path) -> Path:
+    return data_root / "opensim-models" / "Arm26" / "arm26.osim"
+
+
+@pytest.fixture(scope="module")
+def arm26_mjcf(tmp_path_factory, data_root) -> Path:
+    """Arm26 through `osim_read` + `mjcf.export`, with the two things that keep MuJoCo from loading it
+    patched (issue 9): its massless base gets a token mass, the undefined limit time constant a value."""
+    from mbuild.io import mjcf, osim_read
+
+    model = osim_read.read(arm26(data_root), warn=lambda *a: None)
+    for b in model.bodies.values():
+        if b.inertial.mass <= 0:
+            b.inertial.mass, b.inertial.inertia = 1e-6, np.eye(3) * 1e-9
+    out = tmp_path_factory.mktemp("arm26") / "arm26.xml"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the limit time constant's division by zero
+        mjcf.export(model, out)
+    out.write_text(out.read_text().replace('solreflimit="inf 1.0"', 'solreflimit="0.02 1.0"'))
+    return out
+
+
+def _edit(src: Path, dst: Path, xpath: str, attr: str, shift) -> Path:
+    doc = etree.parse(str(src))
+    el = doc.getroot().xpath(xpath)[0]
+    el.set(attr, " ".join(repr(float(a) + b) for a, b in zip(el.get(attr).split(), shift)))
+    doc.write(str(dst))
+    return dst
+
+
+def test_arm26_frames_exact_and_wrapping_flagged(arm26_mjcf, data_root, tmp_path):
+    r = validate(arm26(data_root), arm26_mjcf, tmp_path / "report", n_poses=6, n_sweep=11, conversion_time=0.5)
+    assert r["frames"]["max_dp_m"] <= 1e-9 and r["frames"]["max_dR_rad"] <= 1e-9
+    assert not r["frames"]["missing_bodies"] and not r["missing_tendons"]
+    pairs = r["pairs"]
+    # every Arm26 muscle crosses the elbow or the shoulder
+    assert {p["muscle"] for p in pairs} == {"TRIlong", "TRIlat", "TRImed", "BIClong", "BICshort", "BRA"}
+    assert all(p["coordinate"] in ("r_shoulder_elev", "r_elbow_flex") for p in pairs)
+    # this exporter drops wrap objects: only wrapping can put a pair outside the bar, and it does
+    bad = [p for p in pairs if not p["within_bar"]]
+    assert bad and all("wrapping" in p["reason"] for p in bad)
+    text = (tmp_path / "report" / "validation.md").read_text()
+    assert "0.50 s" in text and "gravity differs" in text  # the exporter writes z-up gravity
+    for p in bad:
+        assert f"| {p['muscle']} | {p['coordinate']} |" in text
+    assert (tmp_path / "report" / "failing_pairs_1.png").stat().st_size > 0
+    assert len((tmp_path / "report" / "pairs.csv").read_text().splitlines()) == len(pairs) + 1
+
+
+def test_moment_arm_is_minus_tendon_length_derivative(arm26_mjcf, data_root):
+    """MuJoCo's moment arm from the tendon Jacobian equals -dL/dq of the tendon lengths by central
+    differences, and OpenSim's computeMomentArm its own -dL/dq (the sign convention of both sides)."""
+    from mbuild.convert.validate import _pose_derivative
+
+    t = Twin(arm26(data_root), arm26_mjcf)
+    muscles = t.os.getMuscles()
+    h = 1e-6
+    for coord, q in (("r_elbow_flex", 0.4), ("r_shoulder_elev", 0.2)):
+        for k in range(muscles.getSize()):
+            m = muscles.get(k)
+            tid = t.tendon_id(m.getName())
+            L = {}
+            for s in (-h, h):
+                t.pose({coord: q + s})
+                t.mj_pose(t.qpos())
+                L[s] = (m.getLength(t.state), float(t.md.ten_length[tid]))
+            t.pose({coord: q})
+            qp = t.qpos()
+            t.mj_pose(qp)
+            J = np.asarray(t.md.ten_J).reshape(t.mj.ntendon, t.mj.nv)[tid]
+            r_mj = -float(J @ _pose_derivative(t, coord, t.values(), qp))
+            r_os = m.computeMomentArm(t.state, t._cs.get(coord))
+            assert r_mj == pytest.approx(-(L[h][1] - L[-h][1]) / (2 * h), abs=1e-7)
+            # OpenSim's computeMomentArm and the difference of its own lengths part by up to 1.5 % on
+            # a wrapping path (BIClong over its ellipsoid at the shoulder, measured); the sign is what
+            # this checks
+            assert r_os == pytest.approx(-(L[h][0] - L[-h][0]) / (2 * h), rel=0.02, abs=1e-9)
+
+
+def test_broken_mjcf_is_caught(arm26_mjcf, data_root, tmp_path):
+    # the forearm 2 mm off along x: its frame error is the shift, the humerus stays exact
+    moved = _edit(arm26_mjcf, tmp_path / "moved.xml", "//body[@name='r_ulna_radius_hand']", "pos", [0.002, 0, 0])
+    r = validate(arm26(data_root), moved, None, n_poses=5, n_sweep=5)
+    err = {b["body"]: b["max_dp_m"] for b in r["frames"]["bodies"]}
+    assert err["r_ulna_radius_hand"] == pytest.approx(0.002, abs=1e-12)
+    assert err["r_humerus"] <= 1e-12
+    # the short biceps' insertion (a muscle this exporter gets right) 6 mm off: its length is off by
+    # up to 6 mm and its elbow moment arm leaves the bar; no other muscle changes
+    last = etree.parse(str(arm26_mjcf)).getroot().xpath("//tendon/spatial[@name='BICshort']/site")[-1].get("site")
+    site = _edit(arm26_mjcf, tmp_path / "site.xml", f"//site[@name='{last}']", "pos", [0.006, 0.0, 0.0])
+    base = {(p["muscle"], p["coordinate"]): p for p in validate(arm26(data_root), arm26_mjcf, None, 4, 11)["pairs"]}
+    assert base[("BICshort", "r_elbow_flex")]["within_bar"]
+    r = validate(arm26(data_root), site, None, n_poses=4, n_sweep=11)
+    bic = next(p for p in r["pairs"] if (p["muscle"], p["coordinate"]) == ("BICshort", "r_elbow_flex"))
+    assert 1e-3 < bic["max_dL_m"] <= 0.006 + 1e-12
+    assert not bic["within_bar"]
+    others = [p for p in r["pairs"] if p["muscle"] != "BICshort"]
+    assert all(p["rms_m"] == base[(p["muscle"], p["coordinate"])]["rms_m"] for p in others)
+
+
+def test_report_is_deterministic(arm26_mjcf, data_root, tmp_path):
+    for name in ("a", "b"):
+        validate(arm26(data_root), arm26_mjcf, tmp_path / name, n_poses=4, n_sweep=7, conversion_time=1.25)
+    files = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert files == sorted(p.name for p in (tmp_path / "b").iterdir())
+    match, mismatch, errors = filecmp.cmpfiles(tmp_path / "a", tmp_path / "b", files, shallow=False)
+    assert not mismatch and not errors
