@@ -1,0 +1,105 @@
+"""`mbuild convert` on the seven OpenSim distribution models, timed beside OpenSim's own load of the
+same file, with the validation's counts over all of them.
+
+    .venv/bin/python benchmarks/convert.py [--out build/convert] [--data DATA_ROOT] [--repeat 3]
+
+OpenSim's load is `opensim.Model(path); initSystem()`, the best of --repeat runs; the conversion is
+timed once, in this process, from the .osim to every output (its validation included when `convert`
+runs it). Each model's report lands in OUT/<stem>/report/."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+MODELS = ["Arm26/arm26.osim", "Gait2354_Simbody/gait2354_simbody.osim",
+          "Gait2392_Simbody/gait2392_thelen2003muscle.osim", "Rajagopal/Rajagopal2016.osim",
+          "Leg6Dof9Musc/leg6dof9musc.osim", "WristModel/wrist.osim", "Tug_of_War/Tug_of_War_Millard.osim"]
+
+
+def opensim_load_time(path: Path, repeat: int) -> float:
+    import opensim
+
+    opensim.Logger.setLevelString("error")
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        m = opensim.Model(str(path))
+        m.initSystem()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def convert_one(path: Path, out: Path) -> dict:
+    """Convert, then read the conversion's validation report (or validate, if `convert` wrote none);
+    returns the validation result with the conversion time in it, or {'error': ...}."""
+    from mbuild.convert import convert
+    from mbuild.convert.validate import validate
+    from mbuild.errors import MbuildError
+
+    t = time.perf_counter()
+    try:
+        convert(path, out)
+    except MbuildError as e:
+        return {"error": e.format(), "conversion_time_s": time.perf_counter() - t}
+    elapsed = time.perf_counter() - t
+    report = out / "report" / "validation.json"
+    if report.is_file():
+        result = json.loads(report.read_text())
+        if result.get("conversion_time_s") is None:
+            result["conversion_time_s"] = elapsed
+        return result
+    return validate(path, out / f"{path.stem}.xml", out / "report", conversion_time=elapsed)
+
+
+def totals(results: dict[str, dict]) -> dict:
+    ok = [r for r in results.values() if "error" not in r]
+    n = sum(r["counts"]["pairs"] for r in ok)
+    within = sum(r["counts"]["pairs_within_bar"] for r in ok)
+    myo = sum(r["counts"]["pairs_myoconverter_pass"] for r in ok)
+    return {"models": len(results), "converted": len(ok), "pairs": n, "within_bar": within,
+            "myoconverter_pass": myo, "within_bar_pct": 100.0 * within / n if n else 0.0,
+            "myoconverter_pct": 100.0 * myo / n if n else 0.0}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", default=str(REPO / "build" / "convert"))
+    ap.add_argument("--data", default=None, help="data root (default: mbuild's)")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    from mbuild.sources import DEFAULT_DATA_ROOT
+
+    root = Path(args.data or DEFAULT_DATA_ROOT) / "opensim-models"
+    results, loads = {}, {}
+    print(f"{'model':34s} {'OpenSim load':>12s} {'convert':>9s} {'ratio':>7s} {'pairs in bar':>14s} "
+          f"{'MyoConverter':>13s} {'frames (m)':>11s}")
+    for rel in MODELS:
+        path = root / rel
+        loads[path.stem] = opensim_load_time(path, args.repeat)
+        r = convert_one(path, Path(args.out) / path.stem)
+        results[path.stem] = r
+        t = r["conversion_time_s"]
+        if "error" in r:
+            print(f"{path.stem:34s} {loads[path.stem]:11.2f}s {t:8.2f}s {'':>7s} FAILED: {r['error'][:200]}")
+            continue
+        c = r["counts"]
+        print(f"{path.stem:34s} {loads[path.stem]:11.2f}s {t:8.2f}s {t / loads[path.stem]:6.1f}x "
+              f"{c['pairs_within_bar']:>6d}/{c['pairs']:<7d} {c['pairs_myoconverter_pass']:>6d}/{c['pairs']:<6d} "
+              f"{r['frames']['max_dp_m']:11.2e}")
+    s = totals(results)
+    print(f"\n{s['converted']}/{s['models']} models converted; {s['within_bar']}/{s['pairs']} pairs "
+          f"({s['within_bar_pct']:.1f} %) within RMS <= max(5 % of peak, 0.1 mm); MyoConverter's check "
+          f"(every sample within 1 mm or 5 %): {s['myoconverter_pass']}/{s['pairs']} ({s['myoconverter_pct']:.1f} %)")
+    slow = [k for k, r in results.items() if r["conversion_time_s"] > 60.0]
+    if slow:
+        print("over 60 s: " + ", ".join(slow))
+    return 0 if s["converted"] == s["models"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

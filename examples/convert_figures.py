@@ -1,0 +1,93 @@
+"""Regenerate the README's table of `mbuild convert` on OpenSim's seven distribution models, from the
+conversions' own validation reports (converting any model whose report is missing, or all of them
+with --fresh), so that its numbers are the code's as it is, never typed by hand.
+
+    .venv/bin/python examples/convert_figures.py [--readme README.md] [--out build/convert] [--fresh]
+
+Rewrites the block between the README's `<!-- convert:begin -->` and `<!-- convert:end -->`
+markers (appends it if they are missing) and prints it."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import re
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+BEGIN, END = "<!-- convert:begin -->", "<!-- convert:end -->"
+
+
+def _benchmark():
+    spec = importlib.util.spec_from_file_location("convert_benchmark", REPO / "benchmarks" / "convert.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def results(out: Path, data_root: Path, fresh: bool) -> dict[str, dict]:
+    bench = _benchmark()
+    found = {}
+    for rel in bench.MODELS:
+        path = data_root / "opensim-models" / rel
+        report = out / path.stem / "report" / "validation.json"
+        if fresh or not report.is_file():
+            print(f"converting {path.name}", file=sys.stderr)
+            found[path.stem] = bench.convert_one(path, out / path.stem)
+        else:
+            found[path.stem] = json.loads(report.read_text())
+    return found
+
+
+def block(res: dict[str, dict]) -> str:
+    totals = _benchmark().totals(res)
+    lines = [BEGIN, "", "Produced by `examples/convert_figures.py` from the conversions' reports (do not edit by hand). "
+             "A pair is one muscle and one coordinate that moves it; within the bar: RMS moment-arm error "
+             "<= max(5 % of the pair's peak, 0.1 mm) against OpenSim over the coordinate's range. "
+             "MyoConverter's check: every sample within 1 mm or 5 %.", "",
+             "| model | bodies | coordinates | muscles | pairs within the bar | MyoConverter's check | "
+             "max body frame error | conversion time |",
+             "|---|---|---|---|---|---|---|---|"]
+    for stem, r in res.items():
+        if "error" in r:
+            lines.append(f"| {stem} | | | | **not converted**: {r['error'][:160]} | | | |")
+            continue
+        c = r["counts"]
+        n = c["pairs"]
+        pct = (lambda k: f"{k}/{n} ({100.0 * k / n:.0f} %)") if n else (lambda k: "no pairs")
+        lines.append(f"| {r['model']} | {c['bodies']} | {c['coordinates']} | {c['muscles']} | "
+                     f"{pct(c['pairs_within_bar'])} | {pct(c['pairs_myoconverter_pass'])} | "
+                     f"{r['frames']['max_dp_m']:.2g} m, {r['frames']['max_dR_rad']:.2g} rad | "
+                     f"{r['conversion_time_s']:.1f} s |")
+    lines += ["", f"All models: {totals['within_bar']}/{totals['pairs']} pairs ({totals['within_bar_pct']:.1f} %) "
+              f"within the bar, {totals['myoconverter_pass']}/{totals['pairs']} ({totals['myoconverter_pct']:.1f} %) "
+              f"pass MyoConverter's check; {totals['converted']}/{totals['models']} models converted. "
+              "The times are this machine's; `benchmarks/convert.py` sets them beside OpenSim's own load.", "", END]
+    return "\n".join(lines)
+
+
+def replace(text: str, block_text: str) -> str:
+    if BEGIN in text and END in text:
+        return re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block_text, text, flags=re.S)
+    return text.rstrip("\n") + "\n\n" + block_text + "\n"
+
+
+def main(argv=None) -> None:
+    from mbuild.sources import DEFAULT_DATA_ROOT
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--readme", default=str(REPO / "README.md"))
+    ap.add_argument("--out", default=str(REPO / "build" / "convert"))
+    ap.add_argument("--data", default=None, help="data root (default: mbuild's)")
+    ap.add_argument("--fresh", action="store_true", help="convert every model again")
+    args = ap.parse_args(argv)
+    text = block(results(Path(args.out), Path(args.data or DEFAULT_DATA_ROOT), args.fresh))
+    readme = Path(args.readme)
+    readme.write_text(replace(readme.read_text(), text))
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,59 @@
+"""`mbuild convert` on one small OpenSim model per joint and path feature (tests/osim_synth.py),
+OpenSim as the oracle: the MJCF loads, every OpenSim body, coordinate and muscle is there by name,
+gravity is OpenSim's, body frames agree to round-off wherever the conversion is exact, and every
+muscle x coordinate moment arm is within the bar."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+import osim_synth
+from mbuild.convert.validate import validate
+
+# a fitted coupling (SimmSpline -> polynomial) may move a body by no more than the moment-arm bar's
+# absolute floor: 0.1 mm
+FITTED_FRAME_TOL = 1e-4
+
+
+def _convert(name, tmp_path):
+    from mbuild.convert import convert
+
+    osim_path = osim_synth.build(name, tmp_path)
+    out = tmp_path / "out"
+    t0 = time.perf_counter()
+    convert(osim_path, out, to=("mjcf",))
+    elapsed = time.perf_counter() - t0
+    mjcf = out / f"{osim_path.stem}.xml"
+    assert mjcf.is_file(), f"convert wrote no {mjcf.name}"
+    return osim_path, mjcf, elapsed
+
+
+@pytest.mark.parametrize("name", osim_synth.MODELS)
+def test_convert_synthetic(name, tmp_path):
+    osim_path, mjcf, elapsed = _convert(name, tmp_path)
+    r = validate(osim_path, mjcf, tmp_path / "report", n_poses=8, n_sweep=15, conversion_time=elapsed)
+    assert not r["frames"]["missing_bodies"], r["frames"]["missing_bodies"]
+    assert not r["missing_tendons"], r["missing_tendons"]
+    assert not r["unmapped_mujoco_joints"], r["unmapped_mujoco_joints"]
+    assert r["gravity"]["mujoco"] == pytest.approx(r["gravity"]["opensim"], abs=1e-12)
+    tol = 1e-9 if name in osim_synth.EXACT else FITTED_FRAME_TOL
+    worst = max(r["frames"]["bodies"], key=lambda b: b["max_dp_m"])
+    assert r["frames"]["max_dp_m"] <= tol, f"body {worst['body']} off by {worst['max_dp_m']:.3g} m"
+    assert r["frames"]["max_dR_rad"] <= tol
+    # every muscle is moved by some coordinate, and MuJoCo moves none that OpenSim does not
+    assert {p["muscle"] for p in r["pairs"]} == set(_muscles(osim_path))
+    assert not r["spurious_pairs"], r["spurious_pairs"]
+    bad = [(p["muscle"], p["coordinate"], f"rms {p['rms_m'] * 1e3:.3f} mm > bar {p['bar_m'] * 1e3:.3f} mm",
+            p["reason"]) for p in r["pairs"] if not p["within_bar"]]
+    assert not bad, bad
+    assert (tmp_path / "report" / "validation.md").is_file()
+
+
+def _muscles(osim_path) -> list[str]:
+    import opensim
+
+    m = opensim.Model(str(osim_path))
+    ms = m.getMuscles()
+    return [ms.get(i).getName() for i in range(ms.getSize())]
