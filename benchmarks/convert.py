@@ -4,13 +4,12 @@ same file, with the validation's counts over all of them.
     .venv/bin/python benchmarks/convert.py [--out build/convert] [--data DATA_ROOT] [--repeat 3]
 
 OpenSim's load is `opensim.Model(path); initSystem()`, the best of --repeat runs; the conversion is
-timed once, in this process, from the .osim to every output (its validation included when `convert`
-runs it). Each model's report lands in OUT/<stem>/report/."""
+timed once, in this process, from the .osim to every output; the validation against OpenSim that
+follows is timed apart. Each model's report lands in OUT/<stem>/report/."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -35,25 +34,22 @@ def opensim_load_time(path: Path, repeat: int) -> float:
 
 
 def convert_one(path: Path, out: Path) -> dict:
-    """Convert, then read the conversion's validation report (or validate, if `convert` wrote none);
-    returns the validation result with the conversion time in it, or {'error': ...}."""
+    """Convert, then validate into OUT/report; returns the validation result with the conversion and
+    validation times in it, or {'error': ...}."""
     from mbuild.convert import convert
     from mbuild.convert.validate import validate
     from mbuild.errors import MbuildError
 
     t = time.perf_counter()
     try:
-        convert(path, out)
+        convert(path, out, validate=False)  # validated below, timed apart from the conversion
     except MbuildError as e:
         return {"error": e.format(), "conversion_time_s": time.perf_counter() - t}
     elapsed = time.perf_counter() - t
-    report = out / "report" / "validation.json"
-    if report.is_file():
-        result = json.loads(report.read_text())
-        if result.get("conversion_time_s") is None:
-            result["conversion_time_s"] = elapsed
-        return result
-    return validate(path, out / f"{path.stem}.xml", out / "report", conversion_time=elapsed)
+    t = time.perf_counter()
+    result = validate(path, out / f"{path.stem}.xml", out / "report", conversion_time=elapsed)
+    result["validation_time_s"] = time.perf_counter() - t
+    return result
 
 
 def totals(results: dict[str, dict]) -> dict:
@@ -77,7 +73,7 @@ def main(argv=None) -> int:
     root = Path(args.data or DEFAULT_DATA_ROOT) / "opensim-models"
     results, loads = {}, {}
     print(f"{'model':34s} {'OpenSim load':>12s} {'convert':>9s} {'ratio':>7s} {'pairs in bar':>14s} "
-          f"{'MyoConverter':>13s} {'frames (m)':>11s}")
+          f"{'MyoConverter':>13s} {'frames (m)':>11s} {'validation':>10s}")
     for rel in MODELS:
         path = root / rel
         loads[path.stem] = opensim_load_time(path, args.repeat)
@@ -90,7 +86,7 @@ def main(argv=None) -> int:
         c = r["counts"]
         print(f"{path.stem:34s} {loads[path.stem]:11.2f}s {t:8.2f}s {t / loads[path.stem]:6.1f}x "
               f"{c['pairs_within_bar']:>6d}/{c['pairs']:<7d} {c['pairs_myoconverter_pass']:>6d}/{c['pairs']:<6d} "
-              f"{r['frames']['max_dp_m']:11.2e}")
+              f"{r['frames']['max_dp_m']:11.2e} {r['validation_time_s']:9.1f}s")
     s = totals(results)
     print(f"\n{s['converted']}/{s['models']} models converted; {s['within_bar']}/{s['pairs']} pairs "
           f"({s['within_bar_pct']:.1f} %) within RMS <= max(5 % of peak, 0.1 mm); MyoConverter's check "

@@ -85,9 +85,9 @@ def test_moment_arm_is_minus_tendon_length_derivative(arm26_mjcf, data_root):
             t.pose({coord: q})
             qp = t.qpos()
             t.mj_pose(qp)
-            J = np.asarray(t.md.ten_J).reshape(t.mj.ntendon, t.mj.nv)[tid]
+            J = t.tendon_jacobian()[tid]
             r_mj = -float(J @ _pose_derivative(t, coord, t.values(), qp))
-            r_os = m.computeMomentArm(t.state, t._cs.get(coord))
+            r_os = m.computeMomentArm(t.state, t.coord_obj[coord])
             assert r_mj == pytest.approx(-(L[h][1] - L[-h][1]) / (2 * h), abs=1e-7)
             # OpenSim's computeMomentArm and the difference of its own lengths part by up to 1.5 % on
             # a wrapping path (BIClong over its ellipsoid at the shoulder, measured); the sign is what

@@ -1,7 +1,7 @@
 """One OpenSim model and its MuJoCo conversion posed alike: what `validate` compares.
 
-OpenSim is the oracle. A pose is a set of OpenSim coordinate values; OpenSim assembles it (coupled
-coordinates follow their CoordinateCouplerConstraints) and MuJoCo gets the same values on the joints
+OpenSim is the oracle. A pose is a set of OpenSim coordinate values; coupled coordinates follow their
+CoordinateCouplerConstraints (OpenSim assembles any other constraint) and MuJoCo gets the same values on the joints
 named after the coordinates. A MuJoCo joint tied to another by an `<equality joint>` takes the value
 of its polynomial, not OpenSim's: that is what the MuJoCo model does when it runs, so a fitted
 coupling's error shows up in the comparison instead of being hidden. A ball or free joint has no
@@ -17,8 +17,8 @@ import numpy as np
 
 from ..errors import MbuildError
 
-# OpenSim's default assembly accuracy (1e-9) would put that much error into every coupled
-# coordinate; the frames are compared to 1e-9 m, so assemble tighter than that
+# OpenSim's default assembly accuracy (1e-9) would put that much error into every coordinate the
+# assembler solves for (closed loops); the frames are compared to 1e-9 m, so assemble tighter
 ASSEMBLY_ACCURACY = 1e-12
 
 
@@ -70,7 +70,8 @@ class Twin:
                 c.getName(), c.getRangeMin(), c.getRangeMax(), c.getDefaultValue(),
                 c.getMotionType() == 1, c.getDefaultLocked(), c.isDependent(self.state))
         self._cs = cs
-        self.has_constraints = self.os.getConstraintSet().getSize() > 0
+        self.coord_obj = {n: cs.get(n) for n in self.coords}  # looked up once: by name it is slow
+        self._couplers()
         self._mj_joints()
 
     # --- MuJoCo side ------------------------------------------------------------------------------
@@ -119,18 +120,60 @@ class Twin:
         return mujoco.mj_name2id(self.mj, mujoco.mjtObj.mjOBJ_TENDON, name)
 
     # --- OpenSim side -----------------------------------------------------------------------------
+    def _couplers(self) -> None:
+        """CoordinateCouplerConstraints, evaluated directly (dependent = f(independents)): exact, and
+        some 10x cheaper than OpenSim's assembler (60 ms a pose on Rajagopal2016, measured). Any
+        other enforced constraint (a closed loop) leaves the pose to `Model.assemble`."""
+        import opensim
+
+        self.couplers, self.needs_assembly = [], False
+        cset = self.os.getConstraintSet()
+        for i in range(cset.getSize()):
+            con = cset.get(i)
+            if not con.get_isEnforced():
+                continue
+            cc = opensim.CoordinateCouplerConstraint.safeDownCast(con)
+            if cc is None:
+                self.needs_assembly = True
+                continue
+            names = cc.getIndependentCoordinateNames()
+            self.couplers.append((cc.getDependentCoordinateName(), [names.get(k) for k in range(names.getSize())],
+                                  cc.getFunction()))
+        # a dependent that drives another coupler is evaluated first
+        order, placed = [], set()
+        pending = list(self.couplers)
+        deps = {d for d, _, _ in pending}
+        while pending:
+            ready = [c for c in pending if not (set(c[1]) & deps - placed)]
+            if not ready:  # a cycle: only the assembler can solve it
+                self.needs_assembly = True
+                break
+            for c in ready:
+                order.append(c)
+                placed.add(c[0])
+                pending.remove(c)
+        self.couplers = order
+
     def pose(self, values: dict[str, float]) -> None:
-        """OpenSim at the defaults with `values` set on top, assembled and realised to positions."""
+        """OpenSim at the defaults with `values` set on top, coupled coordinates following their
+        constraints, realised to positions."""
+        import opensim
+
         s = self.state
         for c in self.coords.values():
             if not c.dependent:
-                self._cs.get(c.name).setValue(s, values.get(c.name, c.default), False)
-        if self.has_constraints:
+                self.coord_obj[c.name].setValue(s, values.get(c.name, c.default), False)
+        for dep, indeps, fn in self.couplers:
+            x = opensim.Vector(len(indeps), 0.0)
+            for k, n in enumerate(indeps):
+                x.set(k, self.coord_obj[n].getValue(s))
+            self.coord_obj[dep].setValue(s, fn.calcValue(x), False)
+        if self.needs_assembly:
             self.os.assemble(s)
         self.os.realizePosition(s)
 
     def values(self) -> dict[str, float]:
-        return {n: self._cs.get(n).getValue(self.state) for n in self.coords}
+        return {n: self.coord_obj[n].getValue(self.state) for n in self.coords}
 
     def osim_body(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         if name == "ground":
@@ -189,6 +232,16 @@ class Twin:
         mujoco.mj_kinematics(self.mj, self.md)
         mujoco.mj_comPos(self.mj, self.md)
         mujoco.mj_tendon(self.mj, self.md)
+
+    def tendon_jacobian(self) -> np.ndarray:
+        """d(ten_length)/d(qvel), dense (ntendon x nv); MuJoCo keeps it sparse, rows as the model says."""
+        import mujoco
+
+        m = self.mj
+        J = np.zeros((m.ntendon, m.nv))
+        if m.ntendon and m.nv:
+            mujoco.mju_sparse2dense(J, self.md.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
+        return J
 
     def velocity(self, q0: np.ndarray, q1: np.ndarray, dt: float) -> np.ndarray:
         """The qvel that takes q0 to q1 in dt (quaternions included)."""

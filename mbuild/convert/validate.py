@@ -28,6 +28,7 @@ MYO_FLOOR = 1e-3  # m, MyoConverter's floor on the relative error's denominator
 # range: below that the wrapping solver's noise and a moment arm that matters cannot be told apart
 MOVES = 1e-6
 LENGTH_CHANGES = 1e-10  # m: a length change above round-off
+LENGTH_OFF = 1e-3  # m: a mean length difference worth naming as a cause
 STEP = 1e-6  # rad or m: central differences of the MuJoCo pose mapping (polynomials, quaternions)
 
 
@@ -126,7 +127,6 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
     muscles = [ms.get(i) for i in range(ms.getSize())]
     names = [m.getName() for m in muscles]
     tid = {n: twin.tendon_id(n) for n in names}
-    nten, nv = twin.mj.ntendon, twin.mj.nv
     swept = [c for c in twin.coords.values() if not c.locked and not c.dependent and c.upper > c.lower]
     pairs, curves, spurious = [], {}, []
     for ci, c in enumerate(swept):
@@ -143,7 +143,7 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
             q = twin.qpos()
             twin.mj_pose(q)
             ten_len = twin.md.ten_length.copy()
-            J = np.asarray(twin.md.ten_J).reshape(nten, nv).copy()
+            J = twin.tendon_jacobian()
             dqdc = _pose_derivative(twin, c.name, vals, q)
             for i, n in enumerate(names):
                 if tid[n] >= 0:
@@ -157,7 +157,7 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
             for k, v in enumerate(grid):
                 twin.pose({c.name: float(v)})
                 for i in moved:
-                    r_os[k, i] = muscles[i].computeMomentArm(twin.state, twin._cs.get(c.name))
+                    r_os[k, i] = muscles[i].computeMomentArm(twin.state, twin.coord_obj[c.name])
         for i, n in enumerate(names):
             if np.max(np.abs(r_os[:, i])) < MOVES:
                 if np.nanmax(np.abs(np.nan_to_num(r_mj[:, i]))) >= MOVES:
@@ -236,14 +236,19 @@ def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str) -> str
         why.append(note)
     if f["wraps"]:
         why.append("wrapping (" + ", ".join(f["wraps"]) + ")")
-    if coord in f["moving"]:
-        why.append(f"moving path point on {coord}")
-    if coord in f["conditional"]:
-        why.append(f"conditional path point on {coord}")
+    # a conditional or moving point changes the path over its own coordinate's range but, converted to
+    # a fixed via point, misplaces it at every pose: named whichever coordinate is swept
+    for kind in ("moving", "conditional"):
+        if f[kind]:
+            on = sorted(set(f[kind]))
+            why.append(f"{kind} path point on {', '.join(on)}" + ("" if coord in on else " (not the swept one)"))
+    if np.isfinite(pair["mean_dL_m"]) and abs(pair["mean_dL_m"]) > LENGTH_OFF:
+        dL = pair["mean_dL_m"] * 1e3
+        why.append(f"MuJoCo's path {abs(dL):.1f} mm {'longer' if dL > 0 else 'shorter'} on average")
     coupled = [twin.jname[j] for j in twin.dep_order
                if twin.dependents[j][0] >= 0 and twin.jname[twin.dependents[j][0]] == coord]
     if coupled:
-        why.append("coupled joints " + ", ".join(coupled) + " (fitted polynomial)")
+        why.append("coupled joints " + ", ".join(coupled) + " (polynomial couplings)")
     if f.get("other_path"):
         why.append(f"path type {f['other_path']}")
     return "; ".join(why) or "unknown"

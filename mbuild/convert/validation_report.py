@@ -126,8 +126,9 @@ def _v(x) -> str:
 
 def sheet_figure(pairs: list[dict], curves: dict, title: str):
     plt = pyplot()
-    rows = -(-len(pairs) // SHEET_COLUMNS)
-    fig, axes = plt.subplots(rows, SHEET_COLUMNS, figsize=(3.0 * SHEET_COLUMNS, 2.4 * rows), squeeze=False)
+    cols = min(SHEET_COLUMNS, len(pairs))
+    rows = -(-len(pairs) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols + 0.6, 2.4 * rows + 0.5), squeeze=False)
     for ax in axes.ravel()[len(pairs):]:
         ax.axis("off")
     for ax, p in zip(axes.ravel(), pairs):
@@ -141,7 +142,7 @@ def sheet_figure(pairs: list[dict], curves: dict, title: str):
         ax.grid(alpha=0.3)
     axes[0, 0].set_ylabel("moment arm (mm)", fontsize=7)
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return fig
 
