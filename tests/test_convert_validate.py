@@ -123,3 +123,27 @@ def test_report_is_deterministic(arm26_mjcf, data_root, tmp_path):
     assert files == sorted(p.name for p in (tmp_path / "b").iterdir())
     match, mismatch, errors = filecmp.cmpfiles(tmp_path / "a", tmp_path / "b", files, shallow=False)
     assert not mismatch and not errors
+
+
+def test_ball_joint_posed_from_opensim(tmp_path):
+    """A MuJoCo ball joint has no coordinate of its own: its quaternion is solved from OpenSim's body
+    orientation, and moment arms about one of OpenSim's ball angles come from OpenSim posed either
+    side. The synthetic BallJoint model, converted, with its three hinges replaced by one ball, must
+    still agree with OpenSim in frames and moment arms."""
+    import osim_synth
+    from mbuild.convert import convert
+
+    osim_path = osim_synth.build("ball", tmp_path)
+    convert(osim_path, tmp_path / "out", to=("mjcf",), validate=False)
+    doc = etree.parse(str(tmp_path / "out" / "ball.xml"))
+    hinges = doc.getroot().xpath("//body[@name='lower']/joint")
+    assert [j.get("name") for j in hinges] == ["sh_x", "sh_y", "sh_z"]
+    hinges[0].getparent().replace(hinges[0], etree.Element("joint", name="shoulder", type="ball"))
+    for j in hinges[1:]:
+        j.getparent().remove(j)
+    doc.write(str(tmp_path / "ball_joint.xml"))
+    r = validate(osim_path, tmp_path / "ball_joint.xml", None, n_poses=6, n_sweep=9)
+    assert r["frames"]["max_dp_m"] <= 1e-9 and r["frames"]["max_dR_rad"] <= 1e-9
+    assert {p["coordinate"] for p in r["pairs"]} == {"sh_x", "sh_y", "sh_z"}
+    # the only approximation left is the central difference through OpenSim (step 1e-6 rad)
+    assert all(p["rms_m"] <= 1e-6 for p in r["pairs"]), [(p["muscle"], p["coordinate"], p["rms_m"]) for p in r["pairs"]]
