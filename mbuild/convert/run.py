@@ -78,12 +78,20 @@ def recipe(model, notes: reader.Notes, osim_path: Path) -> dict:
     })
 
 
-def _validate(osim_path, staging, mjcf_path, report_dir, progress):
-    try:
-        from . import validate as val  # the validator (branch val), when merged
-    except ImportError:
-        return None
-    return val.validate(osim_path, staging, mjcf_path, report_dir)
+def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, progress):
+    """OpenSim against the MJCF (mbuild.convert.validate): report/ and its summary."""
+    from . import validate as val
+
+    why = {}
+    for p in notes.moving_points:
+        why.setdefault(p["muscle"], "MovingPathPoint fixed at its default-pose location")
+    result = val.validate(osim_path, mjcf_path, report_dir, conversion_time=elapsed, notes=why,
+                          progress=lambda i, n, coord: progress(f"validate: coordinate {i}/{n} {coord}"))
+    return {"counts": result["counts"], "max_dp_m": result["frames"]["max_dp_m"],
+            "max_dR_rad": result["frames"]["max_dR_rad"], "missing_bodies": result["frames"]["missing_bodies"],
+            "missing_tendons": result["missing_tendons"], "unmapped_mujoco_joints": result["unmapped_mujoco_joints"],
+            "outside_bar": [f"{p['muscle']} x {p['coordinate']}: {p['reason']}" for p in result["pairs"]
+                            if not p["within_bar"]]}
 
 
 def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True, warn=None) -> dict:
@@ -152,7 +160,8 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
             if validate and "mjcf" in to:
                 t = time.perf_counter()
                 log("validate")
-                validation = _validate(osim_path, staging, files["mjcf"], staging / "report", log)
+                validation = _validate(osim_path, files["mjcf"], staging / "report",
+                                       time.perf_counter() - t0, notes, log)
                 timings["validate"] = time.perf_counter() - t
             timings["total"] = time.perf_counter() - t0
             summary = _plain({

@@ -121,6 +121,19 @@ def sweep_grid(c, n: int) -> np.ndarray:
     return np.linspace(c.lower, c.upper, n)
 
 
+def _tendon_jacobian(twin: Twin, nten: int, nv: int) -> np.ndarray:
+    """(nten, nv) tendon Jacobian; MuJoCo 4 keeps ten_J sparse (row-compressed) whatever its size."""
+    import mujoco
+
+    md, mj = twin.md, twin.mj
+    sparse = mj if hasattr(mj, "ten_J_rownnz") else md if hasattr(md, "ten_J_rownnz") else None
+    if sparse is None:
+        return np.asarray(md.ten_J).reshape(nten, nv).copy()
+    J = np.zeros((nten, nv))
+    mujoco.mju_sparse2dense(J, md.ten_J, sparse.ten_J_rownnz, sparse.ten_J_rowadr, sparse.ten_J_colind)
+    return J
+
+
 def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=None) -> dict:
     ms = twin.os.getMuscles()
     muscles = [ms.get(i) for i in range(ms.getSize())]
@@ -143,7 +156,7 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
             q = twin.qpos()
             twin.mj_pose(q)
             ten_len = twin.md.ten_length.copy()
-            J = np.asarray(twin.md.ten_J).reshape(nten, nv).copy()
+            J = _tendon_jacobian(twin, nten, nv)
             dqdc = _pose_derivative(twin, c.name, vals, q)
             for i, n in enumerate(names):
                 if tid[n] >= 0:
