@@ -243,7 +243,17 @@ def _check_document(path: Path) -> None:
                 and el.getparent().getparent() is not None and el.getparent().getparent().tag == "JointSet" \
                 and el.tag not in JOINT_TYPES:
             raise MbuildError(f"joint type {el.tag} is not supported; supported: {', '.join(JOINT_TYPES)}",
-                              file=f, key=root.getroottree().getpath(el) + f"[@name='{el.get('name')}']")
+                              file=f, key=_xpath(el))
+
+
+def _xpath(el) -> str:
+    """/OpenSimDocument/Model/JointSet/objects/EllipsoidJoint[@name='knee_r']: an element's path,
+    named where it has a name."""
+    parts = []
+    while el is not None:
+        parts.append(el.tag + (f"[@name='{el.get('name')}']" if el.get("name") else ""))
+        el = el.getparent()
+    return "/" + "/".join(reversed(parts))
 
 
 def _read(opensim, osim, state, path: Path, notes: Notes, warn) -> Model:

@@ -187,9 +187,9 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
 
 
 def is_world(model: Model) -> bool:
-    """A fixed root with nothing of its own (a reference model's ground) is MuJoCo's world."""
+    """A reference model's massless fixed `ground` is MuJoCo's world (its geometry drawn there)."""
     body = model.bodies[model.root]
-    return not model.floating and body.inertial is None and body.mesh is None
+    return not model.floating and model.root == "ground" and body.inertial is None
 
 
 def body_frame(j) -> tuple[np.ndarray, np.ndarray]:
