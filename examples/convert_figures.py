@@ -47,25 +47,39 @@ def block(res: dict[str, dict]) -> str:
              "A pair is one muscle and one coordinate that moves it; within the bar: RMS moment-arm error "
              "<= max(5 % of the pair's peak, 0.1 mm) against OpenSim over the coordinate's range. "
              "MyoConverter's check: every sample within 1 mm or 5 %.", "",
+             "Body frame error: the largest over random poses, position and rotation; in brackets, over the "
+             "bodies that no fitted coupling moves.", "",
              "| model | bodies | coordinates | muscles | pairs within the bar | MyoConverter's check | "
              "max body frame error | conversion time |",
              "|---|---|---|---|---|---|---|---|"]
     for stem, r in res.items():
         if "error" in r:
-            lines.append(f"| {stem} | | | | **not converted**: {r['error'][:160]} | | | |")
+            lines.append(f"| {stem} | | | | **not converted**: {_cell(r['error'])[:200]} | | | |")
             continue
         c = r["counts"]
         n = c["pairs"]
         pct = (lambda k: f"{k}/{n} ({100.0 * k / n:.0f} %)") if n else (lambda k: "no pairs")
         lines.append(f"| {r['model']} | {c['bodies']} | {c['coordinates']} | {c['muscles']} | "
                      f"{pct(c['pairs_within_bar'])} | {pct(c['pairs_myoconverter_pass'])} | "
-                     f"{r['frames']['max_dp_m']:.2g} m, {r['frames']['max_dR_rad']:.2g} rad | "
+                     f"{_frames(r['frames'])} | "
                      f"{r['conversion_time_s']:.1f} s |")
     lines += ["", f"All models: {totals['within_bar']}/{totals['pairs']} pairs ({totals['within_bar_pct']:.1f} %) "
               f"within the bar, {totals['myoconverter_pass']}/{totals['pairs']} ({totals['myoconverter_pct']:.1f} %) "
               f"pass MyoConverter's check; {totals['converted']}/{totals['models']} models converted. "
               "The times are this machine's; `benchmarks/convert.py` sets them beside OpenSim's own load.", "", END]
     return "\n".join(lines)
+
+
+def _frames(fr: dict) -> str:
+    text = f"{fr['max_dp_m']:.2g} m, {fr['max_dR_rad']:.2g} rad"
+    if "max_dp_uncoupled_m" in fr and fr["max_dp_uncoupled_m"] != fr["max_dp_m"]:
+        text += f" ({fr['max_dp_uncoupled_m']:.2g} m, {fr['max_dR_uncoupled_rad']:.2g} rad)"
+    return text
+
+
+def _cell(text: str) -> str:
+    """A message inside a table cell: one line, no column bars."""
+    return " ".join(str(text).split()).replace("|", "/")
 
 
 def replace(text: str, block_text: str) -> str:

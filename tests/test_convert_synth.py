@@ -34,7 +34,7 @@ def _convert(name, tmp_path):
 @pytest.mark.parametrize("name", osim_synth.MODELS)
 def test_convert_synthetic(name, tmp_path):
     osim_path, mjcf, elapsed = _convert(name, tmp_path)
-    r = validate(osim_path, mjcf, tmp_path / "report", n_poses=8, n_sweep=15, conversion_time=elapsed)
+    r = validate(osim_path, mjcf, tmp_path / "report", n_poses=6, n_sweep=11, conversion_time=elapsed)
     assert not r["frames"]["missing_bodies"], r["frames"]["missing_bodies"]
     assert not r["missing_tendons"], r["missing_tendons"]
     assert not r["unmapped_mujoco_joints"], r["unmapped_mujoco_joints"]

@@ -82,8 +82,22 @@ def compare_frames(twin: Twin, n_poses: int, seed: int) -> dict:
             if name in vals:
                 err = abs(float(q[twin.mj.jnt_qposadr[j]]) - vals[name])
                 coupling[name] = max(coupling.get(name, 0.0), err)
-    return {"bodies": [{"body": b, "max_dp_m": dp[b], "max_dR_rad": dR[b]} for b in present],
+    return {"bodies": [{"body": b, "max_dp_m": dp[b], "max_dR_rad": dR[b], "coupled": coupled_chain(twin, b)}
+                       for b in present],
             "missing_bodies": [b for b in names if b not in present], "coupling": coupling}
+
+
+def coupled_chain(twin: Twin, body: str) -> bool:
+    """Whether a joint driven by another through an `<equality joint>` polynomial moves the body (a
+    fitted coupling may then place it only approximately)."""
+    m = twin.mj
+    b = twin.body_id(body)
+    while b > 0:
+        for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+            if j in twin.dependents and twin.dependents[j][0] >= 0:
+                return True
+        b = int(m.body_parentid[b])
+    return False
 
 
 # --- muscles --------------------------------------------------------------------------------------
@@ -276,6 +290,8 @@ def summarise(twin: Twin, frames: dict, muscles: dict, conversion_time, n_poses,
         "gravity": {"opensim": g_os.tolist(), "mujoco": [float(v) for v in twin.mj.opt.gravity]},
         "frames": {"max_dp_m": max((b["max_dp_m"] for b in bodies), default=0.0),
                    "max_dR_rad": max((b["max_dR_rad"] for b in bodies), default=0.0),
+                   "max_dp_uncoupled_m": max((b["max_dp_m"] for b in bodies if not b["coupled"]), default=0.0),
+                   "max_dR_uncoupled_rad": max((b["max_dR_rad"] for b in bodies if not b["coupled"]), default=0.0),
                    "bodies": bodies, "missing_bodies": frames["missing_bodies"],
                    "coupling_error": dict(sorted(frames["coupling"].items()))},
         "unmapped_mujoco_joints": twin.unmapped,

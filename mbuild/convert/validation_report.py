@@ -63,6 +63,8 @@ def markdown(result: dict) -> str:
         "|---|---|",
         f"| body frames, {s['n_poses']} random poses (seed {s['seed']}) | max {fr['max_dp_m']:.3g} m, "
         f"{fr['max_dR_rad']:.3g} rad |",
+        f"| the same, bodies that no coupled joint moves | max {fr['max_dp_uncoupled_m']:.3g} m, "
+        f"{fr['max_dR_uncoupled_rad']:.3g} rad |",
         f"| muscle x coordinate pairs | {n} |",
         f"| within RMS <= max({s['bar_relative'] * 100:g} % of peak, {s['bar_absolute_m'] * 1e3:g} mm) | "
         f"{c['pairs_within_bar']} ({pct(c['pairs_within_bar'])}) |",
@@ -106,9 +108,12 @@ def markdown(result: dict) -> str:
                   "| muscle | coordinate | peak in MuJoCo (mm) |", "|---|---|---|"]
         lines += [f"| {p['muscle']} | {p['coordinate']} | {_mm(p['peak_mujoco_m'])} |" for p in result["spurious_pairs"]]
         lines.append("")
-    lines += ["## Body frames", "", "Largest error over the poses, per body (MuJoCo world vs OpenSim ground).", "",
-              "| body | max position error (m) | max rotation error (rad) |", "|---|---|---|"]
-    lines += [f"| {b['body']} | {b['max_dp_m']:.3g} | {b['max_dR_rad']:.3g} |" for b in fr["bodies"]]
+    lines += ["## Body frames", "", "Largest error over the poses, per body (MuJoCo world vs OpenSim ground). "
+              "A coupled body is moved by a joint that follows another through a MuJoCo joint-equality "
+              "polynomial (fitted where OpenSim's function is a spline).", "",
+              "| body | max position error (m) | max rotation error (rad) | coupled |", "|---|---|---|---|"]
+    lines += [f"| {b['body']} | {b['max_dp_m']:.3g} | {b['max_dR_rad']:.3g} | {'yes' if b['coupled'] else ''} |"
+              for b in fr["bodies"]]
     lines += ["", "![frame errors](frames.png)", ""]
     if fr["coupling_error"]:
         lines += ["Coupled coordinates: largest |MuJoCo polynomial - OpenSim| over the poses.", "",
