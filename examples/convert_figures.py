@@ -48,7 +48,7 @@ def block(res: dict[str, dict]) -> str:
              "<= max(5 % of the pair's peak, 0.1 mm) against OpenSim over the coordinate's range. "
              "MyoConverter's check: every sample within 1 mm or 5 %.", "",
              "Body frame error: the largest over random poses, position and rotation; in brackets, over the "
-             "bodies that no fitted coupling moves.", "",
+             "bodies that no coupled joint (a MuJoCo joint equality, fitted where OpenSim has a spline) moves.", "",
              "| model | bodies | coordinates | muscles | pairs within the bar | MyoConverter's check | "
              "max body frame error | conversion time |",
              "|---|---|---|---|---|---|---|---|"]

@@ -147,3 +147,16 @@ def test_ball_joint_posed_from_opensim(tmp_path):
     assert {p["coordinate"] for p in r["pairs"]} == {"sh_x", "sh_y", "sh_z"}
     # the only approximation left is the central difference through OpenSim (step 1e-6 rad)
     assert all(p["rms_m"] <= 1e-6 for p in r["pairs"]), [(p["muscle"], p["coordinate"], p["rms_m"]) for p in r["pairs"]]
+
+
+def test_unreadable_inputs_are_clean_errors(arm26_mjcf, data_root, tmp_path):
+    from mbuild.errors import MbuildError
+
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body name='x'><joint type='nonsense'/></body></worldbody></mujoco>")
+    with pytest.raises(MbuildError, match="MuJoCo cannot load") as e:
+        validate(arm26(data_root), bad, tmp_path / "report")
+    assert str(bad) in str(e.value) and not (tmp_path / "report").exists()
+    with pytest.raises(MbuildError, match="OpenSim cannot read") as e:
+        validate(tmp_path / "missing.osim", arm26_mjcf, tmp_path / "report")
+    assert "missing.osim" in str(e.value) and not (tmp_path / "report").exists()

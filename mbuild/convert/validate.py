@@ -49,11 +49,16 @@ def validate(osim_path, mjcf_path, report_dir=None, n_poses: int = 20, n_sweep: 
 
 
 # --- frames ---------------------------------------------------------------------------------------
+def _finite_range(c) -> bool:
+    """A coordinate with a range to sample (an unbounded or empty one stays at its default)."""
+    return bool(np.isfinite(c.lower) and np.isfinite(c.upper) and c.upper > c.lower)
+
+
 def sample_poses(twin: Twin, n: int, seed: int) -> list[dict[str, float]]:
     """`n` poses, each independent unlocked coordinate uniform in its range (the first pose is the
     default pose)."""
     rng = np.random.default_rng(seed)
-    free = [c for c in twin.coords.values() if not c.locked and not c.dependent]
+    free = [c for c in twin.coords.values() if not c.locked and not c.dependent and _finite_range(c)]
     poses = [{}]
     for _ in range(max(n - 1, 0)):
         poses.append({c.name: float(rng.uniform(c.lower, c.upper)) for c in free})
@@ -141,7 +146,7 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
     muscles = [ms.get(i) for i in range(ms.getSize())]
     names = [m.getName() for m in muscles]
     tid = {n: twin.tendon_id(n) for n in names}
-    swept = [c for c in twin.coords.values() if not c.locked and not c.dependent and c.upper > c.lower]
+    swept = [c for c in twin.coords.values() if not c.locked and not c.dependent and _finite_range(c)]
     pairs, curves, spurious = [], {}, []
     for ci, c in enumerate(swept):
         grid = sweep_grid(c, n_sweep)
