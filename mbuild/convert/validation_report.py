@@ -74,7 +74,9 @@ def markdown(result: dict) -> str:
         "",
         "Moment arm r = -dL/dq (OpenSim's sign). OpenSim's from `computeMomentArm`; MuJoCo's from the "
         "tendon Jacobian, coupled joints included through their equality polynomials. Each coordinate is "
-        f"swept over its range at {s['n_sweep']} points with the others at their defaults.",
+        f"swept over its range at {s['n_sweep']} points with the others at their defaults. MyoConverter's "
+        "check (its getMomentArmDiff): a sample is off when |error| > 1 mm and |error| / max(|r|, 1 mm) > 5 %; "
+        "a pair passes when no sample is off.",
         "",
     ]
     problems = []
@@ -93,6 +95,8 @@ def markdown(result: dict) -> str:
     bad = outside(result)
     lines += ["## Pairs outside the bar", ""]
     if bad:
+        lines += ["| cause named (a pair may have several) | pairs |", "|---|---|"]
+        lines += [f"| {k} | {v} |" for k, v in causes(bad).items()] + [""]
         lines += ["| muscle | coordinate | peak (mm) | RMS error (mm) | bar (mm) | max error (mm) | MyoConverter | reason |",
                   "|---|---|---|---|---|---|---|---|"]
         for p in bad:
@@ -127,6 +131,24 @@ def markdown(result: dict) -> str:
 
 def _v(x) -> str:
     return "(" + ", ".join(f"{float(v):.4g}" for v in x) + ")"
+
+
+CAUSES = (("wrapping", "wrapping"), ("conditional path point", "conditional path point"),
+          ("moving path point", "moving path point"), ("coupled joints", "coupled joints (polynomial)"),
+          ("mm longer", "MuJoCo path longer"), ("mm shorter", "MuJoCo path shorter"), ("no MuJoCo", "missing in MuJoCo"))
+
+
+def causes(bad: list[dict]) -> dict[str, int]:
+    """How many pairs outside the bar name each kind of cause; 'unknown' those naming none."""
+    out = {label: 0 for _, label in CAUSES}
+    out["unknown"] = 0
+    for p in bad:
+        hit = [label for key, label in CAUSES if key in p["reason"]]
+        for label in hit:
+            out[label] += 1
+        if not hit:
+            out["unknown"] += 1
+    return {k: v for k, v in out.items() if v}
 
 
 def sheet_figure(pairs: list[dict], curves: dict, title: str):
