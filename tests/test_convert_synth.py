@@ -38,6 +38,7 @@ def test_convert_synthetic(name, tmp_path):
     assert not r["frames"]["missing_bodies"], r["frames"]["missing_bodies"]
     assert not r["missing_tendons"], r["missing_tendons"]
     assert not r["unmapped_mujoco_joints"], r["unmapped_mujoco_joints"]
+    assert not r["loose_coordinates"], r["loose_coordinates"]
     assert r["gravity"]["mujoco"] == pytest.approx(r["gravity"]["opensim"], abs=1e-12)
     tol = 1e-9 if name in osim_synth.EXACT else FITTED_FRAME_TOL
     worst = max(r["frames"]["bodies"], key=lambda b: b["max_dp_m"])

@@ -160,3 +160,26 @@ def test_unreadable_inputs_are_clean_errors(arm26_mjcf, data_root, tmp_path):
     with pytest.raises(MbuildError, match="OpenSim cannot read") as e:
         validate(tmp_path / "missing.osim", arm26_mjcf, tmp_path / "report")
     assert "missing.osim" in str(e.value) and not (tmp_path / "report").exists()
+
+
+def test_missing_coupling_is_caught(tmp_path):
+    """The synthetic coupler model converted, then its `<equality joint>` removed: the wrist joint is
+    reported loose, and the two-joint muscle's elbow moment arm (which OpenSim takes through the
+    coupling) leaves the bar while the one-joint muscle's stays within it."""
+    import osim_synth
+    from mbuild.convert import convert
+
+    osim_path = osim_synth.build("coupler", tmp_path)
+    convert(osim_path, tmp_path / "out", to=("mjcf",), validate=False)
+    doc = etree.parse(str(tmp_path / "out" / "coupler.xml"))
+    eqs = doc.getroot().xpath("//equality/joint[@joint1='wrist_flex']")
+    assert len(eqs) == 1
+    eqs[0].getparent().remove(eqs[0])
+    doc.write(str(tmp_path / "uncoupled.xml"))
+    good = {(p["muscle"], p["coordinate"]): p for p in validate(osim_path, tmp_path / "out" / "coupler.xml",
+                                                                None, 3, 9)["pairs"]}
+    r = validate(osim_path, tmp_path / "uncoupled.xml", None, n_poses=3, n_sweep=9)
+    assert r["loose_coordinates"] == {"wrist_flex": "coupled in OpenSim, free in MuJoCo"}
+    pairs = {(p["muscle"], p["coordinate"]): p for p in r["pairs"]}
+    assert good[("long_flexor", "elbow_flex")]["within_bar"] and not pairs[("long_flexor", "elbow_flex")]["within_bar"]
+    assert pairs[("elbow_flexor", "elbow_flex")]["within_bar"]

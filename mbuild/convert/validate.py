@@ -273,6 +273,24 @@ def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str) -> str
     return "; ".join(why) or "unknown"
 
 
+def loose_coordinates(twin: Twin) -> dict[str, str]:
+    """OpenSim coordinates that MuJoCo lets move on their own although OpenSim does not: a coupled
+    coordinate whose joint no `<equality joint>` drives, a locked one neither held by an equality nor
+    given a zero range. (The poses compared set such joints to OpenSim's values, so their frames look
+    right; a simulation would not keep them there.)"""
+    out = {}
+    m = twin.mj
+    for name, j in twin.coord_joint.items():
+        c = twin.coords[name]
+        if j in twin.dependents:
+            continue
+        if c.dependent:
+            out[name] = "coupled in OpenSim, free in MuJoCo"
+        elif c.locked and not (m.jnt_limited[j] and m.jnt_range[j][1] - m.jnt_range[j][0] <= 1e-12):
+            out[name] = "locked in OpenSim, free in MuJoCo"
+    return out
+
+
 # --- summary --------------------------------------------------------------------------------------
 def summarise(twin: Twin, frames: dict, muscles: dict, conversion_time, n_poses, n_sweep, seed) -> dict:
     pairs = muscles["pairs"]
@@ -300,6 +318,7 @@ def summarise(twin: Twin, frames: dict, muscles: dict, conversion_time, n_poses,
                    "bodies": bodies, "missing_bodies": frames["missing_bodies"],
                    "coupling_error": dict(sorted(frames["coupling"].items()))},
         "unmapped_mujoco_joints": twin.unmapped,
+        "loose_coordinates": loose_coordinates(twin),
         "missing_tendons": muscles["missing_tendons"],
         "pairs": pairs,
         "spurious_pairs": muscles["spurious"],

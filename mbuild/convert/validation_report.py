@@ -87,6 +87,8 @@ def markdown(result: dict) -> str:
     if result["unmapped_mujoco_joints"]:
         problems.append("MuJoCo joints that follow no coordinate (held at qpos0): "
                         + ", ".join(result["unmapped_mujoco_joints"]))
+    for name, why in result.get("loose_coordinates", {}).items():
+        problems.append(f"coordinate {name}: {why}")
     g_os, g_mj = np.array(result["gravity"]["opensim"]), np.array(result["gravity"]["mujoco"])
     if not np.allclose(g_os, g_mj, rtol=0, atol=1e-9):
         problems.append(f"gravity differs: OpenSim {_v(g_os)}, MuJoCo {_v(g_mj)}")
