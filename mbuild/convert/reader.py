@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MbuildError
-from ..model import Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, Waypoint, WrapObject
+from ..model import (Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, Waypoint,
+                     WrapObject)
 
 # a body with no mass gets this much (engines refuse massless moving bodies); OpenSim allows 0
 MIN_MASS = 1e-4  # kg
@@ -564,12 +565,20 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn) -> None:
                         "range": [float(cp.get_range(0)), float(cp.get_range(1))],
                         "how": "kept as a fixed via point over the whole range"})
             pts.append(Waypoint(base, p + R @ loc))
-        wraps = [gp.getWrapSet().get(k).getWrapObjectName() for k in range(gp.getWrapSet().getSize())]
+        wraps, path_wraps = [], {}
+        for k in range(gp.getWrapSet().getSize()):
+            pw = gp.getWrapSet().get(k)
+            wname = pw.getWrapObjectName()
+            if wname not in model.wrap_objects:
+                continue
+            wraps.append(wname)
+            path_wraps[wname] = PathWrap(str(pw.getMethodName()) if hasattr(pw, "getMethodName") else "hybrid",
+                                         (int(pw.getStartPoint()), int(pw.getEndPoint())))
         l_opt = float(mu.getOptimalFiberLength())
         model.muscles[name] = Muscle(
             name, float(mu.getMaxIsometricForce()), l_opt, float(mu.getTendonSlackLength()),
             float(mu.getPennationAngleAtOptimalFiberLength()), float(mu.getMaxContractionVelocity()) * l_opt,
-            pts, group=mu.getConcreteClassName(), wraps=[w for w in wraps if w in model.wrap_objects])
+            pts, group=mu.getConcreteClassName(), wraps=wraps, path_wraps=path_wraps)
 
 
 def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
