@@ -37,6 +37,10 @@ MIN_INERTIA = 1e-9  # kg m^2, floor on each principal moment of a body with no (
 # each DoF's inertia (armature added below it) in MuJoCo: OpenSim models may be kinematic chains of
 # massless bodies (the wrist) that no integrator can step at 1e-9 kg m^2 under muscle forces
 MIN_DOF_INERTIA = 1e-4  # kg m^2 (kg for a slide)
+# a moving path point's carrier slides bear the muscle's whole force through their equalities: each gets
+# this armature per newton of F_max, keeping its acceleration below 1e5 m/s^2 (MuJoCo then holds the
+# equality; with the carrier's token mass alone it diverges within milliseconds)
+CARRIER_ARMATURE_PER_N = 1e-5  # kg / N
 POLY_DEGREE = 4  # MuJoCo's joint equality: a polynomial of degree 4 at most
 FIT_SAMPLES = 401
 
@@ -322,7 +326,8 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn) -> Model:
                                   "enforce the range)")
     _wraps(opensim, osim, model)
     _markers(osim, model)
-    _muscles(opensim, osim, state, model, notes, warn)
+    _muscles(opensim, osim, state, model, notes, warn, (couplers, own, coords))
+    _check_order(model)
     _geometry(opensim, osim, path, notes, warn)
     return model
 
@@ -527,7 +532,57 @@ def _markers(osim, model: Model) -> None:
         model.markers[mk.getName()] = Waypoint(base, p + R @ _np3(mk.get_location()))
 
 
-def _muscles(opensim, osim, state, model: Model, notes: Notes, warn) -> None:
+def mp_f_max(pp) -> float:
+    """F_max of the muscle that owns path point `pp` (its owner's owner's ... until a Muscle)."""
+    import opensim
+
+    c = pp
+    while c.hasOwner():
+        c = c.getOwner()
+        m = opensim.Muscle.safeDownCast(c)
+        if m is not None:
+            return m.getMaxIsometricForce()
+    return 1.0
+
+
+def _moving_point(opensim, pp, muscle, base, R, p, model: Model, ctx, notes: Notes, where) -> Waypoint:
+    """A MovingPathPoint as a site on a massless carrier body: a child of the point's body at its
+    frame, moved by three slides (its x, y, z) that follow their coordinates through fitted
+    polynomials (joint equalities), so the point moves with the coordinate as in OpenSim."""
+    mp = opensim.MovingPathPoint.safeDownCast(pp)
+    couplers, own, coords = ctx
+    carrier = f"{muscle}_{pp.getName()}"
+    offset = np.zeros(3)
+    dofs, fits = [], []
+    for k, (axis_name, fn, has, get) in enumerate((
+            ("x", mp.get_x_location(), mp.hasXCoordinate, mp.getXCoordinate),
+            ("y", mp.get_y_location(), mp.hasYCoordinate, mp.getYCoordinate),
+            ("z", mp.get_z_location(), mp.hasZCoordinate, mp.getZCoordinate))):
+        func = _fn(opensim, fn)
+        coord = get().getName() if has() else None
+        if coord is None or fn.getConcreteClassName() == "Constant":
+            offset[k] = float(func(np.array([0.0]))[0])
+            continue
+        driver, h, exact = _resolve(coord, func, _linear(opensim, fn), couplers, own, f"{where}/{axis_name}_location")
+        lo, hi = _range(coords[driver])
+        coefs, rms, mx = fit(h, lo, hi, exact)
+        dof = f"{carrier}_{axis_name}"
+        values = np.polynomial.polynomial.polyval(np.linspace(lo, hi, 201), coefs)
+        dofs.append(Dof(dof, np.eye(3)[k], float(values.min()), float(values.max()), kind="slide", limited=False))
+        model.couplings[dof] = Coupling(dof, driver, coefs, f"{where}/{axis_name}_location", rms, mx)
+        fits.append(mx)
+    arm = model.simulation.setdefault("mujoco", {}).setdefault("dof_armature", {})
+    for d in dofs:
+        arm[d.name] = CARRIER_ARMATURE_PER_N * float(mp_f_max(pp))
+    model.bodies[carrier] = Body(carrier, "moving_point", None, Inertial(MIN_MASS, np.zeros(3), np.eye(3) * MIN_INERTIA))
+    model.joints[carrier] = Joint(f"{carrier}_joint", base, carrier, p + R @ offset, R, dofs)
+    notes.moving_points.append({"muscle": muscle, "point": pp.getName(), "body": carrier,
+                                "how": "site on a massless carrier body whose slides follow the coordinate "
+                                       "(polynomial fit)", "fit_max_m": max(fits, default=0.0)})
+    return Waypoint(carrier, np.zeros(3))
+
+
+def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> None:
     muscles = osim.getMuscles()
     names = {muscles.get(i).getName() for i in range(muscles.getSize())}
     for f in osim.getForceSet():
@@ -550,10 +605,8 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn) -> None:
                                   f"{', '.join(PATH_POINT_TYPES)}", key=here)
             base, R, p = _frame(pp.getParentFrame())
             if kind == "MovingPathPoint":
-                # its location at the model's default pose (the coordinates' default values)
-                loc = _np3(opensim.MovingPathPoint.safeDownCast(pp).getLocation(state))
-                notes.moving_points.append({"muscle": name, "point": pp.getName(),
-                                            "how": "fixed at its location in the default pose"})
+                pts.append(_moving_point(opensim, pp, name, base, R, p, model, ctx, notes, here))
+                continue
             else:
                 loc = _np3(opensim.PathPoint.safeDownCast(pp).get_location()) if kind == "PathPoint" else \
                     _np3(opensim.ConditionalPathPoint.safeDownCast(pp).get_location())

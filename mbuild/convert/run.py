@@ -58,7 +58,9 @@ def recipe(model, notes: reader.Notes, osim_path: Path) -> dict:
             "min_dof_inertia": reader.MIN_DOF_INERTIA,
             # MuJoCo's joint equality is a polynomial of degree 4 at most
             "coupling_degree": reader.POLY_DEGREE,
-            "moving_path_points": "fixed at their location in the model's default pose",
+            "moving_path_points": "a site on a massless carrier body (named <muscle>_<point>) whose three "
+                                  "slides follow the point's coordinate by fitted polynomials (joint "
+                                  "equalities): the point moves as in OpenSim, to the fit's error",
             "conditional_path_points": "kept as fixed via points over the whole range",
             "limits": "MJCF joint limits from CoordinateLimitForce limits, else the range of clamped "
                       "coordinates; unclamped coordinates are not limited (OpenSim does not enforce the "
@@ -84,7 +86,7 @@ def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, pr
 
     why = {}
     for p in notes.moving_points:
-        why.setdefault(p["muscle"], "MovingPathPoint fixed at its default-pose location")
+        why.setdefault(p["muscle"], f"MovingPathPoint on a carrier body (fit error {p['fit_max_m']:.2g} m)")
     result = val.validate(osim_path, mjcf_path, report_dir, conversion_time=elapsed, notes=why,
                           progress=lambda i, n, coord: progress(f"validate: coordinate {i}/{n} {coord}"))
     return {"counts": result["counts"], "max_dp_m": result["frames"]["max_dp_m"],

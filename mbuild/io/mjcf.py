@@ -43,6 +43,8 @@ def armatures(model: Model, cfg: dict) -> dict[str, float]:
     out = {n: max(floor, low - I) for n, I in inertias.items()}
     for n, a in collinear_armature(model, inertias).items():
         out[n] += a
+    for n, a in cfg.get("dof_armature", {}).items():  # per-DoF floors a reference model's reader set
+        out[n] = max(out[n], float(a))
     return out
 
 
