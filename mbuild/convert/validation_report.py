@@ -157,7 +157,7 @@ def sheet_figure(pairs: list[dict], curves: dict, title: str):
     plt = pyplot()
     cols = min(SHEET_COLUMNS, len(pairs))
     rows = -(-len(pairs) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols + 0.6, 2.4 * rows + 0.5), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(3.0 * cols + 0.6, 4.5), 2.4 * rows + 0.7), squeeze=False)
     for ax in axes.ravel()[len(pairs):]:
         ax.axis("off")
     for ax, p in zip(axes.ravel(), pairs):
@@ -219,8 +219,8 @@ def write(result: dict, curves: dict, folder: Path) -> list[Path]:
     n_sheets = sheets(result)
     for i in range(n_sheets):
         chunk = bad[i * per:(i + 1) * per]
-        fig = sheet_figure(chunk, curves, f"{result['model']}: pairs outside the bar "
-                                          f"({i + 1}/{n_sheets}), OpenSim vs MuJoCo")
+        fig = sheet_figure(chunk, curves, f"{result['model']}: pairs outside the bar ({i + 1}/{n_sheets})\n"
+                                          "moment arm, OpenSim vs MuJoCo")
         write_png(fig, folder / f"failing_pairs_{i + 1}.png", dpi=80)
         out.append(folder / f"failing_pairs_{i + 1}.png")
     for old in folder.glob("failing_pairs_*.png"):
