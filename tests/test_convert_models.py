@@ -1,0 +1,57 @@
+"""The seven OpenSim distribution models through `mbuild convert`, validated against OpenSim (issue 9's
+bar): every body, muscle and coordinate is found in the MJCF by name, no coordinate is left loose,
+frames agree to round-off wherever no coupled joint moves a body, MuJoCo has no moment arm OpenSim
+lacks, every pair outside the bar has a named cause, and over all models >= 95 % of the muscle x
+coordinate pairs are within RMS <= max(5 % of peak, 0.1 mm)."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from mbuild.convert.validate import validate
+
+MODELS = ["Arm26/arm26.osim", "Gait2354_Simbody/gait2354_simbody.osim",
+          "Gait2392_Simbody/gait2392_thelen2003muscle.osim", "Rajagopal/Rajagopal2016.osim",
+          "Leg6Dof9Musc/leg6dof9musc.osim", "WristModel/wrist.osim", "Tug_of_War/Tug_of_War_Millard.osim"]
+WITHIN_BAR = 0.95  # of all pairs over the seven models (issue 9)
+
+
+@pytest.fixture(scope="module")
+def validated(tmp_path_factory, data_root) -> dict[str, dict]:
+    from mbuild.convert import convert
+
+    out = {}
+    for rel in MODELS:
+        src = data_root / "opensim-models" / rel
+        dst = tmp_path_factory.mktemp(src.stem) / "out"
+        t0 = time.perf_counter()
+        convert(src, dst, to=("mjcf",), validate=False, warn=lambda s: None)
+        # fewer samples than a conversion's own report, to keep the suite fast; the bar is the same
+        out[src.stem] = validate(src, dst / f"{src.stem}.xml", dst / "report", n_poses=4, n_sweep=11,
+                                 conversion_time=time.perf_counter() - t0)
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rel", MODELS)
+def test_model_validates(validated, rel):
+    stem = rel.split("/")[1][:-len(".osim")]
+    r = validated[stem]
+    assert not r["frames"]["missing_bodies"] and not r["missing_tendons"]
+    assert not r["unmapped_mujoco_joints"] and not r["loose_coordinates"]
+    assert r["gravity"]["mujoco"] == pytest.approx(r["gravity"]["opensim"], abs=1e-12)
+    assert r["frames"]["max_dp_uncoupled_m"] <= 1e-9 and r["frames"]["max_dR_uncoupled_rad"] <= 1e-9
+    assert not r["spurious_pairs"], r["spurious_pairs"][:5]
+    unexplained = [(p["muscle"], p["coordinate"]) for p in r["pairs"] if not p["within_bar"] and p["reason"] == "unknown"]
+    assert not unexplained, unexplained
+
+
+@pytest.mark.slow
+def test_pairs_within_bar_over_all_models(validated):
+    n = sum(r["counts"]["pairs"] for r in validated.values())
+    within = sum(r["counts"]["pairs_within_bar"] for r in validated.values())
+    assert n > 0
+    per_model = {k: f"{r['counts']['pairs_within_bar']}/{r['counts']['pairs']}" for k, r in validated.items()}
+    assert within >= WITHIN_BAR * n, f"{within}/{n} pairs within the bar: {per_model}"
