@@ -54,14 +54,17 @@ class Twin:
         except ValueError as e:
             raise MbuildError(f"MuJoCo cannot load the MJCF: {e}", file=str(self.mjcf_path)) from None
         self.md = mujoco.MjData(self.mj)
-        opensim.Logger.setLevelString("warn")
+        level = opensim.Logger.getLevelString()
+        opensim.Logger.setLevelString("warn")  # OpenSim's info lines on every load are noise here
         try:
             self.os = opensim.Model(str(self.osim_path))
+            self.os.set_assembly_accuracy(ASSEMBLY_ACCURACY)
+            self.state = self.os.initSystem()
         except RuntimeError as e:
             raise MbuildError(f"OpenSim cannot read the model: {str(e).strip()[:500]}",
                               file=str(self.osim_path)) from None
-        self.os.set_assembly_accuracy(ASSEMBLY_ACCURACY)
-        self.state = self.os.initSystem()
+        finally:
+            opensim.Logger.setLevelString(level)
         self.coords: dict[str, Coordinate] = {}
         cs = self.os.getCoordinateSet()
         for i in range(cs.getSize()):
