@@ -73,7 +73,7 @@ def main(argv=None) -> int:
     root = Path(args.data or DEFAULT_DATA_ROOT) / "opensim-models"
     results, loads = {}, {}
     print(f"{'model':34s} {'OpenSim load':>12s} {'convert':>9s} {'ratio':>7s} {'pairs in bar':>14s} "
-          f"{'MyoConverter':>13s} {'frames (m)':>11s} {'uncoupled':>10s} {'validation':>10s}")
+          f"{'MyoConverter':>13s} {'frames (m)':>11s} {'uncoupled':>10s} {'validation':>10s} {'both':>7s}")
     for rel in MODELS:
         path = root / rel
         loads[path.stem] = opensim_load_time(path, args.repeat)
@@ -86,14 +86,15 @@ def main(argv=None) -> int:
         c = r["counts"]
         print(f"{path.stem:34s} {loads[path.stem]:11.2f}s {t:8.2f}s {t / loads[path.stem]:6.1f}x "
               f"{c['pairs_within_bar']:>6d}/{c['pairs']:<7d} {c['pairs_myoconverter_pass']:>6d}/{c['pairs']:<6d} "
-              f"{r['frames']['max_dp_m']:11.2e} {r['frames']['max_dp_uncoupled_m']:10.2e} {r['validation_time_s']:9.1f}s")
+              f"{r['frames']['max_dp_m']:11.2e} {r['frames']['max_dp_uncoupled_m']:10.2e} {r['validation_time_s']:9.1f}s {t + r['validation_time_s']:6.1f}s")
     s = totals(results)
     print(f"\n{s['converted']}/{s['models']} models converted; {s['within_bar']}/{s['pairs']} pairs "
           f"({s['within_bar_pct']:.1f} %) within RMS <= max(5 % of peak, 0.1 mm); MyoConverter's check "
           f"(every sample within 1 mm or 5 %): {s['myoconverter_pass']}/{s['pairs']} ({s['myoconverter_pct']:.1f} %)")
-    slow = [k for k, r in results.items() if r["conversion_time_s"] > 60.0]
+    slow = [k for k, r in results.items()
+            if r["conversion_time_s"] + r.get("validation_time_s", 0.0) > 60.0]
     if slow:
-        print("over 60 s: " + ", ".join(slow))
+        print("over 60 s with the validation: " + ", ".join(slow))
     return 0 if s["converted"] == s["models"] else 1
 
 
