@@ -346,13 +346,17 @@ def wrap_cylinder(folder):
 
 
 def wrap_sphere(folder):
+    """A muscle over a sphere at the elbow on whichever side is shorter (quadrant all): it wraps
+    behind the elbow at first and in front of it past about 35 degrees, where its moment arm changes
+    sign; both engines must agree on the switch. (A one-sided quadrant cannot hold this path over
+    the range: OpenSim's sphere then gives up and cuts through the sphere past about 65 degrees.)"""
     m = _model("wrap_sphere")
     upper, lower = _pin_arm(m, m.getGround())
     sph = osim.WrapSphere()
     sph.setName("elbow_ball")
     sph.set_radius(0.018)
     sph.set_translation(V(0, -0.3, 0))
-    sph.set_quadrant("-x")
+    sph.set_quadrant("all")
     upper.addWrapObject(sph)
     mus = _muscle(m, "extensor", [("o", upper, (-0.022, -0.1, 0.004)), ("i", lower, (-0.022, -0.04, 0.002))])
     mus.updGeometryPath().addPathWrap(sph)
