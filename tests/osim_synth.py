@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import opensim as osim
 
 V = osim.Vec3
@@ -290,18 +291,25 @@ def pathpoint(folder):
 
 
 def conditional(folder):
-    """A ConditionalPathPoint on the lower body, active over part of the elbow's range."""
+    """A ConditionalPathPoint on the lower body, active over the upper half of the elbow's range. It
+    is placed on the straight path at the switch (as OpenSim's own models place theirs), so the path
+    length is continuous there and the point bends the path outward beyond it, like a wrap."""
     m = _model("conditional")
     upper, lower = _pin_arm(m, m.getGround())
+    switch = 1.0
+    via, insertion, joint = np.array([-0.025, -0.28, 0.0]), np.array([-0.02, -0.03, 0.0]), np.array([0.0, -0.3, 0.0])
+    c, s = math.cos(switch), math.sin(switch)
+    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    on_path = via + 0.5 * (joint + Rz @ insertion - via)  # midway along the straight path, upper frame
     cp = osim.ConditionalPathPoint()
     cp.setName("c")
     cp.setParentFrame(lower)
-    cp.set_location(V(-0.028, 0.01, 0.0))
+    cp.set_location(V(*(Rz.T @ (on_path - joint))))
     cp.setCoordinate(m.getCoordinateSet().get("elbow_flex"))
-    cp.setRangeMin(1.0)
+    cp.setRangeMin(switch)
     cp.setRangeMax(2.2)
-    _muscle(m, "extensor", [("o", upper, (-0.02, -0.1, 0.0)), ("v", upper, (-0.025, -0.28, 0.0)), cp,
-                            ("i", lower, (-0.02, -0.03, 0.0))])
+    _muscle(m, "extensor", [("o", upper, (-0.02, -0.1, 0.0)), ("v", upper, tuple(via)), cp,
+                            ("i", lower, tuple(insertion))])
     return _write(m, folder)
 
 
