@@ -153,11 +153,21 @@ def causes(bad: list[dict]) -> dict[str, int]:
     return {k: v for k, v in out.items() if v}
 
 
+# a sheet's layout in inches, fixed (matplotlib's tight_layout took seconds a sheet: measured)
+PLOT_W, PLOT_H, GAP_W, GAP_H, TOP, BOTTOM, LEFT = 2.6, 1.7, 0.45, 0.6, 0.75, 0.45, 0.55
+
+
 def sheet_figure(pairs: list[dict], curves: dict, title: str):
+    from matplotlib.ticker import MaxNLocator
+
     plt = pyplot()
     cols = min(SHEET_COLUMNS, len(pairs))
     rows = -(-len(pairs) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(max(3.0 * cols + 0.6, 4.5), 2.4 * rows + 0.7), squeeze=False)
+    width = max(LEFT + cols * PLOT_W + (cols - 1) * GAP_W + 0.15, 4.5)
+    height = TOP + rows * PLOT_H + (rows - 1) * GAP_H + BOTTOM
+    fig, axes = plt.subplots(rows, cols, figsize=(width, height), squeeze=False)
+    fig.subplots_adjust(left=LEFT / width, right=(LEFT + cols * PLOT_W + (cols - 1) * GAP_W) / width,
+                        bottom=BOTTOM / height, top=1 - TOP / height, wspace=GAP_W / PLOT_W, hspace=GAP_H / PLOT_H)
     for ax in axes.ravel()[len(pairs):]:
         ax.axis("off")
     for ax, p in zip(axes.ravel(), pairs):
@@ -166,13 +176,14 @@ def sheet_figure(pairs: list[dict], curves: dict, title: str):
         ax.plot(x, cv["r_os"] * 1e3, color="k", lw=1.5, label="OpenSim")
         ax.plot(x, cv["r_mj"] * 1e3, color="C3", lw=1.2, ls="--", label="MuJoCo")
         ax.set_title(f"{p['muscle']} / {p['coordinate']}", fontsize=8)
-        ax.set_xlabel("deg" if cv["rotational"] else "mm", fontsize=7)
-        ax.tick_params(labelsize=7)
+        ax.set_xlabel("deg" if cv["rotational"] else "mm", fontsize=7, labelpad=1)
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.yaxis.set_major_locator(MaxNLocator(4))
+        ax.tick_params(labelsize=7, pad=1)
         ax.grid(alpha=0.3)
     axes[0, 0].set_ylabel("moment arm (mm)", fontsize=7)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
     return fig
 
 
