@@ -257,10 +257,11 @@ def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str) -> str
         why.append("wrapping (" + ", ".join(f["wraps"]) + ")")
     # a conditional or moving point changes the path over its own coordinate's range but, converted to
     # a fixed via point, misplaces it at every pose: named whichever coordinate is swept
+    swept = {coord} | {dep for dep, indeps, _ in twin.couplers if coord in indeps}  # with what it couples
     for kind in ("moving", "conditional"):
         if f[kind]:
             on = sorted(set(f[kind]))
-            why.append(f"{kind} path point on {', '.join(on)}" + ("" if coord in on else " (not the swept one)"))
+            why.append(f"{kind} path point on {', '.join(on)}" + ("" if swept & set(on) else " (not the swept one)"))
     if np.isfinite(pair["mean_dL_m"]) and abs(pair["mean_dL_m"]) > LENGTH_OFF:
         dL = pair["mean_dL_m"] * 1e3
         why.append(f"MuJoCo's path {abs(dL):.1f} mm {'longer' if dL > 0 else 'shorter'} on average")
