@@ -43,6 +43,8 @@ def armatures(model: Model, cfg: dict) -> dict[str, float]:
     out = {n: max(floor, low - I) for n, I in inertias.items()}
     for n, a in collinear_armature(model, inertias).items():
         out[n] += a
+    for n, a in cfg.get("dof_armature", {}).items():  # per-DoF floors a reference model's reader set
+        out[n] = max(out[n], float(a))
     return out
 
 
@@ -52,11 +54,17 @@ def limit_solref(model: Model) -> tuple[float, float]:
                 for b in model.bones() if b.inertial is not None]
     I = float(np.median(inertias)) if inertias else 1e-9
     K, B = model.limits.stiffness, model.limits.damping
+    if not K > 0:
+        # no stiffness to take a time constant from (a reference model without limit springs):
+        # MuJoCo's own default solref
+        return MUJOCO_SOLREF
     omega = np.sqrt(K / I)
     timeconst = 1.0 / omega
     dampratio = B / (2.0 * np.sqrt(K * I)) if K > 0 else 1.0
     return float(timeconst), float(min(max(dampratio, 0.1), 10.0))
 
+
+MUJOCO_SOLREF = (0.02, 1.0)  # MuJoCo's default (timeconst s, dampratio)
 
 # MuJoCo replaces any solref time constant below two timesteps by two timesteps (mjENBL_REFSAFE)
 MIN_TIMECONST_STEPS = 2.0
@@ -87,7 +95,7 @@ def keyframes(model: Model, clearance: float) -> dict[str, np.ndarray]:
 
     out = {}
     for name, pose in (("rest", model.poses.get("rest", {})), ("zero", {})):
-        q = model.pose_vector(pose)
+        q = model.apply_couplings(model.pose_vector(pose))
         if model.floating:
             q = np.r_[0.0, 0.0, root_height(model, q, clearance), 1.0, 0.0, 0.0, 0.0, q]
         out[name] = q
@@ -110,7 +118,8 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
         wrap_plan = plan_for(model)
     root = etree.Element("mujoco", model=model.name)
     sub(root, "compiler", angle="radian", meshdir=mesh_dir, autolimits="true", inertiafromgeom="false")
-    sub(root, "option", timestep=num(cfg["timestep"]), gravity="0 0 -9.81", integrator=cfg["integrator"])
+    gravity = "0 0 -9.81" if model.gravity is None else vec(model.gravity)
+    sub(root, "option", timestep=num(cfg["timestep"]), gravity=gravity, integrator=cfg["integrator"])
     default = sub(root, "default")
     sub(default, "joint", limited="true", solreflimit=vec(cfg["limit_solref"]),
         solimplimit=vec(cfg["limit_solimp"]), armature=num(cfg["armature"]), damping=num(cfg["damping"]))
@@ -136,21 +145,30 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
     armature = armatures(model, cfg)
     for name in model.order():
         body = model.bodies[name]
-        if name == model.root:
+        if name == model.root and is_world(model):
+            # a reference model's ground is MuJoCo's world: its children hang from the worldbody
+            el = world
+        elif name == model.root:
             el = sub(world, "body", name=name, pos="0.0 0.0 0.0")
             if model.floating:
                 sub(el, "freejoint", name=f"{name}_free")
         else:
             j = model.joints[name]
-            attrs = {"name": name, "pos": vec(j.position)}
-            if not np.allclose(j.rotation, np.eye(3)):
-                x, y, z, w = Rotation.from_matrix(j.rotation).as_quat()
+            # MuJoCo has no frame after a body's joints: the body sits at the joint frame times the
+            # inverse child offset, and each joint turns about (slides along) the joint frame's axis
+            # through its origin, both stated in the body frame; exact at every pose
+            Rb, pb = body_frame(j)
+            attrs = {"name": name, "pos": vec(pb)}
+            if not np.allclose(Rb, np.eye(3)):
+                x, y, z, w = Rotation.from_matrix(Rb).as_quat()
                 attrs["quat"] = vec([w, x, y, z])
             el = sub(elements[j.parent], "body", **attrs)
             for d in j.dofs:
                 extra = {"armature": num(armature[d.name])} if armature[d.name] != cfg["armature"] else {}
-                sub(el, "joint", name=d.name, type="hinge", pos="0.0 0.0 0.0", axis=vec(d.axis),
-                    range=f"{num(d.lower)} {num(d.upper)}", **extra)
+                if not d.limited:
+                    extra["limited"] = "false"
+                sub(el, "joint", name=d.name, type=d.kind, pos=vec(j.child_position),
+                    axis=vec(j.child_rotation @ d.axis), range=f"{num(d.lower)} {num(d.upper)}", **extra)
         elements[name] = el
         if body.inertial is not None:
             I = body.inertial.inertia
@@ -163,6 +181,8 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
                 if w.body == name:
                     sub(el, "site", name=site_name(m.name, i), pos=vec(w.point), size="0.0002")
         wrap_plan.write_body(el, name)
+    if model.couplings:
+        _equalities(root, model)
     if model.muscles:
         _muscles(root, model, wrap_plan)
     keys = sub(root, "keyframe")
@@ -173,6 +193,34 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
             extra = {"act": vec([activation] * len(model.muscles)), "ctrl": vec([activation] * len(model.muscles))}
         sub(keys, "key", name=name, qpos=vec(q), **extra)
     write(root, path, comment=f"generated by mbuild from recipe '{model.name}'; do not edit")
+
+
+def is_world(model: Model) -> bool:
+    """A reference model's massless fixed `ground` is MuJoCo's world (its geometry drawn there)."""
+    body = model.bodies[model.root]
+    return not model.floating and model.root == "ground" and body.inertial is None
+
+
+def body_frame(j) -> tuple[np.ndarray, np.ndarray]:
+    """(R, p) of the child body in the parent at the zero pose: joint frame times inverse child offset."""
+    if not np.any(j.child_position) and np.array_equal(j.child_rotation, np.eye(3)):
+        return j.rotation, j.position
+    R = j.rotation @ j.child_rotation.T
+    return R, j.position - R @ j.child_position
+
+
+def _equalities(root, model: Model) -> None:
+    """Each coupled DoF as MuJoCo's joint equality: q1 = sum_k c_k q2^k (both about qpos0 = 0); a held
+    DoF (no driver) as joint1 alone, which MuJoCo holds at polycoef[0]."""
+    # as stiff as MuJoCo allows (a time constant of two timesteps): a driven DoF follows its driver
+    # also under muscle forces on light bodies (a patella)
+    solref = vec([MIN_TIMECONST_STEPS * settings(model)["timestep"], 1.0])
+    eq = sub(root, "equality")
+    for c in model.couplings.values():
+        coefs = np.zeros(5)
+        coefs[: len(c.coefs)] = c.coefs
+        attrs = {"joint2": c.driver} if c.driver is not None else {}
+        sub(eq, "joint", name=f"{c.dof}_coupling", joint1=c.dof, polycoef=vec(coefs), solref=solref, **attrs)
 
 
 MUJOCO_LMAX = 1.6  # MuJoCo's default upper end of the active force-length band (l_opt)
