@@ -582,6 +582,10 @@ def _moving_point(opensim, pp, muscle, base, R, p, model: Model, ctx, notes: Not
     return Waypoint(carrier, np.zeros(3))
 
 
+def coords_of(model, coord, ctx):
+    return ctx[2][coord]
+
+
 def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> None:
     muscles = osim.getMuscles()
     names = {muscles.get(i).getName() for i in range(muscles.getSize())}
@@ -589,6 +593,7 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
         if f.getName() not in names and f.getConcreteClassName() != "CoordinateLimitForce":
             notes.skipped_forces.append(f"{f.getConcreteClassName()} {f.getName()}")
     osim.realizePosition(state)
+    pending = []  # conditional points to fit (paths.fit_conditional)
     for i in range(muscles.getSize()):
         mu = muscles.get(i)
         name = mu.getName()
@@ -612,11 +617,19 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
                     _np3(opensim.ConditionalPathPoint.safeDownCast(pp).get_location())
                 if kind == "ConditionalPathPoint":
                     cp = opensim.ConditionalPathPoint.safeDownCast(pp)
+                    coord = cp.getCoordinate().getName() if cp.hasCoordinate() else None
+                    active = [float(cp.get_range(0)), float(cp.get_range(1))]
+                    lo, hi = _range(coords_of(model, coord, ctx))
+                    always = active[0] <= lo and hi <= active[1]
+                    if not always and not gp.getWrapSet().getSize() and coord is not None:
+                        driver = _resolve(coord, lambda x: x, (1.0, 0.0), ctx[0], ctx[1], here)[0]
+                        pending.append({"muscle": name, "index": len(pts), "point": pp.getName(),
+                                        "body": base, "location": p + R @ loc, "driver": driver})
                     notes.conditional_points.append({
-                        "muscle": name, "point": pp.getName(),
-                        "coordinate": cp.getCoordinate().getName() if cp.hasCoordinate() else None,
-                        "range": [float(cp.get_range(0)), float(cp.get_range(1))],
-                        "how": "kept as a fixed via point over the whole range"})
+                        "muscle": name, "point": pp.getName(), "coordinate": coord, "range": active,
+                        "how": "active over the coordinate's whole range: exact" if always else
+                               "kept as a fixed via point over the whole range (MuJoCo cannot switch a "
+                               "site off): outside its range it bends the path where OpenSim's is straight"})
             pts.append(Waypoint(base, p + R @ loc))
         wraps, path_wraps = [], {}
         for k in range(gp.getWrapSet().getSize()):
@@ -632,6 +645,11 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
             name, float(mu.getMaxIsometricForce()), l_opt, float(mu.getTendonSlackLength()),
             float(mu.getPennationAngleAtOptimalFiberLength()), float(mu.getMaxContractionVelocity()) * l_opt,
             pts, group=mu.getConcreteClassName(), wraps=wraps, path_wraps=path_wraps)
+    if pending:
+        from .paths import fit_conditional
+
+        fit_conditional(opensim, osim, state, model, pending, notes, MIN_MASS, MIN_INERTIA,
+                        CARRIER_ARMATURE_PER_N)
 
 
 def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:

@@ -61,7 +61,10 @@ def recipe(model, notes: reader.Notes, osim_path: Path) -> dict:
             "moving_path_points": "a site on a massless carrier body (named <muscle>_<point>) whose three "
                                   "slides follow the point's coordinate by fitted polynomials (joint "
                                   "equalities): the point moves as in OpenSim, to the fit's error",
-            "conditional_path_points": "kept as fixed via points over the whole range",
+            "conditional_path_points": "a point active over its coordinate's whole range is a fixed site "
+                                       "(exact); any other is a site on a massless carrier body whose "
+                                       "slides follow the coordinate by polynomials fitted to OpenSim's "
+                                       "moment arms (a wrapped muscle's stays fixed)",
             "limits": "MJCF joint limits from CoordinateLimitForce limits, else the range of clamped "
                       "coordinates; unclamped coordinates are not limited (OpenSim does not enforce the "
                       "range); limit solref MuJoCo's default (0.02 s, 1) as the model has no limit stiffness",
