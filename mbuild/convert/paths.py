@@ -77,34 +77,86 @@ def fit_conditional(opensim, osim, state, model: Model, pending: list[dict], not
         Q = np.array(rows)
         target_r, target_L = np.array(target_r), np.array(target_L)
         cols = np.array(cols)
-        paths = MusclePaths(Kinematics(model), [m])
+        kin = Kinematics(model)
+        paths = MusclePaths(kin, [m])
 
-        # the slides' polynomials in Chebyshev form over the driver's range (well conditioned),
-        # handed to the couplings in the power basis of the driver
-        domains = {}
+        def moment_arms(theta_all=None):
+            L, dL = paths.lengths_and_derivatives(Q)
+            return -dL[np.arange(len(Q)), 0, cols], L[:, 0]
+
+        r_fixed, _ = moment_arms()
+        r0 = np.concatenate([r_fixed - target_r])
+        # one point at a time, the others as fitted so far: the path's length and moment arm as
+        # closed forms of the point's displacement (the segments to its neighbours), so the fit
+        # costs no kinematics
         for p in points:
-            for a in "xyz":
-                domains[f"{mname}_{p['point']}_{a}"] = _driver_range(model, p["driver"])
+            dofs = [f"{mname}_{p['point']}_{a}" for a in "xyz"]
+            lo, hi = _driver_range(model, p["driver"])
+            for dof in dofs:
+                model.couplings[dof].coefs = np.zeros(DEGREE + 1)
+            j = p["index"]
+            L0, dL0 = paths.lengths_and_derivatives(Q)
+            L0, dL0 = L0[:, 0], -(-dL0[np.arange(len(Q)), 0, cols])
+            bi = kin.index[p["body"]]
+            h = 1e-7
+            Qh = Q.copy()
+            Qh[np.arange(len(Q)), cols] += h
 
-        def evaluate(theta):
-            for k, dof in enumerate(names):
-                cheb = np.polynomial.Chebyshev(theta[k * (DEGREE + 1):(k + 1) * (DEGREE + 1)], domain=domains[dof])
+            def neighbours(QQ):
+                R, P = kin.forward(QQ)
+                out = []
+                for k in (j - 1, j + 1):
+                    if 0 <= k < len(m.waypoints):
+                        w = m.waypoints[k]
+                        x = np.einsum("pij,j->pi", R[:, kin.index[w.body]], w.point) + P[:, kin.index[w.body]]
+                        out.append(np.einsum("pji,pj->pi", R[:, bi], x - P[:, bi]))  # in the body's frame
+                return out
+
+            nb, nbh = neighbours(Q), neighbours(Qh)
+            dnb = [(y - x) / h for x, y in zip(nb, nbh)]
+            c0 = np.asarray(p["location"], float)
+            on_driver = (cols == index[p["driver"]]).astype(float)
+            x_driver = Q[:, index[p["driver"]]]
+
+            def local(delta, ddelta):
+                Lc, dLc = 0.0, 0.0
+                for x, dx in zip(nb, dnb):
+                    v = x - (c0 + delta)
+                    n = np.linalg.norm(v, axis=1)
+                    Lc = Lc + n
+                    dLc = dLc + np.einsum("pi,pi->p", v / n[:, None], dx - ddelta)
+                return Lc, dLc
+
+            zero = np.zeros((len(Q), 3))
+            Lc0, dLc0 = local(zero, zero)
+            scale = 2.0 / (hi - lo) if hi > lo else 0.0
+            u = (2 * x_driver - lo - hi) / (hi - lo) if hi > lo else np.zeros_like(x_driver)
+
+            def residuals(theta, detail=False):
+                T = theta.reshape(3, DEGREE + 1)
+                delta = np.stack([np.polynomial.chebyshev.chebval(u, t) for t in T], axis=1)
+                dd = np.stack([np.polynomial.chebyshev.chebval(u, np.polynomial.chebyshev.chebder(t)) * scale
+                               for t in T], axis=1) * on_driver[:, None]
+                Lc, dLc = local(delta, dd)
+                L = L0 - Lc0 + Lc
+                r = -(dL0 - dLc0 + dLc)
+                if detail:
+                    return r, L
+                return np.concatenate([r - target_r, LENGTH_WEIGHT * (L - target_L)])
+
+            theta = gauss_newton(residuals, np.zeros(3 * (DEGREE + 1)))
+            for k, dof in enumerate(dofs):
+                cheb = np.polynomial.Chebyshev(theta[k * (DEGREE + 1):(k + 1) * (DEGREE + 1)], domain=(lo, hi))
                 coefs = cheb.convert(kind=np.polynomial.Polynomial).coef
                 model.couplings[dof].coefs = np.pad(coefs, (0, DEGREE + 1 - len(coefs)))
-            L, dL = paths.lengths_and_derivatives(Q)
-            r = -dL[np.arange(len(Q)), 0, cols]
-            return r, L[:, 0]
-
-        def residuals(theta):
-            r, L = evaluate(theta)
-            return np.concatenate([r - target_r, LENGTH_WEIGHT * (L - target_L)])
-
-        theta0 = np.zeros(len(names) * (DEGREE + 1))
-        r0 = residuals(theta0)
-        theta = gauss_newton(residuals, theta0)
-        r, L = evaluate(theta)
-        rms0 = float(np.sqrt(np.mean(r0[: len(Q)] ** 2)))
+        r, L = moment_arms()
+        rms0 = float(np.sqrt(np.mean(r0 ** 2)))
         rms = float(np.sqrt(np.mean((r - target_r) ** 2)))
+        if not rms < rms0:  # the fixed points are the fallback: a fit never makes a muscle worse
+            for p in points:
+                for a in "xyz":
+                    model.couplings[f"{mname}_{p['point']}_{a}"].coefs = np.zeros(DEGREE + 1)
+            rms = rms0
         for p in points:
             for n in notes.conditional_points:
                 if n["muscle"] == mname and n["point"] == p["point"]:
@@ -120,7 +172,7 @@ def fit_conditional(opensim, osim, state, model: Model, pending: list[dict], not
                 d.lower, d.upper = float(v.min()), float(v.max())
 
 
-def gauss_newton(residuals, theta, iterations: int = 40, step: float = 1e-6) -> np.ndarray:
+def gauss_newton(residuals, theta, iterations: int = 60, step: float = 1e-7) -> np.ndarray:
     """Least squares by Levenberg-Marquardt with a forward-difference Jacobian: the residuals are
     nearly linear in the slides' coefficients, so a few steps reach the minimum (scipy's
     least_squares spends thousands of evaluations on the same)."""
