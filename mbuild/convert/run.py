@@ -102,6 +102,7 @@ def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, pr
 def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True, warn=None) -> dict:
     """Converts `osim_path` into `out_dir` (replaced as a whole); returns the summary with timings."""
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     log = progress or (lambda s: None)
     warnings: list[str] = []
 
@@ -169,6 +170,7 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                                        time.perf_counter() - t0, notes, log)
                 timings["validate"] = time.perf_counter() - t
             timings["total"] = time.perf_counter() - t0
+            timings["total_cpu"] = time.process_time() - cpu0  # this process alone (the cores are shared)
             summary = _plain({
                 "model": model.name, "source": str(osim_path), "out": str(out),
                 "files": {k: str(out / v.relative_to(staging)) for k, v in files.items()},
