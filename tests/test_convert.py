@@ -222,3 +222,19 @@ def test_opensim3_file_is_upgraded(tmp_path):
         i = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, "link")
         assert np.abs(md.xpos[i] - _np(X.p())).max() <= 1e-12
         assert np.abs(md.xmat[i].reshape(3, 3) - _R(X.R())).max() <= 1e-12
+
+
+def test_import_osim_writes_the_recipe_alone(data_root, tmp_path, capsys):
+    import yaml
+
+    out = tmp_path / "leg.yaml"
+    code, stdout, err = _cli(capsys, "import", "osim", osim_file(data_root, "Leg6Dof9Musc"), "--out", out)
+    assert code == 0, err
+    rec = yaml.safe_load(out.read_text())
+    assert rec["schema"] == "mbuild-osim-conversion/1"
+    # the knee's spline-driven translations and the patella's coupler, each with its fit error
+    driven = {c["dof"]: c for c in rec["couplings"]}
+    assert driven["knee_r_translation1"]["driver"] == "knee_angle_r"
+    assert 0 < driven["knee_r_translation1"]["fit_max"] < 1e-3
+    assert rec["dependent_coordinates"]["knee_angle_pat_r"].startswith("no joint of its own")
+    assert list(tmp_path.iterdir()) == [out]
