@@ -95,6 +95,8 @@ def test_converts_loads_and_agrees_with_opensim(converted, folder):
     for m in osim.getMuscles():
         assert mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_ACTUATOR, m.getName()) >= 0, m.getName()
     assert np.allclose(mj.opt.gravity, _np(osim.getGravity()), atol=0)
+    # limits that act: a finite time constant (MuJoCo's default where the model states no stiffness)
+    assert np.all(np.isfinite(mj.jnt_solref)) and np.all(mj.jnt_solref[:, 0] > 0)
     # a short simulation from the default pose: no MuJoCo warning
     mujoco.mj_resetDataKeyframe(mj, md, 0)
     mujoco.mj_forward(mj, md)
