@@ -102,8 +102,13 @@ def convert_cmd(osim, to, out, no_validate):
     summary = convert(Path(osim), Path(out), to=to, progress=lambda s: None, validate=not no_validate,
                       warn=lambda s: click.echo(s, err=True))
     t = summary["timings_s"]
-    click.echo(f"wrote {out}: {summary['bodies']} bodies, {summary['dofs']} DoFs "
-               f"({summary['couplings']} coupled), {summary['muscles']} muscles in {t['total']:.1f} s")
+    v = summary.get("validation") or {}
+    within = ""
+    if v.get("counts"):
+        c = v["counts"]
+        within = f"; moment arms within the bar: {c['pairs_within_bar']}/{c['pairs']} (report/validation.md)"
+    click.echo(f"wrote {out}: {summary['bodies']} bodies, {summary['dofs']} MuJoCo joints "
+               f"({summary['couplings']} coupled), {summary['muscles']} muscles in {t['total']:.1f} s{within}")
 
 
 @import_.command("sdf")

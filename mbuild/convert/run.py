@@ -174,7 +174,10 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
             summary = _plain({
                 "model": model.name, "source": str(osim_path), "out": str(out),
                 "files": {k: str(out / v.relative_to(staging)) for k, v in files.items()},
-                "bodies": len(model.bodies) - 1, "dofs": len(model.dof_names()),
+                "bodies": sum(b.group == "osim" for b in model.bodies.values()),
+                "path_point_carriers": sum(b.group in ("moving_point", "conditional_point")
+                                           for b in model.bodies.values()),
+                "dofs": len(model.dof_names()),
                 "coordinates_free": [n for n in model.dof_names() if n not in model.couplings],
                 "couplings": len(model.couplings),
                 "coupling_fit_max": max((c.fit_max for c in model.couplings.values()), default=0.0),
