@@ -52,6 +52,11 @@ def fit_conditional(opensim, osim, state, model: Model, pending: list[dict], not
             m.waypoints[p["index"]] = Waypoint(carrier, np.zeros(3))
         index = {n: i for i, n in enumerate(model.dof_names())}
         drivers = sorted({p["driver"] for p in points})
+        # every coordinate the muscle spans is swept: a carrier displaced at the driver's default
+        # also moves the moment arms about the others
+        spanned = [d for d in model.spanned_dofs([w.body for w in m.waypoints]) if d not in drivers
+                   and d not in model.couplings]
+        drivers = drivers + spanned
         # OpenSim's moment arms and lengths over each driver's sweep, the rest at their defaults
         mu = osim.getMuscles().get(mname)
         cs = osim.getCoordinateSet()
