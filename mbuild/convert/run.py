@@ -61,7 +61,10 @@ def recipe(model, notes: reader.Notes, osim_path: Path) -> dict:
             "moving_path_points": "a site on a massless carrier body (named <muscle>_<point>) whose three "
                                   "slides follow the point's coordinate by fitted polynomials (joint "
                                   "equalities): the point moves as in OpenSim, to the fit's error",
-            "conditional_path_points": "kept as fixed via points over the whole range",
+            "conditional_path_points": "a point active over its coordinate's whole range is a fixed site "
+                                       "(exact); any other is a site on a massless carrier body whose "
+                                       "slides follow the coordinate by polynomials fitted to OpenSim's "
+                                       "moment arms (a wrapped muscle's stays fixed)",
             "limits": "MJCF joint limits from CoordinateLimitForce limits, else the range of clamped "
                       "coordinates; unclamped coordinates are not limited (OpenSim does not enforce the "
                       "range); limit solref MuJoCo's default (0.02 s, 1) as the model has no limit stiffness",
@@ -99,6 +102,7 @@ def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, pr
 def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True, warn=None) -> dict:
     """Converts `osim_path` into `out_dir` (replaced as a whole); returns the summary with timings."""
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     log = progress or (lambda s: None)
     warnings: list[str] = []
 
@@ -166,10 +170,14 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                                        time.perf_counter() - t0, notes, log)
                 timings["validate"] = time.perf_counter() - t
             timings["total"] = time.perf_counter() - t0
+            timings["total_cpu"] = time.process_time() - cpu0  # this process alone (the cores are shared)
             summary = _plain({
                 "model": model.name, "source": str(osim_path), "out": str(out),
                 "files": {k: str(out / v.relative_to(staging)) for k, v in files.items()},
-                "bodies": len(model.bodies) - 1, "dofs": len(model.dof_names()),
+                "bodies": sum(b.group == "osim" for b in model.bodies.values()),
+                "path_point_carriers": sum(b.group in ("moving_point", "conditional_point")
+                                           for b in model.bodies.values()),
+                "dofs": len(model.dof_names()),
                 "coordinates_free": [n for n in model.dof_names() if n not in model.couplings],
                 "couplings": len(model.couplings),
                 "coupling_fit_max": max((c.fit_max for c in model.couplings.values()), default=0.0),
