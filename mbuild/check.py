@@ -338,7 +338,7 @@ def landmark_bodies(cfg) -> list[tuple[str, str]]:
         return out
     for bone, spec in (cfg.get("bones") or {}).items():
         mouse = spec.get("mouse") if isinstance(spec, dict) else None
-        for k in ("bodies", "hip", "distal"):
+        for k in ("bodies", "hip", "other_hip", "distal"):
             if isinstance(mouse, dict) and k in mouse:
                 names(mouse[k], f"bones.{bone}.mouse.{k}")
     for cbody, v in (cfg.get("targets") or {}).items():

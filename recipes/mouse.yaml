@@ -48,6 +48,11 @@ hindlimb:
   # squares (Appendix B); mirrored onto the left. Thigh lengths from the paper's Fig. 6.
   reference: charles-hindlimb/charles_hindlimb.osim
   refine: icp
+  # then a thin-plate-spline warp onto this model's bone surface (the joint centres held), so that
+  # the points follow the shape where one affine map per bone cannot (this model's ilium is short
+  # against Charles's, its ischium long); origins and insertions then put on the bone's surface
+  warp: thin_plate_spline
+  attachments: on_surface
   via_points: fit
   grid: 5
   thigh_length: {reference: 0.01625, model: 0.0245}

@@ -20,7 +20,7 @@ FIG6 = [("PECT", "Hip_flexion_r"), ("BFA", "Hip_flexion_r"), ("SM", "Knee_extens
         ("VI", "Knee_extension_r"), ("MG", "Ankle_flexion_r"), ("TA", "Ankle_flexion_r")]
 
 
-CODE = ("stages/register.py", "stages/transfer.py", "stages/viapoints.py", "stages/scale.py",
+CODE = ("stages/register.py", "stages/surface.py", "stages/transfer.py", "stages/viapoints.py", "stages/scale.py",
         "stages/hindlimb.py", "stages/muscles.py", "kinematics.py", "muscle.py", "io/osim_read.py", "io/meshes.py")
 
 
@@ -45,9 +45,11 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
     ref_path = manifest.resolve(settings["reference"])
     charles = osim_read.read(ref_path, warn=lambda s: None)
     cfg = yaml.safe_load(register.LANDMARKS.read_text())
-    say("hindlimb: registering the Charles bones (landmarks" + (", ICP)" if settings.get("refine") == "icp" else ")"))
-    regs = register.register(model, charles, manifest, cfg, refine=settings.get("refine") == "icp")
-    muscles = transfer.transfer_muscles(model, charles, regs, cfg)
+    refine, warp = settings.get("refine") == "icp", settings.get("warp") == "thin_plate_spline"
+    say("hindlimb: registering the Charles bones (landmarks" + (", ICP" if refine else "") + (", TPS" if warp else "") + ")")
+    regs = register.register(model, charles, manifest, cfg, refine=refine, warp=warp)
+    muscles, attachments = transfer.transfer_muscles(model, charles, regs, cfg,
+                                                     on_surface=settings.get("attachments") == "on_surface")
     pose_map = transfer.PoseMap(model, charles, regs, cfg)
     thigh = settings["thigh_length"]
     ratio = thigh["model"] / thigh["reference"]
@@ -98,9 +100,11 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
     report = {
         "registration": {b: {"method": r.method, "charles_body": r.charles_body, "body": r.frame_body,
                              "rms_landmark_residual_m": r.rms_residual, "surface_distance": r.surface_distance,
+                             "steps": r.stages,
                              "singular_values": [float(x) for x in np.linalg.svd(r.A, compute_uv=False)],
                              "landmarks": {n: {"charles": a.tolist(), "model": b.tolist()} for n, (a, b) in r.landmarks.items()}}
                          for b, r in regs.items()},
+        "attachments": attachments,
         "via_points": via,
         "scaling": scaled,
         "thigh_ratio": ratio,

@@ -15,15 +15,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import trimesh
 import yaml
+from scipy.spatial import cKDTree
 
 from ..errors import MbuildError
-from ..io import meshes
 from ..kinematics import frame_in as _in_frame
 from ..kinematics import zero_pose_frames as _zero_pose_frames
 from ..model import Model
 from ..sources import REPO_ROOT, Manifest
+from . import surface
+from .surface import Surface
 
 LANDMARKS = REPO_ROOT / "sources" / "landmarks" / "charles_to_mouse.yaml"
 
@@ -165,38 +166,39 @@ class Registration:
     rms_residual: float = 0.0
     surface_distance: dict = field(default_factory=dict)
     method: str = "anatomical"
+    warp: object = None  # displacement field after the affine map (mm -> mm), or None
+    stages: list = field(default_factory=list)  # residuals after each step of the fit
+    surface: object = None  # the target region (surface.Surface), not reported
 
-    def apply(self, P: np.ndarray) -> np.ndarray:
+    def affine(self, P: np.ndarray) -> np.ndarray:
         return P @ self.A.T + self.t
 
+    def apply(self, P: np.ndarray) -> np.ndarray:
+        X = self.affine(np.atleast_2d(P))
+        if self.warp is not None:
+            X = X + 1e-3 * self.warp(1e3 * X)
+        return X.reshape(np.shape(P))
 
-def icp(P: np.ndarray, surface: trimesh.Trimesh, A: np.ndarray, t: np.ndarray,
+
+def icp(P: np.ndarray, surface: Surface, A: np.ndarray, t: np.ndarray,
         lm_src: np.ndarray, lm_dst: np.ndarray, solve, iterations: int = 30, trim: float = 90.0,
         anchor: float = 1.0, weights: np.ndarray | None = None):
     """Refine a map of points P onto a surface: symmetric closest-point pairs (P to the surface, and
     the surface's vertices to the mapped P), the worst (100 - trim) % of each dropped, with the
     landmark pairs kept in as anchors weighted like all the surface pairs together. `solve(src, dst,
     w)` is the registration's own weighted least squares, so the refinement stays in its family."""
-    from scipy.spatial import cKDTree
-
-    V = surface.vertices
-    rng = np.random.default_rng(0)
-    if len(V) > 4000:
-        V = V[rng.choice(len(V), 4000, replace=False)]
-    query = trimesh.proximity.ProximityQuery(surface)
+    V = _subsample(surface.mesh.vertices, 4000)
+    lw = np.ones(len(lm_src)) if weights is None else weights / weights.mean()
     for _ in range(iterations):
         X = P @ A.T + t
-        Y, d, _ = query.on_surface(X)
+        Y, d = surface.nearest(X)
         keep = d <= np.percentile(d, trim)
         dv, iv = cKDTree(X).query(V)
         keep_v = dv <= np.percentile(dv, trim)
         src = np.concatenate([P[keep], P[iv[keep_v]]])
         dst = np.concatenate([Y[keep], V[keep_v]])
-        lw = np.ones(len(lm_src)) if weights is None else weights / weights.mean()
         w = np.concatenate([np.ones(len(src)), anchor * len(src) / len(lm_src) * lw])
-        src = np.concatenate([src, lm_src])
-        dst = np.concatenate([dst, lm_dst])
-        A_new, t_new = solve(src, dst, w)
+        A_new, t_new = solve(np.concatenate([src, lm_src]), np.concatenate([dst, lm_dst]), w)
         done = np.abs(A_new - A).max() < 1e-6 and np.abs(t_new - t).max() < 1e-9
         A, t = A_new, t_new
         if done:
@@ -204,8 +206,59 @@ def icp(P: np.ndarray, surface: trimesh.Trimesh, A: np.ndarray, t: np.ndarray,
     return A, t
 
 
+def _subsample(X: np.ndarray, n: int) -> np.ndarray:
+    """At most n of the rows, evenly strided (deterministic)."""
+    return X if len(X) <= n else X[np.linspace(0, len(X) - 1, n).astype(int)]
+
+
+# Thin-plate-spline warp after the affine fit (as OpenSim Creator's mesh warper, but fed by surface
+# correspondences as well as the landmarks). Coordinates in mm. The smoothing trades the fit to the
+# closest-point pairs (noisy: a closest point is not the anatomical match) against bending.
+TPS_SMOOTHING = 1.0
+TPS_ITERATIONS = 5
+TPS_POINTS = 500
+
+
+def tps_warp(P: np.ndarray, reg: Registration, lm_src: np.ndarray, lm_dst: np.ndarray, surface: Surface,
+             trim: float = 90.0):
+    """A displacement field (mm) on the affinely mapped Charles bone that carries its points onto
+    this model's surface: iterated symmetric closest-point pairs, with the joint centres (lm_src ->
+    lm_dst) held exactly, as moment arms are taken about them. The other landmarks are left out: an
+    extreme point in a slab is not always the same anatomy on both bones (the tibial tuberosity's
+    pair is 5 mm apart after the fit), and the surface pairs place the bone without them."""
+    from scipy.interpolate import RBFInterpolator
+
+    X0 = 1e3 * reg.affine(_subsample(P, TPS_POINTS))
+    L0, Ld = 1e3 * reg.affine(lm_src), 1e3 * lm_dst
+    V = 1e3 * _subsample(surface.mesh.vertices, TPS_POINTS)
+    warp = None
+    for _ in range(TPS_ITERATIONS):
+        X = X0 if warp is None else X0 + warp(X0)
+        Y, d = surface.nearest(1e-3 * X)
+        Y, d = 1e3 * Y, 1e3 * d
+        keep = d <= np.percentile(d, trim)
+        dv, iv = cKDTree(X).query(V)
+        keep_v = dv <= np.percentile(dv, trim)
+        # a target vertex pulls the Charles point nearest to it; several pulls on one point average
+        pull = np.zeros_like(X0)
+        count = np.zeros(len(X0))
+        np.add.at(pull, iv[keep_v], V[keep_v] - X0[iv[keep_v]])
+        np.add.at(count, iv[keep_v], 1)
+        fwd = np.flatnonzero(keep)
+        np.add.at(pull, fwd, Y[fwd] - X0[fwd])
+        np.add.at(count, fwd, 1)
+        used = count > 0
+        src = np.concatenate([X0[used], L0])
+        disp = np.concatenate([pull[used] / count[used][:, None], Ld - L0])
+        smoothing = np.r_[np.full(used.sum(), TPS_SMOOTHING), np.zeros(len(L0))]
+        warp = RBFInterpolator(src, disp, kernel="thin_plate_spline", smoothing=smoothing)
+    return warp
+
+
 def register(mouse: Model, charles: Model, manifest: Manifest, config: dict | None = None,
-             refine: bool = False) -> dict[str, Registration]:
+             refine: bool = False, warp: bool = False) -> dict[str, Registration]:
+    """Per bone: landmarks -> anatomical (or affine) fit -> ICP (`refine`) -> thin-plate-spline
+    warp (`warp`); the residuals after each step are in `Registration.stages`."""
     cfg = config or yaml.safe_load(LANDMARKS.read_text())
     mf, cf = _zero_pose_frames(mouse), _zero_pose_frames(charles)
     out = {}
@@ -222,23 +275,22 @@ def register(mouse: Model, charles: Model, manifest: Manifest, config: dict | No
         else:
             c_prox = charles.joints[cb].child_position
             c_dist = charles.joints[c["distal"]].position
-        # mouse side, in the first body's frame
+        # mouse side, in the first body's frame: the region of the bone that Charles's corresponds to
         ref = m["bodies"][0]
-        V = []
-        for b in m["bodies"]:
-            R, p = _in_frame(mf, b, ref)
-            V.append(meshes.load(mouse.bodies[b].mesh.path, mouse.bodies[b].mesh.scale).vertices @ R.T + p)
-        V = np.concatenate(V)
+        mesh = surface.union(mouse, m["bodies"], mf, ref)
         Rm0 = mf[ref][0]
         m_lat, m_cran = Rm0.T @ np.array(cfg["mouse"]["lateral"], float), Rm0.T @ np.array(cfg["mouse"]["cranial"], float)
         if spec["procedure"] == "pelvis":
             m_prox, m_dist = mouse.joints[m["hip"]].position, None
             if m.get("half") == "right":
-                V = V[V @ m_lat > 0]
+                other = mouse.joints[m["other_hip"]].position
+                mesh = surface.half(surface.main_pieces(mesh), (m_prox + other) / 2, (m_prox - other) / np.linalg.norm(m_prox - other))
         else:
             m_prox = np.zeros(3)
             distal = m["distal"] if isinstance(m["distal"], list) else [m["distal"]]
             m_dist = np.mean([_in_frame(mf, d, ref)[1] for d in distal], axis=0)
+        target = Surface(mesh, SAMPLE_SPACING)
+        V = mesh.vertices
         lc = landmarks(spec["procedure"], P, c_prox, c_dist, c_lat, c_cran)
         lm = landmarks(spec["procedure"], V, m_prox, m_dist, m_lat, m_cran)
         names = list(lc)
@@ -259,28 +311,29 @@ def register(mouse: Model, charles: Model, manifest: Manifest, config: dict | No
         else:
             raise MbuildError(f"unknown registration method {method!r}: expected anatomical or affine",
                               file=LANDMARKS, key=f"{key}.method")
-        reg = Registration(bone, cb, ref, A, t, {n: (lc[n], lm[n]) for n in names})
-        res = reg.apply(np.array([lc[n] for n in names])) - np.array([lm[n] for n in names])
-        reg.rms_residual = float(np.sqrt((res ** 2).sum(1).mean()))
-        surface = trimesh.Trimesh(*_union_mesh(mouse, m["bodies"], mf, ref), process=False)
-        reg.method = method
+        reg = Registration(bone, cb, ref, A, t, {n: (lc[n], lm[n]) for n in names}, method=method, surface=target)
+        reg.stages.append(_residuals("landmarks", reg, P, src_l, dst_l, target))
         if refine:
-            reg.A, reg.t = icp(P, surface, A, t, src_l, dst_l, solve, weights=w_l)
-            res = reg.apply(src_l) - dst_l
-            reg.rms_residual = float(np.sqrt((res ** 2).sum(1).mean()))
-        d = np.abs(trimesh.proximity.ProximityQuery(surface).signed_distance(reg.apply(P)))
-        reg.surface_distance = {"median_m": float(np.median(d)), "p95_m": float(np.percentile(d, 95)),
-                                "max_m": float(d.max()), "points": int(len(P))}
+            reg.A, reg.t = icp(P, target, A, t, src_l, dst_l, solve, weights=w_l)
+            reg.stages.append(_residuals("icp", reg, P, src_l, dst_l, target))
+        if warp:
+            joints = w_l == JOINT_CENTRE_WEIGHT
+            reg.warp = tps_warp(P, reg, src_l[joints], dst_l[joints], target)
+            reg.stages.append(_residuals("tps", reg, P, src_l, dst_l, target))
+        last = reg.stages[-1]
+        reg.rms_residual = last["rms_landmark_residual_m"]
+        reg.surface_distance = last["surface_distance"]
         out[bone] = reg
     return out
 
 
-def _union_mesh(model: Model, bodies: list[str], frames, ref):
-    vs, fs, n = [], [], 0
-    for b in bodies:
-        mesh = meshes.load(model.bodies[b].mesh.path, model.bodies[b].mesh.scale)
-        R, p = _in_frame(frames, b, ref)
-        vs.append(mesh.vertices @ R.T + p)
-        fs.append(mesh.faces + n)
-        n += len(mesh.vertices)
-    return np.concatenate(vs), np.concatenate(fs)
+# spacing of the surface sample that the iterations' closest points come from (m)
+SAMPLE_SPACING = 5e-5
+
+
+def _residuals(step: str, reg: Registration, P, src_l, dst_l, target: Surface) -> dict:
+    res = reg.apply(src_l) - dst_l
+    _, d = target.closest(reg.apply(P))
+    return {"step": step, "rms_landmark_residual_m": float(np.sqrt((res ** 2).sum(1).mean())),
+            "surface_distance": {"median_m": float(np.median(d)), "p95_m": float(np.percentile(d, 95)),
+                                 "max_m": float(d.max()), "points": int(len(P))}}

@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 import trimesh
-from scipy.optimize import least_squares
 
-from ..io import meshes
 from ..kinematics import Kinematics, axis_angle_matrices
 from ..model import Model, Muscle, Waypoint
 from ..kinematics import frame_in as _in_frame
 from ..kinematics import zero_pose_frames as _zero_pose_frames
+from . import surface
 from .register import Registration
 
 
@@ -35,33 +34,42 @@ def rotation_part(A: np.ndarray) -> np.ndarray:
 
 
 def transfer_muscles(mouse: Model, charles: Model, regs: dict[str, Registration], cfg: dict,
-                     side: str = "R") -> list[Muscle]:
+                     side: str = "R", on_surface: bool = False) -> tuple[list[Muscle], dict]:
+    """The muscles carried over, and per muscle the distance of its origin and insertion to the
+    surface of the bone it lands on as registered (before any projection). With `on_surface`, the
+    origin and insertion are then moved to the closest point of that surface; via points stay
+    where the registration puts them."""
     mf, cf = _zero_pose_frames(mouse), _zero_pose_frames(charles)
-    queries = {}
+    surfaces = {}
 
-    def query(body, ref):
-        if (body, ref) not in queries:
-            mesh = meshes.load(mouse.bodies[body].mesh.path, mouse.bodies[body].mesh.scale)
-            R, p = _in_frame(mf, body, ref)
-            queries[body, ref] = trimesh.proximity.ProximityQuery(
-                trimesh.Trimesh(mesh.vertices @ R.T + p, mesh.faces, process=False))
-        return queries[body, ref]
+    def closest(body, ref, x):
+        if (body, ref) not in surfaces:
+            surfaces[body, ref] = trimesh.proximity.ProximityQuery(surface.union(mouse, [body], mf, ref))
+        Y, d, _ = surfaces[body, ref].on_surface(x[None])
+        return Y[0], float(d[0])
 
-    out = []
+    out, distances = [], {}
     for m in charles.muscles.values():
-        wps = []
-        for w in m.waypoints:
+        wps, ends = [], []
+        for k, w in enumerate(m.waypoints):
             reg = regs[cfg["carried_by"][w.body]]
             R, p = _in_frame(cf, w.body, reg.charles_body)
             x = reg.apply(R @ w.point + p)  # in reg.frame_body's frame
             candidates = cfg["targets"][w.body]
-            dists = [abs(query(b, reg.frame_body).signed_distance(x[None])[0]) for b in candidates]
-            body = candidates[int(np.argmin(dists))]
+            near = [closest(b, reg.frame_body, x) for b in candidates]
+            i = int(np.argmin([d for _, d in near]))
+            body = candidates[i]
+            if k in (0, len(m.waypoints) - 1):
+                ends.append(near[i][1])
+                if on_surface:
+                    x = near[i][0]
             Rb, pb = _in_frame(mf, body, reg.frame_body)
             wps.append(Waypoint(body, Rb.T @ (x - pb)))
+        distances[f"{side}_{m.name}"] = {"origin_m": ends[0], "insertion_m": ends[1],
+                                         "origin_body": wps[0].body, "insertion_body": wps[-1].body}
         out.append(Muscle(f"{side}_{m.name}", m.f_max, m.l_opt, m.l_slack, m.pennation, m.v_max, wps,
                           group="hindlimb", wraps=list(m.wraps)))
-    return out
+    return out, distances
 
 
 class PoseMap:
@@ -95,29 +103,53 @@ class PoseMap:
         qc = np.atleast_2d(qc)
         Rc, _ = self.ckin.forward(qc)
         out = np.zeros((len(qc), len(self.mnames)))
-        for k in range(len(qc)):
-            for j, cchild, cparent, Qp, Qc in self.joints:
-                rel = Rc[k, self.cindex[cparent]].T @ Rc[k, self.cindex[cchild]]
-                target = j.rotation.T @ Qp @ rel @ Qc.T
-                axes = [d.axis for d in j.dofs]
-
-                def resid(th):
-                    R = np.eye(3)
-                    for a, t in zip(axes, th):
-                        R = R @ axis_angle_matrices(a, np.array([t]))[0]
-                    return np.concatenate([(R - target).ravel(), 1e-4 * th])
-
-                th = least_squares(resid, np.zeros(len(axes))).x
-                for d, t in zip(j.dofs, th):
-                    out[k, self.mnames.index(d.name)] = t
+        for j, cchild, cparent, Qp, Qc in self.joints:
+            rel = np.swapaxes(Rc[:, self.cindex[cparent]], 1, 2) @ Rc[:, self.cindex[cchild]]
+            target = j.rotation.T @ Qp @ rel @ Qc.T
+            th = solve_angles([d.axis for d in j.dofs], target)
+            for i, d in enumerate(j.dofs):
+                out[:, self.mnames.index(d.name)] = th[:, i]
         return out
 
     def jacobian(self, qc: np.ndarray, h: float = 1e-6) -> np.ndarray:
         """d(mouse DoFs)/d(Charles DoFs) at one pose, (mouse DoFs, Charles DoFs)."""
-        base = self(qc)[0]
-        J = np.zeros((len(base), len(qc)))
-        for i in range(len(qc)):
-            dq = np.zeros(len(qc))
-            dq[i] = h
-            J[:, i] = (self(qc + dq)[0] - self(qc - dq)[0]) / (2 * h)
-        return J
+        return self.jacobians(np.atleast_2d(qc), h)[0]
+
+    def jacobians(self, Qc: np.ndarray, h: float = 1e-6) -> np.ndarray:
+        """d(mouse DoFs)/d(Charles DoFs) at P poses, (P, mouse DoFs, Charles DoFs), by central
+        differences of one batched call."""
+        P, n = Qc.shape
+        steps = h * np.eye(n)
+        Q = np.concatenate([(Qc[:, None, :] + steps[None]).reshape(-1, n), (Qc[:, None, :] - steps[None]).reshape(-1, n)])
+        M = self(Q)
+        plus, minus = M[: P * n].reshape(P, n, -1), M[P * n:].reshape(P, n, -1)
+        return np.swapaxes((plus - minus) / (2 * h), 1, 2)
+
+
+# the pull towards zero that settles parallel DoFs (the ankle's two), as a weight on the angles
+_PULL = 1e-4
+
+
+def solve_angles(axes: list[np.ndarray], target: np.ndarray, iterations: int = 50) -> np.ndarray:
+    """Angles th (P, n) about successive axes with R_1(th_1)...R_n(th_n) closest to each target
+    (P, 3, 3), by least squares on the matrix entries plus a tiny pull of th to zero: Gauss-Newton
+    from zero for all poses at once (analytic Jacobian dR/dth_i = R_1..R_i [a_i]x..R_n)."""
+    P, n = len(target), len(axes)
+    K = [np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]) for a in axes]
+    th = np.zeros((P, n))
+    for _ in range(iterations):
+        Rs = [axis_angle_matrices(a, th[:, i]) for i, a in enumerate(axes)]
+        left = [np.broadcast_to(np.eye(3), (P, 3, 3))]
+        for R in Rs:
+            left.append(left[-1] @ R)
+        right = [np.broadcast_to(np.eye(3), (P, 3, 3))]
+        for R in reversed(Rs):
+            right.insert(0, R @ right[0])
+        r = np.concatenate([(left[-1] - target).reshape(P, 9), _PULL * th], axis=1)
+        J = np.stack([(left[i + 1] @ K[i] @ right[i + 1]).reshape(P, 9) for i in range(n)], axis=2)
+        J = np.concatenate([J, np.broadcast_to(_PULL * np.eye(n), (P, n, n))], axis=1)
+        step = np.linalg.solve(np.swapaxes(J, 1, 2) @ J, -(np.swapaxes(J, 1, 2) @ r[..., None]))[..., 0]
+        th = th + step
+        if np.abs(step).max() < 1e-13:
+            break
+    return th

@@ -90,7 +90,7 @@ class Sweeps:
         self.dofs = [d for d in charles.dof_names() if d not in skip]
         self.Qc, self.tags = charles_sweeps(charles, self.dofs, n)
         self.Qm = pose_map(self.Qc)
-        self.J = np.array([pose_map.jacobian(q) for q in self.Qc])  # (P, mouse DoFs, Charles DoFs)
+        self.J = pose_map.jacobians(self.Qc)  # (P, mouse DoFs, Charles DoFs)
 
     def rows(self, dofs: list[str]) -> np.ndarray:
         return np.array([k for k, t in enumerate(self.tags) if t[0] in dofs])

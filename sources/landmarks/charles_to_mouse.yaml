@@ -18,8 +18,9 @@ bones:
   pelvis:
     procedure: pelvis
     charles: {body: Pelvis, points: charles-hindlimb/points/Pelvis_r.xyz, hip: Thigh_r}
-    # the mouse pelvis is whole (both hemipelves and the sacrum): only its right half is used
-    mouse: {bodies: [Pelvis], hip: RFemur, half: right}
+    # the mouse pelvis is whole (both hemipelves and the sacrum): only its right hemipelvis is used,
+    # cut by the mid-sagittal plane between the two hips, without the sacral vertebrae
+    mouse: {bodies: [Pelvis], hip: RFemur, half: right, other_hip: LFemur}
   femur:
     procedure: long_bone_femur
     charles: {body: Thigh_r, points: charles-hindlimb/points/femur_r.xyz, distal: Leg_r}
