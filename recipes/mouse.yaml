@@ -55,6 +55,7 @@ hindlimb:
   attachments: on_surface
   via_points: fit
   grid: 5
+  scaling: l_mt_ratio
   thigh_length: {reference: 0.01625, model: 0.0245}
   mirror: true
 muscle_lengths:

@@ -67,11 +67,16 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
         dofs = [d for d in charles.spanned_dofs([w.body for w in charles.muscles[m.name[2:]].waypoints])
                 if d in sweeps.dofs]
         r = scale.modenese(model, charles, m, ref, pose_map, dofs, settings.get("grid", 5), grid_cache)
+        r["modenese_l_opt_m"], r["modenese_l_slack_m"] = r["l_opt_m"], r["l_slack_m"]
         # far from the thigh-ratio scaling of Charles's value: the grid barely varies the fibre length
         # or this path's length, and the least squares is ill-determined. Such a muscle is scaled
         # uniformly instead, by its own l_mt ratio, keeping Charles's l_slack / l_opt; flagged
         factor = r["l_opt_m"] / (ratio * r["charles_l_opt_m"])
-        if not 1 / 3 < factor < 3:
+        if settings.get("scaling", "modenese") == "l_mt_ratio":
+            r["method"] = "l_mt_ratio"
+            r["l_opt_m"] = r["l_mt_ratio"] * r["charles_l_opt_m"]
+            r["l_slack_m"] = r["l_mt_ratio"] * r["charles_l_slack_m"]
+        elif not 1 / 3 < factor < 3:
             r["flag"] = (f"least squares ill-determined (l_opt {factor:.2f} x the thigh-ratio scaling); "
                          f"scaled uniformly by the l_mt ratio {r['l_mt_ratio']:.3f}")
             r["l_opt_m"] = r["l_mt_ratio"] * r["charles_l_opt_m"]

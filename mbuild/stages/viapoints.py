@@ -76,11 +76,13 @@ class OpenSimReference:
         return []
 
 
-def moment_arm_residual(paths: MusclePaths, Qm: np.ndarray, J: np.ndarray, cols: list[int], target: np.ndarray):
-    """Mouse dl/d(Charles coordinate) at the mapped poses minus the scaled Charles target."""
-    _, dL = paths.lengths_and_derivatives(Qm)
+def moment_arm_residual(paths: MusclePaths, Qm: np.ndarray, J: np.ndarray, cols: list[int], target: np.ndarray,
+                        with_lengths: bool = False):
+    """Mouse dl/d(Charles coordinate) at the mapped poses minus the scaled Charles target (and the
+    lengths, with `with_lengths`)."""
+    L, dL = paths.lengths_and_derivatives(Qm)
     mine = np.einsum("pd,pd->p", dL[:, 0, :], J[np.arange(len(Qm)), :, cols])
-    return mine - target
+    return (mine - target, L[:, 0]) if with_lengths else mine - target
 
 
 class Sweeps:
@@ -97,7 +99,7 @@ class Sweeps:
 
 
 def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, sweeps: Sweeps, regs, cfg,
-        scale: float, bound: float = 0.002) -> dict:
+        scale: float, bound: float = 0.002, length_weight: float = 1.0) -> dict:
     """Insert and fit via points for one transferred muscle (in place); return residuals (m)."""
     cname = muscle.name.split("_", 1)[1]
     cm = charles.muscles[cname]
@@ -106,18 +108,33 @@ def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, swe
     Qc = sweeps.Qc[rows]
     tags = [sweeps.tags[k] for k in rows]
     cnames = charles.dof_names()
-    _, dLc = ref.length_and_dl(cname, cnames, Qc, dofs)
+    Lc, dLc = ref.length_and_dl(cname, cnames, Qc, dofs)
     target = scale * np.array([dLc[k, dofs.index(t[0])] for k, t in enumerate(tags)])
     Qm, J = sweeps.Qm[rows], sweeps.J[rows]
     cols = [t[1] for t in tags]
-    kin = Kinematics(mouse)
+    kin = Kinematics(mouse, only=sorted({w.body for w in muscle.waypoints}))
+    # the length the path should keep: Charles's wrapped length scaled by this muscle's own
+    # geometric scale (its transferred polyline against Charles's, over the same poses), not the
+    # thigh ratio: the bones do not scale alike (this model's ilium is 0.6 of Charles's x the thigh
+    # ratio), and a path held to the thigh ratio would be stretched or shrunk by its via points
+    own = MusclePaths(kin, [muscle]).lengths(Qm)[:, 0] / MusclePaths(Kinematics(charles), [cm]).lengths(Qc)[:, 0]
+    geometric_scale = float(np.mean(own))
+    target_length = geometric_scale * Lc
 
     def residual(m, paths=None):
         return moment_arm_residual(paths or MusclePaths(kin, [m]), Qm, J, cols, target)
 
-    before = residual(muscle)
-    result = {"muscle": muscle.name, "dofs": dofs, "via_points": 0, "rms_before_m": float(np.sqrt(np.mean(before ** 2))),
-              "target_rms_m": float(np.sqrt(np.mean(target ** 2)))}
+    def both(paths):
+        r, L = moment_arm_residual(paths, Qm, J, cols, target, with_lengths=True)
+        return r, L - target_length
+
+    def rms(x):
+        return float(np.sqrt(np.mean(x ** 2)))
+
+    before, before_l = both(MusclePaths(kin, [muscle]))
+    result = {"muscle": muscle.name, "dofs": dofs, "via_points": 0, "rms_before_m": rms(before),
+              "target_rms_m": rms(target), "geometric_scale": geometric_scale}
+    result["length_rms_before_m"] = result["length_rms_after_m"] = rms(before_l)
     if not cm.wraps:
         result["rms_after_m"] = result["rms_before_m"]
         return result
@@ -149,18 +166,27 @@ def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, swe
 
     paths = MusclePaths(kin, [trial])
 
+    # the moment arms (scaled from Charles's by the thigh ratio) and the muscle-tendon length:
+    # moment arms alone let the via points lengthen a path by a third (OI, QF, AB, CF, BFA), which
+    # the scaling then puts into the muscle's l_opt and l_slack
+    # the length is held on average only (one residual, weighted like all the moment arms
+    # together): its variation over the poses is the moment arms', which are fitted
     def f(x):
         paths.local[via_idx] = x.reshape(-1, 3)
-        return residual(trial, paths)
+        r, rl = both(paths)
+        return np.r_[r, length_weight * np.sqrt(len(r)) * rl.mean()]
 
+    both_before = np.r_[before, length_weight * np.sqrt(len(before)) * before_l.mean()]
     sol = least_squares(f, x0, bounds=(x0 - bound, x0 + bound), x_scale=1e-4, diff_step=1e-3)
-    after = f(sol.x)
+    both_after = f(sol.x)
+    after = both_after[: len(before)]
     for k, i in enumerate(via_idx):
         trial.waypoints[i] = Waypoint(trial.waypoints[i].body, sol.x[3 * k: 3 * k + 3].copy())
-    if np.sqrt(np.mean(after ** 2)) < result["rms_before_m"]:
+    if rms(after) < rms(before):
         muscle.waypoints = trial.waypoints
         result["via_points"] = len(via_idx)
-        result["rms_after_m"] = float(np.sqrt(np.mean(after ** 2)))
+        result["rms_after_m"] = rms(after)
+        result["length_rms_after_m"] = rms(both(paths)[1])
     else:
         result["rms_after_m"] = result["rms_before_m"]
         result["note"] = "via points did not improve the fit; left out"
