@@ -137,9 +137,11 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
             results["forelimb_l_slack"] = hl.forelimb_slack_comparison(model.stage_reports["l_slack"])
         if "hindlimb" in model.stage_reports:
             rep = model.stage_reports["hindlimb"]
-            results["hindlimb"] = {k: rep[k] for k in ("registration", "via_points", "scaling", "thigh_length_m", "fig6")}
+            results["hindlimb"] = {k: rep[k] for k in ("registration", "via_points", "scaling", "thigh_length_m", "fig6",
+                                                        "fig6_all", "attachments", "pose_map", "thigh_ratio") if k in rep}
             results["hindlimb"]["table2"] = hl.table2_comparison(model)
             results["hindlimb"]["fig6_rms"] = hl.fig6_rms(rep)
+            results["hindlimb"]["attachment_distances"] = hl.attachment_distances(model, rep)
         if files:
             log(f"validate: muscle paths, {len(model.muscles)} muscles x spanned DoFs x 11 poses (OpenSim, MuJoCo)")
             results["muscle_crosssim"] = muscle_check.compare(model, files)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import click
+import numpy as np
 
 from . import __version__
 from .errors import MbuildError
@@ -240,9 +241,18 @@ def register_cmd(recipe, data):
     """Register the reference hindlimb's bones onto this model's; print the residuals."""
     _, rep = _hindlimb_report(recipe, data)
     for bone, r in rep["registration"].items():
-        sd = r["surface_distance"]
-        click.echo(f"{bone:<7} {r['method']:<10} {len(r['landmarks'])} landmarks, RMS {r['rms_landmark_residual_m'] * 1e3:.2f} mm; "
-                   f"surface distance median {sd['median_m'] * 1e3:.2f} mm, p95 {sd['p95_m'] * 1e3:.2f} mm")
+        for st in r.get("steps") or [{"step": r["method"], "rms_landmark_residual_m": r["rms_landmark_residual_m"],
+                                      "surface_distance": r["surface_distance"]}]:
+            sd = st["surface_distance"]
+            click.echo(f"{bone:<7} {st['step']:<10} {len(r['landmarks'])} landmarks, RMS {st['rms_landmark_residual_m'] * 1e3:.2f} mm; "
+                       f"surface distance median {sd['median_m'] * 1e3:.3f} mm, p95 {sd['p95_m'] * 1e3:.3f} mm")
+    att = list((rep.get("attachments") or {}).values())
+    if att:
+        d = np.array([[a["origin_m"], a["insertion_m"]] for a in att]).ravel()
+        click.echo(f"origins/insertions as registered (before projection): median {np.median(d) * 1e3:.3f} mm, "
+                   f"p95 {np.percentile(d, 95) * 1e3:.3f} mm")
+    for j, r in (rep.get("pose_map") or {}).items():
+        click.echo(f"pose map {j:<12} {r['charles']:<18} off by median {r['median_deg']:.2f} deg, max {r['max_deg']:.2f} deg")
     for v in rep["via_points"]:
         if "rms_before_m" in v:
             click.echo(f"{v['muscle']:<14} via points {v['via_points']}: moment-arm residual "

@@ -55,6 +55,11 @@ hindlimb:
   attachments: on_surface
   via_points: fit
   grid: 5
+  # l_opt and l_slack: Charles's, both scaled by the muscle's own l_mt ratio (this path against
+  # Charles's wrapped one over the grid). Table 2 keeps Charles's l_slack / l_opt in 40 of 42 muscles
+  # (all but SOL and EHL), which is what this scaling does; Modenese's least squares (`modenese`,
+  # Appendix B) splits the length change by this model's moment arms instead and lands at a median
+  # 23 % / 18 % from Table 2 (both are in the report)
   scaling: l_mt_ratio
   thigh_length: {reference: 0.01625, model: 0.0245}
   mirror: true

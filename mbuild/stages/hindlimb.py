@@ -9,7 +9,7 @@ import yaml
 
 from .. import cache
 from ..io import osim_read
-from ..kinematics import zero_pose_frames
+from ..kinematics import Kinematics, MusclePaths, zero_pose_frames
 from ..model import Model, Muscle, Waypoint
 from ..sources import Manifest
 from . import register, scale, transfer, viapoints
@@ -88,17 +88,27 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
         scaled.append(r)
         if (i + 1) % 14 == 0:
             say(f"hindlimb: scaling {i + 1}/{len(muscles)}")
-    fig6 = {}
-    for name, dof in FIG6:
-        m = next(x for x in muscles if x.name == f"R_{name}")
+    def curve(m, dof):
         rows = sweeps.rows([dof])
         Qc, Qm, J = sweeps.Qc[rows], sweeps.Qm[rows], sweeps.J[rows]
         col = charles.dof_names().index(dof)
-        _, dLc = ref.length_and_dl(name, charles.dof_names(), Qc, [dof])
-        _, dL = viapoints.MusclePaths(viapoints.Kinematics(model), [m]).lengths_and_derivatives(Qm)
+        _, dLc = ref.length_and_dl(m.name[2:], charles.dof_names(), Qc, [dof])
+        kin = Kinematics(model, only=sorted({w.body for w in m.waypoints}))
+        _, dL = MusclePaths(kin, [m]).lengths_and_derivatives(Qm)
         mine = np.einsum("pd,pd->p", dL[:, 0, :], J[:, :, col])
-        fig6[f"{name}/{dof}"] = {"angle_rad": Qc[:, col].tolist(), "charles_m": dLc[:, 0].tolist(),
-                                 "model_m": mine.tolist()}
+        return {"angle_rad": Qc[:, col].tolist(), "charles_m": dLc[:, 0].tolist(), "model_m": mine.tolist()}
+
+    by_name = {m.name: m for m in muscles}
+    fig6 = {f"{name}/{dof}": curve(by_name[f"R_{name}"], dof) for name, dof in FIG6}
+    # every muscle over its main DoF: the spanned coordinate with the largest Charles moment arms
+    fig6_all = {}
+    for m in muscles:
+        spanned = [d for d in charles.spanned_dofs([w.body for w in charles.muscles[m.name[2:]].waypoints])
+                   if d in sweeps.dofs]
+        curves = {d: curve(m, d) for d in spanned}
+        main = max(curves, key=lambda d: float(np.sqrt(np.mean(np.square(curves[d]["charles_m"])))))
+        fig6_all[f"{m.name[2:]}/{main}"] = curves[main]
+    poses = pose_map.check(sweeps.Qc)
     if settings.get("mirror", True):
         frames = zero_pose_frames(model)
         muscles = muscles + [mirror(m, "L", model, frames) for m in muscles]
@@ -115,6 +125,8 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
         "thigh_ratio": ratio,
         "thigh_length_m": thigh,
         "fig6": fig6,
+        "fig6_all": fig6_all,
+        "pose_map": poses,
     }
     cache.store("hindlimb", k, {"muscles": [muscle_to_json(m) for m in muscles], "report": report})
     return muscles, report

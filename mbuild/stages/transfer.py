@@ -111,6 +111,29 @@ class PoseMap:
                 out[:, self.mnames.index(d.name)] = th[:, i]
         return out
 
+    def check(self, qc: np.ndarray) -> dict:
+        """Per joint, over the Charles poses qc: how far (deg) this model's child bone, at the mapped
+        angles, is turned from the registered Charles child bone relative to the parent (what a
+        joint with fewer DoFs than Charles's cannot follow), and the mapped DoFs' ranges."""
+        qc = np.atleast_2d(qc)
+        qm = self(qc)
+        Rc, _ = self.ckin.forward(qc)
+        out = {}
+        for j, cchild, cparent, Qp, Qc in self.joints:
+            rel = np.swapaxes(Rc[:, self.cindex[cparent]], 1, 2) @ Rc[:, self.cindex[cchild]]
+            target = j.rotation.T @ Qp @ rel @ Qc.T
+            R = np.broadcast_to(np.eye(3), target.shape)
+            for d in j.dofs:
+                R = R @ axis_angle_matrices(d.axis, qm[:, self.mnames.index(d.name)])
+            cos = np.clip((np.trace(np.swapaxes(R, 1, 2) @ target, axis1=1, axis2=2) - 1) / 2, -1, 1)
+            err = np.degrees(np.arccos(cos))
+            out[j.child] = {"charles": f"{cparent} -> {cchild}", "median_deg": float(np.median(err)),
+                            "max_deg": float(err.max()),
+                            "ranges_deg": {d.name: [float(np.degrees(qm[:, self.mnames.index(d.name)].min())),
+                                                    float(np.degrees(qm[:, self.mnames.index(d.name)].max()))]
+                                           for d in j.dofs}}
+        return out
+
     def jacobian(self, qc: np.ndarray, h: float = 1e-6) -> np.ndarray:
         """d(mouse DoFs)/d(Charles DoFs) at one pose, (mouse DoFs, Charles DoFs)."""
         return self.jacobians(np.atleast_2d(qc), h)[0]

@@ -33,10 +33,50 @@ def table2_comparison(model: Model) -> dict:
     return {"rows": rows, "median_abs_rel_error": {k: float(np.median(v)) if v else None for k, v in rel.items()}}
 
 
-def fig6_rms(report: dict) -> dict:
+def attachment_distances(model: Model, report: dict) -> dict:
+    """Distance of every right hindlimb muscle's origin and insertion to the surface of the bone it
+    is fixed to, measured on the built model (the bone's own mesh, in its own frame), beside the
+    distance at which the registration had put it before any projection."""
+    import trimesh
+
+    from ..io import meshes
+
+    queries, rows = {}, {}
+    for m in model.muscles.values():
+        if m.group != "hindlimb" or not m.name.startswith("R_"):
+            continue
+        ends = []
+        for w in (m.waypoints[0], m.waypoints[-1]):
+            if w.body not in queries:
+                b = model.bodies[w.body]
+                mesh = meshes.load(b.mesh.path, b.mesh.scale)
+                mesh = trimesh.Trimesh(mesh.vertices, mesh.faces)
+                queries[w.body] = trimesh.proximity.ProximityQuery(mesh)
+            ends.append(float(queries[w.body].on_surface(np.asarray(w.point)[None])[1][0]))
+        reg = (report.get("attachments") or {}).get(m.name, {})
+        rows[m.name[2:]] = {"origin_m": ends[0], "insertion_m": ends[1], "origin_body": m.waypoints[0].body,
+                            "insertion_body": m.waypoints[-1].body,
+                            "registered_origin_m": reg.get("origin_m"), "registered_insertion_m": reg.get("insertion_m")}
+
+    def stats(keys):
+        return stats_of([r[k] for r in rows.values() for k in keys if r[k] is not None])
+
+    on_pelvis = [r[k] for r in rows.values() for k, b in (("origin_m", "origin_body"), ("insertion_m", "insertion_body"))
+                 if r[b] == "Pelvis"]
+    return {"rows": rows, "final": stats(["origin_m", "insertion_m"]),
+            "registered": stats(["registered_origin_m", "registered_insertion_m"]), "pelvis_final": stats_of(on_pelvis)}
+
+
+def stats_of(d) -> dict | None:
+    d = np.asarray(d, float)
+    return {"median_m": float(np.median(d)), "p95_m": float(np.percentile(d, 95)), "max_m": float(d.max()),
+            "points": int(len(d))} if len(d) else None
+
+
+def fig6_rms(report: dict, key: str = "fig6") -> dict:
     ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
     out = {}
-    for key, c in report["fig6"].items():
+    for key, c in report.get(key, {}).items():
         a = np.array(c["charles_m"]) / ratio_c
         b = np.array(c["model_m"]) / ratio_m
         out[key] = float(np.sqrt(np.mean((a - b) ** 2)))
@@ -88,3 +128,30 @@ def forelimb_slack_comparison(estimates: list[dict]) -> dict:
     return {"rows": rows, "median_abs_rel_error": float(np.median(errs)) if errs else None,
             "table2_inside": sum(1 for r in rows if r["table2_inside"]),
             "compared": sum(1 for r in rows if r["table2_m"] is not None)}
+
+
+def fig6_all_png(report: dict) -> bytes:
+    """Every hindlimb muscle's moment arm over its main coordinate, this model against Charles's."""
+    from ..analysis.output import png_bytes, pyplot
+
+    plt = pyplot()
+    ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
+    rms = fig6_rms(report, "fig6_all")
+    items = list(report["fig6_all"].items())
+    cols = 7
+    rows = -(-len(items) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.3 * cols, 1.9 * rows), squeeze=False)
+    for ax, (key, c) in zip(axes.ravel(), items):
+        name, dof = key.split("/")
+        ang = np.degrees(c["angle_rad"])
+        ax.plot(ang, np.array(c["charles_m"]) / ratio_c, ":", color="C0", lw=1.8)
+        ax.plot(ang, np.array(c["model_m"]) / ratio_m, "-", color="C1", lw=1.2)
+        ax.axhline(0, color="0.7", lw=0.6)
+        ax.set_title(f"{name} / {dof.replace('_r', '')}\nRMS {rms[key]:.3f}", fontsize=7)
+        ax.tick_params(labelsize=6)
+    for ax in axes.ravel()[len(items):]:
+        ax.axis("off")
+    fig.suptitle("Moment arm / thigh length over each muscle's main coordinate (deg): Charles et al. in OpenSim "
+                 "(dotted) and this model (solid)", fontsize=9)
+    fig.tight_layout()
+    return png_bytes(fig)

@@ -112,6 +112,11 @@ def summary_lines(results: dict) -> list[str]:
             rel_a = np.median([v["rms_after_m"] / v["target_rms_m"] for v in vp])
             lines.append(f"via points       {sum(v['via_points'] for v in vp)} placed in {sum(1 for v in vp if v['via_points'])} "
                          f"muscles; moment-arm residual median {rel_b:.0%} -> {rel_a:.0%} of the target RMS")
+        ad = hl.get("attachment_distances")
+        if ad and ad["final"]:
+            lines.append(f"attachments      origins/insertions to their bone's surface: median {ad['final']['median_m'] * 1e3:.3f} / "
+                         f"p95 {ad['final']['p95_m'] * 1e3:.3f} mm (as registered, before projection: median "
+                         f"{ad['registered']['median_m'] * 1e3:.3f} / p95 {ad['registered']['p95_m'] * 1e3:.3f} mm)")
         med = hl["table2"]["median_abs_rel_error"]
         lines.append("Table 2 median   " + ", ".join(f"{k} {v:.1%}" for k, v in med.items() if v is not None)
                      + f" |rel. error| over {len(hl['table2']['rows'])} hindlimb muscles")
@@ -209,14 +214,30 @@ def write(results: dict, folder: Path) -> None:
         from . import hindlimb as hlmod
 
         write_bytes(folder / "fig6.png", hlmod.fig6_png(hl))
+        if hl.get("fig6_all"):
+            write_bytes(folder / "fig6_all.png", hlmod.fig6_all_png(hl))
         md += ["", "## Hindlimb: registration of the Charles bones", "",
-               "| bone | method | landmarks | landmark RMS (mm) | surface distance median / p95 / max (mm) | singular values |",
+               "Each step's residuals: the landmark RMS over all landmarks (the extreme points are not always the same "
+               "anatomy on both bones; the warp holds only the joint centres), and the distance of the registered "
+               "Charles bone points to this model's bone surface (for the pelvis: the right hemipelvis without the sacrum).", "",
+               "| bone | step | landmarks | landmark RMS (mm) | surface distance median / p95 / max (mm) | singular values |",
                "|---|---|---|---|---|---|"]
         for bone, r in hl["registration"].items():
-            sd = r["surface_distance"]
-            md.append(f"| {bone} | {r['method']} | {', '.join(r['landmarks'])} | {r['rms_landmark_residual_m'] * 1e3:.2f} | "
-                      f"{sd['median_m'] * 1e3:.2f} / {sd['p95_m'] * 1e3:.2f} / {sd['max_m'] * 1e3:.2f} | "
-                      f"{', '.join(f'{x:.2f}' for x in r['singular_values'])} |")
+            for st in r.get("steps") or [{"step": r["method"], "rms_landmark_residual_m": r["rms_landmark_residual_m"],
+                                          "surface_distance": r["surface_distance"]}]:
+                sd = st["surface_distance"]
+                md.append(f"| {bone} | {st['step']} | {', '.join(r['landmarks'])} | {st['rms_landmark_residual_m'] * 1e3:.2f} | "
+                          f"{sd['median_m'] * 1e3:.3f} / {sd['p95_m'] * 1e3:.3f} / {sd['max_m'] * 1e3:.2f} | "
+                          f"{', '.join(f'{x:.2f}' for x in r['singular_values'])} |")
+        if hl.get("pose_map"):
+            md += ["", "## Hindlimb: Charles poses mapped joint by joint", "",
+                   "Over sweeps of every Charles coordinate: the angle between this model's child bone at the mapped DoFs "
+                   "and the registered Charles child bone, both relative to the parent (nonzero where this joint has fewer "
+                   "DoFs than Charles's), and the mapped DoFs' ranges.", "",
+                   "| joint | Charles bones | median / max (deg) | mapped ranges (deg) |", "|---|---|---|---|"]
+            for j, r in hl["pose_map"].items():
+                rng = ", ".join(f"{d} {a:.0f}..{b:.0f}" for d, (a, b) in r["ranges_deg"].items())
+                md.append(f"| {j} | {r['charles']} | {r['median_deg']:.2f} / {r['max_deg']:.2f} | {rng} |")
         md += ["", "## Hindlimb: wrapping replaced by via points", "",
                "Moment-arm residual against the wrapped Charles muscle (OpenSim) scaled by the thigh ratio, RMS over sweeps of each spanned coordinate.", "",
                "| muscle | DoFs | via points | residual before (mm) | after (mm) | target RMS (mm) | note |", "|---|---|---|---|---|---|---|"]
@@ -232,9 +253,45 @@ def write(results: dict, folder: Path) -> None:
             md.append(f"| {r['muscle']} | {mo['f_max']:.3g} / {pa['f_max']:.3g} | {mo['l_opt']:.2f} / {pa['l_opt']:.2f} | "
                       f"{mo['l_slack']:.2f} / {pa['l_slack']:.2f} | {mo['pennation']:.2f} / {pa['pennation']:.2f} | "
                       f"{mo['ratio']:.2f} / {pa['ratio']:.2f} | {er['l_opt']:+.0%}, {er['l_slack']:+.0%} |")
-        md += ["", "Median |relative error|: " + ", ".join(f"{k} {v:.1%}" for k, v in hl["table2"]["median_abs_rel_error"].items() if v is not None), "",
-               "## Fig. 6 reproduced", "", "![fig6](fig6.png)", "",
+        md += ["", "Median |relative error|: " + ", ".join(f"{k} {v:.1%}" for k, v in hl["table2"]["median_abs_rel_error"].items() if v is not None)]
+        ad = hl.get("attachment_distances")
+        if ad:
+            sc = {r["muscle"][2:]: r for r in hl["scaling"]}
+            ratio = hl["thigh_length_m"]["model"] / hl["thigh_length_m"]["reference"]
+            md += ["", "## Hindlimb per muscle: scaling, Table 2, attachments", "",
+                   f"l_mt ratio: this path against Charles's wrapped one over the grid, divided by the thigh ratio ({ratio:.3f}); "
+                   "Table 2's factor: Table 2's l_opt over Charles's, divided by the same. Modenese: Appendix B's least squares "
+                   "on the same paths. Attachments: distance of the origin and insertion to their bone's surface on the built "
+                   "model, and (in brackets) where the registration had put them before the projection.", "",
+                   "| muscle | method | l_mt ratio / thigh | Table 2 factor / thigh | l_opt (mm) ours / Modenese / Table 2 | "
+                   "l_slack (mm) ours / Modenese / Table 2 | origin (mm) | insertion (mm) |", "|---|---|---|---|---|---|---|---|"]
+            for r in hl["table2"]["rows"]:
+                s_ = sc.get(r["muscle"], {})
+                a = ad["rows"].get(r["muscle"], {})
+                mo, pa = r["model"], r["paper"]
+
+                def mm(x):
+                    return "—" if x is None else f"{x * 1e3:.3f}"
+                md.append(f"| {r['muscle']} | {s_.get('method', 'modenese')}{' (flagged)' if 'flag' in s_ else ''} | "
+                          f"{s_.get('l_mt_ratio', float('nan')) / ratio:.2f} | {pa['l_opt'] / (s_.get('charles_l_opt_m', float('nan')) * 1e3) / ratio:.2f} | "
+                          f"{mo['l_opt']:.2f} / {s_.get('modenese_l_opt_m', float('nan')) * 1e3:.2f} / {pa['l_opt']:.2f} | "
+                          f"{mo['l_slack']:.2f} / {s_.get('modenese_l_slack_m', float('nan')) * 1e3:.2f} / {pa['l_slack']:.2f} | "
+                          f"{mm(a.get('origin_m'))} ({mm(a.get('registered_origin_m'))}) | {mm(a.get('insertion_m'))} ({mm(a.get('registered_insertion_m'))}) |")
+            for k, title in (("final", "on the built model"), ("registered", "as registered, before projection"),
+                             ("pelvis_final", "on the pelvis, built model")):
+                if ad.get(k):
+                    md.append(f"\nOrigins and insertions {title}: median {ad[k]['median_m'] * 1e3:.3f} mm, p95 "
+                              f"{ad[k]['p95_m'] * 1e3:.3f} mm, max {ad[k]['max_m'] * 1e3:.3f} mm ({ad[k]['points']} points)")
+        md += ["", "## Fig. 6 reproduced", "", "![fig6](fig6.png)", "",
                "RMS difference of the normalised moment arms: " + ", ".join(f"{k}: {v:.3f}" for k, v in hl["fig6_rms"].items())]
+        if hl.get("fig6_all"):
+            from .hindlimb import fig6_rms as _rms
+            all_rms = _rms(hl, "fig6_all")
+            md += ["", "### Every hindlimb muscle over its main coordinate (via-point polylines, this model's kinematics "
+                   "= OpenSim = MuJoCo to 1e-9 m)", "", "![fig6_all](fig6_all.png)", "",
+                   f"RMS (moment arm / thigh length): median {np.median(list(all_rms.values())):.3f}, "
+                   f"{sum(v <= 0.01 for v in all_rms.values())}/{len(all_rms)} within 0.01. "
+                   + ", ".join(f"{k.split('/')[0]} {v:.3f}" for k, v in all_rms.items())]
     md += ["", "## Meshes", "", "| body | faces | watertight | degenerate faces | hull volume (mm³) | mass (mg) |",
            "|---|---|---|---|---|---|"]
     masses = results["masses"]
