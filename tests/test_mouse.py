@@ -220,22 +220,49 @@ def test_hindlimb_against_the_paper(built):
     med = t2["median_abs_rel_error"]
     # F_max and pennation are Charles's, which Table 2 reports (rounded)
     assert med["f_max"] < 0.01 and med["pennation"] < 0.01
-    # l_opt and l_slack are scaled here independently of the paper's hand work
-    assert med["l_opt"] < 0.3 and med["l_slack"] < 0.5
+    # issue 8's bar: l_opt and l_slack within a median 10 % of Table 2
+    assert med["l_opt"] <= 0.10 and med["l_slack"] <= 0.10
+    # beyond 50 % only where Table 2 itself does not keep Charles's l_slack / l_opt (the paper moved
+    # length between fibre and tendon: SOL), which no scaling of Charles's muscle reproduces
+    sc = {r["muscle"][2:]: r for r in hl["scaling"]}
+    for r in t2["rows"]:
+        if max(abs(r["rel_error"]["l_opt"]), abs(r["rel_error"]["l_slack"])) > 0.5:
+            c = sc[r["muscle"]]
+            assert abs(r["paper"]["ratio"] / (c["charles_l_slack_m"] / c["charles_l_opt_m"]) - 1) > 0.5, r["muscle"]
     assert set(hl["fig6_rms"]) == {"PECT/Hip_flexion_r", "BFA/Hip_flexion_r", "SM/Knee_extension_r",
                                    "VI/Knee_extension_r", "MG/Ankle_flexion_r", "TA/Ankle_flexion_r"}
     assert max(hl["fig6_rms"].values()) < 0.1 and np.median(list(hl["fig6_rms"].values())) < 0.03
+    # the hip muscles of Fig. 6 reach issue 8's bar (0.01 of thigh length)
+    assert hl["fig6_rms"]["PECT/Hip_flexion_r"] <= 0.01 and hl["fig6_rms"]["BFA/Hip_flexion_r"] <= 0.01
     vp = [v for v in hl["via_points"] if "rms_before_m" in v]
     assert len(vp) == 42
     assert all(v["rms_after_m"] <= v["rms_before_m"] for v in vp)
     assert sum(v["via_points"] for v in vp) > 0
-    assert (built[0] / "report" / "fig6.png").is_file()
+    assert (built[0] / "report" / "fig6.png").is_file() and (built[0] / "report" / "fig6_all.png").is_file()
+    assert len(hl["fig6_all"]) == 42
     # every scaled l_opt is within a factor 3 of the thigh-ratio scaling of Charles's (ill-determined
     # least squares fall back to uniform scaling, and say so)
     ratio = hl["thigh_length_m"]["model"] / hl["thigh_length_m"]["reference"]
     for r in hl["scaling"]:
         assert 1 / 3 < r["l_opt_m"] / (ratio * r["charles_l_opt_m"]) < 3, r["muscle"]
-        assert ("flag" in r) == (abs(r["l_opt_m"] / r["charles_l_opt_m"] - r["l_mt_ratio"]) < 1e-12), r["muscle"]
+        uniform = abs(r["l_opt_m"] / r["charles_l_opt_m"] - r["l_mt_ratio"]) < 1e-12
+        assert uniform if r.get("method") == "l_mt_ratio" else ("flag" in r) == uniform, r["muscle"]
+
+
+def test_hindlimb_attachments_lie_on_the_bone(built):
+    """Issue 8's bar, measured on the built model's own meshes: origins and insertions within a
+    median 0.3 mm and a p95 of 1.0 mm of their bone's surface, and the registration itself (before
+    the projection) nearer to the bone than the affine fit alone had put Charles's bone points."""
+    hl = results(built[0])["hindlimb"]
+    ad = hl["attachment_distances"]
+    assert ad["final"]["points"] == 84 and ad["final"]["median_m"] <= 3e-4 and ad["final"]["p95_m"] <= 1e-3
+    assert ad["pelvis_final"]["p95_m"] <= 1e-3
+    for bone, r in hl["registration"].items():
+        steps = {s["step"]: s["surface_distance"] for s in r["steps"]}
+        assert steps["tps"]["median_m"] < steps["landmarks"]["median_m"], bone
+        assert steps["tps"]["p95_m"] < 1e-3, bone
+    # the pose map reproduces the hip's orientation exactly (three DoFs each side)
+    assert hl["pose_map"]["RFemur"]["max_deg"] < 1e-3
 
 
 def test_pybullet_limit_springs_push_a_joint_back_into_range(built, tmp_path):

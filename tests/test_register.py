@@ -92,3 +92,67 @@ def test_modenese_scaling_recovers_the_reference_on_itself(data_root):
         assert r["l_opt_m"] == pytest.approx(cm.l_opt, rel=1e-9), name
         assert r["l_slack_m"] == pytest.approx(cm.l_slack, rel=1e-9), name
         assert r["rms_residual_m"] < 1e-12
+
+
+def test_pose_map_angles_recover_a_composed_rotation():
+    """The batched Gauss-Newton of the pose map finds the angles that composed a rotation."""
+    from mbuild.kinematics import axis_angle_matrices
+    from mbuild.stages.transfer import solve_angles
+
+    rng = np.random.default_rng(4)
+    axes = [np.array([0.0, 0, 1]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])]
+    th = rng.uniform(-1.2, 1.2, size=(20, 3))
+    R = np.broadcast_to(np.eye(3), (20, 3, 3))
+    for i, a in enumerate(axes):
+        R = R @ axis_angle_matrices(a, th[:, i])
+    got = solve_angles(axes, R)
+    # the tiny pull towards zero moves the optimum by ~1e-8 rad
+    assert np.abs(got - th).max() < 1e-6
+
+
+def test_right_hemipelvis_region_drops_the_other_half_and_loose_pieces():
+    import trimesh
+
+    from mbuild.stages import surface
+
+    # one shell across the midline (both hemipelves joined at the symphysis), finely meshed, and a
+    # separate coarse shell (a sacral vertebra)
+    pelves = trimesh.creation.box((5.0, 1.0, 1.0)).subdivide().subdivide().subdivide()
+    loose = trimesh.creation.box((0.2, 0.2, 0.2))
+    loose.apply_translation([0.3, 2.0, 0])
+    whole = trimesh.util.concatenate([pelves, loose])
+    kept = surface.half(surface.main_pieces(whole), np.zeros(3), np.array([1.0, 0, 0]))
+    assert (kept.triangles_center[:, 0] > 0).all()
+    assert kept.vertices[:, 1].max() < 1.0  # the loose piece is gone
+    assert kept.vertices[:, 0].max() == pytest.approx(2.5)
+
+
+@pytest.mark.slow
+def test_registration_steps_bring_the_charles_bones_onto_the_surface(data_root):
+    """ICP then the thin-plate-spline warp: each bone's registered points end nearer this model's
+    surface than the landmark fit put them, the joint centres stay where they were matched, and the
+    pelvis is registered within the right hemipelvis."""
+    import yaml
+
+    from mbuild import recipe
+    from mbuild.io import osim_read
+
+    model, _, manifest, _ = recipe.prepare(__import__("conftest").REPO / "recipes" / "mouse.yaml", str(data_root))
+    charles = osim_read.read(data_root / "charles-hindlimb" / "charles_hindlimb.osim", warn=lambda s: None)
+    cfg = yaml.safe_load(register.LANDMARKS.read_text())
+    regs = register.register(model, charles, manifest, cfg, refine=True, warp=True)
+    for bone, r in regs.items():
+        first, last = r.stages[0], r.stages[-1]
+        assert [s["step"] for s in r.stages] == ["landmarks", "icp", "tps"]
+        assert last["surface_distance"]["median_m"] < 0.5 * first["surface_distance"]["median_m"], bone
+        assert last["surface_distance"]["p95_m"] < 1e-3, bone
+        for name, (c, m) in r.landmarks.items():
+            if register.landmark_weights([name])[0] == register.JOINT_CENTRE_WEIGHT:
+                assert np.linalg.norm(r.apply(c) - m) < 1e-6, (bone, name)
+    pelvis = regs["pelvis"].surface.mesh
+    hips = model.joints["RFemur"].position, model.joints["LFemur"].position
+    lateral = (hips[0] - hips[1]) / np.linalg.norm(hips[0] - hips[1])
+    assert ((pelvis.triangles_center - (hips[0] + hips[1]) / 2) @ lateral > 0).all()
+    from mbuild.stages import surface
+
+    assert len(np.unique(surface.pieces(pelvis))) == 1  # no sacral vertebra left

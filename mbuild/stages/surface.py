@@ -36,14 +36,27 @@ def union(model: Model, bodies: list[str], frames, ref: str) -> trimesh.Trimesh:
     return out
 
 
+def pieces(mesh: trimesh.Trimesh) -> np.ndarray:
+    """A label per face: its connected piece (faces sharing vertices)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    f = mesh.faces
+    n = len(mesh.vertices)
+    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]]])
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    return label[f[:, 0]]
+
+
 def main_pieces(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """The mesh without the connected pieces much smaller than its largest one."""
-    parts = mesh.split(only_watertight=False)
-    if len(parts) <= 1:
-        return mesh
-    big = max(len(p.vertices) for p in parts)
-    keep = [p for p in parts if len(p.vertices) >= SMALL_PIECE * big]
-    return trimesh.util.concatenate(keep)
+    """The mesh without the connected pieces much smaller than its largest one (by vertices)."""
+    label = pieces(mesh)
+    verts = np.array([len(np.unique(mesh.faces[label == k])) for k in range(label.max() + 1)])
+    keep = np.flatnonzero(np.isin(label, np.flatnonzero(verts >= SMALL_PIECE * verts.max())))
+    out = mesh.submesh([keep], append=True)
+    out.remove_unreferenced_vertices()
+    return out
 
 
 def half(mesh: trimesh.Trimesh, origin: np.ndarray, normal: np.ndarray) -> trimesh.Trimesh:
