@@ -98,6 +98,10 @@ class Sweeps:
         return np.array([k for k, t in enumerate(self.tags) if t[0] in dofs])
 
 
+# how far (relative) a fitted path's mean length may stray from its target before it is held back
+LENGTH_TOLERANCE = 0.15
+
+
 def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, sweeps: Sweeps, regs, cfg,
         scale: float, bound: float = 0.002, length_weight: float = 1.0) -> dict:
     """Insert and fit via points for one transferred muscle (in place); return residuals (m)."""
@@ -166,18 +170,27 @@ def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, swe
 
     paths = MusclePaths(kin, [trial])
 
-    # the moment arms (scaled from Charles's by the thigh ratio) and the muscle-tendon length:
-    # moment arms alone let the via points lengthen a path by a third (OI, QF, AB, CF, BFA), which
-    # the scaling then puts into the muscle's l_opt and l_slack
-    # the length is held on average only (one residual, weighted like all the moment arms
-    # together): its variation over the poses is the moment arms', which are fitted
-    def f(x):
+    # the moment arms (scaled from Charles's by the thigh ratio), and the muscle-tendon length kept
+    # within LENGTH_TOLERANCE of its target on average: moment arms alone let the via points lengthen
+    # a path by up to a half (QF, OI, ILI), which the scaling then puts into l_opt and l_slack. Only
+    # the mean is held, and only outside the band: the length's variation over the poses is the
+    # moment arms', and a tighter hold costs them (VI's Fig. 6 RMS 0.007 -> 0.039 held exactly)
+    tol = LENGTH_TOLERANCE * float(np.mean(target_length))
+
+    def excess(rl):
+        dev = rl.mean()
+        return length_weight * np.sqrt(len(rl)) * np.sign(dev) * max(abs(dev) - tol, 0.0)
+
+    def f(x, hold=True):
         paths.local[via_idx] = x.reshape(-1, 3)
         r, rl = both(paths)
-        return np.r_[r, length_weight * np.sqrt(len(r)) * rl.mean()]
+        return np.r_[r, excess(rl) if hold else 0.0]
 
-    both_before = np.r_[before, length_weight * np.sqrt(len(before)) * before_l.mean()]
-    sol = least_squares(f, x0, bounds=(x0 - bound, x0 + bound), x_scale=1e-4, diff_step=1e-3)
+    both_before = np.r_[before, excess(before_l)]
+    # the moment arms first, then (only if the length strayed beyond the band) both from there
+    sol = least_squares(f, x0, bounds=(x0 - bound, x0 + bound), x_scale=1e-4, diff_step=1e-3, kwargs={"hold": False})
+    if f(sol.x)[-1] != 0.0:
+        sol = least_squares(f, sol.x, bounds=(x0 - bound, x0 + bound), x_scale=1e-4, diff_step=1e-3)
     both_after = f(sol.x)
     after = both_after[: len(before)]
     for k, i in enumerate(via_idx):
