@@ -223,7 +223,7 @@ def tps_warp(P: np.ndarray, reg: Registration, lm_src: np.ndarray, lm_dst: np.nd
              trim: float = 90.0):
     """A displacement field (mm) on the affinely mapped Charles bone that carries its points onto
     this model's surface: iterated symmetric closest-point pairs, with the joint centres (lm_src ->
-    lm_dst) held exactly, as moment arms are taken about them. The other landmarks are left out: an
+    lm_dst, and any other landmark the bone holds) held exactly, as moment arms are taken about them. The other landmarks are left out: an
     extreme point in a slab is not always the same anatomy on both bones (the tibial tuberosity's
     pair is 5 mm apart after the fit), and the surface pairs place the bone without them."""
     from scipy.interpolate import RBFInterpolator
@@ -317,7 +317,13 @@ def register(mouse: Model, charles: Model, manifest: Manifest, config: dict | No
             reg.A, reg.t = icp(P, target, A, t, src_l, dst_l, solve, weights=w_l)
             reg.stages.append(_residuals("icp", reg, P, src_l, dst_l, target))
         if warp:
-            joints = w_l == JOINT_CENTRE_WEIGHT
+            # the joint centres, and the landmarks the bone's `warp_holds` names (anatomy the
+            # surface pairs alone misplace)
+            unknown = sorted(set(spec.get("warp_holds", [])) - set(names))
+            if unknown:
+                raise MbuildError(f"warp_holds names {', '.join(unknown)}, not a landmark of this bone "
+                                  f"(its landmarks: {', '.join(names)})", file=LANDMARKS, key=f"{key}.warp_holds")
+            joints = (w_l == JOINT_CENTRE_WEIGHT) | np.isin(names, spec.get("warp_holds", []))
             reg.warp = tps_warp(P, reg, src_l[joints], dst_l[joints], target)
             reg.stages.append(_residuals("tps", reg, P, src_l, dst_l, target))
         last = reg.stages[-1]

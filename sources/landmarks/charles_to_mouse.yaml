@@ -33,6 +33,10 @@ bones:
     # Charles's foot is one body; this model's is a tarsus and five metatarsals (and phalanges),
     # registered together in the tarsus frame at the zero pose
     procedure: foot
+    # the warp holds the heel (the calcaneal tuber, where the triceps surae insert) as well as the
+    # joint centres: from the surface pairs alone it lands 1.6-1.8 mm off, and MG's ankle moment
+    # arm (Fig. 6) is 0.052 of thigh length from Charles's instead of 0.035
+    warp_holds: [heel]
     charles: {body: Foot_r, points: charles-hindlimb/points/foot_r.xyz, distal: Toes_r}
     mouse: {bodies: [RTarsus, RMetatarsus1, RMetatarsus2, RMetatarsus3, RMetatarsus4, RMetatarsus5],
             distal: [RBPhalange1, RBPhalange2, RBPhalange3, RBPhalange4, RBPhalange5]}
