@@ -142,6 +142,10 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
             results["hindlimb"]["table2"] = hl.table2_comparison(model)
             results["hindlimb"]["fig6_rms"] = hl.fig6_rms(rep)
             results["hindlimb"]["attachment_distances"] = hl.attachment_distances(model, rep)
+            results["hindlimb"]["paths"] = rep.get("paths", "via_points")
+            if files and rep.get("fig6_poses"):
+                log("validate: Fig. 6 in OpenSim and MuJoCo on the exported files")
+                results["hindlimb"]["fig6_engines"] = hl.fig6_engines(files, rep)
         if files:
             log(f"validate: muscle paths, {len(model.muscles)} muscles x spanned DoFs x 11 poses (OpenSim, MuJoCo)")
             results["muscle_crosssim"] = muscle_check.compare(model, files)

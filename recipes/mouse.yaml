@@ -43,9 +43,10 @@ muscles:
     l_slack: manal_buchanan
 hindlimb:
   # Charles et al.'s 42 right-hindlimb muscles carried onto this model's bones (paper §II-C2a):
-  # landmark registration per bone (sources/landmarks/), refined by ICP; wrapping replaced by via
-  # points fitted to the wrapped muscles' moment arms; l_opt and l_slack scaled by Modenese's least
-  # squares (Appendix B); mirrored onto the left. Thigh lengths from the paper's Fig. 6.
+  # landmark registration per bone (sources/landmarks/), refined by ICP and a thin-plate-spline warp;
+  # wrapping replaced by via points fitted to the wrapped muscles' moment arms (or kept, `paths`);
+  # l_opt and l_slack scaled from Charles's (`scaling`); mirrored onto the left. Thigh lengths from
+  # the paper's Fig. 6.
   reference: charles-hindlimb/charles_hindlimb.osim
   refine: icp
   # then a thin-plate-spline warp onto this model's bone surface (the joint centres held), so that
@@ -54,6 +55,10 @@ hindlimb:
   warp: thin_plate_spline
   attachments: on_surface
   via_points: fit
+  # the paper's path model: polylines, Charles's wrapping replaced by the fitted via points, which
+  # every engine computes alike (1e-9 m). `wrapping` keeps Charles's path points and carries his wrap
+  # cylinders, spheres and ellipsoids onto the bones instead, exported natively (recipes/mouse-wrapping.yaml)
+  paths: via_points
   grid: 5
   # l_opt and l_slack: Charles's, both scaled by the muscle's own l_mt ratio (this path against
   # Charles's wrapped one over the grid). Table 2 keeps Charles's l_slack / l_opt in 40 of 42 muscles

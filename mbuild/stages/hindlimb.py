@@ -10,9 +10,9 @@ import yaml
 from .. import cache
 from ..io import osim_read
 from ..kinematics import Kinematics, MusclePaths, zero_pose_frames
-from ..model import Model, Muscle, Waypoint
+from ..model import Model, Muscle, PathWrap, Waypoint
 from ..sources import Manifest
-from . import register, scale, transfer, viapoints
+from . import register, scale, transfer, viapoints, wraps
 from .muscles import mirror
 
 # paper Fig. 6: two muscles per joint, moment arms about the joint's flexion
@@ -21,18 +21,32 @@ FIG6 = [("PECT", "Hip_flexion_r"), ("BFA", "Hip_flexion_r"), ("SM", "Knee_extens
 
 
 CODE = ("stages/register.py", "stages/surface.py", "stages/transfer.py", "stages/viapoints.py", "stages/scale.py",
-        "stages/hindlimb.py", "stages/muscles.py", "kinematics.py", "muscle.py", "io/osim_read.py", "io/meshes.py")
+        "stages/hindlimb.py", "stages/muscles.py", "stages/wraps.py", "kinematics.py", "muscle.py", "io/osim_read.py", "io/meshes.py")
 
 
 def muscle_to_json(m: Muscle) -> dict:
     return {"name": m.name, "f_max": m.f_max, "l_opt": m.l_opt, "l_slack": m.l_slack, "pennation": m.pennation,
             "v_max": m.v_max, "group": m.group, "provisional": m.provisional,
-            "waypoints": [[w.body, [float(x) for x in w.point]] for w in m.waypoints]}
+            "waypoints": [[w.body, [float(x) for x in w.point]] for w in m.waypoints],
+            "wraps": list(m.wraps), "path_wraps": {w: [p.method, list(p.range)] for w, p in m.path_wraps.items()}}
 
 
 def muscle_from_json(d: dict) -> Muscle:
     return Muscle(d["name"], d["f_max"], d["l_opt"], d["l_slack"], d["pennation"], d["v_max"],
-                  [Waypoint(b, np.array(p)) for b, p in d["waypoints"]], d["provisional"], d["group"])
+                  [Waypoint(b, np.array(p)) for b, p in d["waypoints"]], d["provisional"], d["group"],
+                  wraps=d.get("wraps", []),
+                  path_wraps={w: PathWrap(m, tuple(r)) for w, (m, r) in d.get("path_wraps", {}).items()})
+
+
+def fig6_poses(sweeps, charles: Model, model: Model, dof: str) -> dict:
+    """The mapped poses of one Charles coordinate's sweep and d(mouse DoFs)/d(that coordinate),
+    over the mouse DoFs that move: what an engine needs to give Fig. 6 for an exported model."""
+    rows = sweeps.rows([dof])
+    col = charles.dof_names().index(dof)
+    Qm, J = sweeps.Qm[rows], sweeps.J[rows][:, :, col]
+    used = np.flatnonzero((np.abs(Qm) > 0).any(0) | (np.abs(J) > 1e-12).any(0))
+    names = model.dof_names()
+    return {"dofs": [names[i] for i in used], "q": Qm[:, used].tolist(), "dq_dcharles": J[:, used].tolist()}
 
 
 def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, log=None) -> tuple[list[Muscle], dict]:
@@ -40,6 +54,7 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
                   register.LANDMARKS.read_text(), code=CODE)
     doc = cache.load("hindlimb", k)
     if doc is not None:
+        model.wrap_objects.update({d["name"]: wraps.from_json(d) for d in doc.get("wrap_objects", [])})
         return [muscle_from_json(d) for d in doc["muscles"]], doc["report"]
     say = log or (lambda s: None)
     ref_path = manifest.resolve(settings["reference"])
@@ -52,10 +67,13 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
                                                      on_surface=settings.get("attachments") == "on_surface")
     pose_map = transfer.PoseMap(model, charles, regs, cfg)
     thigh = settings["thigh_length"]
+    native = settings.get("paths", "via_points") == "wrapping"
     ratio = thigh["model"] / thigh["reference"]
     say("hindlimb: mapping Charles poses, OpenSim reference moment arms")
     sweeps = viapoints.Sweeps(charles, pose_map)
     ref = viapoints.OpenSimReference(ref_path)
+    # the transferred paths before any via point: what native wrapping starts from
+    polylines = {m.name: list(m.waypoints) for m in muscles}
     via = []
     for i, m in enumerate(muscles):
         via.append(viapoints.fit(model, charles, m, ref, sweeps, regs, cfg, ratio) if settings.get("via_points") == "fit"
@@ -84,7 +102,6 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
             m.provisional["l_opt"] = m.provisional["l_slack"] = r["flag"]
         m.l_opt, m.l_slack = r["l_opt_m"], r["l_slack_m"]
         m.v_max = 10.0 * m.l_opt
-        m.wraps = []
         scaled.append(r)
         if (i + 1) % 14 == 0:
             say(f"hindlimb: scaling {i + 1}/{len(muscles)}")
@@ -109,9 +126,25 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
         main = max(curves, key=lambda d: float(np.sqrt(np.mean(np.square(curves[d]["charles_m"])))))
         fig6_all[f"{m.name[2:]}/{main}"] = curves[main]
     poses = pose_map.check(sweeps.Qc)
+    # Fig. 6 above is the via-point polylines'; with native wrapping the engines give it (validate)
+    for m in muscles:
+        if native and m.wraps:
+            # Charles's path points and wraps; l_opt and l_slack stay those of the via-point path,
+            # whose length the fit holds near the wrapped one
+            m.waypoints = polylines[m.name]
+            wraps.wrapped(m)
+        else:
+            m.wraps, m.path_wraps = [], {}
+    objects = wraps.carry(model, charles, regs, cfg, sorted({w[2:] for m in muscles for w in m.wraps}))
     if settings.get("mirror", True):
         frames = zero_pose_frames(model)
-        muscles = muscles + [mirror(m, "L", model, frames) for m in muscles]
+        left = [mirror(m, "L", model, frames) for m in muscles]
+        for m in left:
+            m.wraps = ["L" + w[1:] for w in m.wraps]
+            m.path_wraps = {"L" + w[1:]: p for w, p in m.path_wraps.items()}
+        muscles = muscles + left
+        objects.update(wraps.mirrored(model, objects))
+    model.wrap_objects.update(objects)
     report = {
         "registration": {b: {"method": r.method, "charles_body": r.charles_body, "body": r.frame_body,
                              "rms_landmark_residual_m": r.rms_residual, "surface_distance": r.surface_distance,
@@ -127,6 +160,9 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
         "fig6": fig6,
         "fig6_all": fig6_all,
         "pose_map": poses,
+        "paths": "wrapping" if native else "via_points",
+        "fig6_poses": {f"{name}/{dof}": fig6_poses(sweeps, charles, model, dof) for name, dof in FIG6},
     }
-    cache.store("hindlimb", k, {"muscles": [muscle_to_json(m) for m in muscles], "report": report})
+    cache.store("hindlimb", k, {"muscles": [muscle_to_json(m) for m in muscles], "report": report,
+                                "wrap_objects": [wraps.to_json(w) for w in objects.values()]})
     return muscles, report

@@ -83,6 +83,53 @@ def fig6_rms(report: dict, key: str = "fig6") -> dict:
     return out
 
 
+def fig6_engines(files: dict, report: dict) -> dict:
+    """Fig. 6's six muscles in the exported files, OpenSim (.osim) and MuJoCo (MJCF), at the mapped
+    poses of each Charles coordinate's sweep: the moment arm about that coordinate is the chain rule
+    over this model's DoFs, sum_d dl/dq_d dq_d/dq_charles. With via-point polylines the engines agree
+    with mbuild's own curve to 1e-9 m; with native wrapping each engine wraps in its own way."""
+    import mujoco
+
+    from .crosssim import quiet_opensim
+    from .muscles import tendon_jacobian
+
+    osim = quiet_opensim()
+    om = osim.Model(str(files["osim"]))
+    state = om.initSystem()
+    coords = om.getCoordinateSet()
+    mm = mujoco.MjModel.from_xml_path(str(files["mjcf"]))
+    d = mujoco.MjData(mm)
+    ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
+    out = {}
+    for key, fp in report["fig6_poses"].items():
+        name = "R_" + key.split("/")[0]
+        gp = om.getMuscles().get(name).getGeometryPath()
+        t = mm.tendon(name).id
+        dofadr = [mm.joint(n).dofadr[0] for n in fp["dofs"]]
+        qadr = [mm.joint(n).qposadr[0] for n in fp["dofs"]]
+        o_ma, m_ma = [], []
+        for q, J in zip(np.array(fp["q"]), np.array(fp["dq_dcharles"])):
+            for i in range(coords.getSize()):
+                coords.get(i).setValue(state, 0.0, False)
+            for n, v in zip(fp["dofs"], q):
+                coords.get(n).setValue(state, float(v), False)
+            om.realizePosition(state)
+            o_ma.append(sum(-gp.computeMomentArm(state, coords.get(n)) * j for n, j in zip(fp["dofs"], J)))
+            d.qpos[:] = mm.qpos0
+            d.qpos[qadr] = q
+            mujoco.mj_kinematics(mm, d)
+            mujoco.mj_comPos(mm, d)
+            mujoco.mj_tendon(mm, d)
+            m_ma.append(float(tendon_jacobian(mm, d, t)[dofadr] @ J))
+        ref = np.array(report["fig6"][key]["charles_m"]) / ratio_c
+        o_ma, m_ma = np.array(o_ma), np.array(m_ma)
+        out[key] = {"opensim_m": o_ma.tolist(), "mujoco_m": m_ma.tolist(),
+                    "rms_opensim": float(np.sqrt(np.mean((o_ma / ratio_m - ref) ** 2))),
+                    "rms_mujoco": float(np.sqrt(np.mean((m_ma / ratio_m - ref) ** 2))),
+                    "max_engine_difference_m": float(np.abs(o_ma - m_ma).max())}
+    return out
+
+
 def fig6_png(report: dict) -> bytes:
     from ..analysis.output import png_bytes, pyplot
 

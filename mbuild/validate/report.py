@@ -120,8 +120,13 @@ def summary_lines(results: dict) -> list[str]:
         med = hl["table2"]["median_abs_rel_error"]
         lines.append("Table 2 median   " + ", ".join(f"{k} {v:.1%}" for k, v in med.items() if v is not None)
                      + f" |rel. error| over {len(hl['table2']['rows'])} hindlimb muscles")
-        lines.append("Fig. 6 RMS       " + ", ".join(f"{k.split('/')[0]} {v:.3f}" for k, v in hl["fig6_rms"].items())
-                     + " (moment arm / thigh length)")
+        fe = hl.get("fig6_engines")
+        if hl.get("paths", "via_points") == "via_points" or not fe:
+            lines.append("Fig. 6 RMS       " + ", ".join(f"{k.split('/')[0]} {v:.3f}" for k, v in hl["fig6_rms"].items())
+                         + " (moment arm / thigh length; via-point polylines)")
+        if fe:
+            lines.append(f"Fig. 6 engines   {hl.get('paths', 'via_points')} paths, OpenSim / MuJoCo: "
+                         + ", ".join(f"{k.split('/')[0]} {v['rms_opensim']:.3f}/{v['rms_mujoco']:.3f}" for k, v in fe.items()))
     for name, ok in passed(results).items():
         lines.append(f"{'PASS' if ok else 'FAIL'}             {name}")
     return lines
@@ -283,7 +288,15 @@ def write(results: dict, folder: Path) -> None:
                     md.append(f"\nOrigins and insertions {title}: median {ad[k]['median_m'] * 1e3:.3f} mm, p95 "
                               f"{ad[k]['p95_m'] * 1e3:.3f} mm, max {ad[k]['max_m'] * 1e3:.3f} mm ({ad[k]['points']} points)")
         md += ["", "## Fig. 6 reproduced", "", "![fig6](fig6.png)", "",
-               "RMS difference of the normalised moment arms: " + ", ".join(f"{k}: {v:.3f}" for k, v in hl["fig6_rms"].items())]
+               "RMS difference of the normalised moment arms (via-point polylines, mbuild's kinematics): "
+               + ", ".join(f"{k}: {v:.3f}" for k, v in hl["fig6_rms"].items())]
+        fe = hl.get("fig6_engines")
+        if fe:
+            md += ["", f"In the exported files ({hl.get('paths', 'via_points')} paths): RMS against Charles's (moment arm / "
+                   "thigh length) in OpenSim and in MuJoCo, and the largest difference between the two engines.", "",
+                   "| muscle / coordinate | OpenSim | MuJoCo | max OpenSim - MuJoCo (mm) |", "|---|---|---|---|"]
+            for k, v in fe.items():
+                md.append(f"| {k} | {v['rms_opensim']:.4f} | {v['rms_mujoco']:.4f} | {v['max_engine_difference_m'] * 1e3:.4f} |")
         if hl.get("fig6_all"):
             from .hindlimb import fig6_rms as _rms
             all_rms = _rms(hl, "fig6_all")
