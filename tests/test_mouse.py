@@ -265,6 +265,17 @@ def test_hindlimb_attachments_lie_on_the_bone(built):
     assert hl["pose_map"]["RFemur"]["max_deg"] < 1e-3
 
 
+def test_fig6_in_the_engines_is_mbuilds(built):
+    """Fig. 6 taken from the exported .osim and MJCF at the mapped poses (chain rule over this
+    model's DoFs) is mbuild's own curve for the via-point polylines, to 1e-9 m in both engines."""
+    hl = results(built[0])["hindlimb"]
+    assert hl["paths"] == "via_points" and set(hl["fig6_engines"]) == set(hl["fig6"])
+    for key, e in hl["fig6_engines"].items():
+        mine = np.array(hl["fig6"][key]["model_m"])
+        assert np.abs(np.array(e["opensim_m"]) - mine).max() <= 1e-9, key
+        assert np.abs(np.array(e["mujoco_m"]) - mine).max() <= 1e-9, key
+
+
 def test_pybullet_limit_springs_push_a_joint_back_into_range(built, tmp_path):
     import pybullet as pb
 

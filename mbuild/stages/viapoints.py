@@ -99,7 +99,7 @@ class Sweeps:
 
 
 # how far (relative) a fitted path's mean length may stray from its target before it is held back
-LENGTH_TOLERANCE = 0.15
+LENGTH_TOLERANCE = 0.10
 
 
 def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, sweeps: Sweeps, regs, cfg,
