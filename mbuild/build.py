@@ -142,6 +142,7 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
             results["hindlimb"]["table2"] = hl.table2_comparison(model)
             results["hindlimb"]["fig6_rms"] = hl.fig6_rms(rep)
             results["hindlimb"]["attachment_distances"] = hl.attachment_distances(model, rep)
+            results["hindlimb"]["table2_beyond_half"] = hl.beyond_half(model, results["hindlimb"]["table2"], rep["scaling"])
             results["hindlimb"]["paths"] = rep.get("paths", "via_points")
             if files and rep.get("fig6_poses"):
                 log("validate: Fig. 6 in OpenSim and MuJoCo on the exported files")

@@ -222,13 +222,17 @@ def test_hindlimb_against_the_paper(built):
     assert med["f_max"] < 0.01 and med["pennation"] < 0.01
     # issue 8's bar: l_opt and l_slack within a median 10 % of Table 2
     assert med["l_opt"] <= 0.10 and med["l_slack"] <= 0.10
-    # beyond 50 % only where Table 2 itself does not keep Charles's l_slack / l_opt (the paper moved
-    # length between fibre and tendon: SOL), which no scaling of Charles's muscle reproduces
-    sc = {r["muscle"][2:]: r for r in hl["scaling"]}
-    for r in t2["rows"]:
-        if max(abs(r["rel_error"]["l_opt"]), abs(r["rel_error"]["l_slack"])) > 0.5:
-            c = sc[r["muscle"]]
-            assert abs(r["paper"]["ratio"] / (c["charles_l_slack_m"] / c["charles_l_opt_m"]) - 1) > 0.5, r["muscle"]
+    # beyond 50 % only with a reason the report states: Table 2 itself does not keep Charles's
+    # l_slack / l_opt (the paper moved length between fibre and tendon: SOL), or the rest-stretch
+    # bound lengthened the tendon (QF)
+    far = {r["muscle"] for r in t2["rows"] if max(abs(r["rel_error"]["l_opt"]), abs(r["rel_error"]["l_slack"])) > 0.5}
+    assert far == set(hl["table2_beyond_half"])
+    assert all(b["reasons"] for b in hl["table2_beyond_half"].values()), hl["table2_beyond_half"]
+    # before the rest stretch (the scaling's own values), only Table 2's changed ratios
+    for r in hl["scaling"]:
+        p = next(x["paper"] for x in t2["rows"] if x["muscle"] == r["muscle"][2:])
+        if max(abs(r["l_opt_m"] * 1e3 / p["l_opt"] - 1), abs(r["l_slack_m"] * 1e3 / p["l_slack"] - 1)) > 0.5:
+            assert abs(p["ratio"] / (r["charles_l_slack_m"] / r["charles_l_opt_m"]) - 1) > 0.5, r["muscle"]
     assert set(hl["fig6_rms"]) == {"PECT/Hip_flexion_r", "BFA/Hip_flexion_r", "SM/Knee_extension_r",
                                    "VI/Knee_extension_r", "MG/Ankle_flexion_r", "TA/Ankle_flexion_r"}
     assert max(hl["fig6_rms"].values()) < 0.1 and np.median(list(hl["fig6_rms"].values())) < 0.03

@@ -156,3 +156,25 @@ def test_registration_steps_bring_the_charles_bones_onto_the_surface(data_root):
     from mbuild.stages import surface
 
     assert len(np.unique(surface.pieces(pelvis))) == 1  # no sacral vertebra left
+
+
+def test_wrap_objects_carried_by_a_known_map(data_root):
+    """Charles's wrap objects carried onto Charles himself: by the identity they are unchanged; by a
+    uniform scale about each bone's origin, their centres and sizes scale and their frames do not turn."""
+    from mbuild.io import osim_read
+    from mbuild.stages import wraps
+
+    charles = osim_read.read(data_root / "charles-hindlimb" / "charles_hindlimb.osim", warn=lambda s: None)
+    names = sorted({w for m in charles.muscles.values() for w in m.wraps})
+    bodies = sorted({charles.wrap_objects[n].body for n in names})
+    cfg = {"carried_by": {b: b for b in bodies}, "targets": {b: [b] for b in bodies}}
+    for k in (1.0, 1.7):
+        regs = {b: register.Registration(b, b, b, k * np.eye(3), np.zeros(3), {}) for b in bodies}
+        out = wraps.carry(charles, charles, regs, cfg, names)
+        assert set(out) == {f"R_{n}" for n in names}
+        for n in names:
+            w, c = charles.wrap_objects[n], out[f"R_{n}"]
+            assert c.body == w.body and c.kind == w.kind and c.quadrant == w.quadrant
+            assert np.allclose(c.position, k * np.asarray(w.position), atol=1e-12)
+            assert np.allclose(c.rotation, w.rotation, atol=1e-9)
+            assert np.allclose(c.dimensions, k * np.asarray(w.dimensions), rtol=1e-9)

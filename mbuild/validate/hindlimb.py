@@ -33,6 +33,29 @@ def table2_comparison(model: Model) -> dict:
     return {"rows": rows, "median_abs_rel_error": {k: float(np.median(v)) if v else None for k, v in rel.items()}}
 
 
+def beyond_half(model: Model, t2: dict, scaling: list[dict]) -> dict:
+    """Each muscle more than 50 % from Table 2 in l_opt or l_slack, and why, where the build can
+    say: Table 2 itself does not keep Charles's l_slack / l_opt (no scaling of Charles's muscle can
+    then match both), or the rest-stretch bound lengthened the tendon (provisional, stated)."""
+    sc = {r["muscle"][2:]: r for r in scaling}
+    out = {}
+    for r in t2["rows"]:
+        e = r["rel_error"]
+        if max(abs(e["l_opt"]), abs(e["l_slack"])) <= 0.5:
+            continue
+        c = sc.get(r["muscle"], {})
+        why = []
+        if c:
+            change = r["paper"]["ratio"] / (c["charles_l_slack_m"] / c["charles_l_opt_m"])
+            if abs(change - 1) > 0.5:
+                why.append(f"Table 2's l_slack/l_opt is {change:.2f} x Charles's")
+        note = model.muscles[f"R_{r['muscle']}"].provisional.get("l_slack", "")
+        if "lengthened" in note:
+            why.append(f"rest stretch: tendon {note}")
+        out[r["muscle"]] = {"l_opt": e["l_opt"], "l_slack": e["l_slack"], "reasons": why}
+    return out
+
+
 def attachment_distances(model: Model, report: dict) -> dict:
     """Distance of every right hindlimb muscle's origin and insertion to the surface of the bone it
     is fixed to, measured on the built model (the bone's own mesh, in its own frame), beside the

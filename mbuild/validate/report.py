@@ -259,6 +259,12 @@ def write(results: dict, folder: Path) -> None:
                       f"{mo['l_slack']:.2f} / {pa['l_slack']:.2f} | {mo['pennation']:.2f} / {pa['pennation']:.2f} | "
                       f"{mo['ratio']:.2f} / {pa['ratio']:.2f} | {er['l_opt']:+.0%}, {er['l_slack']:+.0%} |")
         md += ["", "Median |relative error|: " + ", ".join(f"{k} {v:.1%}" for k, v in hl["table2"]["median_abs_rel_error"].items() if v is not None)]
+        bh = hl.get("table2_beyond_half")
+        if bh is not None:
+            md += ["", f"Beyond 50 % from Table 2 in l_opt or l_slack: {len(bh)} muscle(s)."]
+            for n, b in bh.items():
+                md.append(f"- {n}: l_opt {b['l_opt']:+.0%}, l_slack {b['l_slack']:+.0%}; "
+                          + ("; ".join(b["reasons"]) if b["reasons"] else "no reason the build can state"))
         ad = hl.get("attachment_distances")
         if ad:
             sc = {r["muscle"][2:]: r for r in hl["scaling"]}
