@@ -1,6 +1,7 @@
 """The hindlimb from Charles et al.'s model (paper §II-C2a, §II-C3a, Appendix B): register the bones,
-carry the 42 muscles over, replace wrapping by fitted via points, scale l_opt and l_slack, mirror
-onto the left. The result is cached by the content of everything it depends on."""
+carry the 42 muscles over, replace wrapping by fitted via points (or keep Charles's wrap objects,
+carried onto the bones: `paths: wrapping`), scale l_opt and l_slack, mirror onto the left. The
+result is cached by the content of everything it depends on."""
 
 from __future__ import annotations
 

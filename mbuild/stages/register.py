@@ -7,8 +7,10 @@ Landmarks come from each bone's points and its joint centres, in an anatomical f
 (e1 = proximal -> distal joint centre, e2 = the model's lateral direction made orthogonal to e1,
 e3 = e1 x e2): extremes of the bone within slabs along e1 (condyles, malleoli, trochanter, ...),
 a sphere fit to the femoral head, and the joint centres. A landmark set that does not span 3-D
-is refused. The report gives the RMS landmark residual and the distance from the registered
-Charles points to this model's bone surface."""
+is refused. The fit may then be refined by ICP on the bone surfaces (the pelvis: the right
+hemipelvis, see surface.py) and warped onto this model's surface by a thin-plate spline. The report
+gives, after each step, the RMS landmark residual and the distance from the registered Charles
+points to this model's bone surface."""
 
 from __future__ import annotations
 
