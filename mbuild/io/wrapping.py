@@ -9,26 +9,29 @@ time, so this module decides, per wrapped muscle, its spatial tendon:
   segment gives MuJoCo moment arms closest to OpenSim's. A wrap OpenSim never engages may be left
   out if that fits better (reported).
 - **two wraps on one segment**: MuJoCo needs a site between any two geoms; one is placed where
-  OpenSim's path runs between them (mean over the poses where both engage) on the first wrap's body,
-  and fitted.
+  OpenSim's path runs between them (mean over the poses where both engage) on either wrap's body,
+  whichever fits better, and fitted.
 - **side site** from the OpenSim quadrant: `-y` puts a site on the object's -y side, three radii
   out; MuJoCo then wraps on that side (also when the straight line passes the other side, as the
   quadrant forces in OpenSim). A side site inside a sphere or cylinder would force MuJoCo's
   "inside" wrap instead, so it is always outside. Quadrant `all`: no side site (MuJoCo wraps only
   when the straight segment cuts the surface, on the shorter side, as OpenSim does), or one on the
   side OpenSim's path passes, if that fits better.
-- **shapes MuJoCo cannot wrap**: an ellipsoid becomes a cylinder along one of its axes (radius:
-  the semi-axis toward the quadrant; for `all` the mean of the two across the axis) or a sphere
-  (radius: that semi-axis; for `all` the geometric mean), whichever fits best, radius then fitted;
-  a torus (the path threads its hole) becomes a site at its centre, where a path through a hole
-  small against the muscle runs.
+- **shapes MuJoCo cannot wrap**: an ellipsoid becomes a cylinder along one of its two axes across
+  the quadrant's, or a sphere, each touching the ellipsoid's pole toward the quadrant, its radius
+  the semi-axis there or the ellipsoid's curvature radius there (for `all`: centred, radius the
+  mean of the semi-axes across the axis, or their geometric mean), whichever fits best; the radius
+  is then fitted with the pole held. A torus (the path threads its hole) becomes a site at its
+  centre, where a path through a hole small against the muscle runs.
 
-Fit: MuJoCo's moment arms (and, weighted lightly, lengths) against OpenSim's over sweeps of each
-unlocked coordinate the muscle spans, the others at zero. Bar per muscle x coordinate: RMS error <=
-max(5 % of OpenSim's peak |moment arm|, 0.1 mm). MuJoCo uses a side site only to pick between
-discrete solutions (no gradient), so side sites are chosen by search (quadrant direction, turned by
-+-30 degrees, and OpenSim's observed side); for muscles still off the bar a least-squares fit then
-moves the approximated shapes' radii and the in-between sites.
+Fit: MuJoCo's moment arms (and, weighted lightly, lengths) against OpenSim's `computeMomentArm` over
+21-pose sweeps of each unlocked coordinate the muscle spans, the others at zero (DoFs driven by
+couplings follow their drivers). Bar per muscle x coordinate: RMS error <= max(5 % of OpenSim's
+peak |moment arm|, 0.1 mm); the objective is soft-l1 in bars, so poses where OpenSim's own path
+jumps (reported per pair: `opensim_jump_m`) do not dominate. MuJoCo uses a side site only to pick
+between discrete solutions (no gradient), so side sites are chosen by search (quadrant direction,
+turned by +-30 degrees, and OpenSim's observed side); for muscles still off the bar a least-squares
+fit then moves the approximated shapes' radii and the in-between sites, and retries left-out wraps.
 
 API:
     plan(model, reference=None) -> Plan   reference: an .osim with the IR's body frames, coordinate
@@ -315,13 +318,17 @@ class Reference:
         self.m = self.osim.Model(str(path))
         self.s = self.m.initSystem()
         cs = self.m.getCoordinateSet()
-        self.coords = [cs.get(n) for n in model.dof_names()]
+        # an IR DoF that is no coordinate here (an axis the model drives by a function of another)
+        # follows from the coordinates OpenSim has
+        self.coords = [cs.get(n) if cs.contains(n) else None for n in model.dof_names()]
         for c in self.coords:
-            c.setLocked(self.s, False)
+            if c is not None:
+                c.setLocked(self.s, False)
 
     def pose(self, q) -> None:
         for c, v in zip(self.coords, q):
-            c.setValue(self.s, float(v), False)
+            if c is not None:
+                c.setValue(self.s, float(v), False)
         self.m.realizePosition(self.s)
 
     def measure(self, muscles: list[Muscle], Q: np.ndarray, tags: np.ndarray, rows: dict[str, np.ndarray]):
@@ -361,7 +368,9 @@ class Reference:
                 here = self.osim.Vec3(*a)
                 v = frame.findStationLocationInAnotherFrame(self.s, here, pframe)
                 entry_in_prev = np.array([v.get(j) for j in range(3)])
-                item["between"] = (pname, (pexit + entry_in_prev) / 2)
+                v = pframe.findStationLocationInAnotherFrame(self.s, self.osim.Vec3(*pexit), frame)
+                exit_in_here = np.array([v.get(j) for j in range(3)])
+                item["between"] = (pname, (pexit + entry_in_prev) / 2, (exit_in_here + a) / 2)
             rec.append(item)
         return rec
 
@@ -486,13 +495,11 @@ def _coupling_weights(model: Model, Q: np.ndarray, tags: np.ndarray) -> np.ndarr
     if not getattr(model, "couplings", None):
         return None
     h = 1e-6
-    out = np.zeros(Q.shape)
-    for r, (q, t) in enumerate(zip(Q, tags)):
-        up, down = q.copy(), q.copy()
-        up[t] += h
-        down[t] -= h
-        out[r] = (model.apply_couplings(up[None])[0] - model.apply_couplings(down[None])[0]) / (2 * h)
-    return out
+    rows = np.arange(len(Q))
+    up, down = np.array(Q, float), np.array(Q, float)
+    up[rows, tags] += h
+    down[rows, tags] -= h
+    return (model.apply_couplings(up) - model.apply_couplings(down)) / (2 * h)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -507,6 +514,9 @@ class Choice:
     side: int
     order: float
     omit: bool = False
+    # after another wrap on the same segment: the site between them rides on this wrap's body
+    # (else on the other's)
+    via_here: bool = False
 
 
 class _Muscle:
@@ -533,9 +543,10 @@ class _Muscle:
                 w = model.wrap_objects[it["wrap"]]
                 observed.setdefault(it["wrap"], []).append(it["mid"] - np.asarray(w.position))
                 if "between" in it:
-                    between.setdefault((it["between"][0], it["wrap"]), []).append(it["between"][1])
+                    between.setdefault((it["between"][0], it["wrap"]), []).append(it["between"][1:])
         self.engaged = {w: sum(c.values()) for w, c in counts.items()}
-        self.between = {k: np.mean(v, axis=0) for k, v in between.items()}
+        # (in the first wrap's body frame, in the second's)
+        self.between = {k: tuple(np.mean([x[i] for x in v], axis=0) for i in range(2)) for k, v in between.items()}
         self.frames = frames
         self.shapes, self.sides, self.segments = {}, {}, {}
         choices = []
@@ -580,11 +591,17 @@ class _Muscle:
         for seg in self.segments[cur.wrap]:
             for si in range(len(self.shapes[cur.wrap])):
                 for di in range(len(self.sides[cur.wrap][si])):
-                    c = replace(cur, segment=seg, shape=si, side=di, omit=False)
-                    if c != cur:
-                        out.append(self.choices[:i] + [c] + self.choices[i + 1:])
+                    for here in (False, True):
+                        c = replace(cur, segment=seg, shape=si, side=di, omit=False, via_here=here)
+                        if c != cur and (not here or self._follows(c)):
+                            out.append(self.choices[:i] + [c] + self.choices[i + 1:])
         out.append(self.choices[:i] + [replace(cur, omit=True)] + self.choices[i + 1:])
         return out
+
+    def _follows(self, c: Choice) -> bool:
+        """Whether some other kept wrap comes before `c` on its segment (so a site separates them)."""
+        return any(o.wrap != c.wrap and not o.omit and o.segment == c.segment and o.order < c.order
+                   for o in self.choices)
 
     def path(self, choices: list[Choice], tag: str, own: bool = False):
         """(tendon path, geoms, sites) for `choices`; names carry `tag` where they are per candidate.
@@ -604,7 +621,8 @@ class _Muscle:
                 s = self.shapes[c.wrap][c.shape]
                 if prev is not None:
                     vname = f"{m.name}_{tag}_via_{prev.wrap}_{c.wrap}"
-                    sites[vname] = Site(vname, self.model.wrap_objects[prev.wrap].body, self._between(prev, c))
+                    host = c if c.via_here else prev
+                    sites[vname] = Site(vname, self.model.wrap_objects[host.wrap].body, self._between(prev, c))
                     path.append(("site", vname))
                 if s.kind == "site":
                     sname = f"{m.name}_{tag}_{c.wrap}" if own else f"{c.wrap}~s{c.shape}"
@@ -624,10 +642,12 @@ class _Muscle:
         return path, geoms, sites
 
     def _between(self, a: Choice, b: Choice) -> np.ndarray:
-        """Where OpenSim's path runs between wraps a and b (a's body frame); else between the two
-        surfaces, at the zero pose."""
+        """Where OpenSim's path runs between wraps a and b (in the host's body frame: a's, or b's if
+        b.via_here); else between the two surfaces, at the zero pose."""
         if (a.wrap, b.wrap) in self.between:
-            return self.between[(a.wrap, b.wrap)]
+            return self.between[(a.wrap, b.wrap)][1 if b.via_here else 0]
+        if b.via_here:
+            return self._between(replace(b, via_here=False), replace(a, via_here=False))
         wa, wb = self.model.wrap_objects[a.wrap], self.model.wrap_objects[b.wrap]
         Ra, ta = self.frames[wa.body]
         Rb, tb = self.frames[wb.body]
@@ -692,7 +712,7 @@ def _sweeps(model: Model, muscles: list[Muscle], n: int):
     return Q, tags, rows
 
 
-def plan(model: Model, reference: Path | None = None, n: int = 11, fit: bool = True, passes: int = 2,
+def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = True, passes: int = 2,
          say=lambda s: None) -> Plan:
     """Decide every wrapped muscle's MuJoCo tendon (see the module's docstring)."""
     from ..kinematics import sample_poses, span, zero_pose_frames
