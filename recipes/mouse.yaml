@@ -43,13 +43,29 @@ muscles:
     l_slack: manal_buchanan
 hindlimb:
   # Charles et al.'s 42 right-hindlimb muscles carried onto this model's bones (paper §II-C2a):
-  # landmark registration per bone (sources/landmarks/), refined by ICP; wrapping replaced by via
-  # points fitted to the wrapped muscles' moment arms; l_opt and l_slack scaled by Modenese's least
-  # squares (Appendix B); mirrored onto the left. Thigh lengths from the paper's Fig. 6.
+  # landmark registration per bone (sources/landmarks/), refined by ICP and a thin-plate-spline warp;
+  # wrapping replaced by via points fitted to the wrapped muscles' moment arms (or kept, `paths`);
+  # l_opt and l_slack scaled from Charles's (`scaling`); mirrored onto the left. Thigh lengths from
+  # the paper's Fig. 6.
   reference: charles-hindlimb/charles_hindlimb.osim
   refine: icp
+  # then a thin-plate-spline warp onto this model's bone surface (the joint centres held), so that
+  # the points follow the shape where one affine map per bone cannot (this model's ilium is short
+  # against Charles's, its ischium long); origins and insertions then put on the bone's surface
+  warp: thin_plate_spline
+  attachments: on_surface
   via_points: fit
+  # the paper's path model: polylines, Charles's wrapping replaced by the fitted via points, which
+  # every engine computes alike (1e-9 m). `wrapping` keeps Charles's path points and carries his wrap
+  # cylinders, spheres and ellipsoids onto the bones instead, exported natively (recipes/mouse-wrapping.yaml)
+  paths: via_points
   grid: 5
+  # l_opt and l_slack: Charles's, both scaled by the muscle's own l_mt ratio (this path against
+  # Charles's wrapped one over the grid). Table 2 keeps Charles's l_slack / l_opt in 40 of 42 muscles
+  # (all but SOL and EHL), which is what this scaling does; Modenese's least squares (`modenese`,
+  # Appendix B) splits the length change by this model's moment arms instead and lands at a median
+  # 23 % / 18 % from Table 2 (both are in the report)
+  scaling: l_mt_ratio
   thigh_length: {reference: 0.01625, model: 0.0245}
   mirror: true
 muscle_lengths:

@@ -33,13 +33,123 @@ def table2_comparison(model: Model) -> dict:
     return {"rows": rows, "median_abs_rel_error": {k: float(np.median(v)) if v else None for k, v in rel.items()}}
 
 
-def fig6_rms(report: dict) -> dict:
+def beyond_half(model: Model, t2: dict, scaling: list[dict]) -> dict:
+    """Each muscle more than 50 % from Table 2 in l_opt or l_slack, and why, where the build can
+    say: Table 2 itself does not keep Charles's l_slack / l_opt (no scaling of Charles's muscle can
+    then match both), or the rest-stretch bound lengthened the tendon (provisional, stated)."""
+    sc = {r["muscle"][2:]: r for r in scaling}
+    out = {}
+    for r in t2["rows"]:
+        e = r["rel_error"]
+        if max(abs(e["l_opt"]), abs(e["l_slack"])) <= 0.5:
+            continue
+        c = sc.get(r["muscle"], {})
+        why = []
+        if c:
+            change = r["paper"]["ratio"] / (c["charles_l_slack_m"] / c["charles_l_opt_m"])
+            if abs(change - 1) > 0.5:
+                why.append(f"Table 2's l_slack/l_opt is {change:.2f} x Charles's")
+        note = model.muscles[f"R_{r['muscle']}"].provisional.get("l_slack", "")
+        if "lengthened" in note:
+            why.append(f"rest stretch: tendon {note}")
+        out[r["muscle"]] = {"l_opt": e["l_opt"], "l_slack": e["l_slack"], "reasons": why}
+    return out
+
+
+def attachment_distances(model: Model, report: dict) -> dict:
+    """Distance of every right hindlimb muscle's origin and insertion to the surface of the bone it
+    is fixed to, measured on the built model (the bone's own mesh, in its own frame), beside the
+    distance at which the registration had put it before any projection."""
+    import trimesh
+
+    from ..io import meshes
+
+    queries, rows = {}, {}
+    for m in model.muscles.values():
+        if m.group != "hindlimb" or not m.name.startswith("R_"):
+            continue
+        ends = []
+        for w in (m.waypoints[0], m.waypoints[-1]):
+            if w.body not in queries:
+                b = model.bodies[w.body]
+                mesh = meshes.load(b.mesh.path, b.mesh.scale)
+                mesh = trimesh.Trimesh(mesh.vertices, mesh.faces)
+                queries[w.body] = trimesh.proximity.ProximityQuery(mesh)
+            ends.append(float(queries[w.body].on_surface(np.asarray(w.point)[None])[1][0]))
+        reg = (report.get("attachments") or {}).get(m.name, {})
+        rows[m.name[2:]] = {"origin_m": ends[0], "insertion_m": ends[1], "origin_body": m.waypoints[0].body,
+                            "insertion_body": m.waypoints[-1].body,
+                            "registered_origin_m": reg.get("origin_m"), "registered_insertion_m": reg.get("insertion_m")}
+
+    def stats(keys):
+        return stats_of([r[k] for r in rows.values() for k in keys if r[k] is not None])
+
+    on_pelvis = [r[k] for r in rows.values() for k, b in (("origin_m", "origin_body"), ("insertion_m", "insertion_body"))
+                 if r[b] == "Pelvis"]
+    return {"rows": rows, "final": stats(["origin_m", "insertion_m"]),
+            "registered": stats(["registered_origin_m", "registered_insertion_m"]), "pelvis_final": stats_of(on_pelvis)}
+
+
+def stats_of(d) -> dict | None:
+    d = np.asarray(d, float)
+    return {"median_m": float(np.median(d)), "p95_m": float(np.percentile(d, 95)), "max_m": float(d.max()),
+            "points": int(len(d))} if len(d) else None
+
+
+def fig6_rms(report: dict, key: str = "fig6") -> dict:
     ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
     out = {}
-    for key, c in report["fig6"].items():
+    for key, c in report.get(key, {}).items():
         a = np.array(c["charles_m"]) / ratio_c
         b = np.array(c["model_m"]) / ratio_m
         out[key] = float(np.sqrt(np.mean((a - b) ** 2)))
+    return out
+
+
+def fig6_engines(files: dict, report: dict) -> dict:
+    """Fig. 6's six muscles in the exported files, OpenSim (.osim) and MuJoCo (MJCF), at the mapped
+    poses of each Charles coordinate's sweep: the moment arm about that coordinate is the chain rule
+    over this model's DoFs, sum_d dl/dq_d dq_d/dq_charles. With via-point polylines the engines agree
+    with mbuild's own curve to 1e-9 m; with native wrapping each engine wraps in its own way."""
+    import mujoco
+
+    from .crosssim import quiet_opensim
+    from .muscles import tendon_jacobian
+
+    osim = quiet_opensim()
+    om = osim.Model(str(files["osim"]))
+    state = om.initSystem()
+    coords = om.getCoordinateSet()
+    mm = mujoco.MjModel.from_xml_path(str(files["mjcf"]))
+    d = mujoco.MjData(mm)
+    ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
+    out = {}
+    for key, fp in report["fig6_poses"].items():
+        name = "R_" + key.split("/")[0]
+        gp = om.getMuscles().get(name).getGeometryPath()
+        t = mm.tendon(name).id
+        dofadr = [mm.joint(n).dofadr[0] for n in fp["dofs"]]
+        qadr = [mm.joint(n).qposadr[0] for n in fp["dofs"]]
+        o_ma, m_ma = [], []
+        for q, J in zip(np.array(fp["q"]), np.array(fp["dq_dcharles"])):
+            for i in range(coords.getSize()):
+                coords.get(i).setValue(state, 0.0, False)
+            for n, v in zip(fp["dofs"], q):
+                coords.get(n).setValue(state, float(v), False)
+            om.realizePosition(state)
+            o_ma.append(sum(-gp.computeMomentArm(state, coords.get(n)) * j for n, j in zip(fp["dofs"], J)))
+            d.qpos[:] = mm.qpos0
+            d.qpos[qadr] = q
+            mujoco.mj_kinematics(mm, d)
+            mujoco.mj_comPos(mm, d)
+            mujoco.mj_tendon(mm, d)
+            m_ma.append(float(tendon_jacobian(mm, d, t)[dofadr] @ J))
+        ref = np.array(report["fig6"][key]["charles_m"]) / ratio_c
+        o_ma, m_ma = np.array(o_ma), np.array(m_ma)
+        out[key] = {"opensim_m": o_ma.tolist(), "mujoco_m": m_ma.tolist(),
+                    "rms_opensim": float(np.sqrt(np.mean((o_ma / ratio_m - ref) ** 2))),
+                    "rms_mujoco": float(np.sqrt(np.mean((m_ma / ratio_m - ref) ** 2))),
+                    "max_engine_difference_m": float(np.abs(o_ma - m_ma).max())}
     return out
 
 
@@ -88,3 +198,30 @@ def forelimb_slack_comparison(estimates: list[dict]) -> dict:
     return {"rows": rows, "median_abs_rel_error": float(np.median(errs)) if errs else None,
             "table2_inside": sum(1 for r in rows if r["table2_inside"]),
             "compared": sum(1 for r in rows if r["table2_m"] is not None)}
+
+
+def fig6_all_png(report: dict) -> bytes:
+    """Every hindlimb muscle's moment arm over its main coordinate, this model against Charles's."""
+    from ..analysis.output import png_bytes, pyplot
+
+    plt = pyplot()
+    ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
+    rms = fig6_rms(report, "fig6_all")
+    items = list(report["fig6_all"].items())
+    cols = 7
+    rows = -(-len(items) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.3 * cols, 1.9 * rows), squeeze=False)
+    for ax, (key, c) in zip(axes.ravel(), items):
+        name, dof = key.split("/")
+        ang = np.degrees(c["angle_rad"])
+        ax.plot(ang, np.array(c["charles_m"]) / ratio_c, ":", color="C0", lw=1.8)
+        ax.plot(ang, np.array(c["model_m"]) / ratio_m, "-", color="C1", lw=1.2)
+        ax.axhline(0, color="0.7", lw=0.6)
+        ax.set_title(f"{name} / {dof.replace('_r', '')}\nRMS {rms[key]:.3f}", fontsize=7)
+        ax.tick_params(labelsize=6)
+    for ax in axes.ravel()[len(items):]:
+        ax.axis("off")
+    fig.suptitle("Moment arm / thigh length over each muscle's main coordinate (deg): Charles et al. in OpenSim "
+                 "(dotted) and this model (solid)", fontsize=9)
+    fig.tight_layout()
+    return png_bytes(fig)

@@ -18,8 +18,9 @@ bones:
   pelvis:
     procedure: pelvis
     charles: {body: Pelvis, points: charles-hindlimb/points/Pelvis_r.xyz, hip: Thigh_r}
-    # the mouse pelvis is whole (both hemipelves and the sacrum): only its right half is used
-    mouse: {bodies: [Pelvis], hip: RFemur, half: right}
+    # the mouse pelvis is whole (both hemipelves and the sacrum): only its right hemipelvis is used,
+    # cut by the mid-sagittal plane between the two hips, without the sacral vertebrae
+    mouse: {bodies: [Pelvis], hip: RFemur, half: right, other_hip: LFemur}
   femur:
     procedure: long_bone_femur
     charles: {body: Thigh_r, points: charles-hindlimb/points/femur_r.xyz, distal: Leg_r}
@@ -32,6 +33,10 @@ bones:
     # Charles's foot is one body; this model's is a tarsus and five metatarsals (and phalanges),
     # registered together in the tarsus frame at the zero pose
     procedure: foot
+    # the warp holds the heel (the calcaneal tuber, where the triceps surae insert) as well as the
+    # joint centres: from the surface pairs alone it lands 1.6-1.8 mm off, and MG's ankle moment
+    # arm (Fig. 6) is 0.052 of thigh length from Charles's instead of 0.035
+    warp_holds: [heel]
     charles: {body: Foot_r, points: charles-hindlimb/points/foot_r.xyz, distal: Toes_r}
     mouse: {bodies: [RTarsus, RMetatarsus1, RMetatarsus2, RMetatarsus3, RMetatarsus4, RMetatarsus5],
             distal: [RBPhalange1, RBPhalange2, RBPhalange3, RBPhalange4, RBPhalange5]}
