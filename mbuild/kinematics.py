@@ -163,11 +163,22 @@ class MusclePaths:
         L = seg_len @ self.S[:, self.seg_from].T
         return L, seg, seg_len
 
-    def lengths_and_derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(P, M) lengths and (P, M, D) dl/dq over every DoF (zero for DoFs a muscle does not span)."""
+    def lengths_and_derivatives(self, q: np.ndarray, local: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(P, M) lengths and (P, M, D) dl/dq over every DoF (zero for DoFs a muscle does not span).
+
+        With `local` (S, W, 3), S variants of the waypoints' body-frame points (the Sobol samples of
+        an attachment's position) at the same P poses: (S, P, M) and (S, P, M, D). The frames are
+        computed once for all variants."""
         R, p, w, c = self.kin.forward(q, dof_axes=True)
         w, c = w[:, self.cols], c[:, self.cols]
-        x = self.points(R, p)
+        if local is None:
+            return self._derivatives(self.points(R, p), w, c)
+        S, P = len(local), len(R)
+        x = np.einsum("pwij,swj->spwi", R[:, self.body], local) + p[None, :, self.body]
+        L, dL = self._derivatives(x.reshape(S * P, -1, 3), np.tile(w, (S, 1, 1)), np.tile(c, (S, 1, 1)))
+        return L.reshape(S, P, -1), dL.reshape(S, P, *dL.shape[1:])
+
+    def _derivatives(self, x: np.ndarray, w: np.ndarray, c: np.ndarray):
         L, seg, seg_len = self._lengths(x)
         u = seg / seg_len[..., None]
         v = np.zeros_like(x)
