@@ -315,10 +315,13 @@ def fibre_lengths(recipe, out, data):
 @click.argument("recipe", type=click.Path())
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="Default build/<name>/analysis/sensitivity.")
 @click.option("--muscle", "muscles", multiple=True, help="Only these muscles (repeatable); default all right-side ones.")
-@click.option("--samples", type=click.IntRange(min=1), default=128, show_default=True,
-              help="Sobol base samples (N, at least 1); N (k + 2) evaluations.")
+@click.option("--samples", type=click.IntRange(min=1), default=None,
+              help="Sobol base samples N (N (k + 2) evaluations), fixed; default: from 1024 up until every "
+                   "first-order index's 95 % interval is narrower than --ci-width.")
+@click.option("--ci-width", type=click.FloatRange(min=0.0, min_open=True), default=0.05, show_default=True,
+              help="Target width of every first-order index's 95 % interval (ignored with --samples).")
 @data_option
-def sensitivity(recipe, out, muscles, samples, data):
+def sensitivity(recipe, out, muscles, samples, ci_width, data):
     """Sobol indices of moment arms (attachment points) and moments (parameters), as paper Fig. 9."""
     from . import recipe as recipe_mod
     from .analysis import sensitivity as sa
@@ -329,10 +332,79 @@ def sensitivity(recipe, out, muscles, samples, data):
     if unknown:
         raise MbuildError(f"unknown muscle {unknown[0]!r}", key="--muscle")
     folder = Path(out) if out else Path("build") / model.name / "analysis" / "sensitivity"
-    rows = sa.analyse(model, n_base=samples, muscles=set(chosen),
+    kw = {"n_base": samples, "ci_width": None} if samples else {"ci_width": ci_width}
+    rows = sa.analyse(model, muscles=chosen, **kw,
                       progress=lambda i, n, what: click.echo(f"sensitivity: {i}/{n} {what}") if i % 25 == 0 or i == n else None)
     sa.write(rows, folder)
-    click.echo(f"wrote {folder}/sensitivity.csv and .png ({len(rows)} muscle-DoF pairs)")
+    widest = max(r["max_ci_width"] for r in rows)
+    n = sorted({r[k] for r in rows for k in ("n_geometry", "n_parameters")})
+    click.echo(f"wrote {folder}/sensitivity.csv and .png ({len(rows)} muscle-DoF pairs, N {n[0]}-{n[-1]}, "
+               f"widest 95 % interval {widest:.3f})")
+
+
+build_option = click.option("--build", "build_dir", type=click.Path(file_okay=False), default=None, metavar="DIR",
+                            help="The built model's folder (default build/<name>); writes DIR/analysis/.")
+
+
+def _figure(recipe, build_dir, data, name, **kw):
+    """Run mbuild.analysis.<name>.make into DIR/analysis/ and print its summary."""
+    import importlib
+
+    from . import recipe as recipe_mod
+
+    model, _, _ = recipe_mod.load(Path(recipe), data)
+    if not model.muscles:
+        raise MbuildError("the recipe has no muscles", file=recipe, key="muscles")
+    folder = (Path(build_dir) if build_dir else Path("build") / model.name) / "analysis"
+    summary = importlib.import_module(f".analysis.{name}", __package__).make(
+        model, folder, progress=lambda i, n, what: click.echo(f"{name}: {i}/{n} {what}") if i % 25 == 0 or i == n else None, **kw)
+    click.echo(json.dumps(summary, indent=1))
+
+
+@analyse.command("fig7")
+@click.argument("recipe", type=click.Path())
+@build_option
+@data_option
+def fig7_cmd(recipe, build_dir, data):
+    """Figure 7 of the paper: each muscle's maximum moment arm and moment per joint function (fig7.png, .csv)."""
+    _figure(recipe, build_dir, data, "fig7")
+
+
+@analyse.command("fig8")
+@click.argument("recipe", type=click.Path())
+@build_option
+@data_option
+def fig8_cmd(recipe, build_dir, data):
+    """Figure 8 of the paper: the operating range of each muscle's normalised fibre length (fig8.png, .csv)."""
+    _figure(recipe, build_dir, data, "fig8")
+
+
+@analyse.command("fig9")
+@click.argument("recipe", type=click.Path())
+@build_option
+@data_option
+def fig9_cmd(recipe, build_dir, data):
+    """Figure 9 of the paper: converged Sobol indices over the paper's joints (fig9.png, .csv)."""
+    _figure(recipe, build_dir, data, "fig9")
+
+
+@analyse.command("fig10")
+@click.argument("recipe", type=click.Path())
+@build_option
+@click.option("--muscle", default="R_GA", show_default=True, help="The muscle (gracilis anterior in the paper).")
+@data_option
+def fig10_cmd(recipe, build_dir, muscle, data):
+    """Figure 10 of the paper: a muscle's moment arms and moments under the sensitivity analysis' variations."""
+    _figure(recipe, build_dir, data, "fig10", muscle=muscle)
+
+
+@analyse.command("fig11")
+@click.argument("recipe", type=click.Path())
+@build_option
+@data_option
+def fig11_cmd(recipe, build_dir, data):
+    """Figure 11 of the paper: hip flexors' and elbow muscles' moments and moment arms, zero crossings listed."""
+    _figure(recipe, build_dir, data, "fig11")
 
 
 @cli.command()

@@ -163,20 +163,27 @@ class MusclePaths:
         L = seg_len @ self.S[:, self.seg_from].T
         return L, seg, seg_len
 
-    def lengths_and_derivatives(self, q: np.ndarray, local: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(P, M) lengths and (P, M, D) dl/dq over every DoF (zero for DoFs a muscle does not span).
-
-        With `local` (S, W, 3), S variants of the waypoints' body-frame points (the Sobol samples of
-        an attachment's position) at the same P poses: (S, P, M) and (S, P, M, D). The frames are
-        computed once for all variants."""
+    def lengths_and_derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(P, M) lengths and (P, M, D) dl/dq over every DoF (zero for DoFs a muscle does not span)."""
         R, p, w, c = self.kin.forward(q, dof_axes=True)
-        w, c = w[:, self.cols], c[:, self.cols]
-        if local is None:
-            return self._derivatives(self.points(R, p), w, c)
-        S, P = len(local), len(R)
+        return self._derivatives(self.points(R, p), w[:, self.cols], c[:, self.cols])
+
+    def variants(self, q: np.ndarray, local: np.ndarray, dof: int) -> np.ndarray:
+        """(S, P, M) dl/dq of DoF column `dof` for S variants `local` (S, W, 3) of the waypoints'
+        body-frame points (e.g. the Sobol samples of an attachment's position) at the same P poses:
+        the frames once for all variants, then dl/dq_j = sum_i A_ij v_i . (w_j x (p_i - c_j)), the
+        form of `lengths_and_derivatives` for one DoF."""
+        R, p, w, c = self.kin.forward(q, dof_axes=True)
         x = np.einsum("pwij,swj->spwi", R[:, self.body], local) + p[None, :, self.body]
-        L, dL = self._derivatives(x.reshape(S * P, -1, 3), np.tile(w, (S, 1, 1)), np.tile(c, (S, 1, 1)))
-        return L.reshape(S, P, -1), dL.reshape(S, P, *dL.shape[1:])
+        seg = x[:, :, self.seg_from + 1] - x[:, :, self.seg_from]
+        u = seg / np.linalg.norm(seg, axis=-1, keepdims=True)
+        v = np.zeros_like(x)
+        v[:, :, self.seg_from] -= u
+        v[:, :, self.seg_from + 1] += u
+        moves = self.kin.ancestry()[self.body, dof]
+        t = np.cross(w[None, :, None, dof], x[:, :, moves] - c[None, :, None, dof])
+        per_point = np.einsum("spwk,spwk->spw", v[:, :, moves], t)
+        return np.einsum("mw,spw->spm", self.S[:, moves], per_point)
 
     def _derivatives(self, x: np.ndarray, w: np.ndarray, c: np.ndarray):
         L, seg, seg_len = self._lengths(x)

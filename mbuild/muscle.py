@@ -29,8 +29,12 @@ VMAX_PER_LOPT = 10.0  # v_max = 10 l_opt / s (paper §II-C3, after Charles et al
 
 def active_force_length(lm: np.ndarray) -> np.ndarray:
     """f_l of normalised fibre length (eq. 6)."""
-    lm = np.asarray(lm, float)[..., None]
-    return np.sum(B1 * np.exp(-0.5 * ((lm - B2) / (B3 + B4 * lm)) ** 2), axis=-1)
+    lm = np.asarray(lm, float)
+    # the three Gaussians one by one: no (..., 3) temporaries for the large batches of the Sobol analysis
+    out = np.zeros(lm.shape)
+    for b1, b2, b3, b4 in zip(B1, B2, B3, B4):
+        out += b1 * np.exp(-0.5 * ((lm - b2) / (b3 + b4 * lm)) ** 2)
+    return out
 
 
 def force_velocity(vm: np.ndarray, d1: float = D1, d2: float = D2, d3: float = D3, d4: float = D4) -> np.ndarray:

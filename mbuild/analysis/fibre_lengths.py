@@ -26,10 +26,10 @@ def compute(model: Model, n_random: int = 512) -> list[dict]:
     return rows
 
 
-def write(rows: list[dict], folder: Path) -> None:
+def write(rows: list[dict], folder: Path, stem: str = "fibre_lengths") -> None:
     plt = pyplot()
     folder = Path(folder)
-    write_csv(rows, folder / "fibre_lengths.csv")
+    write_csv(rows, folder / f"{stem}.csv")
     right = [r for r in rows if r["muscle"].startswith("R_")]
     fig, ax = plt.subplots(figsize=(7, 0.2 * len(right) + 1.5))
     for i, r in enumerate(right):
@@ -42,4 +42,4 @@ def write(rows: list[dict], folder: Path) -> None:
     ax.set_title("Operating range of the fibres (blue hindlimb, orange forelimb; right side)", fontsize=9)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
-    write_png(fig, folder / "fibre_lengths.png")
+    write_png(fig, folder / f"{stem}.png")

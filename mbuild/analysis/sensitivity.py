@@ -1,21 +1,39 @@
-"""Sobol sensitivity (paper §II-D, Fig. 9), first-order indices with SALib:
+"""Sobol sensitivity (paper §II-D, Fig. 9), first-order indices with SALib and their 95 % bootstrap
+confidence intervals:
 - of each moment arm (RMS over the DoF's range) to the 3-D positions of P_WO and P_WI, the two
   attachment points of the segment that crosses the DoF, each varied within +-0.5 mm; reported as
-  the sum of the x, y, z indices per point, as in the paper;
+  the sum of the x, y, z indices per point, as in the paper (each coordinate's index in the CSV);
 - of each isometric moment at a = 1 (RMS over the range) to F_max, l_opt, l_slack and alpha_o,
-  each varied within +-10 %."""
+  each varied within +-10 %.
+The DoF is swept with every other DoF at the rest pose, as in Figs 7, 10 and 11.
+
+Converged, not assumed: at N = N_BASE base samples every first-order index of the right side's 204
+muscle-DoF pairs has a 95 % interval (S1 +- S1_conf) narrower than CI_WIDTH; `convergence` measures
+it (benchmarks/sensitivity_convergence.py prints the table). All Sobol samples of one pair are
+evaluated in one batch of the kinematics engine (the frames once, the waypoints per sample)."""
 
 from __future__ import annotations
 
+import warnings
+from functools import lru_cache
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths
+from ..kinematics import Kinematics, MusclePaths, span
 from ..model import Model
-from ..validate.muscles import cases
 from .output import pyplot, write_csv, write_png
+from .sweeps import right_side, sweep_at_rest
+
+N_BASE = 1024
+N_MAX = 1 << 17
+CI_WIDTH = 0.05
+GEOMETRY = {"num_vars": 6, "names": ["wo_x", "wo_y", "wo_z", "wi_x", "wi_y", "wi_z"], "bounds": [[-5e-4, 5e-4]] * 6}
+PARAMETERS = {"num_vars": 4, "names": ["f_max", "l_opt", "l_slack", "pennation"], "bounds": [[0.9, 1.1]] * 4}
+PROBLEMS = {"geometry": GEOMETRY, "parameters": PARAMETERS}
+CHUNK = 2048  # Sobol samples per batch: bounds the engine's (samples x poses x DoFs) arrays
 
 
 def crossing_segment(paths: MusclePaths, col: int) -> tuple[int, int] | None:
@@ -27,51 +45,160 @@ def crossing_segment(paths: MusclePaths, col: int) -> tuple[int, int] | None:
     return None
 
 
-def analyse(model: Model, n_poses: int = 25, n_base: int = 128, seed: int = 0, muscles=None, progress=None) -> list[dict]:
-    from SALib.analyze import sobol as sobol_analyze
+@lru_cache(maxsize=8)
+def samples(which: str, n_base: int, seed: int = 0) -> np.ndarray:
+    """SALib's Sobol (Saltelli) samples of the attachment offsets (m) or the parameter factors."""
     from SALib.sample import sobol as sobol_sample
 
+    with warnings.catch_warnings():  # SALib warns when N is not a power of 2; the CLI allows any N
+        warnings.simplefilter("ignore")
+        X = sobol_sample.sample(PROBLEMS[which], n_base, calc_second_order=False, seed=seed)
+    X.flags.writeable = False
+    return X
+
+
+def converge(which: str, evaluate, n_base: int, width: float | None, n_max: int, seed: int):
+    """(S1, half-widths, N): from n_base, N raised (by the 1/sqrt(N) law, to a power of 2) until the
+    widest 95 % interval is narrower than `width` or N reaches n_max; `width` None: N = n_base."""
+    n = n_base
+    while True:
+        S, C = first_order(PROBLEMS[which], evaluate(samples(which, n, seed)), seed)
+        w = 2.0 * C.max()
+        if width is None or w < width or n >= n_max:
+            return S, C, n
+        n = min(n_max, 1 << int(np.ceil(np.log2(n * (w / (0.9 * width)) ** 2))))
+
+
+def range_nodes(model: Model, dof: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Poses at the n Gauss-Legendre nodes of `dof`'s range (others at rest) and weights summing to 1:
+    the RMS over the range is an integral, which n = 8 nodes give to 1e-6 where 25 even samples are
+    a coarser quadrature of it (measured over all pairs: benchmarks/sensitivity_convergence.py)."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    d = next(x for x in model.dofs() if x.name == dof)
+    Q = sweep_at_rest(model, dof, n)
+    Q[:, model.dof_names().index(dof)] = d.lower + (x + 1.0) * 0.5 * (d.upper - d.lower)
+    return Q, w / w.sum()
+
+
+def attachment_paths(kin: Kinematics, m, seg: tuple[int, int]) -> tuple[MusclePaths, tuple[int, int]]:
+    """The part of the path that moving P_WO and P_WI changes (the segments that touch them) and
+    the two points' indices in it; the rest of the path's dl/dq does not change."""
+    lo, hi = max(min(seg) - 1, 0), min(max(seg) + 2, len(m.waypoints))
+    return MusclePaths(kin, [replace(m, waypoints=m.waypoints[lo:hi])]), (seg[0] - lo, seg[1] - lo)
+
+
+def perturbed_arms(kin: Kinematics, m, col: int, seg: tuple[int, int], Q: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """(S, P) moment arms -dl/dq with P_WO and P_WI moved by each row of X (6 offsets, body frames)."""
+    whole = -MusclePaths(kin, [m]).lengths_and_derivatives(Q)[1][:, 0, col]
+    part, (o, i) = attachment_paths(kin, m, seg)
+    rest = whole + part.variants(Q, part.local[None], col)[0, :, 0]
+    out = np.empty((len(X), len(Q)))
+    for s in range(0, len(X), CHUNK):
+        x = X[s:s + CHUNK]
+        local = np.repeat(part.local[None], len(x), axis=0)
+        local[:, o] += x[:, :3]
+        local[:, i] += x[:, 3:]
+        out[s:s + CHUNK] = rest - part.variants(Q, local, col)[:, :, 0]
+    return out
+
+
+def perturbed_moments(m, L: np.ndarray, arm: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """(S, P) isometric moments at a = 1 with F_max, l_opt, l_slack, alpha_o scaled by each row of X."""
+    F = hill.tendon_force(1.0, L[None, :], 0.0, m.f_max * X[:, :1], m.l_opt * X[:, 1:2],
+                          m.l_slack * X[:, 2:3], m.pennation * X[:, 3:4])
+    return F * arm[None, :]
+
+
+def first_order(problem: dict, Y: np.ndarray, seed: int, resamples: int = 100) -> tuple[np.ndarray, np.ndarray]:
+    """SALib's first-order indices and the half-widths of their 95 % bootstrap intervals: SALib's
+    estimator (Saltelli et al. 2010), normalisation and resampling as SALib.analyze.sobol.analyze
+    does them, but the resampled copies of A and B and their variance made once for all inputs
+    (SALib redraws them per input, most of its time at large N), and no total-order indices. Equal
+    to SALib's analyze with the same seed (tests/test_analysis_figs.py). An output that does not
+    vary (to rounding) depends on none of the inputs: zeros, not 0/0."""
+    from SALib.analyze.sobol import first_order as estimator
+    from SALib.analyze.sobol import separate_output_values
+    from scipy.stats import norm
+
+    D = problem["num_vars"]
+    if np.ptp(Y) <= 1e-12 * max(np.abs(Y).max(), 1e-300):
+        return np.zeros(D), np.zeros(D)
+    N = Y.size // (D + 2)
+    A, B, AB, _ = separate_output_values((Y - Y.mean()) / Y.std(), D, N, False)
+    S1 = np.array([estimator(A, AB[:, j], B) for j in range(D)])
+    # SALib draws r with default_rng(seed).integers only for a truthy seed (else the global state)
+    r = np.random.default_rng(seed).integers(N, size=(N, resamples))
+    Ar, Br = A[r], B[r]
+    var = np.var(np.r_[Ar, Br], axis=0)
+    z = norm.ppf(0.5 + 0.95 / 2)
+    AB = np.ascontiguousarray(AB.T)  # one input's column per row: contiguous gathers
+    conf = np.array([z * (np.mean(Br * (AB[j][r] - Ar), axis=0) / var).std(ddof=1) for j in range(D)])
+    return S1, conf
+
+
+def pairs(model: Model, muscles=None, joints=None) -> list[tuple]:
+    """(muscle, DoF) for the muscles named (default the right side's) and the DoFs they span, or
+    those of `joints` only (e.g. the paper's Fig. 9: hip, knee, ankle, shoulder, elbow, wrist)."""
+    from .fig7 import joint_of
+
+    return [(m, dof) for m in (right_side(model) if muscles is None else [model.muscles[n] for n in muscles])
+            for dof in span(model, m) if joints is None or joint_of(dof)[0] in joints]
+
+
+def analyse(model: Model, n_nodes: int = 8, n_base: int = N_BASE, seed: int = 0, muscles=None, progress=None,
+            ci_width: float | None = CI_WIDTH, n_max: int = N_MAX, joints=None) -> list[dict]:
+    """One row per muscle-DoF pair with a crossing segment: index sums per point and parameter,
+    each index and its interval half-width, the N each analysis needed, the widest interval."""
     kin = Kinematics(model)
     names = model.dof_names()
-    geo = {"num_vars": 6, "names": ["wo_x", "wo_y", "wo_z", "wi_x", "wi_y", "wi_z"], "bounds": [[-5e-4, 5e-4]] * 6}
-    par = {"num_vars": 4, "names": ["f_max", "l_opt", "l_slack", "pennation"], "bounds": [[0.9, 1.1]] * 4}
-    X_geo = sobol_sample.sample(geo, n_base, calc_second_order=False, seed=seed)
-    X_par = sobol_sample.sample(par, n_base, calc_second_order=False, seed=seed)
     rows = []
-    pairs = [(m, dof, Q) for m, dof, Q in cases(model, n_poses) if muscles is None or m.name in muscles]
-    for k, (m, dof, Q) in enumerate(pairs):
+    todo = pairs(model, muscles, joints)
+    for k, (m, dof) in enumerate(todo):
         col = names.index(dof)
-        paths = MusclePaths(kin, [m])
-        seg = crossing_segment(paths, col)
+        seg = crossing_segment(MusclePaths(kin, [m]), col)
         if seg is None:
             continue
-        base = paths.local.copy()
-        Y = np.empty(len(X_geo))
-        for s, x in enumerate(X_geo):
-            paths.local[seg[0]] = base[seg[0]] + x[:3]
-            paths.local[seg[1]] = base[seg[1]] + x[3:]
-            _, dL = paths.lengths_and_derivatives(Q)
-            Y[s] = np.sqrt(np.mean(dL[:, 0, col] ** 2))
-        paths.local[:] = base
-        Sg = sobol_analyze.analyze(geo, Y, calc_second_order=False, seed=seed)["S1"]
-        L, dL = paths.lengths_and_derivatives(Q)
-        r = dL[:, 0, col]
-        F = hill.tendon_force(1.0, L[:, 0][None, :], 0.0, m.f_max * X_par[:, :1], m.l_opt * X_par[:, 1:2],
-                              m.l_slack * X_par[:, 2:3], m.pennation * X_par[:, 3:4])
-        Z = np.sqrt(np.mean((F * r[None, :]) ** 2, axis=1))
-        Sp = sobol_analyze.analyze(par, Z, calc_second_order=False, seed=seed)["S1"]
-        rows.append({"muscle": m.name, "dof": dof, "P_WO": float(Sg[:3].sum()), "P_WI": float(Sg[3:].sum()),
-                     "f_max": float(Sp[0]), "l_opt": float(Sp[1]), "l_slack": float(Sp[2]), "pennation": float(Sp[3]),
-                     "rms_moment_arm_m": float(np.sqrt(np.mean(r ** 2)))})
+        Q, weight = range_nodes(model, dof, n_nodes)
+        Sg, Cg, Ng = converge("geometry", lambda X: np.sqrt(perturbed_arms(kin, m, col, seg, Q, X) ** 2 @ weight),
+                              n_base, ci_width, n_max, seed)
+        L, dL = MusclePaths(kin, [m]).lengths_and_derivatives(Q)
+        arm = -dL[:, 0, col]
+        Sp, Cp, Np = converge("parameters", lambda X: np.sqrt(perturbed_moments(m, L[:, 0], arm, X) ** 2 @ weight),
+                              n_base, ci_width, n_max, seed)
+        row = {"muscle": m.name, "dof": dof, "P_WO": float(Sg[:3].sum()), "P_WI": float(Sg[3:].sum()),
+               "f_max": float(Sp[0]), "l_opt": float(Sp[1]), "l_slack": float(Sp[2]), "pennation": float(Sp[3]),
+               "rms_moment_arm_m": float(np.sqrt(arm ** 2 @ weight)), "n_geometry": Ng, "n_parameters": Np,
+               "max_ci_width": float(2.0 * max(Cg.max(), Cp.max()))}
+        for problem, S, C in ((GEOMETRY, Sg, Cg), (PARAMETERS, Sp, Cp)):
+            for name, s_, c in zip(problem["names"], S, C):
+                row[f"S1_{name}"] = float(s_)
+                row[f"S1_{name}_conf"] = float(c)
+        rows.append(row)
         if progress:
-            progress(k + 1, len(pairs), f"{m.name} / {dof}")
+            progress(k + 1, len(todo), f"{m.name} / {dof}")
     return rows
 
 
-def write(rows: list[dict], folder: Path) -> None:
+def convergence(model: Model, bases=(128, 256, 512, 1024, 2048), muscles=None) -> list[dict]:
+    """For each N: the widest 95 % interval of any first-order index, how many exceed CI_WIDTH, the time."""
+    import time
+
+    out = []
+    for n in bases:
+        t = time.perf_counter()
+        rows = analyse(model, n_base=n, muscles=muscles, ci_width=None)
+        widths = np.array([r["max_ci_width"] for r in rows])
+        out.append({"n_base": n, "evaluations_per_pair": n * (GEOMETRY["num_vars"] + 2 + PARAMETERS["num_vars"] + 2),
+                    "pairs": len(rows), "max_ci_width": float(widths.max()),
+                    "median_ci_width": float(np.median(widths)), "pairs_above": int((widths >= CI_WIDTH).sum()),
+                    "seconds": time.perf_counter() - t})
+    return out
+
+
+def write(rows: list[dict], folder: Path, stem: str = "sensitivity") -> None:
     plt = pyplot()
     folder = Path(folder)
-    write_csv(rows, folder / "sensitivity.csv")
+    write_csv(rows, folder / f"{stem}.csv")
     cols = ["P_WO", "P_WI", "f_max", "l_opt", "l_slack", "pennation"]
     M = np.clip(np.array([[r[c] for c in cols] for r in rows]), 0, 1)
     fig, ax = plt.subplots(figsize=(5.5, 0.14 * len(rows) + 1.5))
@@ -80,6 +207,9 @@ def write(rows: list[dict], folder: Path) -> None:
     ax.set_yticks(range(len(rows)), [f"{r['muscle']} {r['dof']}" for r in rows], fontsize=5)
     ax.axvline(1.5, color="w", lw=2)
     fig.colorbar(im, ax=ax, label="first-order Sobol index")
-    ax.set_title("Sensitivity of moment arms (left) and moments (right)", fontsize=9)
+    widest = max(r["max_ci_width"] for r in rows)
+    n = [r[k] for r in rows for k in ("n_geometry", "n_parameters")]
+    ax.set_title(f"Sensitivity of moment arms (left) and moments (right)\nN = {min(n)}-{max(n)}, "
+                 f"widest 95 % interval of any index {widest:.3f}", fontsize=9)
     fig.tight_layout()
-    write_png(fig, folder / "sensitivity.png")
+    write_png(fig, folder / f"{stem}.png")
