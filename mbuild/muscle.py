@@ -88,7 +88,8 @@ def tendon_force(a, lmt, vmt, f_max, l_opt, l_slack, alpha0, v_max=None, curves=
     lm, cos_a = fibre_geometry(lmt, l_opt, l_slack, alpha0)
     if v_max is None:
         v_max = VMAX_PER_LOPT * np.asarray(l_opt, float)
-    vm = np.asarray(vmt, float) * cos_a / v_max
+    # isometric (v_mt = 0, the analyses' case): f_v(0) once instead of over every sample
+    vm = 0.0 if np.ndim(vmt) == 0 and vmt == 0 else np.asarray(vmt, float) * cos_a / v_max
     ln = lm / l_opt
     fv = force_velocity(vm, d1=curves["d1"], d4=curves["d4"])
     F = f_max * (np.asarray(a, float) * active_force_length(ln) * fv

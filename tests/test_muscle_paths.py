@@ -152,13 +152,13 @@ def test_sobol_sensitivity_on_the_arm(tmp_path):
     from mbuild.analysis import sensitivity
 
     model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
-    rows = sensitivity.analyse(model, n_poses=9, n_base=512)
+    rows = sensitivity.analyse(model, n_nodes=9, n_base=512, ci_width=None)
     assert {(r["muscle"], r["dof"]) for r in rows} == {("R_FLEX", d) for d in
                                                       ("Hip_rotation", "Hip_adduction", "Hip_flexion", "Knee_flexion")} | {("R_EXT", "Knee_flexion")}
     for r in rows:
         assert -0.1 < r["P_WO"] + r["P_WI"] < 1.1
         assert -0.1 < r["f_max"] + r["l_opt"] + r["l_slack"] + r["pennation"] < 1.1
-    assert rows == sensitivity.analyse(model, n_poses=9, n_base=512)  # seeded: the same twice
+    assert rows == sensitivity.analyse(model, n_nodes=9, n_base=512, ci_width=None)  # seeded: the same twice
     sensitivity.write(rows, tmp_path / "sa")
     assert (tmp_path / "sa" / "sensitivity.png").is_file()
 

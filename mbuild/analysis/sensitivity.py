@@ -71,8 +71,8 @@ def converge(which: str, evaluate, n_base: int, width: float | None, n_max: int,
 
 def range_nodes(model: Model, dof: str, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Poses at the n Gauss-Legendre nodes of `dof`'s range (others at rest) and weights summing to 1:
-    the RMS over the range is an integral, which n = 8 nodes give to 1e-6 where 25 even samples are
-    a coarser quadrature of it (measured over all pairs: benchmarks/sensitivity_convergence.py)."""
+    the RMS over the range is an integral; over the right side's 204 pairs 8 nodes give the RMS
+    moment arm and moment within 0.9 % of a 2001-point trapezoid (25 even samples: 4.5 %)."""
     x, w = np.polynomial.legendre.leggauss(n)
     d = next(x for x in model.dofs() if x.name == dof)
     Q = sweep_at_rest(model, dof, n)
