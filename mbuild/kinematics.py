@@ -174,7 +174,11 @@ class MusclePaths:
         the frames once for all variants, then dl/dq_j = sum_i A_ij v_i . (w_j x (p_i - c_j)), the
         form of `lengths_and_derivatives` for one DoF."""
         R, p, w, c = self.kin.forward(q, dof_axes=True)
-        x = np.einsum("pwij,swj->spwi", R[:, self.body], local) + p[None, :, self.body]
+        P = len(R)
+        x = np.empty((len(local), P, len(self.body), 3))
+        for k, b in enumerate(self.body):  # one matrix product per waypoint: (P x 3, 3) @ (3, S)
+            x[:, :, k] = (R[:, b].reshape(P * 3, 3) @ local[:, k].T).T.reshape(-1, P, 3)
+        x += p[None, :, self.body]
         seg = x[:, :, self.seg_from + 1] - x[:, :, self.seg_from]
         u = seg / np.linalg.norm(seg, axis=-1, keepdims=True)
         v = np.zeros_like(x)

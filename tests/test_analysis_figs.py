@@ -151,7 +151,7 @@ def test_bootstrap_is_salibs(model):
     ref = sobol.analyze(sensitivity.GEOMETRY, Y, calc_second_order=False, conf_level=0.95, seed=3)
     S1, conf = sensitivity.first_order(sensitivity.GEOMETRY, Y, seed=3)
     assert np.array_equal(S1, ref["S1"])
-    assert np.allclose(conf, ref["S1_conf"], rtol=1e-9, atol=0)
+    assert np.allclose(conf, ref["S1_conf"], rtol=1e-9, atol=1e-14)
 
 
 def test_sobol_intervals_are_below_the_bar_at_the_chosen_n(model):

@@ -109,13 +109,28 @@ def perturbed_moments(m, L: np.ndarray, arm: np.ndarray, X: np.ndarray) -> np.nd
     return F * arm[None, :]
 
 
+@lru_cache(maxsize=4)
+def resample_counts(n: int, resamples: int, seed: int) -> np.ndarray:
+    """(resamples, n): how often each of the n rows is drawn in each bootstrap resample, drawn as
+    SALib draws them (default_rng(seed).integers(n, size=(n, resamples)); SALib itself falls back
+    to the global random state for seed 0). Shared by every pair at the same N."""
+    r = np.random.default_rng(seed).integers(n, size=(n, resamples))
+    C = np.stack([np.bincount(r[:, b], minlength=n) for b in range(resamples)]).astype(float)
+    C.flags.writeable = False
+    return C
+
+
 def first_order(problem: dict, Y: np.ndarray, seed: int, resamples: int = 100) -> tuple[np.ndarray, np.ndarray]:
-    """SALib's first-order indices and the half-widths of their 95 % bootstrap intervals: SALib's
-    estimator (Saltelli et al. 2010), normalisation and resampling as SALib.analyze.sobol.analyze
-    does them, but the resampled copies of A and B and their variance made once for all inputs
-    (SALib redraws them per input, most of its time at large N), and no total-order indices. Equal
-    to SALib's analyze with the same seed (tests/test_analysis_figs.py). An output that does not
-    vary (to rounding) depends on none of the inputs: zeros, not 0/0."""
+    """SALib's first-order indices and the half-widths of their 95 % bootstrap intervals.
+
+    The indices are SALib's estimator (Saltelli et al. 2010) on SALib's normalised output. The
+    intervals are SALib.analyze.sobol.analyze's bootstrap (the same resamples, the estimator on each,
+    z * their standard deviation) computed as sums: each resample's means of B (AB_j - A), of y and
+    of y^2 are its draw counts times those per-row values, one matrix product for all inputs and
+    resamples, where SALib gathers N x resamples copies per input (most of its time at large N).
+    No total-order indices. Equal to SALib's analyze with the same seed to rounding
+    (tests/test_analysis_figs.py). An output that does not vary (to rounding) depends on none of the
+    inputs: zeros, not 0/0."""
     from SALib.analyze.sobol import first_order as estimator
     from SALib.analyze.sobol import separate_output_values
     from scipy.stats import norm
@@ -126,13 +141,10 @@ def first_order(problem: dict, Y: np.ndarray, seed: int, resamples: int = 100) -
     N = Y.size // (D + 2)
     A, B, AB, _ = separate_output_values((Y - Y.mean()) / Y.std(), D, N, False)
     S1 = np.array([estimator(A, AB[:, j], B) for j in range(D)])
-    # SALib draws r with default_rng(seed).integers only for a truthy seed (else the global state)
-    r = np.random.default_rng(seed).integers(N, size=(N, resamples))
-    Ar, Br = A[r], B[r]
-    var = np.var(np.r_[Ar, Br], axis=0)
-    z = norm.ppf(0.5 + 0.95 / 2)
-    AB = np.ascontiguousarray(AB.T)  # one input's column per row: contiguous gathers
-    conf = np.array([z * (np.mean(Br * (AB[j][r] - Ar), axis=0) / var).std(ddof=1) for j in range(D)])
+    per_row = np.column_stack([B[:, None] * (AB - A[:, None]), A + B, A * A + B * B])
+    M = resample_counts(N, resamples, seed) @ per_row / N  # (resamples, D + 2) means over each resample
+    var = M[:, D + 1] / 2 - (M[:, D] / 2) ** 2  # of the 2N values [A, B] drawn, as np.var(np.r_[A[r], B[r]])
+    conf = norm.ppf(0.5 + 0.95 / 2) * (M[:, :D] / var[:, None]).std(axis=0, ddof=1)
     return S1, conf
 
 
@@ -210,6 +222,6 @@ def write(rows: list[dict], folder: Path, stem: str = "sensitivity") -> None:
     widest = max(r["max_ci_width"] for r in rows)
     n = [r[k] for r in rows for k in ("n_geometry", "n_parameters")]
     ax.set_title(f"Sensitivity of moment arms (left) and moments (right)\nN = {min(n)}-{max(n)}, "
-                 f"widest 95 % interval of any index {widest:.3f}", fontsize=9)
+                 f"widest 95 % interval of any index {widest:.4f}", fontsize=9)
     fig.tight_layout()
     write_png(fig, folder / f"{stem}.png")
