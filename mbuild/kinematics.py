@@ -174,20 +174,24 @@ class MusclePaths:
         the frames once for all variants, then dl/dq_j = sum_i A_ij v_i . (w_j x (p_i - c_j)), the
         form of `lengths_and_derivatives` for one DoF."""
         R, p, w, c = self.kin.forward(q, dof_axes=True)
-        P = len(R)
-        x = np.empty((len(local), P, len(self.body), 3))
-        for k, b in enumerate(self.body):  # one matrix product per waypoint: (P x 3, 3) @ (3, S)
-            x[:, :, k] = (R[:, b].reshape(P * 3, 3) @ local[:, k].T).T.reshape(-1, P, 3)
-        x += p[None, :, self.body]
-        seg = x[:, :, self.seg_from + 1] - x[:, :, self.seg_from]
-        u = seg / np.linalg.norm(seg, axis=-1, keepdims=True)
+        P, S, W = len(R), len(local), len(self.body)
+        # coordinates first, (3, S, P, W): every product below is elementwise over large arrays
+        x = np.empty((3, S, P, W))
+        for k, b in enumerate(self.body):  # one matrix product per waypoint: (3 x P, 3) @ (3, S)
+            xk = (R[:, b].transpose(1, 0, 2).reshape(3 * P, 3) @ local[:, k].T).reshape(3, P, S)
+            x[:, :, :, k] = (xk + p[:, b].T[:, :, None]).transpose(0, 2, 1)
+        seg = x[..., self.seg_from + 1] - x[..., self.seg_from]
+        u = seg / np.sqrt(seg[0] ** 2 + seg[1] ** 2 + seg[2] ** 2)
         v = np.zeros_like(x)
-        v[:, :, self.seg_from] -= u
-        v[:, :, self.seg_from + 1] += u
+        v[..., self.seg_from] -= u
+        v[..., self.seg_from + 1] += u
         moves = self.kin.ancestry()[self.body, dof]
-        t = np.cross(w[None, :, None, dof], x[:, :, moves] - c[None, :, None, dof])
-        per_point = np.einsum("spwk,spwk->spw", v[:, :, moves], t)
-        return np.einsum("mw,spw->spm", self.S[:, moves], per_point)
+        wj, cj = (a[:, dof].T[:, None, :, None] for a in (w, c))  # (3, 1, P, 1)
+        d = x[..., moves] - cj
+        v = v[..., moves]
+        per_point = (v[0] * (wj[1] * d[2] - wj[2] * d[1]) + v[1] * (wj[2] * d[0] - wj[0] * d[2])
+                     + v[2] * (wj[0] * d[1] - wj[1] * d[0]))  # v . (w x (p - c)), (S, P, W')
+        return per_point @ self.S[:, moves].T
 
     def _derivatives(self, x: np.ndarray, w: np.ndarray, c: np.ndarray):
         L, seg, seg_len = self._lengths(x)

@@ -69,7 +69,8 @@ def activation_step(a: np.ndarray, u: np.ndarray, dt: float, tau: float = TAU_AC
 def fibre_geometry(lmt, l_opt, l_slack, alpha0):
     """Fibre length and pennation for a rigid tendon at constant fibre thickness:
     l_m sin(a) = l_opt sin(a0) and l_m cos(a) = l_mt - l_slack. Returns (l_m, cos a)."""
-    lmt, l_opt, l_slack, alpha0 = np.broadcast_arrays(*(np.asarray(x, float) for x in (lmt, l_opt, l_slack, alpha0)))
+    # broadcast as the operations go: sin(alpha0) once per muscle (or sample), not per pose
+    lmt, l_opt, l_slack, alpha0 = (np.asarray(x, float) for x in (lmt, l_opt, l_slack, alpha0))
     along = lmt - l_slack
     height = l_opt * np.sin(alpha0)
     lm = np.sqrt(along * along + height * height)

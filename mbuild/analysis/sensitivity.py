@@ -45,7 +45,7 @@ def crossing_segment(paths: MusclePaths, col: int) -> tuple[int, int] | None:
     return None
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=16)  # every N the convergence visits, for both analyses
 def samples(which: str, n_base: int, seed: int = 0) -> np.ndarray:
     """SALib's Sobol (Saltelli) samples of the attachment offsets (m) or the parameter factors."""
     from SALib.sample import sobol as sobol_sample
