@@ -7,10 +7,19 @@ confidence intervals:
   each varied within +-10 %.
 The DoF is swept with every other DoF at the rest pose, as in Figs 7, 10 and 11.
 
-Converged, not assumed: at N = N_BASE base samples every first-order index of the right side's 204
-muscle-DoF pairs has a 95 % interval (S1 +- S1_conf) narrower than CI_WIDTH; `convergence` measures
-it (benchmarks/sensitivity_convergence.py prints the table). All Sobol samples of one pair are
-evaluated in one batch of the kinematics engine (the frames once, the waypoints per sample)."""
+Converged, not assumed: no single small N makes SALib's 95 % intervals (S1 +- S1_conf, by its
+bootstrap) narrower than CI_WIDTH = 0.05 for every index. Measured on the mouse's 184 right-side
+muscle-DoF pairs of the paper's Fig. 9 joints (benchmarks/sensitivity_convergence.py): at N = 1024
+(128 before) the widest interval is 0.33 (median 0.15), and every pair is above the bar. The
+attachment indices need N = 8192-16384, the parameter indices N = 8192-65536: the moments of the
+muscles that work on the exponential passive curve (the ankle's peronei, TP, EHL; OE, OI, GEM at
+the hip) depend on l_opt and l_slack jointly, and Saltelli's first-order estimator is noisy under
+such interactions. So each pair's two analyses start at N_BASE = 1024 and are raised by the
+1/sqrt(N) law to the power of 2 that brings the widest interval under the bar (CSV: n_geometry,
+n_parameters, max_ci_width): widest interval 0.0498, 101 s CPU for the 184 pairs (195 s wall on
+this 2-core machine under a load of 5). All Sobol samples of one pair go through the kinematics
+engine in one batch (the frames once, the two moved points' segments per sample), and the
+bootstrap is one matrix product; a fixed N is `analyse(..., n_base=N, ci_width=None)`."""
 
 from __future__ import annotations
 
