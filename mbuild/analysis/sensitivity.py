@@ -166,37 +166,53 @@ def pairs(model: Model, muscles=None, joints=None) -> list[tuple]:
             for dof in span(model, m) if joints is None or joint_of(dof)[0] in joints]
 
 
+def analyse_pair(model: Model, kin: Kinematics, m, dof: str, n_nodes: int, n_base: int, seed: int,
+                 ci_width: float | None, n_max: int) -> dict | None:
+    """One muscle-DoF pair's row (None without a crossing segment)."""
+    col = model.dof_names().index(dof)
+    seg = crossing_segment(MusclePaths(kin, [m]), col)
+    if seg is None:
+        return None
+    Q, weight = range_nodes(model, dof, n_nodes)
+    Sg, Cg, Ng = converge("geometry", lambda X: np.sqrt(perturbed_arms(kin, m, col, seg, Q, X) ** 2 @ weight),
+                          n_base, ci_width, n_max, seed)
+    L, dL = MusclePaths(kin, [m]).lengths_and_derivatives(Q)
+    arm = -dL[:, 0, col]
+    Sp, Cp, Np = converge("parameters", lambda X: np.sqrt(perturbed_moments(m, L[:, 0], arm, X) ** 2 @ weight),
+                          n_base, ci_width, n_max, seed)
+    row = {"muscle": m.name, "dof": dof, "P_WO": float(Sg[:3].sum()), "P_WI": float(Sg[3:].sum()),
+           "f_max": float(Sp[0]), "l_opt": float(Sp[1]), "l_slack": float(Sp[2]), "pennation": float(Sp[3]),
+           "rms_moment_arm_m": float(np.sqrt(arm ** 2 @ weight)), "n_geometry": Ng, "n_parameters": Np,
+           "max_ci_width": float(2.0 * max(Cg.max(), Cp.max()))}
+    for problem, S, C in ((GEOMETRY, Sg, Cg), (PARAMETERS, Sp, Cp)):
+        for name, s_, c in zip(problem["names"], S, C):
+            row[f"S1_{name}"] = float(s_)
+            row[f"S1_{name}_conf"] = float(c)
+    return row
+
+
 def analyse(model: Model, n_nodes: int = 8, n_base: int = N_BASE, seed: int = 0, muscles=None, progress=None,
-            ci_width: float | None = CI_WIDTH, n_max: int = N_MAX, joints=None) -> list[dict]:
+            ci_width: float | None = CI_WIDTH, n_max: int = N_MAX, joints=None, workers: int | None = None) -> list[dict]:
     """One row per muscle-DoF pair with a crossing segment: index sums per point and parameter,
-    each index and its interval half-width, the N each analysis needed, the widest interval."""
+    each index and its interval half-width, the N each analysis needed, the widest interval.
+    Pairs run on `workers` threads (default: up to 2 cores): numpy releases the GIL in the large
+    array operations, and each pair is computed alone, so the rows do not depend on the threads."""
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
     kin = Kinematics(model)
-    names = model.dof_names()
-    rows = []
     todo = pairs(model, muscles, joints)
-    for k, (m, dof) in enumerate(todo):
-        col = names.index(dof)
-        seg = crossing_segment(MusclePaths(kin, [m]), col)
-        if seg is None:
-            continue
-        Q, weight = range_nodes(model, dof, n_nodes)
-        Sg, Cg, Ng = converge("geometry", lambda X: np.sqrt(perturbed_arms(kin, m, col, seg, Q, X) ** 2 @ weight),
-                              n_base, ci_width, n_max, seed)
-        L, dL = MusclePaths(kin, [m]).lengths_and_derivatives(Q)
-        arm = -dL[:, 0, col]
-        Sp, Cp, Np = converge("parameters", lambda X: np.sqrt(perturbed_moments(m, L[:, 0], arm, X) ** 2 @ weight),
-                              n_base, ci_width, n_max, seed)
-        row = {"muscle": m.name, "dof": dof, "P_WO": float(Sg[:3].sum()), "P_WI": float(Sg[3:].sum()),
-               "f_max": float(Sp[0]), "l_opt": float(Sp[1]), "l_slack": float(Sp[2]), "pennation": float(Sp[3]),
-               "rms_moment_arm_m": float(np.sqrt(arm ** 2 @ weight)), "n_geometry": Ng, "n_parameters": Np,
-               "max_ci_width": float(2.0 * max(Cg.max(), Cp.max()))}
-        for problem, S, C in ((GEOMETRY, Sg, Cg), (PARAMETERS, Sp, Cp)):
-            for name, s_, c in zip(problem["names"], S, C):
-                row[f"S1_{name}"] = float(s_)
-                row[f"S1_{name}_conf"] = float(c)
-        rows.append(row)
-        if progress:
-            progress(k + 1, len(todo), f"{m.name} / {dof}")
+    workers = workers or min(2, os.cpu_count() or 1)
+    rows = []
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(analyse_pair, model, kin, m, dof, n_nodes, n_base, seed, ci_width, n_max)
+                   for m, dof in todo]
+        for k, ((m, dof), future) in enumerate(zip(todo, futures)):
+            row = future.result()
+            if row is not None:
+                rows.append(row)
+            if progress:
+                progress(k + 1, len(todo), f"{m.name} / {dof}")
     return rows
 
 
