@@ -170,8 +170,34 @@ class MusclePaths:
     def lengths_and_derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(P, M) lengths and (P, M, D) dl/dq over every DoF (zero for DoFs a muscle does not span)."""
         R, p, w, c = self.kin.forward(q, dof_axes=True)
-        w, c = w[:, self.cols], c[:, self.cols]
-        x = self.points(R, p)
+        return self._derivatives(self.points(R, p), w[:, self.cols], c[:, self.cols])
+
+    def variants(self, q: np.ndarray, local: np.ndarray, dof: int) -> np.ndarray:
+        """(S, P, M) dl/dq of DoF column `dof` for S variants `local` (S, W, 3) of the waypoints'
+        body-frame points (e.g. the Sobol samples of an attachment's position) at the same P poses:
+        the frames once for all variants, then dl/dq_j = sum_i A_ij v_i . (w_j x (p_i - c_j)), the
+        form of `lengths_and_derivatives` for one DoF."""
+        R, p, w, c = self.kin.forward(q, dof_axes=True)
+        P, S, W = len(R), len(local), len(self.body)
+        # coordinates first, (3, S, P, W): every product below is elementwise over large arrays
+        x = np.empty((3, S, P, W))
+        for k, b in enumerate(self.body):  # one matrix product per waypoint: (3 x P, 3) @ (3, S)
+            xk = (R[:, b].transpose(1, 0, 2).reshape(3 * P, 3) @ local[:, k].T).reshape(3, P, S)
+            x[:, :, :, k] = (xk + p[:, b].T[:, :, None]).transpose(0, 2, 1)
+        seg = x[..., self.seg_from + 1] - x[..., self.seg_from]
+        u = seg / np.sqrt(seg[0] ** 2 + seg[1] ** 2 + seg[2] ** 2)
+        v = np.zeros_like(x)
+        v[..., self.seg_from] -= u
+        v[..., self.seg_from + 1] += u
+        moves = self.kin.ancestry()[self.body, dof]
+        wj, cj = (a[:, dof].T[:, None, :, None] for a in (w, c))  # (3, 1, P, 1)
+        d = x[..., moves] - cj
+        v = v[..., moves]
+        per_point = (v[0] * (wj[1] * d[2] - wj[2] * d[1]) + v[1] * (wj[2] * d[0] - wj[0] * d[2])
+                     + v[2] * (wj[0] * d[1] - wj[1] * d[0]))  # v . (w x (p - c)), (S, P, W')
+        return per_point @ self.S[:, moves].T
+
+    def _derivatives(self, x: np.ndarray, w: np.ndarray, c: np.ndarray):
         L, seg, seg_len = self._lengths(x)
         u = seg / seg_len[..., None]
         v = np.zeros_like(x)

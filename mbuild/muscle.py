@@ -29,8 +29,12 @@ VMAX_PER_LOPT = 10.0  # v_max = 10 l_opt / s (paper §II-C3, after Charles et al
 
 def active_force_length(lm: np.ndarray) -> np.ndarray:
     """f_l of normalised fibre length (eq. 6)."""
-    lm = np.asarray(lm, float)[..., None]
-    return np.sum(B1 * np.exp(-0.5 * ((lm - B2) / (B3 + B4 * lm)) ** 2), axis=-1)
+    lm = np.asarray(lm, float)
+    # the three Gaussians one by one: no (..., 3) temporaries for the large batches of the Sobol analysis
+    out = np.zeros(lm.shape)
+    for b1, b2, b3, b4 in zip(B1, B2, B3, B4):
+        out += b1 * np.exp(-0.5 * ((lm - b2) / (b3 + b4 * lm)) ** 2)
+    return out
 
 
 def force_velocity(vm: np.ndarray, d1: float = D1, d2: float = D2, d3: float = D3, d4: float = D4) -> np.ndarray:
@@ -65,7 +69,8 @@ def activation_step(a: np.ndarray, u: np.ndarray, dt: float, tau: float = TAU_AC
 def fibre_geometry(lmt, l_opt, l_slack, alpha0):
     """Fibre length and pennation for a rigid tendon at constant fibre thickness:
     l_m sin(a) = l_opt sin(a0) and l_m cos(a) = l_mt - l_slack. Returns (l_m, cos a)."""
-    lmt, l_opt, l_slack, alpha0 = np.broadcast_arrays(*(np.asarray(x, float) for x in (lmt, l_opt, l_slack, alpha0)))
+    # broadcast as the operations go: sin(alpha0) once per muscle (or sample), not per pose
+    lmt, l_opt, l_slack, alpha0 = (np.asarray(x, float) for x in (lmt, l_opt, l_slack, alpha0))
     along = lmt - l_slack
     height = l_opt * np.sin(alpha0)
     lm = np.sqrt(along * along + height * height)
@@ -84,7 +89,8 @@ def tendon_force(a, lmt, vmt, f_max, l_opt, l_slack, alpha0, v_max=None, curves=
     lm, cos_a = fibre_geometry(lmt, l_opt, l_slack, alpha0)
     if v_max is None:
         v_max = VMAX_PER_LOPT * np.asarray(l_opt, float)
-    vm = np.asarray(vmt, float) * cos_a / v_max
+    # isometric (v_mt = 0, the analyses' case): f_v(0) once instead of over every sample
+    vm = 0.0 if np.ndim(vmt) == 0 and vmt == 0 else np.asarray(vmt, float) * cos_a / v_max
     ln = lm / l_opt
     fv = force_velocity(vm, d1=curves["d1"], d4=curves["d4"])
     F = f_max * (np.asarray(a, float) * active_force_length(ln) * fv
