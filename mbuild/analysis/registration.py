@@ -1,0 +1,112 @@
+"""The registration sheet: per registered hindlimb bone, Charles et al.'s bone points carried by the
+registration (`stages/register.py`, the transform the build used) over this model's bone, in two
+projections onto the model bone's principal axes, with the landmark pairs marked."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .. import cache
+from ..io import meshes, osim_read
+from ..kinematics import frame_in, zero_pose_frames
+from ..stages import register
+from .output import pyplot, write_png
+
+CODE = ("stages/register.py", "kinematics.py", "io/meshes.py", "io/osim_read.py")
+
+
+def registrations(recipe: Path, data: str | None = None) -> tuple[dict, object, object, dict]:
+    """(bone -> Registration, model, manifest, landmark config), the transforms cached like a stage:
+    the refined registration takes half a minute and depends only on the inputs keyed here."""
+    from .. import recipe as recipe_mod
+
+    model, doc, manifest, _ = recipe_mod.prepare(Path(recipe), data)  # before any stage welds a DoF
+    settings = doc.get("hindlimb")
+    if not settings:
+        return {}, model, manifest, {}
+    cfg = yaml.safe_load(register.LANDMARKS.read_text())
+    k = cache.key(settings, doc["bodies"], {s: src.sha256 for s, src in sorted(manifest.sources.items())},
+                  register.LANDMARKS.read_text(), code=CODE)
+    hit = cache.load("registration", k)
+    if hit is None:
+        charles = osim_read.read(manifest.resolve(settings["reference"]), warn=lambda s: None)
+        regs = register.register(model, charles, manifest, cfg, refine=settings.get("refine") == "icp")
+        cache.store("registration", k, {b: {"charles_body": r.charles_body, "frame_body": r.frame_body,
+                                            "A": r.A.tolist(), "t": r.t.tolist(), "method": r.method,
+                                            "rms": r.rms_residual, "surface_distance": r.surface_distance,
+                                            "landmarks": {n: [a.tolist(), m.tolist()] for n, (a, m) in r.landmarks.items()}}
+                                        for b, r in regs.items()})
+        hit = cache.load("registration", k)
+    regs = {b: register.Registration(b, r["charles_body"], r["frame_body"], np.array(r["A"]), np.array(r["t"]),
+                                     {n: (np.array(a), np.array(m)) for n, (a, m) in r["landmarks"].items()},
+                                     r["rms"], r["surface_distance"], r["method"])
+            for b, r in hit.items()}
+    return regs, model, manifest, cfg
+
+
+def bone_points(model, manifest, cfg: dict, bone: str) -> tuple[np.ndarray, np.ndarray]:
+    """(Charles's points, this model's vertices in the registration's frame) of one bone, read as
+    `register.register` reads them."""
+    spec = cfg["bones"][bone]
+    c, m = spec["charles"], spec["mouse"]
+    P = np.loadtxt(manifest.resolve(c["points"])) * manifest.get(c["points"]).scale
+    frames = zero_pose_frames(model)
+    ref = m["bodies"][0]
+    V = []
+    for b in m["bodies"]:
+        R, p = frame_in(frames, b, ref)
+        V.append(meshes.load(model.bodies[b].mesh.path, model.bodies[b].mesh.scale).vertices @ R.T + p)
+    V = np.concatenate(V)
+    if m.get("half") == "right":
+        V = V[V @ (frames[ref][0].T @ np.array(cfg["mouse"]["lateral"], float)) > 0]
+    return P, V
+
+
+def sheet(recipe: Path, path: Path, data: str | None = None) -> dict:
+    """Write the sheet to `path`; returns per bone the numbers its panels show (mm)."""
+    regs, model, manifest, cfg = registrations(recipe, data)
+    if not regs:
+        return {}
+    plt = pyplot()
+    fig, axes = plt.subplots(len(regs), 2, figsize=(11, 2.2 * len(regs) + 0.8), squeeze=False)
+    out = {}
+    for row, (bone, reg) in enumerate(regs.items()):
+        P, V = bone_points(model, manifest, cfg, bone)
+        X = reg.apply(P)
+        centre = V.mean(0)
+        _, _, Vt = np.linalg.svd(V - centre, full_matrices=False)  # principal axes of this model's bone
+        lm_c = reg.apply(np.array([a for a, _ in reg.landmarks.values()]))
+        lm_m = np.array([b for _, b in reg.landmarks.values()])
+        for col, (i, j) in enumerate(((0, 1), (0, 2))):
+            ax = axes[row, col]
+            pv, px = (V - centre) @ Vt.T * 1e3, (X - centre) @ Vt.T * 1e3
+            ax.scatter(pv[::3, i], pv[::3, j], s=0.4, color="0.6", label="this model's bone", rasterized=True)
+            ax.scatter(px[:, i], px[:, j], s=0.8, color="C0", alpha=0.6, label="Charles, registered", rasterized=True)
+            a, b = (lm_c - centre) @ Vt.T * 1e3, (lm_m - centre) @ Vt.T * 1e3
+            ax.scatter(b[:, i], b[:, j], marker="+", s=40, color="k", label="landmark (this model)")
+            ax.scatter(a[:, i], a[:, j], marker="x", s=30, color="C3", label="landmark (Charles, registered)")
+            ax.set_aspect("equal")
+            ax.set_xlabel(f"principal axis {i + 1} (mm)", fontsize=8)
+            ax.set_ylabel(f"principal axis {j + 1} (mm)", fontsize=8)
+            ax.tick_params(labelsize=7)
+        sd = reg.surface_distance
+        axes[row, 0].set_title(f"{bone}: Charles {reg.charles_body} onto {reg.frame_body} ({reg.method}); landmark RMS "
+                               f"{reg.rms_residual * 1e3:.2f} mm, surface distance median {sd['median_m'] * 1e3:.2f} / "
+                               f"p95 {sd['p95_m'] * 1e3:.2f} mm", fontsize=8, loc="left")
+        out[bone] = {"landmark_rms_mm": reg.rms_residual * 1e3, "surface_median_mm": sd["median_m"] * 1e3,
+                     "surface_p95_mm": sd["p95_m"] * 1e3, "charles_points": int(len(P))}
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], ls="", marker="o", ms=4, color="0.6", label="this model's bone (vertices)"),
+               Line2D([], [], ls="", marker="o", ms=4, color="C0", label="Charles's bone points, registered"),
+               Line2D([], [], ls="", marker="+", ms=7, color="k", label="landmark (this model)"),
+               Line2D([], [], ls="", marker="x", ms=6, color="C3", label="landmark (Charles, registered)")]
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.suptitle("Registration of Charles et al.'s hindlimb bones onto this model's (zero pose, in the bone's frame)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    write_png(fig, Path(path), dpi=100)
+    return out
