@@ -1,0 +1,176 @@
+"""`mbuild analyse all`: every analysis of a built model, one step after the other, each figure into
+DIR/analysis/, the pictures into DIR/report/, and DIR/report/index.html refreshed last.
+
+A step is (name, function(ctx) -> one line saying what it wrote). The paper's Figs 7, 10 and 11
+are modules `mbuild.analysis.fig7` ... with `make(model, folder, progress) -> dict`; a step whose
+module this mbuild does not have is skipped and the page lists the figure as not made."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..atomic import write_bytes, write_text
+from ..errors import MbuildError
+
+
+@dataclass
+class Context:
+    recipe: Path
+    folder: Path  # the built model's folder, DIR
+    data: str | None
+    model: object
+    samples: int = 128  # Sobol base samples of the sensitivity step
+    seconds: float = 1.0  # simulated time of the MuJoCo drop
+    log: object = print
+    done: dict = field(default_factory=dict)  # step -> its one-line result
+
+    @property
+    def analysis(self) -> Path:
+        return self.folder / "analysis"
+
+    @property
+    def report(self) -> Path:
+        return self.folder / "report"
+
+
+def _copy(src: Path, dst: Path) -> None:
+    write_bytes(dst, Path(src).read_bytes())
+
+
+def _every(k: int):
+    return lambda log: (lambda i, n, what: log(f"  {i}/{n} {what}") if i % k == 0 or i == n else None)
+
+
+def moment_arms(ctx: Context) -> str:
+    from . import moment_arms as ma
+
+    from .output import write_csv
+
+    rows = ma.compute(ctx.model, 25)
+    folder = ctx.analysis / "moment_arms"
+    # plots of the right side only (the left mirrors it; a plot costs most of a second), the CSV whole
+    files = ma.write([r for r in rows if r["muscle"].startswith("R_")], folder, progress=_every(20)(ctx.log))
+    write_csv(rows, folder / "moment_arms.csv", digits=9)
+    return f"analysis/moment_arms/: moment_arms.csv ({len(rows)} rows), {len(files) - 1} plots (right side)"
+
+
+def fibre_lengths(ctx: Context) -> str:
+    from . import fibre_lengths as fl
+
+    rows = fl.compute(ctx.model)
+    fl.write(rows, ctx.analysis / "fibre_lengths")
+    _copy(ctx.analysis / "fibre_lengths" / "fibre_lengths.png", ctx.analysis / "fig8.png")
+    return f"analysis/fig8.png, fibre_lengths/ ({len(rows)} muscles)"
+
+
+def sensitivity(ctx: Context) -> str:
+    from . import sensitivity as sa
+
+    chosen = {n for n in ctx.model.muscles if n.startswith("R_")}
+    rows = sa.analyse(ctx.model, n_base=ctx.samples, muscles=chosen, progress=_every(25)(ctx.log))
+    sa.write(rows, ctx.analysis / "sensitivity")
+    _copy(ctx.analysis / "sensitivity" / "sensitivity.png", ctx.analysis / "fig9.png")
+    return f"analysis/fig9.png, sensitivity/ ({len(rows)} muscle-DoF pairs, N = {ctx.samples})"
+
+
+def paper_figure(n: int):
+    def step(ctx: Context) -> str:
+        try:
+            mod = importlib.import_module(f"mbuild.analysis.fig{n}")
+        except ModuleNotFoundError as e:
+            if e.name != f"mbuild.analysis.fig{n}":
+                raise
+            return "skipped: this mbuild has no mbuild/analysis/fig{n}.py yet".format(n=n)
+        out = mod.make(ctx.model, ctx.analysis, progress=_every(25)(ctx.log))
+        return f"analysis/fig{n}.png" + (f" ({', '.join(f'{k} {v}' for k, v in out.items() if _short(v))})"
+                                           if isinstance(out, dict) and any(_short(v) for v in out.values()) else "")
+    step.__name__ = f"fig{n}"
+    return step
+
+
+def _short(v) -> bool:
+    return isinstance(v, (int, float, str)) and len(str(v)) < 40
+
+
+def simulate(ctx: Context) -> str:
+    from ..simulate import run
+
+    res = run(ctx.folder, "mujoco", ctx.seconds, None, log=lambda s: None)
+    write_text(ctx.analysis / "simulate_mujoco.json", json.dumps(res.as_dict(), indent=1) + "\n")
+    return (f"analysis/simulate_mujoco.json: {ctx.seconds:g} s drop, {'stable' if res.stable else 'UNSTABLE'}, "
+            f"{res.contacts} contacts at the end")
+
+
+def renders(ctx: Context) -> str:
+    from .. import render
+
+    files = render.render(ctx.folder, ctx.report, *render.groups_of(ctx.model))
+    return f"report/: {', '.join(p.name for p in files)}"
+
+
+def registration(ctx: Context) -> str:
+    from . import registration as reg
+
+    out = reg.sheet(ctx.recipe, ctx.report / "registration.png", ctx.data)
+    if not out:
+        return "skipped: the recipe registers no bones (no hindlimb section)"
+    return "report/registration.png: " + ", ".join(f"{b} {v['surface_median_mm']:.2f} mm" for b, v in out.items())
+
+
+def page(ctx: Context) -> str:
+    from ..validate import page as html
+
+    path, missing = html.write(ctx.folder)
+    broken = html.problems(path)
+    if broken:  # the page is written from what exists: a reference to nothing is a bug here
+        raise RuntimeError(f"{path}: {'; '.join(broken)}")
+    return f"report/index.html" + (f"; not made yet: {', '.join(missing)}" if missing else "")
+
+
+STEPS = [("moment-arms", moment_arms), ("fig7", paper_figure(7)), ("fig8", fibre_lengths), ("fig9", sensitivity),
+         ("fig10", paper_figure(10)), ("fig11", paper_figure(11)), ("simulate", simulate), ("renders", renders),
+         ("registration", registration), ("report", page)]
+
+
+def check_built(folder: Path, recipe: str) -> None:
+    """MbuildError unless `folder` holds a model built by `mbuild build` (stamp and report)."""
+    from ..validate import folder as folder_check
+
+    folder_check.read_stamp(folder, recipe)
+    if not (folder / "report" / "validation.json").is_file():
+        raise MbuildError(f"no report/validation.json: not a built model's folder; rebuild it: "
+                          f"mbuild build {recipe} --out {folder} --force", file=folder / "report" / "validation.json")
+
+
+def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=print, samples: int = 128,
+        steps=None) -> dict[str, tuple[str, float]]:
+    """Run the steps (default all); returns step -> (result line, seconds)."""
+    from .. import recipe as recipe_mod
+
+    # before anything imports mujoco: it picks its OpenGL platform once, at import
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    recipe = Path(recipe)
+    if folder is not None:
+        check_built(Path(folder), str(recipe))  # before the recipe's stages run
+    model, _, _ = recipe_mod.load(recipe, data)
+    folder = Path(folder) if folder is not None else Path("build") / model.name
+    check_built(folder, str(recipe))
+    if not model.muscles:
+        raise MbuildError("the recipe has no muscles: there is nothing to analyse", file=str(recipe), key="muscles")
+    ctx = Context(recipe, folder, data, model, samples=samples, log=log)
+    chosen = [s for s in STEPS if steps is None or s[0] in steps]
+    times = {}
+    for i, (name, fn) in enumerate(chosen):
+        log(f"[{i + 1}/{len(chosen)}] {name} ...")
+        t0 = time.perf_counter()
+        line = fn(ctx)
+        dt = time.perf_counter() - t0
+        ctx.done[name] = line
+        times[name] = (line, dt)
+        log(f"[{i + 1}/{len(chosen)}] {name}: {line} ({dt:.1f} s)")
+    return times
