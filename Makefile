@@ -2,13 +2,15 @@
 # make test         the test suite (what .ci/run calls)
 # make figures      the README's simulation figures, regenerated from the built models
 # make render-deps  Debian's Mesa EGL, for MuJoCo's offscreen rendering (root; apt-get)
+# make report-deps  Debian's Chromium, the headless browser the report's test opens it in (root; apt-get)
+# make analysis     every analysis of build/mouse, the renders and build/mouse/report/index.html
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 SRC    := $(shell find mbuild -name '*.py' -o -name '*.json') sources/manifest.yaml $(wildcard sources/tables/*.yaml)
 
-.PHONY: all venv test bench analysis clean figures render-deps pybullet-512
+.PHONY: all venv test bench analysis clean figures render-deps report-deps report-figures pybullet-512
 all: build/mouse/mouse.urdf build/mouse-paper/mouse-paper.urdf build/mouse-pybullet/mouse-pybullet.urdf
 
 venv: $(STAMP)
@@ -35,6 +37,11 @@ RENDER_PKGS := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2
 render-deps:
 	@dpkg -s $(RENDER_PKGS) >/dev/null 2>&1 || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(RENDER_PKGS) >/dev/null; }
 
+# tests/test_report_html.py opens build/<name>/report/index.html in headless Chromium
+REPORT_PKGS := chromium
+report-deps:
+	@dpkg -s $(REPORT_PKGS) >/dev/null 2>&1 || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(REPORT_PKGS) >/dev/null; }
+
 # Optional: pybullet 3.2.7 from its source distribution with its compile-time link limit raised from
 # 128 to 512, replacing the stock wheel in .venv, for users who need all 223 DoFs of build/mouse in
 # pybullet (about 8 min on 2 cores). To go back to the stock wheel, which the tests are written for:
@@ -52,17 +59,22 @@ pybullet-512: $(STAMP)
 figures: all render-deps
 	$(BIN)/python examples/simulation_figures.py
 
-test: $(STAMP) render-deps
+test: $(STAMP) render-deps report-deps
 	$(BIN)/python -m pytest -n 2 -q
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/build_time.py
 	$(BIN)/python benchmarks/moment_arms.py
 	$(BIN)/python benchmarks/simulate.py
+	$(BIN)/python benchmarks/analyse.py
 
-analysis: build/mouse/analysis/moment_arms/moment_arms.csv
-build/mouse/analysis/moment_arms/moment_arms.csv: build/mouse/mouse.urdf
-	$(BIN)/mbuild analyse moment-arms recipes/mouse.yaml
+# phony: the analyses depend on the code as much as on the model, so every run redoes them (minutes)
+analysis: build/mouse/mouse.urdf render-deps
+	$(BIN)/mbuild analyse all recipes/mouse.yaml --build build/mouse
+
+# the README's pictures of the model and Fig. 7, from build/mouse (after `make analysis`)
+report-figures: analysis
+	$(BIN)/python examples/report_figures.py
 
 clean:
 	rm -rf build
