@@ -87,8 +87,8 @@ def paper_figure(n: int):
                 raise
             return "skipped: this mbuild has no mbuild/analysis/fig{n}.py yet".format(n=n)
         out = mod.make(ctx.model, ctx.analysis, progress=_every(25)(ctx.log))
-        return f"analysis/fig{n}.png" + (f" ({', '.join(f'{k} {v}' for k, v in out.items() if _short(v))})"
-                                           if isinstance(out, dict) and any(_short(v) for v in out.values()) else "")
+        facts = [f"{k} {v}" for k, v in (out or {}).items() if k not in ("figure", "csv") and _short(v)]
+        return f"analysis/fig{n}.png" + (f" ({', '.join(facts)})" if facts else "")
     step.__name__ = f"fig{n}"
     return step
 
@@ -157,7 +157,8 @@ def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=p
     recipe = Path(recipe)
     if folder is not None:
         check_built(Path(folder), str(recipe))  # before the recipe's stages run
-    model, _, _ = recipe_mod.load(recipe, data)
+    log(f"loading {recipe} (the stages' cache makes this quick unless the code or data changed)")
+    model, _, _ = recipe_mod.load(recipe, data, log=log)
     folder = Path(folder) if folder is not None else Path("build") / model.name
     check_built(folder, str(recipe))
     if not model.muscles:
