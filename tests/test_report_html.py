@@ -137,13 +137,14 @@ def test_page_tables_beside_the_paper(report):
     results = json.loads((report / "report" / "validation.json").read_text())
     t2 = yaml.safe_load((REPO / "sources" / "tables" / "table2.yaml").read_text())
     doc = html.fromstring((report / "report" / "index.html").read_bytes())
-    rows = {tr[0].text_content(): [td.text_content() for td in tr] for tr in doc.iter("tr") if len(tr) == 11}
+    rows = {tr[0].text_content(): [td.text_content().split(" / ") for td in tr] for tr in doc.iter("tr") if len(tr) == 9}
     mine = {m["name"]: m for m in results["muscles"]}
     for name in ("PECT", "BBS", "GM_dorsal"):
         paper = t2["hindlimb"].get(name) or t2["forelimb"][name]
         r = rows[name]
-        assert float(r[2]) == paper[0] and float(r[4]) == paper[1] and float(r[6]) == paper[2]
-        assert float(r[5]) == pytest.approx(mine[f"R_{name}"]["l_opt_m"] * 1e3, abs=0.006)
+        assert [float(r[k][0]) for k in (2, 3, 4, 5)] == paper[:4]
+        assert float(r[3][1]) == pytest.approx(mine[f"R_{name}"]["l_opt_m"] * 1e3, abs=0.006)
+        assert float(r[4][1]) == pytest.approx(mine[f"R_{name}"]["l_slack_m"] * 1e3, abs=0.006)
 
 
 def test_renders_colour_the_muscle_groups(report):

@@ -5,6 +5,7 @@ report/validation.json, sources/tables, DIR/analysis/ and the renders, and lists
 from __future__ import annotations
 
 import json
+import re
 from html import escape
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from ..sources import REPO_ROOT
 from .report import passed, summary_lines
 
 TABLES = REPO_ROOT / "sources" / "tables"
+LEFT = re.compile(r"L[A-Z]")  # LHip_flexion, not Lumbar1_flexion: the left side mirrors the right
 
 # (file under DIR/, caption); figures of the paper in its order
 FIGURES = [
@@ -47,7 +49,7 @@ CSS = """
 body{font:14px/1.45 system-ui,sans-serif;margin:0 auto;max-width:1280px;padding:0 1.2em 3em;color:#222}
 h1{font-size:1.6em;margin:.8em 0 .2em}h2{border-bottom:1px solid #ccc;margin-top:1.6em}
 pre{background:#f5f5f5;padding:.6em;overflow-x:auto;font-size:12px}
-table{border-collapse:collapse;font-size:12px;margin:.4em 0}td,th{border:1px solid #ddd;padding:2px 6px;text-align:right}
+table{border-collapse:collapse;font-size:12px;margin:.4em 0}td,th{border:1px solid #ddd;padding:2px 6px;text-align:right}td{white-space:nowrap}
 th{background:#eee}td:first-child,th:first-child{text-align:left}
 .pass{color:#176a17;font-weight:600}.fail{color:#b00;font-weight:700}.differs{color:#b05a00}
 .side{display:flex;flex-wrap:wrap;gap:2em;align-items:flex-start}.side>div{flex:1 1 420px;overflow-x:auto}
@@ -84,7 +86,7 @@ def table1(results: dict) -> str:
     doc = yaml.safe_load((TABLES / "table1.yaml").read_text())
     by_row: dict[str, list[dict]] = {}
     for r in results["ranges"]:
-        if r.get("row") is not None and not r["dof"].startswith("L"):
+        if r.get("row") is not None and not LEFT.match(r["dof"]):
             by_row.setdefault(r["row"], []).append(r)
     rows, classes = [], []
     for t in doc["rows"]:
@@ -106,17 +108,16 @@ def table2(results: dict) -> str:
         for name, (f, lo, ls, pen, _ratio, group) in (doc.get(limb) or {}).items():
             m = mine.get(f"R_{name}")
             if m is None:
-                rows.append([name, limb, f"{f:g}", "—", f"{lo:g}", "—", f"{ls:g}", "—", f"{pen:g}", "—", "not in the model"])
+                rows.append([name, limb, f"{f:g} / —", f"{lo:g} / —", f"{ls:g} / —", f"{pen:g} / —", "", "", "not in the model"])
                 classes.append("differs")
                 continue
             mlo, mls = m["l_opt_m"] * 1e3, m["l_slack_m"] * 1e3
-            prov = "; ".join(sorted(m["provisional"])) if m["provisional"] else ""
-            rows.append([name, limb, f"{f:g}", f"{m['f_max_N']:.3g}", f"{lo:g}", f"{mlo:.2f}", f"{ls:g}", f"{mls:.2f}",
-                         f"{pen:g}", f"{m['pennation_deg']:.2f}",
-                         f"l_opt {mlo / lo - 1:+.0%}, l_slack {mls / ls - 1:+.0%}" + (f"; provisional: {prov}" if prov else "")])
+            rows.append([name, limb, f"{f:g} / {m['f_max_N']:.3g}", f"{lo:g} / {mlo:.2f}", f"{ls:g} / {mls:.2f}",
+                         f"{pen:g} / {m['pennation_deg']:.2f}", f"{mlo / lo - 1:+.0%}", f"{mls / ls - 1:+.0%}",
+                         ", ".join(sorted(m["provisional"]))])
             classes.append("")
-    return _table(["muscle", "limb", "F_max paper (N)", "model", "l_opt paper (mm)", "model", "l_slack paper (mm)",
-                   "model", "α_o paper (°)", "model", "difference"], rows, classes)
+    return _table(["muscle", "limb", "F_max (N) paper / model", "l_opt (mm)", "l_slack (mm)", "α_o (°)",
+                   "Δ l_opt", "Δ l_slack", "provisional in the model"], rows, classes)
 
 
 def simulation(folder: Path) -> str | None:
