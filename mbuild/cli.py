@@ -411,12 +411,10 @@ def fig11_cmd(recipe, build_dir, data):
 @click.argument("recipe", type=click.Path())
 @click.option("--build", "build_dir", type=click.Path(file_okay=False), default=None, metavar="DIR",
               help="The built model's folder (default build/<name>).")
-@click.option("--samples", type=click.IntRange(min=1), default=128, show_default=True,
-              help="Sobol base samples of the sensitivity analysis (N).")
 @click.option("--only", "only", multiple=True, metavar="STEP",
               help="Run only these steps (repeatable; the report is refreshed only if 'report' is one).")
 @data_option
-def analyse_all(recipe, build_dir, samples, only, data):
+def analyse_all(recipe, build_dir, only, data):
     """Every analysis of the model built from RECIPE: figures into DIR/analysis/ (fig7.png ... fig11.png,
     the moment-arm plots, the MuJoCo drop), the renders and the registration sheet into DIR/report/,
     and DIR/report/index.html refreshed last. DIR must be a folder written by `mbuild build`."""
@@ -426,8 +424,7 @@ def analyse_all(recipe, build_dir, samples, only, data):
     unknown = [s for s in only if s not in names]
     if unknown:
         raise MbuildError(f"unknown step {unknown[0]!r}; the steps are: {', '.join(names)}", key="--only")
-    t = steps.run(Path(recipe), Path(build_dir) if build_dir else None, data, log=_log, samples=samples,
-                  steps=set(only) or None)
+    t = steps.run(Path(recipe), Path(build_dir) if build_dir else None, data, log=_log, steps=set(only) or None)
     click.echo(f"done: {len(t)} steps in {sum(dt for _, dt in t.values()):.0f} s")
 
 

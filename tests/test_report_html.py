@@ -188,3 +188,10 @@ def test_analyse_all_refuses_a_folder_that_is_not_built(tmp_path):
     assert res.returncode == 2
     assert "no build stamp" in res.stderr and "Traceback" not in res.stderr
     assert not (tmp_path / "report" / "index.html").exists() and not (tmp_path / "analysis").exists()
+
+
+def test_analyse_all_names_its_steps_on_an_unknown_one(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "mbuild.cli", "analyse", "all", str(RECIPE), "--build", str(tmp_path),
+                          "--only", "fig99"], capture_output=True, text=True, cwd=REPO)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "unknown step 'fig99'" in res.stderr and "moment-arms, fig7, fig8, fig9, fig10, fig11" in res.stderr

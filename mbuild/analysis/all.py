@@ -1,9 +1,10 @@
 """`mbuild analyse all`: every analysis of a built model, one step after the other, each figure into
 DIR/analysis/, the pictures into DIR/report/, and DIR/report/index.html refreshed last.
 
-A step is (name, function(ctx) -> one line saying what it wrote). The paper's Figs 7, 10 and 11
-are modules `mbuild.analysis.fig7` ... with `make(model, folder, progress) -> dict`; a step whose
-module this mbuild does not have is skipped and the page lists the figure as not made."""
+A step is (name, function(ctx) -> one line saying what it wrote). The paper's Figs 7 to 11 are
+modules `mbuild.analysis.fig7` ... with `make(model, folder, progress) -> dict` writing
+folder/figN.png (and .csv); a step whose module this mbuild lacks is skipped, and the page lists
+the figure as not made."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..atomic import write_bytes, write_text
+from ..atomic import write_text
 from ..errors import MbuildError
 
 
@@ -24,7 +25,6 @@ class Context:
     folder: Path  # the built model's folder, DIR
     data: str | None
     model: object
-    samples: int = 128  # Sobol base samples of the sensitivity step
     seconds: float = 1.0  # simulated time of the MuJoCo drop
     log: object = print
     done: dict = field(default_factory=dict)  # step -> its one-line result
@@ -38,17 +38,12 @@ class Context:
         return self.folder / "report"
 
 
-def _copy(src: Path, dst: Path) -> None:
-    write_bytes(dst, Path(src).read_bytes())
-
-
 def _every(k: int):
     return lambda log: (lambda i, n, what: log(f"  {i}/{n} {what}") if i % k == 0 or i == n else None)
 
 
 def moment_arms(ctx: Context) -> str:
     from . import moment_arms as ma
-
     from .output import write_csv
 
     rows = ma.compute(ctx.model, 25)
@@ -57,25 +52,6 @@ def moment_arms(ctx: Context) -> str:
     files = ma.write([r for r in rows if r["muscle"].startswith("R_")], folder, progress=_every(20)(ctx.log))
     write_csv(rows, folder / "moment_arms.csv", digits=9)
     return f"analysis/moment_arms/: moment_arms.csv ({len(rows)} rows), {len(files) - 1} plots (right side)"
-
-
-def fibre_lengths(ctx: Context) -> str:
-    from . import fibre_lengths as fl
-
-    rows = fl.compute(ctx.model)
-    fl.write(rows, ctx.analysis / "fibre_lengths")
-    _copy(ctx.analysis / "fibre_lengths" / "fibre_lengths.png", ctx.analysis / "fig8.png")
-    return f"analysis/fig8.png, fibre_lengths/ ({len(rows)} muscles)"
-
-
-def sensitivity(ctx: Context) -> str:
-    from . import sensitivity as sa
-
-    chosen = {n for n in ctx.model.muscles if n.startswith("R_")}
-    rows = sa.analyse(ctx.model, n_base=ctx.samples, muscles=chosen, progress=_every(25)(ctx.log))
-    sa.write(rows, ctx.analysis / "sensitivity")
-    _copy(ctx.analysis / "sensitivity" / "sensitivity.png", ctx.analysis / "fig9.png")
-    return f"analysis/fig9.png, sensitivity/ ({len(rows)} muscle-DoF pairs, N = {ctx.samples})"
 
 
 def paper_figure(n: int):
@@ -132,8 +108,7 @@ def page(ctx: Context) -> str:
     return f"report/index.html" + (f"; not made yet: {', '.join(missing)}" if missing else "")
 
 
-STEPS = [("moment-arms", moment_arms), ("fig7", paper_figure(7)), ("fig8", fibre_lengths), ("fig9", sensitivity),
-         ("fig10", paper_figure(10)), ("fig11", paper_figure(11)), ("simulate", simulate), ("renders", renders),
+STEPS = [("moment-arms", moment_arms), *((f"fig{n}", paper_figure(n)) for n in (7, 8, 9, 10, 11)), ("simulate", simulate), ("renders", renders),
          ("registration", registration), ("report", page)]
 
 
@@ -147,8 +122,7 @@ def check_built(folder: Path, recipe: str) -> None:
                           f"mbuild build {recipe} --out {folder} --force", file=folder / "report" / "validation.json")
 
 
-def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=print, samples: int = 128,
-        steps=None) -> dict[str, tuple[str, float]]:
+def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=print, steps=None) -> dict[str, tuple[str, float]]:
     """Run the steps (default all); returns step -> (result line, seconds)."""
     from .. import recipe as recipe_mod
 
@@ -163,7 +137,7 @@ def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=p
     check_built(folder, str(recipe))
     if not model.muscles:
         raise MbuildError("the recipe has no muscles: there is nothing to analyse", file=str(recipe), key="muscles")
-    ctx = Context(recipe, folder, data, model, samples=samples, log=log)
+    ctx = Context(recipe, folder, data, model, log=log)
     chosen = [s for s in STEPS if steps is None or s[0] in steps]
     times = {}
     for i, (name, fn) in enumerate(chosen):
