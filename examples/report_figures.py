@@ -26,10 +26,11 @@ FIG7 = ("analysis/fig7.png", "fig7.png", "Fig. 7: maximum moment arm and moment 
 
 def block(build: Path, images: Path, have_fig7: bool) -> str:
     rel = images.relative_to(REPO).as_posix() if images.is_relative_to(REPO) else images.as_posix()
-    lines = [BEGIN, "", f"Produced by `examples/report_figures.py` from `{build.name}/report/` and `analysis/` "
+    where = build.relative_to(REPO).as_posix() if build.is_relative_to(REPO) else build.as_posix()
+    lines = [BEGIN, "", f"Produced by `examples/report_figures.py` from `{where}/report/` and `{where}/analysis/` "
              "after `make analysis` (do not edit by hand). Rendered by MuJoCo offscreen (EGL) from the MJCF at its "
              "`rest` keyframe; muscle paths blue for the hindlimb, orange for the forelimb. The same pictures, the "
-             "registration sheet and every figure are in `build/mouse/report/index.html`.", ""]
+             f"registration sheet and every figure are in `{where}/report/index.html`.", ""]
     lines += [" ".join(f'<img src="{rel}/{name}" alt="{alt}" width="49%">' for _, name, alt in PICTURES[:2]), ""]
     lines += [" ".join(f'<img src="{rel}/{name}" alt="{alt}" width="49%">' for _, name, alt in PICTURES[2:]), ""]
     if have_fig7:

@@ -30,13 +30,13 @@ PROBE = ("<script>window.addEventListener('load',function(){var b=[],im=document
 
 @pytest.fixture(scope="module")
 def report(built_mouse, data_root, tmp_path_factory) -> Path:
-    """A copy of the built mouse with the renders, the registration sheet and the page (the slow
-    analyses left out: the page must then list them as not made)."""
+    """A copy of the built mouse with the renders, the registration sheet, Fig. 8 (cheap; shown from
+    ../analysis/) and the page; the slow analyses left out: the page must list them as not made."""
     from mbuild.analysis import all as steps
 
     folder = tmp_path_factory.mktemp("report") / "mouse"
     shutil.copytree(built_mouse, folder)
-    steps.run(RECIPE, folder, str(data_root), log=lambda s: None, steps={"renders", "registration", "report"})
+    steps.run(RECIPE, folder, str(data_root), log=lambda s: None, steps={"renders", "registration", "fig8", "report"})
     return folder
 
 
@@ -79,6 +79,7 @@ def test_page_loads_in_chromium_with_no_broken_image(report, tmp_path):
     index = report / "report" / "index.html"
     srcs = images(index)
     assert {f"render_{v}.png" for v in ("lateral", "dorsal", "right_hindlimb", "left_forelimb")} <= set(srcs)
+    assert "../analysis/fig8.png" in srcs
     seen = probe(index, tmp_path)
     assert seen["title"] == "mbuild report: mouse"
     assert seen["images"] == len(srcs) and seen["broken"] == []
@@ -124,9 +125,11 @@ def test_reference_check_catches_network_missing_and_outside(report):
 def test_page_lists_what_is_missing_and_shows_no_placeholder(report):
     text = (report / "report" / "index.html").read_text()
     assert "Not made yet" in text
-    for fig in ("fig7", "fig8", "fig9", "fig10", "fig11"):
+    for fig in ("fig7", "fig9", "fig10", "fig11"):
         assert f"<code>analysis/{fig}.png</code>" in text
         assert f'src="../analysis/{fig}.png"' not in text
+    assert 'src="../analysis/fig8.png"' in text and "<code>analysis/fig8.png</code>" not in text
+    assert 'href="../analysis/fig8.csv"' in text
 
 
 def test_page_tables_beside_the_paper(report):

@@ -12,7 +12,7 @@ import importlib
 import json
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..atomic import write_text
@@ -27,7 +27,6 @@ class Context:
     model: object
     seconds: float = 1.0  # simulated time of the MuJoCo drop
     log: object = print
-    done: dict = field(default_factory=dict)  # step -> its one-line result
 
     @property
     def analysis(self) -> Path:
@@ -47,11 +46,10 @@ def moment_arms(ctx: Context) -> str:
     from .output import write_csv
 
     rows = ma.compute(ctx.model, 25)
-    folder = ctx.analysis / "moment_arms"
-    # plots of the right side only (the left mirrors it; a plot costs most of a second), the CSV whole
-    files = ma.write([r for r in rows if r["muscle"].startswith("R_")], folder, progress=_every(20)(ctx.log))
-    write_csv(rows, folder / "moment_arms.csv", digits=9)
-    return f"analysis/moment_arms/: moment_arms.csv ({len(rows)} rows), {len(files) - 1} plots (right side)"
+    # the table only: a plot per muscle costs one to two seconds (minutes for all), and Figs 7 and 11
+    # show the moment arms; `mbuild analyse moment-arms` draws them
+    write_csv(rows, ctx.analysis / "moment_arms" / "moment_arms.csv", digits=9)
+    return f"analysis/moment_arms/moment_arms.csv ({len(rows)} rows)"
 
 
 def paper_figure(n: int):
@@ -61,9 +59,11 @@ def paper_figure(n: int):
         except ModuleNotFoundError as e:
             if e.name != f"mbuild.analysis.fig{n}":
                 raise
-            return "skipped: this mbuild has no mbuild/analysis/fig{n}.py yet".format(n=n)
-        out = mod.make(ctx.model, ctx.analysis, progress=_every(25)(ctx.log))
-        facts = [f"{k} {v}" for k, v in (out or {}).items() if k not in ("figure", "csv") and _short(v)]
+            return f"skipped: this mbuild has no mbuild/analysis/fig{n}.py"
+        out = {k: v for k, v in (mod.make(ctx.model, ctx.analysis, progress=_every(25)(ctx.log)) or {}).items()
+               if k not in ("figure", "csv")}  # the figure's numbers, for the page; not where it was written
+        write_text(ctx.analysis / f"fig{n}.json", json.dumps(out, indent=1, default=str) + "\n")
+        facts = [f"{k} {v}" for k, v in out.items() if _short(v)]
         return f"analysis/fig{n}.png" + (f" ({', '.join(facts)})" if facts else "")
     step.__name__ = f"fig{n}"
     return step
@@ -105,11 +105,11 @@ def page(ctx: Context) -> str:
     broken = html.problems(path)
     if broken:  # the page is written from what exists: a reference to nothing is a bug here
         raise RuntimeError(f"{path}: {'; '.join(broken)}")
-    return f"report/index.html" + (f"; not made yet: {', '.join(missing)}" if missing else "")
+    return "report/index.html" + (f"; not made yet: {', '.join(missing)}" if missing else "")
 
 
-STEPS = [("moment-arms", moment_arms), *((f"fig{n}", paper_figure(n)) for n in (7, 8, 9, 10, 11)), ("simulate", simulate), ("renders", renders),
-         ("registration", registration), ("report", page)]
+STEPS = [("moment-arms", moment_arms), *((f"fig{n}", paper_figure(n)) for n in (7, 8, 9, 10, 11)),
+         ("simulate", simulate), ("renders", renders), ("registration", registration), ("report", page)]
 
 
 def check_built(folder: Path, recipe: str) -> None:
@@ -122,7 +122,8 @@ def check_built(folder: Path, recipe: str) -> None:
                           f"mbuild build {recipe} --out {folder} --force", file=folder / "report" / "validation.json")
 
 
-def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=print, steps=None) -> dict[str, tuple[str, float]]:
+def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=print,
+        steps=None) -> dict[str, tuple[str, float]]:
     """Run the steps (default all); returns step -> (result line, seconds)."""
     from .. import recipe as recipe_mod
 
@@ -145,7 +146,6 @@ def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=p
         t0 = time.perf_counter()
         line = fn(ctx)
         dt = time.perf_counter() - t0
-        ctx.done[name] = line
         times[name] = (line, dt)
         log(f"[{i + 1}/{len(chosen)}] {name}: {line} ({dt:.1f} s)")
     return times

@@ -27,7 +27,7 @@ FIGURES = [
                           "per joint function it spans; hindlimb and forelimb"),
     ("analysis/fig8.png", "Fig. 8: operating range of each muscle's normalised fibre length over the DoFs it spans"),
     ("analysis/fig9.png", "Fig. 9: first-order Sobol indices of moment arms (attachment points ±0.5 mm) and "
-                          "moments (parameters ±10 %)"),
+                          "moments (parameters ±10 %), N raised until every 95 % interval is narrower than 0.05"),
     ("analysis/fig10.png", "Fig. 10: gracilis anterior's moment arms under ±0.5 mm variation of P_WO and P_WI"),
     ("analysis/fig11.png", "Fig. 11: moments and moment arms of the hip flexors and the elbow muscles, "
                            "zero crossings marked"),
@@ -178,15 +178,22 @@ def render_page(folder: Path) -> tuple[str, list[str]]:
     for path, caption in FIGURES:
         if (folder / path).is_file():
             h.append(_figure(folder, path, caption))
-            csv = (folder / path).with_suffix(".csv")
-            if csv.is_file():
-                h.append(f'<p><a href="{escape(_rel(str(Path(path).with_suffix(".csv"))))}">{escape(csv.name)}</a></p>')
+            links = [f'<a href="{escape(_rel(str(Path(path).with_suffix(s))))}">{escape(Path(path).stem + s)}</a>'
+                     for s in (".csv", ".json") if (folder / path).with_suffix(s).is_file()]
+            if links:
+                h.append("<p>" + ", ".join(links) + "</p>")
+            facts = (folder / path).with_suffix(".json")
+            if facts.is_file():
+                h.append("<details><summary>the figure's numbers</summary><pre>"
+                         + escape(json.dumps(json.loads(facts.read_text()), indent=1)) + "</pre></details>")
         else:
             missing.append(path)
     if (folder / MOMENT_ARMS).is_file():
         n = len(list((folder / MOMENT_ARMS).parent.glob("*.png")))
+        plots = (f"{n} plots in <code>analysis/moment_arms/</code>" if n else
+                 "one plot per muscle from <code>mbuild analyse moment-arms</code>")
         h.append(f'<p>Moment arm and moment of every muscle over each DoF it spans: <a href="{escape(_rel(MOMENT_ARMS))}">'
-                 f"moment_arms.csv</a> and {n} plots in <code>analysis/moment_arms/</code>.</p>")
+                 f"moment_arms.csv</a>; {plots}.</p>")
     else:
         missing.append(MOMENT_ARMS)
     h.append('<h2 id="simulation">Simulation</h2>')
