@@ -96,7 +96,8 @@ def test_page_loads_in_chromium_with_no_broken_image(report, tmp_path):
 def test_chromium_probe_sees_a_broken_image(report, tmp_path):
     """The browser check can fail: the same page with one render gone reports that image broken."""
     folder = tmp_path / "mouse"
-    shutil.copytree(report / "report", folder / "report")
+    for part in ("report", "analysis"):
+        shutil.copytree(report / part, folder / part)
     (folder / "report" / "render_dorsal.png").unlink()
     seen = probe(folder / "report" / "index.html", tmp_path)
     assert seen["broken"] == ["render_dorsal.png"]
