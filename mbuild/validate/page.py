@@ -154,6 +154,8 @@ def render_page(folder: Path) -> tuple[str, list[str]]:
          f"<p>Written by mbuild {escape(__version__)} (<code>mbuild analyse all</code>) from the files in this folder. "
          f"Validation: <span class=\"{'fail' if n_fail else 'pass'}\">{len(checks) - n_fail} of {len(checks)} checks "
          f"pass</span>. Also: <a href=\"validation.md\">validation.md</a>, <a href=\"validation.json\">validation.json</a>.</p>"]
+    h.append('<p><a href="#pictures">the model</a> · <a href="#summary">validation</a> · <a href="#tables">Tables 1 '
+             'and 2</a> · <a href="#figures">Figs 6–11</a> · <a href="#simulation">simulation</a></p>')
     h.append('<h2 id="pictures">The model</h2><div class="grid">')
     for path, caption in RENDERS:
         if (folder / path).is_file():
