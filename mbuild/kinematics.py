@@ -170,7 +170,7 @@ class MusclePaths:
     def lengths_and_derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(P, M) lengths and (P, M, D) dl/dq over every DoF (zero for DoFs a muscle does not span)."""
         R, p, w, c = self.kin.forward(q, dof_axes=True)
-        return self._derivatives(self.points(R, p), w[:, self.cols], c[:, self.cols])
+        return self._derivatives(self.points(R, p), w[:, self.cols], c[:, self.cols], q)
 
     def variants(self, q: np.ndarray, local: np.ndarray, dof: int) -> np.ndarray:
         """(S, P, M) dl/dq of DoF column `dof` for S variants `local` (S, W, 3) of the waypoints'
@@ -197,7 +197,7 @@ class MusclePaths:
                      + v[2] * (wj[0] * d[1] - wj[1] * d[0]))  # v . (w x (p - c)), (S, P, W')
         return per_point @ self.S[:, moves].T
 
-    def _derivatives(self, x: np.ndarray, w: np.ndarray, c: np.ndarray):
+    def _derivatives(self, x: np.ndarray, w: np.ndarray, c: np.ndarray, q: np.ndarray):
         L, seg, seg_len = self._lengths(x)
         u = seg / seg_len[..., None]
         v = np.zeros_like(x)
