@@ -9,18 +9,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .. import cache
-from ..io import meshes, osim_read
-from ..kinematics import frame_in, zero_pose_frames
+from ..io import osim_read
 from ..stages import register
 from .output import pyplot, write_png
 
-CODE = ("stages/register.py", "kinematics.py", "io/meshes.py", "io/osim_read.py")
-
 
 def registrations(recipe: Path, data: str | None = None) -> tuple[dict, object, object, dict]:
-    """(bone -> Registration, model, manifest, landmark config), the transforms cached like a stage:
-    the refined registration takes half a minute and depends only on the inputs keyed here."""
+    """(bone -> Registration, model, manifest, landmark config): the registration the build runs,
+    with the recipe's own steps (ICP, thin-plate-spline warp), recomputed here because the warp is a
+    function, not a cacheable matrix (about 10 s)."""
     from .. import recipe as recipe_mod
 
     model, doc, manifest, _ = recipe_mod.prepare(Path(recipe), data)  # before any stage welds a DoF
@@ -28,41 +25,18 @@ def registrations(recipe: Path, data: str | None = None) -> tuple[dict, object, 
     if not settings:
         return {}, model, manifest, {}
     cfg = yaml.safe_load(register.LANDMARKS.read_text())
-    k = cache.key(settings, doc["bodies"], {s: src.sha256 for s, src in sorted(manifest.sources.items())},
-                  register.LANDMARKS.read_text(), code=CODE)
-    hit = cache.load("registration", k)
-    if hit is None:
-        charles = osim_read.read(manifest.resolve(settings["reference"]), warn=lambda s: None)
-        regs = register.register(model, charles, manifest, cfg, refine=settings.get("refine") == "icp")
-        cache.store("registration", k, {b: {"charles_body": r.charles_body, "frame_body": r.frame_body,
-                                            "A": r.A.tolist(), "t": r.t.tolist(), "method": r.method,
-                                            "rms": r.rms_residual, "surface_distance": r.surface_distance,
-                                            "landmarks": {n: [a.tolist(), m.tolist()] for n, (a, m) in r.landmarks.items()}}
-                                        for b, r in regs.items()})
-        hit = cache.load("registration", k)
-    regs = {b: register.Registration(b, r["charles_body"], r["frame_body"], np.array(r["A"]), np.array(r["t"]),
-                                     {n: (np.array(a), np.array(m)) for n, (a, m) in r["landmarks"].items()},
-                                     r["rms"], r["surface_distance"], r["method"])
-            for b, r in hit.items()}
+    charles = osim_read.read(manifest.resolve(settings["reference"]), warn=lambda s: None)
+    regs = register.register(model, charles, manifest, cfg, refine=settings.get("refine") == "icp",
+                             warp=settings.get("warp") == "thin_plate_spline")
     return regs, model, manifest, cfg
 
 
-def bone_points(model, manifest, cfg: dict, bone: str) -> tuple[np.ndarray, np.ndarray]:
-    """(Charles's points, this model's vertices in the registration's frame) of one bone, read as
-    `register.register` reads them."""
-    spec = cfg["bones"][bone]
-    c, m = spec["charles"], spec["mouse"]
+def bone_points(model, manifest, cfg: dict, reg) -> tuple[np.ndarray, np.ndarray]:
+    """(Charles's points, the registration's target surface) of one bone, in the registration's
+    frame: the target is what the fit saw (the right hemipelvis without the sacrum, for the pelvis)."""
+    c = cfg["bones"][reg.bone]["charles"]
     P = np.loadtxt(manifest.resolve(c["points"])) * manifest.get(c["points"]).scale
-    frames = zero_pose_frames(model)
-    ref = m["bodies"][0]
-    V = []
-    for b in m["bodies"]:
-        R, p = frame_in(frames, b, ref)
-        V.append(meshes.load(model.bodies[b].mesh.path, model.bodies[b].mesh.scale).vertices @ R.T + p)
-    V = np.concatenate(V)
-    if m.get("half") == "right":
-        V = V[V @ (frames[ref][0].T @ np.array(cfg["mouse"]["lateral"], float)) > 0]
-    return P, V
+    return P, np.asarray(reg.surface.mesh.vertices)
 
 
 def sheet(recipe: Path, path: Path, data: str | None = None) -> dict:
@@ -74,7 +48,7 @@ def sheet(recipe: Path, path: Path, data: str | None = None) -> dict:
     fig, axes = plt.subplots(len(regs), 2, figsize=(11, 2.2 * len(regs) + 0.8), squeeze=False)
     out = {}
     for row, (bone, reg) in enumerate(regs.items()):
-        P, V = bone_points(model, manifest, cfg, bone)
+        P, V = bone_points(model, manifest, cfg, reg)
         X = reg.apply(P)
         centre = V.mean(0)
         _, _, Vt = np.linalg.svd(V - centre, full_matrices=False)  # principal axes of this model's bone
