@@ -3,8 +3,7 @@ DIR/analysis/, the pictures into DIR/report/, and DIR/report/index.html refreshe
 
 A step is (name, function(ctx) -> one line saying what it wrote). The paper's Figs 7 to 11 are
 modules `mbuild.analysis.fig7` ... with `make(model, folder, progress) -> dict` writing
-folder/figN.png (and .csv); a step whose module this mbuild lacks is skipped, and the page lists
-the figure as not made."""
+folder/figN.png (and .csv); the page lists a figure not made (e.g. `--only` left it out)."""
 
 from __future__ import annotations
 
@@ -54,12 +53,7 @@ def moment_arms(ctx: Context) -> str:
 
 def paper_figure(n: int):
     def step(ctx: Context) -> str:
-        try:
-            mod = importlib.import_module(f"mbuild.analysis.fig{n}")
-        except ModuleNotFoundError as e:
-            if e.name != f"mbuild.analysis.fig{n}":
-                raise
-            return f"skipped: this mbuild has no mbuild/analysis/fig{n}.py"
+        mod = importlib.import_module(f"mbuild.analysis.fig{n}")
         out = {k: v for k, v in (mod.make(ctx.model, ctx.analysis, progress=_every(25)(ctx.log)) or {}).items()
                if k not in ("figure", "csv")}  # the figure's numbers, for the page; not where it was written
         write_text(ctx.analysis / f"fig{n}.json", json.dumps(out, indent=1, default=str) + "\n")
