@@ -145,8 +145,14 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
             results["hindlimb"]["table2_beyond_half"] = hl.beyond_half(model, results["hindlimb"]["table2"], rep["scaling"])
             results["hindlimb"]["paths"] = rep.get("paths", "via_points")
             if files and rep.get("fig6_poses"):
-                log("validate: Fig. 6 in OpenSim and MuJoCo on the exported files")
-                results["hindlimb"]["fig6_engines"] = hl.fig6_engines(files, rep)
+                dofs = {d.name for d in model.dofs()}
+                welded = sorted({n for fp in rep["fig6_poses"].values() for n in fp["dofs"]} - dofs)
+                if welded:  # a reduced variant: its files cannot take the mapped poses
+                    log(f"validate: Fig. 6 in the engines skipped: {', '.join(welded)} welded in this variant")
+                    results["hindlimb"]["fig6_engines_skipped"] = f"welded in this variant: {', '.join(welded)}"
+                else:
+                    log("validate: Fig. 6 in OpenSim and MuJoCo on the exported files")
+                    results["hindlimb"]["fig6_engines"] = hl.fig6_engines(files, rep)
         if files:
             log(f"validate: muscle paths, {len(model.muscles)} muscles x spanned DoFs x 11 poses (OpenSim, MuJoCo)")
             results["muscle_crosssim"] = muscle_check.compare(model, files)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,10 @@ import trimesh
 import yaml
 
 from mbuild.sources import DATA_ENV, DEFAULT_DATA_ROOT, sha256
+
+# MuJoCo picks its OpenGL platform once, when first imported: offscreen rendering in any test of a
+# worker needs EGL chosen before the first test imports mujoco
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 REPO = Path(__file__).resolve().parents[1]
 
