@@ -407,31 +407,23 @@ def _figure(recipe, build_dir, data, name, **kw):
     click.echo(json.dumps(summary, indent=1))
 
 
-@analyse.command("fig7")
-@click.argument("recipe", type=click.Path())
-@build_option
-@data_option
-def fig7_cmd(recipe, build_dir, data):
-    """Figure 7 of the paper: each muscle's maximum moment arm and moment per joint function (fig7.png, .csv)."""
-    _figure(recipe, build_dir, data, "fig7")
+def _figure_command(name: str, doc: str):
+    @analyse.command(name, help=doc)
+    @click.argument("recipe", type=click.Path())
+    @build_option
+    @data_option
+    def command(recipe, build_dir, data):
+        _figure(recipe, build_dir, data, name)
+    return command
 
 
-@analyse.command("fig8")
-@click.argument("recipe", type=click.Path())
-@build_option
-@data_option
-def fig8_cmd(recipe, build_dir, data):
-    """Figure 8 of the paper: the operating range of each muscle's normalised fibre length (fig8.png, .csv)."""
-    _figure(recipe, build_dir, data, "fig8")
-
-
-@analyse.command("fig9")
-@click.argument("recipe", type=click.Path())
-@build_option
-@data_option
-def fig9_cmd(recipe, build_dir, data):
-    """Figure 9 of the paper: converged Sobol indices over the paper's joints (fig9.png, .csv)."""
-    _figure(recipe, build_dir, data, "fig9")
+for _name, _doc in {
+    "fig7": "Figure 7 of the paper: each muscle's maximum moment arm and moment per joint function (fig7.png, .csv).",
+    "fig8": "Figure 8 of the paper: the operating range of each muscle's normalised fibre length (fig8.png, .csv).",
+    "fig9": "Figure 9 of the paper: converged Sobol indices over the paper's joints (fig9.png, .csv).",
+    "fig11": "Figure 11 of the paper: hip flexors' and elbow muscles' moments and moment arms, zero crossings listed.",
+}.items():
+    _figure_command(_name, _doc)
 
 
 @analyse.command("fig10")
@@ -442,15 +434,6 @@ def fig9_cmd(recipe, build_dir, data):
 def fig10_cmd(recipe, build_dir, muscle, data):
     """Figure 10 of the paper: a muscle's moment arms and moments under the sensitivity analysis' variations."""
     _figure(recipe, build_dir, data, "fig10", muscle=muscle)
-
-
-@analyse.command("fig11")
-@click.argument("recipe", type=click.Path())
-@build_option
-@data_option
-def fig11_cmd(recipe, build_dir, data):
-    """Figure 11 of the paper: hip flexors' and elbow muscles' moments and moment arms, zero crossings listed."""
-    _figure(recipe, build_dir, data, "fig11")
 
 
 @analyse.command("all")
