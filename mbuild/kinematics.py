@@ -176,7 +176,9 @@ class MusclePaths:
         """(S, P, M) dl/dq of DoF column `dof` for S variants `local` (S, W, 3) of the waypoints'
         body-frame points (e.g. the Sobol samples of an attachment's position) at the same P poses:
         the frames once for all variants, then dl/dq_j = sum_i A_ij v_i . (w_j x (p_i - c_j)), the
-        form of `lengths_and_derivatives` for one DoF."""
+        form of `lengths_and_derivatives` for one DoF: hinges only, no couplings (the mouse)."""
+        if self.kin.model.couplings or self._kinds[dof] != "hinge":
+            raise ValueError("MusclePaths.variants takes an uncoupled hinge DoF; use lengths_and_derivatives")
         R, p, w, c = self.kin.forward(q, dof_axes=True)
         P, S, W = len(R), len(local), len(self.body)
         # coordinates first, (3, S, P, W): every product below is elementwise over large arrays
