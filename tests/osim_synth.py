@@ -68,6 +68,17 @@ def _pin_arm(m: osim.Model, ground, lower_joint=None):
     return upper, lower
 
 
+
+def _wrist(m: osim.Model, lower, lo: float, hi: float, default: float):
+    """lower -pin (z)-> hand, coordinate `wrist_flex`: the third body of the coupled and locked models."""
+    hand = _body(m, "hand", 0.3, 0.1)
+    j = osim.PinJoint("wrist", lower, V(0, -0.25, 0), V(0, 0, 0), hand, V(0, 0, 0), V(0, 0, 0))
+    m.addJoint(j)
+    c = j.upd_coordinates(0)
+    c.setName("wrist_flex")
+    _range(c, lo, hi, default)
+    return hand, c
+
 # --- joints ---------------------------------------------------------------------------------------
 def _custom(name: str, function_for_translation):
     """CustomJoint with two rotations (flexion, an identity of q; abduction, of its own coordinate)
@@ -233,8 +244,7 @@ def weld_root(folder):
     """The root welded to ground with an offset and a rotation: it must stay welded there."""
     m = _model("weld_root")
     g = m.getGround()
-    upper, lower = _pin_arm(m, g)
-    m.getJointSet().get("shoulder")  # the weld from _pin_arm, offset by 1 m in y
+    upper, lower = _pin_arm(m, g)  # its shoulder is the weld, offset by 1 m in y
     _muscle(m, "flexor", [("o", upper, (0.02, -0.1, 0.01)), ("i", lower, (0.02, -0.06, 0.0))])
     return _write(m, folder)
 
@@ -245,11 +255,7 @@ def coupler(folder):
     m = _model("coupler")
     g = m.getGround()
     upper, lower = _pin_arm(m, g)
-    hand = _body(m, "hand", 0.3, 0.1)
-    j = osim.PinJoint("wrist", lower, V(0, -0.25, 0), V(0, 0, 0), hand, V(0, 0, 0), V(0, 0, 0))
-    m.addJoint(j)
-    j.upd_coordinates(0).setName("wrist_flex")
-    _range(j.upd_coordinates(0), -1.5, 1.5, 0.15)
+    hand, _ = _wrist(m, lower, -1.5, 1.5, 0.15)
     cc = osim.CoordinateCouplerConstraint()
     cc.setName("wrist_follows_elbow")
     cc.setIndependentCoordinateNames(osim.ArrayStr("elbow_flex", 1))
@@ -267,12 +273,7 @@ def locked(folder):
     m = _model("locked")
     g = m.getGround()
     upper, lower = _pin_arm(m, g)
-    hand = _body(m, "hand", 0.3, 0.1)
-    j = osim.PinJoint("wrist", lower, V(0, -0.25, 0), V(0, 0, 0), hand, V(0, 0, 0), V(0, 0, 0))
-    m.addJoint(j)
-    c = j.upd_coordinates(0)
-    c.setName("wrist_flex")
-    _range(c, -1.0, 1.0, 0.4)
+    hand, c = _wrist(m, lower, -1.0, 1.0, 0.4)
     c.setDefaultLocked(True)
     _muscle(m, "long_flexor", [("o", upper, (0.02, -0.1, 0.01)), ("v", lower, (0.02, -0.2, 0.0)),
                                ("i", hand, (0.015, -0.05, 0.0))])

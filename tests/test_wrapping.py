@@ -107,16 +107,20 @@ def _mujoco(path, Q, h=1e-7):
     return L, MA
 
 
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("wrap")
-    _synthetic(tmp / "source.osim")
+def _export(tmp, variant="exact"):
+    """The synthetic model written, read back, planned and exported to MJCF and .osim in `tmp`."""
+    _synthetic(tmp / "source.osim", variant)
     model = osim_read.read(tmp / "source.osim", warn=lambda s: None)
     model.simulation = {"mujoco": {"limit_solref": [0.02, 1.0]}}  # the reader sets no limit stiffness
     plan = wrapping.plan(model)
     mjcf.export(model, tmp / "model.xml", wrap_plan=plan)
     osim.export(model, tmp / "model.osim")
     return tmp, model, plan
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    return _export(tmp_path_factory.mktemp("wrap"))
 
 
 def test_reader_keeps_the_path_wraps(exported):
@@ -180,14 +184,7 @@ def test_no_wraps_no_change(exported, tmp_path):
 
 @pytest.fixture(scope="module")
 def approximated(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("wrap_approx")
-    _synthetic(tmp / "source.osim", "approximated")
-    model = osim_read.read(tmp / "source.osim", warn=lambda s: None)
-    model.simulation = {"mujoco": {"limit_solref": [0.02, 1.0]}}
-    plan = wrapping.plan(model)
-    mjcf.export(model, tmp / "model.xml", wrap_plan=plan)
-    osim.export(model, tmp / "model.osim")
-    return tmp, model, plan
+    return _export(tmp_path_factory.mktemp("wrap_approx"), "approximated")
 
 
 def test_exported_osim_writes_ellipsoids_and_tori_as_the_source(approximated):

@@ -4,6 +4,7 @@ beside DIR, validate, and swap the folder in whole (nothing half-written on fail
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import os
 import tempfile
@@ -134,30 +135,13 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                 timings["meshes"] = time.perf_counter() - t
             else:
                 mesh_report = {}
-            if "mjcf" in to:
-                from ..io import mjcf
-
-                t = time.perf_counter()
-                log("mjcf")
-                files["mjcf"] = staging / f"{stem}.xml"
-                mjcf.export(model, files["mjcf"])
-                timings["mjcf"] = time.perf_counter() - t
-            if "urdf" in to:
-                from ..io import urdf
-
-                t = time.perf_counter()
-                log("urdf")
-                files["urdf"] = staging / f"{stem}.urdf"
-                urdf.export(model, files["urdf"])
-                timings["urdf"] = time.perf_counter() - t
-            if "osim" in to:
-                from ..io import osim
-
-                t = time.perf_counter()
-                log("osim")
-                files["osim"] = staging / f"{stem}.osim"
-                osim.export(model, files["osim"])
-                timings["osim"] = time.perf_counter() - t
+            for fmt, suffix in (("mjcf", ".xml"), ("urdf", ".urdf"), ("osim", ".osim")):
+                if fmt in to:
+                    t = time.perf_counter()
+                    log(fmt)
+                    files[fmt] = staging / f"{stem}{suffix}"
+                    importlib.import_module(f"..io.{fmt}", __package__).export(model, files[fmt])
+                    timings[fmt] = time.perf_counter() - t
             rec = recipe(model, notes, osim_path)
             if "recipe" in to:
                 files["recipe"] = staging / "recipe.yaml"
