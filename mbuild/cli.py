@@ -58,12 +58,37 @@ def _log(msg: str) -> None:
 @click.option("--keep-failed", type=click.Path(file_okay=False), default=None, metavar="DIR",
               help="If validation fails, write the failed build to DIR (DIR may be the output folder "
                    "itself). By default a failed build is discarded and the previous outputs stay.")
-def build(recipe, out, data, fixed_root, poses, force, keep_failed):
+@click.option("--no-validate", is_flag=True,
+              help="A conversion recipe only: skip the comparison with OpenSim (report/).")
+def build(recipe, out, data, fixed_root, poses, force, keep_failed, no_validate):
     """Run every stage on RECIPE and write the URDF, MJCF, .osim, meshes and validation report.
 
     The output folder is replaced as a whole, only by a build that passed validation; files in it
     that the build does not write (e.g. analysis/) are kept. A second build into the same folder
-    waits for the first."""
+    waits for the first.
+
+    A conversion recipe (the recipe.yaml of `mbuild convert`, schema mbuild-osim-conversion/1)
+    converts its OpenSim model again with the recipe's choices: the same files as `mbuild convert`,
+    validated against OpenSim unless --no-validate (default folder build/convert/<name>)."""
+    from .convert.recipe import is_conversion
+
+    if is_conversion(Path(recipe)):
+        from .convert.run import build as convert_recipe
+
+        ctx = click.get_current_context()
+        given = [f"--{p.replace('_', '-')}" for p in ("fixed_root", "poses", "keep_failed")
+                 if ctx.get_parameter_source(p) == click.core.ParameterSource.COMMANDLINE]
+        if given:
+            raise MbuildError(f"{', '.join(given)}: not an option of a conversion recipe's build (the "
+                              "mouse's); the converted model keeps its own root, and its validation "
+                              "samples each coordinate's range", file=recipe)
+        summary = convert_recipe(Path(recipe), Path(out) if out else None, data, validate=not no_validate,
+                                 warn=lambda s: click.echo(s, err=True))
+        _converted(summary, out)
+        sys.exit(0)
+    if no_validate:
+        raise MbuildError("--no-validate is for conversion recipes; a mouse build always validates",
+                          file=recipe)
     from .build import build as run
 
     code, _ = run(Path(recipe), Path(out) if out else None, data, fixed_root, poses, force, log=_log,
@@ -86,7 +111,8 @@ def import_osim(osim, out):
 
     out = out or str(Path(osim).with_suffix(".recipe.yaml"))
     rec = import_recipe(Path(osim), Path(out), warn=lambda s: click.echo(s, err=True))
-    click.echo(f"wrote {out}: {len(rec['couplings'])} couplings, {len(rec['massless_bodies'])} massless bodies")
+    found = rec["found"]
+    click.echo(f"wrote {out}: {len(found['couplings'])} couplings, {len(found['massless_bodies'])} massless bodies")
 
 
 @cli.command("convert")
@@ -102,6 +128,11 @@ def convert_cmd(osim, to, out, no_validate):
 
     summary = convert(Path(osim), Path(out), to=to, progress=lambda s: None, validate=not no_validate,
                       warn=lambda s: click.echo(s, err=True))
+    _converted(summary, out)
+
+
+def _converted(summary: dict, out=None) -> None:
+    out = out or summary["out"]
     t = summary["timings_s"]
     v = summary.get("validation") or {}
     within = ""

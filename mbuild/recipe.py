@@ -86,7 +86,14 @@ def read(path: Path) -> dict:
     except (OSError, RuntimeError, ValueError) as e:
         raise MbuildError(f"not a usable path: {e}", file=path) from None
     doc = _read_yaml(resolved, (resolved,))
-    validator = jsonschema.Draft202012Validator(schema())
+    check_schema(doc, schema(), path)
+    check.check_numbers(doc, path)
+    return doc
+
+
+def check_schema(doc: dict, schema_doc: dict, path: Path) -> None:
+    """The first of the document's schema errors (the shallowest) as an MbuildError naming the key."""
+    validator = jsonschema.Draft202012Validator(schema_doc)
     errors = sorted(validator.iter_errors(doc), key=lambda e: (len(e.path), list(map(str, e.path))))
     if errors:
         e = errors[0]
@@ -106,8 +113,6 @@ def read(path: Path) -> dict:
             message = message.replace(shown, check.shorten(shown))
         raise MbuildError(f"{check.shorten(message, 600)} (schema: {'/'.join(map(str, e.schema_path))})",
                           file=path, key=key)
-    check.check_numbers(doc, path)
-    return doc
 
 
 def prepare(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest, int]:

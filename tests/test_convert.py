@@ -235,8 +235,8 @@ def test_import_osim_writes_the_recipe_alone(data_root, tmp_path, capsys):
     rec = yaml.safe_load(out.read_text())
     assert rec["schema"] == "mbuild-osim-conversion/1"
     # the knee's spline-driven translations and the patella's coupler, each with its fit error
-    driven = {c["dof"]: c for c in rec["couplings"]}
+    driven = {c["dof"]: c for c in rec["found"]["couplings"]}
     assert driven["knee_r_translation1"]["driver"] == "knee_angle_r"
     assert 0 < driven["knee_r_translation1"]["fit_max"] < 1e-3
-    assert rec["dependent_coordinates"]["knee_angle_pat_r"].startswith("no joint of its own")
+    assert rec["found"]["dependent_coordinates"]["knee_angle_pat_r"].startswith("no joint of its own")
     assert list(tmp_path.iterdir()) == [out]

@@ -28,20 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MbuildError
+from .choices import DEFAULT, Choices
 from ..model import (Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, Waypoint,
                      WrapObject)
 
-# a body with no mass gets this much (engines refuse massless moving bodies); OpenSim allows 0
-MIN_MASS = 1e-4  # kg
-MIN_INERTIA = 1e-9  # kg m^2, floor on each principal moment of a body with no (or a degenerate) inertia
-# each DoF's inertia (armature added below it) in MuJoCo: OpenSim models may be kinematic chains of
-# massless bodies (the wrist) that no integrator can step at 1e-9 kg m^2 under muscle forces
-MIN_DOF_INERTIA = 1e-4  # kg m^2 (kg for a slide)
-# a moving path point's carrier slides bear the muscle's whole force through their equalities: each gets
-# this armature per newton of F_max, keeping its acceleration below 1e5 m/s^2 (MuJoCo then holds the
-# equality; with the carrier's token mass alone it diverges within milliseconds)
-CARRIER_ARMATURE_PER_N = 1e-5  # kg / N
-POLY_DEGREE = 4  # MuJoCo's joint equality: a polynomial of degree 4 at most
+# the physics choices (min_mass, min_inertia, coupling_degree, limits, ...) are data: choices.py
 FIT_SAMPLES = 401
 
 JOINT_TYPES = ("CustomJoint", "PinJoint", "SliderJoint", "UniversalJoint", "BallJoint", "GimbalJoint",
@@ -107,8 +98,9 @@ def _linear(opensim, f) -> tuple[float, float] | None:
     return float(lf.getSlope()), float(lf.getIntercept())
 
 
-def fit(func, lo: float, hi: float, exact: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
-    """Power-basis coefficients (degree <= 4) of `func` over [lo, hi] and the fit's RMS and max error;
+def fit(func, lo: float, hi: float, exact: np.ndarray | None = None,
+        degree: int = DEFAULT.coupling_degree) -> tuple[np.ndarray, float, float]:
+    """Power-basis coefficients (of `degree`) of `func` over [lo, hi] and the fit's RMS and max error;
     `exact` coefficients are used as they are (error 0)."""
     if exact is not None:
         return np.asarray(exact, float), 0.0, 0.0
@@ -119,7 +111,7 @@ def fit(func, lo: float, hi: float, exact: np.ndarray | None = None) -> tuple[np
     t = np.cos(np.pi * (np.arange(FIT_SAMPLES) + 0.5) / FIT_SAMPLES)
     x = 0.5 * (lo + hi) + 0.5 * (hi - lo) * t
     y = func(x)
-    coefs = np.polynomial.polynomial.Polynomial.fit(x, y, POLY_DEGREE).convert().coef
+    coefs = np.polynomial.polynomial.Polynomial.fit(x, y, degree).convert().coef
     xs = np.linspace(lo, hi, 1001)
     err = np.polynomial.polynomial.polyval(xs, coefs) - func(xs)
     coefs = np.where(np.abs(coefs) < 1e-15 * max(1.0, np.abs(coefs).max()), 0.0, coefs)
@@ -199,8 +191,9 @@ def _custom_axes(opensim, joint, where: str) -> list[_Axis]:
     return out
 
 
-def read(path: Path, warn=print) -> tuple[Model, Notes]:
-    """The model at `path` as IR (root `ground`, not floating) and the reader's notes."""
+def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Notes]:
+    """The model at `path` as IR (root `ground`, not floating) and the reader's notes, made with
+    `choices` (the conversion recipe's)."""
     import opensim
 
     path = Path(path)
@@ -217,7 +210,7 @@ def read(path: Path, warn=print) -> tuple[Model, Notes]:
         raise MbuildError(f"OpenSim cannot load the model: {str(e).strip()[:600]}", file=f) from None
     notes = Notes()
     try:
-        return _read(opensim, osim, state, path, notes, warn), notes
+        return _read(opensim, osim, state, path, notes, warn, choices), notes
     except MbuildError as e:
         if e.file is None:
             raise MbuildError(e.message, file=f, key=e.key) from None
@@ -261,10 +254,10 @@ def _xpath(el) -> str:
     return "/" + "/".join(reversed(parts))
 
 
-def _read(opensim, osim, state, path: Path, notes: Notes, warn) -> Model:
+def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> Model:
     bodies = {"ground": Body("ground", "ground")}
     for b in osim.getBodySet():
-        bodies[b.getName()] = _body(b, notes)
+        bodies[b.getName()] = _body(b, notes, ch)
     coords = {c.getName(): c for c in osim.getCoordinateSet()}
     couplers = _couplers(opensim, osim)
     joints, specs = {}, {}
@@ -286,11 +279,11 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn) -> Model:
                 own[a.coord] = (jname, id(a))
     model = Model(osim.getName(), "ground", False, bodies, joints, LimitSpring(0.0, 0.0, 0.0))
     model.gravity = _np3(osim.getGravity())
-    model.simulation = {"mujoco": {"min_inertia": MIN_DOF_INERTIA}}
+    model.simulation = {"mujoco": {"min_inertia": ch.min_dof_inertia}}
     clf = _limit_forces(opensim, osim, coords)
     couplings: dict[str, Coupling] = {}
     for jname, (j, jtype, axes, where) in specs.items():
-        joints_child = _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes)
+        joints_child = _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch)
         if joints_child.child in joints:
             raise MbuildError(f"body {joints_child.child} is the child of two joints ("
                               f"{joints[joints_child.child].name}, {jname}): closed loops are not supported",
@@ -306,7 +299,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn) -> Model:
         if dep in own:
             driver, h, exact = _resolve(indep, func, linear, couplers, own, where)
             lo, hi = _range(coords[driver])
-            coefs, rms, mx = fit(h, lo, hi, exact)
+            coefs, rms, mx = fit(h, lo, hi, exact, ch.coupling_degree)
             couplings[dep] = Coupling(dep, driver, coefs, f"CoordinateCouplerConstraint {where}", rms, mx)
             notes.dependent[dep] = f"joint equality on {driver} (CoordinateCouplerConstraint)"
         else:
@@ -321,18 +314,20 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn) -> Model:
     model.poses["rest"] = _defaults(model, coords, own)
     for name, c in coords.items():
         if name in own and name not in couplings and name not in held:
-            notes.limits[name] = ("CoordinateLimitForce" if name in clf else
-                                  "range (clamped)" if c.get_clamped() else "none (unclamped: OpenSim does not "
-                                  "enforce the range)")
+            notes.limits[name] = ("none (choices.limits: none)" if ch.limits == "none" else
+                                  "CoordinateLimitForce" if name in clf else
+                                  "range (clamped)" if c.get_clamped() else
+                                  "range (choices.limits: range)" if ch.limits == "range" else
+                                  "none (unclamped: OpenSim does not enforce the range)")
     _wraps(opensim, osim, model)
     _markers(osim, model)
-    _muscles(opensim, osim, state, model, notes, warn, (couplers, own, coords))
+    _muscles(opensim, osim, state, model, notes, warn, (couplers, own, coords, ch))
     _check_order(model)
     _geometry(opensim, osim, path, notes, warn)
     return model
 
 
-def _body(b, notes: Notes) -> Body:
+def _body(b, notes: Notes, ch: Choices) -> Body:
     mass = float(b.getMass())
     com = _np3(b.getMassCenter())
     I = b.getInertia()
@@ -341,8 +336,8 @@ def _body(b, notes: Notes) -> Body:
     w, V = np.linalg.eigh(inertia)
     if not mass > 0 or not w.min() > 0:
         notes.massless.append(b.getName())
-        mass = max(mass, MIN_MASS)
-        w = np.maximum(w, MIN_INERTIA)
+        mass = max(mass, ch.min_mass)
+        w = np.maximum(w, ch.min_inertia)
         inertia = (V * w) @ V.T
     if w[0] + w[1] < w[2] * (1 - 1e-9):
         # principal moments that no mass distribution has (A + B < C; MuJoCo refuses them): the two
@@ -425,7 +420,7 @@ def _limit_forces(opensim, osim, coords) -> dict:
     return out
 
 
-def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes) -> Joint:
+def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch: Choices) -> Joint:
     parent, Rp, pp = _frame(j.getParentFrame())
     child, Rc, pc = _frame(j.getChildFrame())
     offset = np.zeros(3)
@@ -453,14 +448,14 @@ def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes) 
             c = coords[a.coord]
             lo, hi = _range(c)
             axis = a.axis * a.linear[0]
-            limited = a.coord in clf or bool(c.get_clamped())
+            limited = ch.limits == "range" or (ch.limits == "clamped" and (a.coord in clf or bool(c.get_clamped())))
             if a.coord in clf:
                 lo, hi = clf[a.coord]
             d = Dof(a.coord, axis, lo, hi, locked=bool(c.get_locked()), kind=a.kind, limited=limited)
         else:
             driver, h, exact = _resolve(a.coord, a.func, a.linear, couplers, own, a.where)
             lo, hi = _range(coords[driver])
-            coefs, rms, mx = fit(h, lo, hi, exact)
+            coefs, rms, mx = fit(h, lo, hi, exact, ch.coupling_degree)
             values = np.polynomial.polynomial.polyval(np.linspace(lo, hi, 201), coefs)
             name = f"{jname}_{a.label}"
             d = Dof(name, a.axis, float(values.min()), float(values.max()), kind=a.kind, limited=False)
@@ -550,7 +545,7 @@ def _moving_point(opensim, pp, muscle, base, R, p, model: Model, ctx, notes: Not
     frame, moved by three slides (its x, y, z) that follow their coordinates through fitted
     polynomials (joint equalities), so the point moves with the coordinate as in OpenSim."""
     mp = opensim.MovingPathPoint.safeDownCast(pp)
-    couplers, own, coords = ctx
+    couplers, own, coords, ch = ctx
     carrier = f"{muscle}_{pp.getName()}"
     offset = np.zeros(3)
     dofs, fits = [], []
@@ -565,7 +560,7 @@ def _moving_point(opensim, pp, muscle, base, R, p, model: Model, ctx, notes: Not
             continue
         driver, h, exact = _resolve(coord, func, _linear(opensim, fn), couplers, own, f"{where}/{axis_name}_location")
         lo, hi = _range(coords[driver])
-        coefs, rms, mx = fit(h, lo, hi, exact)
+        coefs, rms, mx = fit(h, lo, hi, exact, ch.coupling_degree)
         dof = f"{carrier}_{axis_name}"
         values = np.polynomial.polynomial.polyval(np.linspace(lo, hi, 201), coefs)
         dofs.append(Dof(dof, np.eye(3)[k], float(values.min()), float(values.max()), kind="slide", limited=False))
@@ -573,8 +568,8 @@ def _moving_point(opensim, pp, muscle, base, R, p, model: Model, ctx, notes: Not
         fits.append(mx)
     arm = model.simulation.setdefault("mujoco", {}).setdefault("dof_armature", {})
     for d in dofs:
-        arm[d.name] = CARRIER_ARMATURE_PER_N * float(mp_f_max(pp))
-    model.bodies[carrier] = Body(carrier, "moving_point", None, Inertial(MIN_MASS, np.zeros(3), np.eye(3) * MIN_INERTIA))
+        arm[d.name] = ch.carrier_armature_per_n * float(mp_f_max(pp))
+    model.bodies[carrier] = Body(carrier, "moving_point", None, Inertial(ch.min_mass, np.zeros(3), np.eye(3) * ch.min_inertia))
     model.joints[carrier] = Joint(f"{carrier}_joint", base, carrier, p + R @ offset, R, dofs)
     notes.moving_points.append({"muscle": muscle, "point": pp.getName(), "body": carrier,
                                 "how": "site on a massless carrier body whose slides follow the coordinate "
@@ -621,7 +616,8 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
                     active = [float(cp.get_range(0)), float(cp.get_range(1))]
                     lo, hi = _range(coords_of(model, coord, ctx))
                     always = active[0] <= lo and hi <= active[1]
-                    if not always and not gp.getWrapSet().getSize() and coord is not None:
+                    fitted = ctx[3].conditional_path_points == "fit"
+                    if fitted and not always and not gp.getWrapSet().getSize() and coord is not None:
                         driver = _resolve(coord, lambda x: x, (1.0, 0.0), ctx[0], ctx[1], here)[0]
                         pending.append({"muscle": name, "index": len(pts), "point": pp.getName(),
                                         "body": base, "location": p + R @ loc, "driver": driver})
@@ -648,8 +644,9 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
     if pending:
         from .paths import fit_conditional
 
-        fit_conditional(opensim, osim, state, model, pending, notes, MIN_MASS, MIN_INERTIA,
-                        CARRIER_ARMATURE_PER_N)
+        ch = ctx[3]
+        fit_conditional(opensim, osim, state, model, pending, notes, ch.min_mass, ch.min_inertia,
+                        ch.carrier_armature_per_n)
 
 
 def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:

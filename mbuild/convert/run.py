@@ -3,7 +3,6 @@ beside DIR, validate, and swap the folder in whole (nothing half-written on fail
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import json
 import os
@@ -17,9 +16,10 @@ import yaml
 from .. import atomic
 from ..errors import MbuildError
 from . import reader
+from . import recipe as recipe_file
+from .choices import DEFAULT, Choices
 
 TARGETS = ("mjcf", "urdf", "osim", "recipe")
-RECIPE_SCHEMA = "mbuild-osim-conversion/1"
 
 
 def _targets(to) -> tuple[str, ...]:
@@ -45,32 +45,9 @@ def _plain(x):
     return x
 
 
-def recipe(model, notes: reader.Notes, osim_path: Path) -> dict:
-    """The conversion's choices and what it made of the model, as data (what `mbuild import osim` writes)."""
+def found(model, notes: reader.Notes) -> dict:
+    """What the conversion made of the model, for the recipe's `found` (a report, never read)."""
     return _plain({
-        "schema": RECIPE_SCHEMA,
-        "name": model.name,
-        "source": {"osim": str(osim_path), "sha256": hashlib.sha256(osim_path.read_bytes()).hexdigest()},
-        "gravity": model.gravity,
-        "choices": {
-            # engines refuse massless moving bodies; OpenSim allows them
-            "min_mass": reader.MIN_MASS, "min_inertia": reader.MIN_INERTIA,
-            # MJCF armature raises each DoF's own inertia to this (massless kinematic chains)
-            "min_dof_inertia": reader.MIN_DOF_INERTIA,
-            # MuJoCo's joint equality is a polynomial of degree 4 at most
-            "coupling_degree": reader.POLY_DEGREE,
-            "moving_path_points": "a site on a massless carrier body (named <muscle>_<point>) whose three "
-                                  "slides follow the point's coordinate by fitted polynomials (joint "
-                                  "equalities): the point moves as in OpenSim, to the fit's error",
-            "conditional_path_points": "a point active over its coordinate's whole range is a fixed site "
-                                       "(exact); any other is a site on a massless carrier body whose "
-                                       "slides follow the coordinate by polynomials fitted to OpenSim's "
-                                       "moment arms (a wrapped muscle's stays fixed)",
-            "limits": "MJCF joint limits from CoordinateLimitForce limits, else the range of clamped "
-                      "coordinates; unclamped coordinates are not limited (OpenSim does not enforce the "
-                      "range); limit solref MuJoCo's default (0.02 s, 1) as the model has no limit stiffness",
-            "locked": "held by a MuJoCo joint equality at the coordinate's default value",
-        },
         "massless_bodies": notes.massless,
         "unphysical_inertia": notes.unphysical_inertia,
         "couplings": [{"dof": c.dof, "driver": c.driver, "polycoef": c.coefs, "source": c.source,
@@ -82,6 +59,20 @@ def recipe(model, notes: reader.Notes, osim_path: Path) -> dict:
         "skipped_forces": notes.skipped_forces,
         "missing_meshes": notes.missing_meshes,
     })
+
+
+def recipe_text(model, notes: reader.Notes, source: dict, choices: Choices) -> str:
+    return recipe_file.dump(model.name, source, model.gravity, choices, found(model, notes))
+
+
+def _read(osim_path: Path, warn, choices: Choices, name: str | None, gravity):
+    """The model with the recipe's choices and its overrides of the model's name and gravity."""
+    model, notes = reader.read(osim_path, warn=warn, choices=choices)
+    if name is not None:
+        model.name = name
+    if gravity is not None:
+        model.gravity = np.asarray(gravity, float)
+    return model, notes
 
 
 def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, progress):
@@ -100,8 +91,13 @@ def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, pr
                             if not p["within_bar"]]}
 
 
-def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True, warn=None) -> dict:
-    """Converts `osim_path` into `out_dir` (replaced as a whole); returns the summary with timings."""
+def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True, warn=None,
+            choices: Choices = DEFAULT, name: str | None = None, gravity=None, source_root: str | None = None,
+            data: str | None = None) -> dict:
+    """Converts `osim_path` into `out_dir` (replaced as a whole) with `choices` (and, from a recipe,
+    its model name and gravity); returns the summary with timings. The recipe written names the
+    source under the data root (`data`) or relative to `out_dir` (see recipe.py); `source_root`
+    ("data" or "recipe") keeps the way a rebuilt recipe named it."""
     t0 = time.perf_counter()
     cpu0 = time.process_time()
     log = progress or (lambda s: None)
@@ -116,7 +112,8 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
     to = _targets(to)
     timings = {}
     t = time.perf_counter()
-    model, notes = reader.read(osim_path, warn=warn_)
+    model, notes = _read(osim_path, warn_, choices, name, gravity)
+    source = recipe_file.source_entry(osim_path, out, data, source_root)
     timings["read"] = time.perf_counter() - t
     stem = osim_path.stem
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -142,10 +139,9 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                     files[fmt] = staging / f"{stem}{suffix}"
                     importlib.import_module(f"..io.{fmt}", __package__).export(model, files[fmt])
                     timings[fmt] = time.perf_counter() - t
-            rec = recipe(model, notes, osim_path)
             if "recipe" in to:
                 files["recipe"] = staging / "recipe.yaml"
-                atomic.write_text(files["recipe"], yaml.safe_dump(rec, sort_keys=False))
+                atomic.write_text(files["recipe"], recipe_text(model, notes, source, choices))
             validation = None
             if validate and "mjcf" in to:
                 t = time.perf_counter()
@@ -183,9 +179,23 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
 
 
 def import_recipe(osim_path, out_path, warn=print) -> dict:
-    """`mbuild import osim`: the conversion recipe alone."""
+    """`mbuild import osim`: the conversion recipe alone (its source relative to the recipe's folder
+    unless under the data root)."""
     osim_path = Path(osim_path).resolve()
+    out_path = Path(out_path)
     model, notes = reader.read(osim_path, warn=warn)
-    rec = recipe(model, notes, osim_path)
-    atomic.write_text(Path(out_path), yaml.safe_dump(rec, sort_keys=False))
-    return rec
+    text = recipe_text(model, notes, recipe_file.source_entry(osim_path, out_path.parent), DEFAULT)
+    atomic.write_text(out_path, text)
+    return yaml.safe_load(text)
+
+
+def build(recipe_path, out_dir=None, data: str | None = None, validate: bool = True, progress=None,
+          warn=None) -> dict:
+    """`mbuild build` of a conversion recipe: its source model converted again with its choices, the
+    same outputs as `mbuild convert` (default folder: build/convert/<name> beside the repository)."""
+    from ..sources import REPO_ROOT
+
+    rec = recipe_file.load(Path(recipe_path), data)
+    out = Path(out_dir) if out_dir else REPO_ROOT / "build" / "convert" / rec.name
+    return convert(rec.osim, out, progress=progress, validate=validate, warn=warn, choices=rec.choices,
+                   name=rec.name, gravity=rec.gravity, source_root=rec.source_root, data=data)
