@@ -372,11 +372,32 @@ def wrap_sphere(folder):
     return _write(m, folder)
 
 
+def wrap_ground(folder):
+    """An extensor over a cylinder on ground (not on a body) at the elbow, turned about its axis so
+    that its quadrant is not along a frame axis: the .osim back end must write ground's own
+    WrapObjectSet, and MuJoCo's world carries the wrapping geom."""
+    m = _model("wrap_ground")
+    upper, lower = _pin_arm(m, m.getGround())  # the elbow is at (0, 0.7, 0) in ground
+    cyl = osim.WrapCylinder()
+    cyl.setName("ground_cyl")
+    cyl.set_radius(0.016)
+    cyl.set_length(0.1)
+    cyl.set_translation(V(0, 0.7, 0))
+    cyl.set_xyz_body_rotation(V(0, 0, 0.2))
+    cyl.set_quadrant("-x")
+    m.updGround().addWrapObject(cyl)
+    mus = _muscle(m, "extensor", [("o", upper, (-0.02, -0.1, 0.0)), ("i", lower, (-0.02, -0.04, 0.0))])
+    mus.updGeometryPath().addPathWrap(cyl)
+    return _write(m, folder)
+
+
 BUILDERS = {f.__name__: f for f in (
     custom_linear, custom_polynomial, custom_simmspline, custom_multiplier, pin_offset, slider, universal,
     ball, gimbal, planar, free, weld_root, coupler, locked, pathpoint, conditional, moving, wrap_cylinder,
-    wrap_sphere)}
-MODELS = list(BUILDERS)
+    wrap_sphere, wrap_ground)}
+# wrap_ground is left out until io/wrapping.py puts a wrapping geom on MuJoCo's world
+# (test_convert_ground_wrap.py's MJCF test says when)
+MODELS = [n for n in BUILDERS if n != "wrap_ground"]
 # conversions that need no approximation of the kinematics: every body frame must agree with OpenSim
 # to round-off (a SimmSpline becomes a fitted polynomial; the rest are exact in MuJoCo)
 EXACT = [n for n in MODELS if n != "custom_simmspline"]

@@ -284,7 +284,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
                     c.find("locked").text = "true"
             parent = child
     if model.wrap_objects:
-        _wrap_objects(bodyset, model)
+        _wrap_objects(m, bodyset, model, world)
     deg = math.pi / 180.0
     lim = model.limits
     damping = limit_damping(model, float(opts["min_inertia"]))
@@ -350,12 +350,19 @@ WRAP_DIMENSIONS = {"WrapSphere": ("radius",), "WrapCylinder": ("radius", "length
                    "WrapEllipsoid": ("dimensions",), "WrapTorus": ("inner_radius", "outer_radius")}
 
 
-def _wrap_objects(bodyset, model: Model) -> None:
-    """Each body's WrapObjectSet, as the IR holds it (a body frame pose, quadrant and size)."""
+def _wrap_objects(m, bodyset, model: Model, world: bool) -> None:
+    """Each body's WrapObjectSet, as the IR holds it (a body frame pose, quadrant and size); those on
+    a reference model's ground in the WrapObjectSet of OpenSim's Ground."""
     by_body: dict[str, list] = {}
     for w in model.wrap_objects.values():
         by_body.setdefault(w.body, []).append(w)
-    for b in bodyset:
+    hosts = list(bodyset)
+    if world and model.root in by_body:
+        ground = etree.Element("Ground", name="ground")
+        m.insert(m.index(bodyset.getparent()), ground)
+        hosts.insert(0, ground)
+        by_body["ground"] = by_body.pop(model.root)
+    for b in hosts:
         if b.get("name") not in by_body:
             continue
         objs = sub(sub(b, "WrapObjectSet", name="wrapobjectset"), "objects")
