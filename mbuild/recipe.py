@@ -105,6 +105,8 @@ def check_schema(doc: dict, schema_doc: dict, path: Path) -> None:
             except (KeyError, TypeError, IndexError):
                 pass
         message = e.message
+        if e.validator == "additionalProperties" and isinstance(e.schema.get("properties"), dict):
+            message += f"; expected one of: {', '.join(e.schema['properties'])}"
         try:
             shown = repr(e.instance)
         except RecursionError:

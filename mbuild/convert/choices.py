@@ -21,10 +21,10 @@ CHOICES = {
     "coupling_degree": (4, "degree (1-4) of the polynomials fitted to coupled axes, coordinate couplers "
                            "and moving path points: MuJoCo's joint equality takes degree 4 at most, and "
                            "a lower one fits worse (the fit errors are under found.couplings)"),
-    "limits": ("clamped", "which coordinates get MuJoCo joint limits: clamped = those with a "
-                          "CoordinateLimitForce (its limits) or clamped in OpenSim (their range), as "
+    "limits": ("clamped", "the coordinates that MuJoCo limits. clamped = those with a "
+                          "CoordinateLimitForce (at its limits) or clamped in OpenSim (at their range), as "
                           "OpenSim enforces no other range; range = every coordinate, at its "
-                          "CoordinateLimitForce limits or its range; none = no limits. solreflimit is "
+                          "CoordinateLimitForce limits or its range; none = none. solreflimit is "
                           "MuJoCo's default (0.02 s, 1): the model states no limit stiffness"),
     "conditional_path_points": ("fit", "fit = a point active over part of its coordinate's range sits "
                                        "on a massless carrier body whose slides follow the coordinate by "
