@@ -240,3 +240,66 @@ def test_import_osim_writes_the_recipe_alone(data_root, tmp_path, capsys):
     assert 0 < driven["knee_r_translation1"]["fit_max"] < 1e-3
     assert rec["found"]["dependent_coordinates"]["knee_angle_pat_r"].startswith("no joint of its own")
     assert list(tmp_path.iterdir()) == [out]
+
+
+def _broken(data_root, tmp_path, old, new, count=1):
+    """Arm26 with one hand edit (its meshes beside it, as in the distribution)."""
+    text = osim_file(data_root, "Arm26").read_text()
+    assert old in text, old
+    bad = tmp_path / "arm26.osim"
+    bad.write_text(text.replace(old, new, count))
+    (tmp_path / "Geometry").symlink_to(osim_file(data_root, "Arm26").parent / "Geometry")
+    return bad
+
+
+# hand-broken copies of Arm26: (old, new, the element path named, the message's words)
+BROKEN = {
+    "nan": ("<location>-0.053650000000000003 -0.013729999999999999 0.14723</location>",
+            "<location>nan -0.013729999999999999 0.14723</location>",
+            "PathPoint[@name='TRIlong-P1']/location", "'nan -0.013729999999999999 0.14723' is not a finite number"),
+    "infinite radius": ("<radius>0.016</radius>", "<radius>inf</radius>", "/radius", "is not a finite number"),
+    "reversed range": ("<range>-1.5707963300000001 3.1415926500000002</range>",
+                       "<range>3.1415926500000002 -1.5707963300000001</range>",
+                       "Coordinate[@name='r_shoulder_elev']/range", "the minimum exceeds the maximum"),
+    "unknown type": ("<Thelen2003Muscle name=\"TRIlong\">", "<FooMuscle name=\"TRIlong\">",
+                     "ForceSet[@name='forceset']/objects/FooMuscle[@name='TRIlong']",
+                     "FooMuscle is not a type OpenSim knows"),
+    "truncated": ("</OpenSimDocument>", "", "", "not an XML document"),
+}
+
+
+@pytest.mark.parametrize("case", list(BROKEN))
+def test_hand_broken_model_is_named(case, data_root, tmp_path, capsys):
+    old, new, where, words = BROKEN[case]
+    bad = _broken(data_root, tmp_path, old, new)
+    if case == "unknown type":  # its closing tag too
+        bad.write_text(bad.read_text().replace("</Thelen2003Muscle>", "</FooMuscle>", 1))
+    code, out, err = _cli(capsys, "convert", bad, "--out", tmp_path / "out")
+    assert code == 2, err
+    assert f"error: {bad}: " in err and where in err and words in err, err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out*"))
+
+
+def test_opensim3_unsupported_joint_is_named(tmp_path, capsys):
+    bad = tmp_path / "pendulum3.osim"
+    bad.write_text(V3.replace("<PinJoint name=\"pin\">", "<EllipsoidJoint name=\"pin\">")
+                   .replace("</PinJoint>", "</EllipsoidJoint>"))
+    code, _, err = _cli(capsys, "convert", bad, "--out", tmp_path / "out")
+    assert code == 2 and "Body[@name='link']/Joint/EllipsoidJoint[@name='pin']: joint type EllipsoidJoint is " \
+                          "not supported; supported: CustomJoint" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_missing_mesh_is_a_warning_recorded_in_the_recipe(data_root, tmp_path, capsys):
+    """OpenSim loads a model whose mesh files are missing (it draws nothing): so does the converter,
+    naming each missing file and recording it in the recipe (`found.missing_meshes`)."""
+    import yaml
+
+    bad = tmp_path / "arm26.osim"
+    bad.write_bytes(osim_file(data_root, "Arm26").read_bytes())
+    code, _, err = _cli(capsys, "import", "osim", bad, "--out", tmp_path / "recipe.yaml")
+    assert code == 0, err
+    assert f"warning: {bad}: body r_humerus: mesh file arm_r_humerus.vtp not found (looked in {tmp_path}" in err
+    missing = yaml.safe_load((tmp_path / "recipe.yaml").read_text())["found"]["missing_meshes"]
+    assert "r_humerus: arm_r_humerus.vtp" in missing and len(missing) == err.count("warning:")

@@ -22,6 +22,7 @@ dependent coordinate are composed with its coupling, so every driver is an indep
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -198,7 +199,7 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
 
     path = Path(path)
     f = str(path)
-    _check_document(path)
+    root = _check_document(path)
     try:
         opensim.Logger.setLevelString("error")
     except Exception:  # older bindings
@@ -207,6 +208,12 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
         osim = opensim.Model(f)
         state = osim.initSystem()
     except Exception as e:  # OpenSim raises RuntimeError (sometimes others) with its own message
+        unknown = re.search(r"object type '\{?(\w+)\}?' is not a registered Object", str(e))
+        el = next(root.iter(unknown.group(1)), None) if unknown else None
+        if el is not None:
+            raise MbuildError(f"{el.tag} is not a type OpenSim knows (a misspelling, or a plugin's type "
+                              "that is not loaded): OpenSim would ignore the element", file=f,
+                              key=_xpath(el)) from None
         raise MbuildError(f"OpenSim cannot load the model: {str(e).strip()[:600]}", file=f) from None
     notes = Notes()
     try:
@@ -217,8 +224,17 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
         raise
 
 
-def _check_document(path: Path) -> None:
-    """A clear refusal before OpenSim sees the file: missing, not XML, not an OpenSim document."""
+# properties of lengths, angles, masses and sizes, where an infinite value is a broken model (an
+# infinite control limit, as OpenSim writes for actuators, is fine)
+FINITE = {"location", "translation", "orientation", "xyz_body_rotation", "mass", "mass_center", "inertia",
+          "radius", "length", "dimensions", "inner_radius", "outer_radius", "range", "default_value",
+          "scale_factors", "location_in_parent", "orientation_in_parent", "axis"}
+
+
+def _check_document(path: Path):
+    """A clear refusal before OpenSim sees the file: missing, not XML, not an OpenSim document, a
+    number that is NaN (or infinite where a length, angle or mass is), a range whose minimum
+    exceeds its maximum. Returns the document's root element."""
     from lxml import etree
 
     f = str(path)
@@ -237,11 +253,27 @@ def _check_document(path: Path) -> None:
     for el in root.iter():
         if not isinstance(el.tag, str):
             continue
-        if el.tag.endswith("Joint") and el.getparent() is not None and el.getparent().tag == "objects" \
-                and el.getparent().getparent() is not None and el.getparent().getparent().tag == "JointSet" \
-                and el.tag not in JOINT_TYPES:
+        up = el.getparent()
+        up2 = up.getparent() if up is not None else None
+        # a 4.x joint sits in JointSet/objects, a 3.x one in its child's Body/Joint
+        if el.tag.endswith("Joint") and up2 is not None and el.tag not in JOINT_TYPES \
+                and ((up.tag, up2.tag) in (("objects", "JointSet"), ("Joint", "Body"))):
             raise MbuildError(f"joint type {el.tag} is not supported; supported: {', '.join(JOINT_TYPES)}",
                               file=f, key=_xpath(el))
+        words = (el.text or "").split()
+        if not words or len(words) > 64:
+            continue
+        try:
+            values = [float(w) for w in words]
+        except ValueError:
+            continue
+        if any(math.isnan(v) for v in values) or (el.tag in FINITE and not all(map(math.isfinite, values))):
+            raise MbuildError(f"{el.text.strip()!r} is not a finite number", file=f, key=_xpath(el))
+        if el.tag == "range" and up is not None and up.tag == "Coordinate" \
+                and len(values) == 2 and values[0] > values[1]:
+            raise MbuildError(f"range {el.text.strip()}: the minimum exceeds the maximum; expected "
+                              "'min max'", file=f, key=_xpath(el))
+    return root
 
 
 def _xpath(el) -> str:
