@@ -480,7 +480,8 @@ def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, 
             c = coords[a.coord]
             lo, hi = _range(c)
             axis = a.axis * a.linear[0]
-            limited = ch.limits == "range" or (ch.limits == "clamped" and (a.coord in clf or bool(c.get_clamped())))
+            limited = ch.limits == "range" or (ch.limits == "clamped"
+                                               and (a.coord in clf or bool(c.get_clamped())))
             if a.coord in clf:
                 lo, hi = clf[a.coord]
             d = Dof(a.coord, axis, lo, hi, locked=bool(c.get_locked()), kind=a.kind, limited=limited)
@@ -601,7 +602,8 @@ def _moving_point(opensim, pp, muscle, base, R, p, model: Model, ctx, notes: Not
     arm = model.simulation.setdefault("mujoco", {}).setdefault("dof_armature", {})
     for d in dofs:
         arm[d.name] = ch.carrier_armature_per_n * float(mp_f_max(pp))
-    model.bodies[carrier] = Body(carrier, "moving_point", None, Inertial(ch.min_mass, np.zeros(3), np.eye(3) * ch.min_inertia))
+    model.bodies[carrier] = Body(carrier, "moving_point", None,
+                                 Inertial(ch.min_mass, np.zeros(3), np.eye(3) * ch.min_inertia))
     model.joints[carrier] = Joint(f"{carrier}_joint", base, carrier, p + R @ offset, R, dofs)
     notes.moving_points.append({"muscle": muscle, "point": pp.getName(), "body": carrier,
                                 "how": "site on a massless carrier body whose slides follow the coordinate "
