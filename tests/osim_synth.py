@@ -395,9 +395,7 @@ BUILDERS = {f.__name__: f for f in (
     custom_linear, custom_polynomial, custom_simmspline, custom_multiplier, pin_offset, slider, universal,
     ball, gimbal, planar, free, weld_root, coupler, locked, pathpoint, conditional, moving, wrap_cylinder,
     wrap_sphere, wrap_ground)}
-# wrap_ground is left out until io/wrapping.py puts a wrapping geom on MuJoCo's world
-# (test_convert_ground_wrap.py's MJCF test says when)
-MODELS = [n for n in BUILDERS if n != "wrap_ground"]
+MODELS = list(BUILDERS)
 # conversions that need no approximation of the kinematics: every body frame must agree with OpenSim
 # to round-off (a SimmSpline becomes a fitted polynomial; the rest are exact in MuJoCo)
 EXACT = [n for n in MODELS if n != "custom_simmspline"]

@@ -52,9 +52,6 @@ def _straight_length(src):
     return _sweep(path, "elbow_flex", "extensor")[1][:, 0]
 
 
-@pytest.mark.xfail(strict=True, raises=KeyError,
-                   reason="io/wrapping.py's Trial.compile looks the wrap object's body up among <body> "
-                          "elements, and ground is MuJoCo's <worldbody>: KeyError 'ground'")
 def test_ground_wrap_in_the_mjcf(tmp_path):
     from mbuild.convert import convert
     from mbuild.convert.validate import validate

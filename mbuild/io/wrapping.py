@@ -422,6 +422,7 @@ class Trial:
 
         root = copy.deepcopy(self.base)
         bodies = {b.get("name"): b for b in root.iter("body")}
+        bodies.setdefault(self.model.root, root.find("worldbody"))  # a reference model's ground is the world
         for g in self.geoms.values():
             _geom_xml(bodies[g.body], g)
         for s in self.sites.values():
