@@ -5,7 +5,6 @@ converted .osim against the source (tests/osim_synth.py's wrap_ground)."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 import osim_synth
 
