@@ -269,6 +269,30 @@ def test_hindlimb_attachments_lie_on_the_bone(built):
     assert hl["pose_map"]["RFemur"]["max_deg"] < 1e-3
 
 
+def test_hindlimb_paths_follow_one_chain_of_bones(built):
+    """No transferred path threads from one toe or metatarsal to its neighbour (a tendon between
+    two digits): consecutive path points lie on one bone or on a bone and its ancestor."""
+    doc = yaml.safe_load((built[0] / "mouse.muscles.yaml").read_text())
+    from lxml import etree
+
+    parent = {b.get("name"): b.getparent().get("name") for b in etree.parse(str(built[0] / "mouse.xml")).iter("body")
+              if b.getparent().tag == "body"}
+
+    def line(b):
+        out = {b}
+        while b in parent:
+            b = parent[b]
+            out.add(b)
+        return out
+
+    for name, m in doc["muscles"].items():
+        if m["group"] != "hindlimb":
+            continue
+        bones = [w[0]["link"] for w in m["waypoints"]]
+        for a, b in zip(bones, bones[1:]):
+            assert a in line(b) or b in line(a), (name, bones)
+
+
 def test_fig6_in_the_engines_is_mbuilds(built):
     """Fig. 6 taken from the exported .osim and MJCF at the mapped poses (chain rule over this
     model's DoFs) is mbuild's own curve for the via-point polylines, to 1e-9 m in both engines."""

@@ -98,19 +98,18 @@ def test_mouse_drop_opensim(built_mouse, data_root):
         assert opensim.DeGrooteFregly2016Muscle.safeDownCast(mus.get(i)).get_default_activation() == act
     assert om.getForceSet().getSize() > len(model.dofs()) + len(model.muscles) + 20  # limits, damping, contacts
 
-    # dropped from 1 mm: about 14 ms of free fall, then the paws land and carry load; the limits hold.
-    # (OpenSim is slow here: about 4 s of wall time per simulated ms since the hindlimb muscles of
-    # issue 8, against 1 s before; benchmarks/simulate.py measures it)
-    landed = engine.simulate(folder, 0.02, None, log=lambda *_: None, drop=0.001)
+    # dropped from 2 mm, the paws land within 20 ms and carry load; the limits hold (the wall time
+    # is measured in benchmarks/simulate.py)
+    landed = engine.simulate(folder, 0.05, None, log=lambda *_: None, drop=0.002)
     assert landed.finite and not landed.warnings, landed.lines()
-    assert landed.seconds == pytest.approx(0.02)
+    assert landed.seconds == pytest.approx(0.05)
     assert landed.max_limit_excess_deg < 5.0, landed.lines()
     assert math.isfinite(landed.kinetic_energy_J) and landed.kinetic_energy_J > 0
     assert landed.data["spheres"] == len(contacts.paw_spheres(model)) > 20  # the digits and the trunk
     assert landed.data["z_end_m"] < landed.data["z_start_m"], landed.lines()
     assert landed.contacts > 0 and landed.data["floor_force_N"] > 0.01, landed.lines()
     # excited muscles (uniform in [0, 1]) integrate too
-    res2 = engine.simulate(folder, 0.002, "random:1.0:0.002", log=lambda *_: None)
+    res2 = engine.simulate(folder, 0.005, "random:1.0:0.005", log=lambda *_: None)
     assert res2.finite and not res2.warnings, res2.lines()
 
 

@@ -3,7 +3,8 @@
 Points: a Charles path point on body b is expressed (at the zero pose) in the frame of the Charles
 bone whose registration carries b, mapped by that registration into this model's bone frame, then
 attached to the nearest of the bones it may land on (the foot's points to the tarsus or one of the
-metatarsals, ...), in that bone's frame.
+metatarsals, ...), in that bone's frame, the bones of one muscle kept on one chain of the skeleton
+(`on_one_chain`).
 
 Poses: a Charles pose puts each registered Charles bone at some orientation relative to its parent;
 the same anatomical posture here is the one whose joint angles give the registered child bone the
@@ -16,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from ..errors import MbuildError
 from ..kinematics import Kinematics, axis_angle_matrices
 from ..model import Model, Muscle, Waypoint
 from ..kinematics import frame_in as _in_frame
@@ -50,19 +52,19 @@ def transfer_muscles(mouse: Model, charles: Model, regs: dict[str, Registration]
 
     out, distances = [], {}
     for m in charles.muscles.values():
-        wps, ends = [], []
-        for k, w in enumerate(m.waypoints):
+        placed = []  # per path point: its candidate bones, each with (closest surface point, distance)
+        for w in m.waypoints:
             reg = regs[cfg["carried_by"][w.body]]
             R, p = _in_frame(cf, w.body, reg.charles_body)
             x = reg.apply(R @ w.point + p)  # in reg.frame_body's frame
-            candidates = cfg["targets"][w.body]
-            near = [closest(b, reg.frame_body, x) for b in candidates]
-            i = int(np.argmin([d for _, d in near]))
-            body = candidates[i]
+            placed.append((reg, x, {b: closest(b, reg.frame_body, x) for b in cfg["targets"][w.body]}))
+        bones = on_one_chain(mouse, [{b: d for b, (_, d) in near.items()} for _, _, near in placed], m.name)
+        wps, ends = [], []
+        for k, ((reg, x, near), body) in enumerate(zip(placed, bones)):
             if k in (0, len(m.waypoints) - 1):
-                ends.append(near[i][1])
+                ends.append(near[body][1])
                 if on_surface:
-                    x = near[i][0]
+                    x = near[body][0]
             Rb, pb = _in_frame(mf, body, reg.frame_body)
             wps.append(Waypoint(body, Rb.T @ (x - pb)))
         distances[f"{side}_{m.name}"] = {"origin_m": ends[0], "insertion_m": ends[1],
@@ -70,6 +72,48 @@ def transfer_muscles(mouse: Model, charles: Model, regs: dict[str, Registration]
         out.append(Muscle(f"{side}_{m.name}", m.f_max, m.l_opt, m.l_slack, m.pennation, m.v_max, wps,
                           group="hindlimb", wraps=list(m.wraps)))
     return out, distances
+
+
+def on_one_chain(mouse: Model, distances: list[dict[str, float]], what: str = "") -> list[str]:
+    """The bone of each path point (from its candidates, with their distances), nearest in total
+    under one constraint: consecutive points lie on the same bone or on bones of which one is the
+    other's ancestor. Charles's foot and toes are one rigid body each and this model's are five
+    rays: nearest-bone placement alone threaded FDL's and EDL's tendons from digit 3 to digit 4
+    and back (and PDQI's over three metatarsals), a tendon between neighbouring toes whose tiny
+    inertias made OpenSim's explicit integrator take steps 15x shorter. Solved exactly by dynamic
+    programming over the points (Viterbi)."""
+    def ancestors(b):
+        out = {b}
+        while b in mouse.joints:
+            b = mouse.joints[b].parent
+            out.add(b)
+        return out
+
+    lines = {b: ancestors(b) for d in distances for b in d}
+
+    def linked(a, b):
+        return a in lines[b] or b in lines[a]
+
+    cost = [dict(distances[0])]
+    back: list[dict[str, str]] = []
+    for d in distances[1:]:
+        prev, step, arg = cost[-1], {}, {}
+        for b, db in d.items():
+            options = [(c, a) for a, c in prev.items() if linked(a, b)]
+            if options:
+                c, a = min(options)
+                step[b], arg[b] = c + db, a
+        if not step:
+            raise MbuildError(f"{what}: no bones on one chain of the skeleton among {sorted(prev)} and {sorted(d)} "
+                              "(the landmarks file's `targets`)")
+        cost.append(step)
+        back.append(arg)
+    bone = min(cost[-1], key=lambda b: (cost[-1][b], b))
+    chosen = [bone]
+    for arg in reversed(back):
+        bone = arg[bone]
+        chosen.append(bone)
+    return chosen[::-1]
 
 
 class PoseMap:
