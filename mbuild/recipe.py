@@ -149,7 +149,7 @@ def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Ma
     if doc.get("hindlimb"):
         from .stages import hindlimb
 
-        found, report = hindlimb.build(model, doc["hindlimb"], manifest, doc["bodies"], log)
+        found, report = hindlimb.build(model, doc["hindlimb"], manifest, doc["bodies"], log, file=str(path))
         for m in found:
             if m.name in model.muscles:
                 raise MbuildError(f"duplicate muscle {m.name!r}", file=str(path), key="hindlimb")

@@ -22,6 +22,9 @@ hindlimb:
   warp: thin_plate_spline
   attachments: on_surface
   via_points: fit
+  # as mouse.yaml (the reasons are there): the via-point paths give l_opt and l_slack, and the
+  # muscles that do not wrap in Charles's model (TA, ...) keep their fitted path points here too
+  via_point_fit: {bound: 0.003, path_points: true, extra: {MG: [RTarsus]}}
   # Charles's path points and wrap objects, carried onto the bones with the registration and exported
   # natively (OpenSim wrap objects; MuJoCo wrapping geoms with side sites); l_opt and l_slack are
   # those of the via-point paths, whose fit holds their lengths near the wrapped ones

@@ -12,6 +12,7 @@ from .. import cache
 from ..io import osim_read
 from ..kinematics import Kinematics, MusclePaths, zero_pose_frames
 from ..model import Model, Muscle, PathWrap, Waypoint
+from ..errors import MbuildError
 from ..sources import Manifest
 from . import register, scale, transfer, viapoints, wraps
 from .muscles import mirror
@@ -39,6 +40,19 @@ def muscle_from_json(d: dict) -> Muscle:
                   path_wraps={w: PathWrap(m, tuple(r)) for w, (m, r) in d.get("path_wraps", {}).items()})
 
 
+def check_extra(extra: dict, muscles: list[Muscle], file: str | None) -> None:
+    """`via_point_fit.extra` names transferred muscles, and bodies one of their ends is on."""
+    ends = {m.name[2:]: {m.waypoints[0].body, m.waypoints[-1].body} for m in muscles}
+    for name, bodies in extra.items():
+        key = f"hindlimb.via_point_fit.extra.{name}"
+        if name not in ends:
+            raise MbuildError(f"no hindlimb muscle {name!r} (expected one of {', '.join(sorted(ends))})", file=file, key=key)
+        for b in bodies:
+            if b not in ends[name]:
+                raise MbuildError(f"{b!r} carries neither end of {name} (its origin and insertion are on "
+                                  f"{', '.join(sorted(ends[name]))})", file=file, key=key)
+
+
 def fig6_poses(sweeps, charles: Model, model: Model, dof: str) -> dict:
     """The mapped poses of one Charles coordinate's sweep and d(mouse DoFs)/d(that coordinate),
     over the mouse DoFs that move: what an engine needs to give Fig. 6 for an exported model."""
@@ -50,7 +64,8 @@ def fig6_poses(sweeps, charles: Model, model: Model, dof: str) -> dict:
     return {"dofs": [names[i] for i in used], "q": Qm[:, used].tolist(), "dq_dcharles": J[:, used].tolist()}
 
 
-def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, log=None) -> tuple[list[Muscle], dict]:
+def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, log=None,
+          file: str | None = None) -> tuple[list[Muscle], dict]:
     k = cache.key(settings, bodies_doc, {s: src.sha256 for s, src in sorted(manifest.sources.items())},
                   register.LANDMARKS.read_text(), code=CODE)
     doc = cache.load("hindlimb", k)
@@ -75,10 +90,12 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
     ref = viapoints.OpenSimReference(ref_path)
     # the transferred paths before any via point: what native wrapping starts from
     polylines = {m.name: list(m.waypoints) for m in muscles}
-    via = []
+    via, vf = [], settings.get("via_point_fit", {})
+    check_extra(vf.get("extra", {}), muscles, file)
     for i, m in enumerate(muscles):
-        via.append(viapoints.fit(model, charles, m, ref, sweeps, regs, cfg, ratio) if settings.get("via_points") == "fit"
-                   else {"muscle": m.name})
+        via.append(viapoints.fit(model, charles, m, ref, sweeps, regs, cfg, ratio, bound=vf.get("bound", 0.002),
+                                 path_points=vf.get("path_points", False), extra=vf.get("extra", {}).get(m.name[2:], []))
+                   if settings.get("via_points") == "fit" else {"muscle": m.name})
         if (i + 1) % 14 == 0:
             say(f"hindlimb: via points {i + 1}/{len(muscles)}")
     scaled, grid_cache = [], {}

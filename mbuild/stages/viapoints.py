@@ -1,13 +1,18 @@
 """Wrapping -> via points (paper §III-A: the paper placed extra waypoints by hand where Charles et
-al.'s muscles wrap). Here per wrapping muscle: the wrapped path's tangent points on its wrap
+al.'s muscles wrap, "when necessary"). Here per muscle: the wrapped path's tangent points on its wrap
 surfaces (OpenSim, at a pose where the muscle wraps) are carried onto this model's bones as
-initial via points, then moved (within 2 mm) so that the polyline's moment arms about every Charles
-coordinate the muscle spans match the wrapped Charles muscle's, scaled by the thigh-length ratio,
-over sweeps of each coordinate's range. The residual per muscle is reported before and after."""
+initial via points, then moved (within a bound, per coordinate) so that the polyline's moment arms
+about every Charles coordinate the muscle spans match Charles's, scaled by the thigh-length ratio,
+over sweeps of each coordinate's range. The recipe may free Charles's own intermediate path points
+as well (they are constraints on the path, as the tangent points are, and the registration moves
+them like any other point) and place one more via point beside a path's end where the carried
+geometry cannot give Charles's moment arms (`via_point_fit`). Origins and insertions stay where the
+transfer put them, on the bone. The residual per muscle is reported before and after.
+
+The fit is a bounded least squares with the exact Jacobian (`PathMoments`): the frames at the
+sweep poses are computed once per muscle, and each evaluation is a few array operations."""
 
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -76,15 +81,6 @@ class OpenSimReference:
         return []
 
 
-def moment_arm_residual(paths: MusclePaths, Qm: np.ndarray, J: np.ndarray, cols: list[int], target: np.ndarray,
-                        with_lengths: bool = False):
-    """Mouse dl/d(Charles coordinate) at the mapped poses minus the scaled Charles target (and the
-    lengths, with `with_lengths`)."""
-    L, dL = paths.lengths_and_derivatives(Qm)
-    mine = np.einsum("pd,pd->p", dL[:, 0, :], J[np.arange(len(Qm)), :, cols])
-    return (mine - target, L[:, 0]) if with_lengths else mine - target
-
-
 class Sweeps:
     """Sweeps of every Charles coordinate over its range, mapped once onto this model's DoFs."""
 
@@ -100,11 +96,58 @@ class Sweeps:
 
 # how far (relative) a fitted path's mean length may stray from its target before it is held back
 LENGTH_TOLERANCE = 0.10
+# where an extra via point (`extra`) starts: this far (m) from the path's end, towards its neighbour
+EXTRA_START = 5e-4
+
+
+class PathMoments:
+    """One polyline's moment arms about each pose's own Charles coordinate (the chain rule through
+    the pose map, dl/dq_charles = sum_d dl/dq_d dq_d/dq_charles) and its lengths, with their exact
+    derivatives with respect to the body-frame positions of its waypoints. The frames are computed
+    once: a waypoint x moves with the Charles coordinate at g = omega x X + k (X = R x + t, its world
+    position; omega and k summed over the mouse DoFs that move its bone), the moment arm is
+    sum_s u_s . (g_(s+1) - g_s) over the segments' unit vectors u_s, and its gradient follows in
+    closed form, so that the fit needs no finite differences."""
+
+    def __init__(self, model: Model, bodies: list[str], Qm: np.ndarray, Jr: np.ndarray):
+        kin = Kinematics(model, only=sorted(set(bodies)))
+        R, p, w, c = kin.forward(Qm, dof_axes=True)
+        b = np.array([kin.index[x] for x in bodies])
+        Jw = Jr[:, None, :] * kin.ancestry()[b].astype(float)[None]  # (P, W, D)
+        self.R, self.t = R[:, b], p[:, b]
+        self.omega = np.einsum("pwd,pdi->pwi", Jw, w)
+        self.k = -np.einsum("pwd,pdi->pwi", Jw, np.cross(w, c))
+
+    def __call__(self, local: np.ndarray, grad: bool = True):
+        """Moment arms (P,) and lengths (P,); with `grad`, also their derivatives (P, W, 3) with
+        respect to each waypoint's body-frame position."""
+        X = np.einsum("pwij,wj->pwi", self.R, local) + self.t
+        G = np.cross(self.omega, X) + self.k
+        d = X[:, 1:] - X[:, :-1]
+        seg = np.linalg.norm(d, axis=-1)
+        u = d / seg[..., None]
+        dG = G[:, 1:] - G[:, :-1]
+        ud = np.einsum("psi,psi->ps", u, dG)
+        if not grad:
+            return ud.sum(1), seg.sum(1)
+        e = (dG - u * ud[..., None]) / seg[..., None]  # d(u . dG)/d(segment vector)
+        pad = np.zeros_like(X[:, :1])
+        v = np.concatenate([pad, u], 1) - np.concatenate([u, pad], 1)  # dl/dX
+        dm = np.concatenate([pad, e], 1) - np.concatenate([e, pad], 1) + np.cross(v, self.omega)
+        return (ud.sum(1), seg.sum(1), np.einsum("pwji,pwj->pwi", self.R, dm),
+                np.einsum("pwji,pwj->pwi", self.R, v))
 
 
 def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, sweeps: Sweeps, regs, cfg,
-        scale: float, bound: float = 0.002, length_weight: float = 1.0) -> dict:
-    """Insert and fit via points for one transferred muscle (in place); return residuals (m)."""
+        scale: float, bound: float = 0.002, length_weight: float = 1.0, path_points: bool = False,
+        extra: list[str] = ()) -> dict:
+    """Insert and fit via points for one transferred muscle (in place); return residuals (m).
+
+    Free, each within `bound` (m, per coordinate) of where the registration put it: the tangent
+    points of Charles's wraps carried over (muscles that wrap in his model), and with `path_points`
+    Charles's own intermediate path points too (the origin and insertion stay on the bone).
+    `extra`: bodies on which one more via point is placed beside the muscle's end on that body,
+    starting EXTRA_START up the path from it, free like the others."""
     cname = muscle.name.split("_", 1)[1]
     cm = charles.muscles[cname]
     dofs = [d for d in charles.spanned_dofs([w.body for w in cm.waypoints]) if d in sweeps.dofs]
@@ -114,61 +157,68 @@ def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, swe
     cnames = charles.dof_names()
     Lc, dLc = ref.length_and_dl(cname, cnames, Qc, dofs)
     target = scale * np.array([dLc[k, dofs.index(t[0])] for k, t in enumerate(tags)])
-    Qm, J = sweeps.Qm[rows], sweeps.J[rows]
-    cols = [t[1] for t in tags]
-    kin = Kinematics(mouse, only=sorted({w.body for w in muscle.waypoints}))
+    Qm = sweeps.Qm[rows]
+    Jr = sweeps.J[rows][np.arange(len(rows)), :, [t[1] for t in tags]]  # (P, mouse DoFs)
     # the length the path should keep: Charles's wrapped length scaled by this muscle's own
     # geometric scale (its transferred polyline against Charles's, over the same poses), not the
     # thigh ratio: the bones do not scale alike (this model's ilium is 0.6 of Charles's x the thigh
     # ratio), and a path held to the thigh ratio would be stretched or shrunk by its via points
-    own = MusclePaths(kin, [muscle]).lengths(Qm)[:, 0] / MusclePaths(Kinematics(charles), [cm]).lengths(Qc)[:, 0]
-    geometric_scale = float(np.mean(own))
+    plain = PathMoments(mouse, [w.body for w in muscle.waypoints], Qm, Jr)
+    m0, L0 = plain(np.array([w.point for w in muscle.waypoints]), grad=False)
+    geometric_scale = float(np.mean(L0 / MusclePaths(Kinematics(charles), [cm]).lengths(Qc)[:, 0]))
     target_length = geometric_scale * Lc
-
-    def residual(m, paths=None):
-        return moment_arm_residual(paths or MusclePaths(kin, [m]), Qm, J, cols, target)
-
-    def both(paths):
-        r, L = moment_arm_residual(paths, Qm, J, cols, target, with_lengths=True)
-        return r, L - target_length
 
     def rms(x):
         return float(np.sqrt(np.mean(x ** 2)))
 
-    before, before_l = both(MusclePaths(kin, [muscle]))
+    before = m0 - target
     result = {"muscle": muscle.name, "dofs": dofs, "via_points": 0, "rms_before_m": rms(before),
               "target_rms_m": rms(target), "geometric_scale": geometric_scale}
-    result["length_rms_before_m"] = result["length_rms_after_m"] = rms(before_l)
-    if not cm.wraps:
-        result["rms_after_m"] = result["rms_before_m"]
-        return result
-    wraps = ref.wrap_points(cname, cnames, np.concatenate([np.zeros((1, len(cnames))), Qc]))
-    if not wraps:
-        result["rms_after_m"] = result["rms_before_m"]
-        result["note"] = "never wraps over the sweeps"
-        return result
-    mf, cf = _zero_pose_frames(mouse), _zero_pose_frames(charles)
-    # carry the tangent points like any other point; keep them on the bone of the path point they follow
-    inserted = []
-    for after, body, loc in wraps:
-        reg = regs[cfg["carried_by"][body]]
-        R, p = _in_frame(cf, body, reg.charles_body)
-        x = reg.apply(R @ loc + p)
-        # the via point rides on the bone of the path point before it, if the wrap's bone may carry it
-        host = muscle.waypoints[max(after, 0)].body
-        allowed = cfg["targets"].get(body, [host])
-        if host not in allowed:
-            host = allowed[0]
-        Rb, pb = _in_frame(mf, host, reg.frame_body)
-        inserted.append((after, Waypoint(host, Rb.T @ (x - pb))))
-    wps = list(muscle.waypoints)
-    for offset, (after, w) in enumerate(sorted(inserted, key=lambda a: a[0])):
-        wps.insert(after + 1 + offset, w)
-    trial = replace(muscle, waypoints=wps)
+    result["length_rms_before_m"] = result["length_rms_after_m"] = rms(L0 - target_length)
+    result["rms_after_m"] = result["rms_before_m"]
+    wps, inserted = list(muscle.waypoints), []
+    mf = _zero_pose_frames(mouse)
+    if cm.wraps:
+        wraps = ref.wrap_points(cname, cnames, np.concatenate([np.zeros((1, len(cnames))), Qc]))
+        if not wraps:
+            result["note"] = "never wraps over the sweeps"
+        cf = _zero_pose_frames(charles)
+        # carry the tangent points like any other point; keep them on the bone of the path point they follow
+        for after, body, loc in wraps:
+            reg = regs[cfg["carried_by"][body]]
+            R, p = _in_frame(cf, body, reg.charles_body)
+            x = reg.apply(R @ loc + p)
+            # the via point rides on the bone of the path point before it, if the wrap's bone may carry it
+            host = muscle.waypoints[max(after, 0)].body
+            allowed = cfg["targets"].get(body, [host])
+            if host not in allowed:
+                host = allowed[0]
+            Rb, pb = _in_frame(mf, host, reg.frame_body)
+            inserted.append((after, Waypoint(host, Rb.T @ (x - pb))))
+        for offset, (after, w) in enumerate(sorted(inserted, key=lambda a: a[0])):
+            wps.insert(after + 1 + offset, w)
+    for body in extra:
+        # beside the end on that body (the insertion's if both ends are on it), towards its neighbour
+        end = len(wps) - 1 if wps[-1].body == body else 0
+        if wps[end].body != body:
+            raise ValueError(f"{muscle.name}: an extra via point on {body}, where neither end of the path is")
+        nb = end - 1 if end else 1
+        Rb, pb = _in_frame(mf, wps[nb].body, body)
+        step = Rb @ wps[nb].point + pb - wps[end].point
+        w = Waypoint(body, wps[end].point + EXTRA_START * step / np.linalg.norm(step))
+        inserted.append((end - 1 if end else 0, w))
+        wps.insert(end if end else 1, w)
     via_idx = [i for i, w in enumerate(wps) if any(w is v for _, v in inserted)]
-    x0 = np.concatenate([wps[i].point for i in via_idx])
+    free = [i for i in range(len(wps)) if i in via_idx or (path_points and 0 < i < len(wps) - 1)]
+    if not free:
+        return result
+    local0 = np.array([w.point for w in wps], float)
+    paths = PathMoments(mouse, [w.body for w in wps], Qm, Jr)
 
-    paths = MusclePaths(kin, [trial])
+    def local_of(s):
+        x = local0.copy()
+        x[free] = x[free] + s.reshape(-1, 3)
+        return x
 
     # the moment arms (scaled from Charles's by the thigh ratio), and the muscle-tendon length kept
     # within LENGTH_TOLERANCE of its target on average: moment arms alone let the via points lengthen
@@ -176,31 +226,37 @@ def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, swe
     # the mean is held, and only outside the band: the length's variation over the poses is the
     # moment arms', and a tighter hold costs them (VI's Fig. 6 RMS 0.007 -> 0.039 held exactly)
     tol = LENGTH_TOLERANCE * float(np.mean(target_length))
+    w_len = length_weight * np.sqrt(len(Qm))
 
-    def excess(rl):
-        dev = rl.mean()
-        return length_weight * np.sqrt(len(rl)) * np.sign(dev) * max(abs(dev) - tol, 0.0)
+    def excess(L):
+        dev = float(np.mean(L - target_length))
+        return np.sign(dev) * max(abs(dev) - tol, 0.0)
 
-    def f(x, hold=True):
-        paths.local[via_idx] = x.reshape(-1, 3)
-        r, rl = both(paths)
-        return np.r_[r, excess(rl) if hold else 0.0]
+    def f(s, hold=True):
+        m, L = paths(local_of(s), grad=False)
+        return np.r_[m - target, w_len * excess(L) if hold else 0.0]
 
-    both_before = np.r_[before, excess(before_l)]
+    def jac(s, hold=True):
+        x = local_of(s)
+        _, L, dm, dL = paths(x)
+        on = hold and excess(L) != 0.0
+        return np.r_[dm[:, free].reshape(len(Qm), -1), (w_len * dL[:, free].mean(0).reshape(1, -1)) if on else
+                     np.zeros((1, 3 * len(free)))]
+
     # the moment arms first, then (only if the length strayed beyond the band) both from there
-    sol = least_squares(f, x0, bounds=(x0 - bound, x0 + bound), x_scale=1e-4, diff_step=1e-3, kwargs={"hold": False})
+    opts = dict(bounds=(-bound, bound), x_scale=1e-4, jac=jac)
+    sol = least_squares(f, np.zeros(3 * len(free)), kwargs={"hold": False}, **opts)
     if f(sol.x)[-1] != 0.0:
-        sol = least_squares(f, sol.x, bounds=(x0 - bound, x0 + bound), x_scale=1e-4, diff_step=1e-3)
-    both_after = f(sol.x)
-    after = both_after[: len(before)]
-    for k, i in enumerate(via_idx):
-        trial.waypoints[i] = Waypoint(trial.waypoints[i].body, sol.x[3 * k: 3 * k + 3].copy())
+        sol = least_squares(f, sol.x, **opts)
+    x = local_of(sol.x)
+    m, L = paths(x, grad=False)
+    after = m - target
     if rms(after) < rms(before):
-        muscle.waypoints = trial.waypoints
+        muscle.waypoints = [Waypoint(w.body, x[i].copy()) for i, w in enumerate(wps)]
         result["via_points"] = len(via_idx)
+        result["path_points_fitted"] = len(free) - len(via_idx)
         result["rms_after_m"] = rms(after)
-        result["length_rms_after_m"] = rms(both(paths)[1])
+        result["length_rms_after_m"] = rms(L - target_length)
     else:
-        result["rms_after_m"] = result["rms_before_m"]
         result["note"] = "via points did not improve the fit; left out"
     return result
