@@ -236,8 +236,15 @@ def test_hindlimb_against_the_paper(built):
     assert set(hl["fig6_rms"]) == {"PECT/Hip_flexion_r", "BFA/Hip_flexion_r", "SM/Knee_extension_r",
                                    "VI/Knee_extension_r", "MG/Ankle_flexion_r", "TA/Ankle_flexion_r"}
     assert max(hl["fig6_rms"].values()) < 0.1 and np.median(list(hl["fig6_rms"].values())) < 0.03
-    # the hip muscles of Fig. 6 reach issue 8's bar (0.01 of thigh length)
-    assert hl["fig6_rms"]["PECT/Hip_flexion_r"] <= 0.01 and hl["fig6_rms"]["BFA/Hip_flexion_r"] <= 0.01
+    # issue 8's bar: every Fig. 6 muscle within an RMS 0.01 of thigh length of Charles's, for the
+    # path model the report names (the paper's via-point polylines), in mbuild and in both engines
+    assert hl["paths"] == "via_points"
+    assert max(hl["fig6_rms"].values()) <= 0.01, hl["fig6_rms"]
+    for key, e in hl["fig6_engines"].items():
+        assert e["rms_opensim"] <= 0.01 and e["rms_mujoco"] <= 0.01, (key, e["rms_opensim"], e["rms_mujoco"])
+    # MG's extra via point (recipe: via_point_fit.extra) is in its path, beside the insertion on the tarsus
+    mg = next(v for v in hl["via_points"] if v["muscle"] == "R_MG")
+    assert mg["via_points"] == 3 and mg["rms_after_m"] < 0.2 * mg["rms_before_m"]
     vp = [v for v in hl["via_points"] if "rms_before_m" in v]
     assert len(vp) == 42
     assert all(v["rms_after_m"] <= v["rms_before_m"] for v in vp)

@@ -192,3 +192,28 @@ def test_hindlimb_schema_error(tmp_path):
     recipe_path = tiny_recipe(tmp_path, hindlimb={"reference": "x.osim", "thigh_length": {"reference": -1, "model": 0.02}})
     res = run("build", recipe_path, "--data", tmp_path / "data", "--out", tmp_path / "out")
     assert_clean_failure(res, "hindlimb.thigh_length.reference")
+
+
+def test_path_moments_and_their_gradient_are_exact(tmp_path):
+    """The via-point fit's moment arms (dl/dq through a pose map's chain rule, here a random one) are
+    MusclePaths' own, and their gradient with respect to every waypoint is the finite difference's."""
+    from mbuild.stages.viapoints import PathMoments
+
+    model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    flex = model.muscles["R_FLEX"]
+    Q = model.random_poses(6, seed=3)
+    Jr = np.random.default_rng(4).normal(size=Q.shape)
+    pm = PathMoments(model, [w.body for w in flex.waypoints], Q, Jr)
+    x = np.array([w.point for w in flex.waypoints])
+    m, L, dm, dL = pm(x)
+    L_ref, dL_ref = MusclePaths(Kinematics(model), [flex]).lengths_and_derivatives(Q)
+    assert np.abs(L - L_ref[:, 0]).max() < 1e-15
+    assert np.abs(m - np.einsum("pd,pd->p", dL_ref[:, 0], Jr)).max() < 1e-15
+    h = 1e-7
+    for w in range(len(x)):
+        for i in range(3):
+            step = np.zeros_like(x)
+            step[w, i] = h
+            (mp, Lp), (mn, Ln) = pm(x + step, grad=False), pm(x - step, grad=False)
+            assert np.abs((mp - mn) / (2 * h) - dm[:, w, i]).max() < 1e-7 * max(1.0, np.abs(dm).max())
+            assert np.abs((Lp - Ln) / (2 * h) - dL[:, w, i]).max() < 1e-7

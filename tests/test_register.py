@@ -178,3 +178,16 @@ def test_wrap_objects_carried_by_a_known_map(data_root):
             assert np.allclose(c.position, k * np.asarray(w.position), atol=1e-12)
             assert np.allclose(c.rotation, w.rotation, atol=1e-9)
             assert np.allclose(c.dimensions, k * np.asarray(w.dimensions), rtol=1e-9)
+
+
+def test_extra_via_points_name_a_muscle_and_the_bone_of_one_of_its_ends():
+    from mbuild.model import Muscle, Waypoint
+    from mbuild.stages.hindlimb import check_extra
+
+    mg = Muscle("R_MG", 1.0, 0.01, 0.01, 0.0, 0.1, [Waypoint("RFemur", np.zeros(3)), Waypoint("RTarsus", np.zeros(3))])
+    check_extra({"MG": ["RTarsus", "RFemur"]}, [mg], "r.yaml")
+    with pytest.raises(MbuildError, match="no hindlimb muscle 'XX'") as e:
+        check_extra({"XX": ["RTarsus"]}, [mg], "r.yaml")
+    assert e.value.file == "r.yaml" and e.value.key == "hindlimb.via_point_fit.extra.XX"
+    with pytest.raises(MbuildError, match="'RTibia' carries neither end of MG"):
+        check_extra({"MG": ["RTibia"]}, [mg], "r.yaml")
