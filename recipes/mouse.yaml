@@ -58,13 +58,14 @@ hindlimb:
   via_point_fit:
     # 3 mm per coordinate around where the registration put a via point: a fixed point stands in for
     # a tangent point that travels over Charles's wrap surface as the joints move, and his largest
-    # (Hip_Ext_at_Gastroc, semi-axes 2-2.5 mm) is 3-3.8 mm across here at the thigh ratio. At 2 mm
-    # SM's knee moment arms stayed 0.019 of thigh length from Charles's (Fig. 6), 0.007 at 3 mm
+    # (Hip_Ext_at_Gastroc, smaller semi-axes 2-2.5 mm) has 3-3.8 mm at the thigh ratio. At 2 mm
+    # SM's knee moment arms stayed 0.019 of thigh length from Charles's (Fig. 6 RMS), 0.007 at 3 mm;
+    # 4 mm gave no better (0.009)
     bound: 0.003
     # Charles's own intermediate path points are constraints on the path as the tangent points are,
     # and the registration moves them off their place like any other point: fitted too (TA, which does
-    # not wrap in Charles's model: Fig. 6 RMS 0.013 -> 0.007; VI 0.026 -> 0.002). Origins and
-    # insertions stay on the bone
+    # not wrap in Charles's model: Fig. 6 RMS 0.013 -> 0.007; VI 0.026 -> 0.008 at the 2 mm bound,
+    # 0.002 at 3 mm). Origins and insertions stay on the bone
     path_points: true
     # MG: this model's calcaneal tuber points 20-30 deg further distally from the ankle axis than
     # Charles's does in the same posture (the pose map matches the whole foot), and no point of the
