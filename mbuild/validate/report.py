@@ -110,8 +110,10 @@ def summary_lines(results: dict) -> list[str]:
         if vp:
             rel_b = np.median([v["rms_before_m"] / v["target_rms_m"] for v in vp])
             rel_a = np.median([v["rms_after_m"] / v["target_rms_m"] for v in vp])
+            refit = sum(1 for v in vp if v.get("path_points_fitted"))
             lines.append(f"via points       {sum(v['via_points'] for v in vp)} placed in {sum(1 for v in vp if v['via_points'])} "
-                         f"muscles; moment-arm residual median {rel_b:.0%} -> {rel_a:.0%} of the target RMS")
+                         f"muscles" + (f", path points refitted in {refit}" if refit else "")
+                         + f"; moment-arm residual median {rel_b:.0%} -> {rel_a:.0%} of the target RMS")
         ad = hl.get("attachment_distances")
         if ad and ad["final"]:
             lines.append(f"attachments      origins/insertions to their bone's surface: median {ad['final']['median_m'] * 1e3:.3f} / "
@@ -245,10 +247,12 @@ def write(results: dict, folder: Path) -> None:
                 md.append(f"| {j} | {r['charles']} | {r['median_deg']:.2f} / {r['max_deg']:.2f} | {rng} |")
         md += ["", "## Hindlimb: wrapping replaced by via points", "",
                "Moment-arm residual against the wrapped Charles muscle (OpenSim) scaled by the thigh ratio, RMS over sweeps of each spanned coordinate.", "",
-               "| muscle | DoFs | via points | residual before (mm) | after (mm) | target RMS (mm) | note |", "|---|---|---|---|---|---|---|"]
+               "| muscle | DoFs | via points | path points refitted | residual before (mm) | after (mm) | target RMS (mm) | note |",
+               "|---|---|---|---|---|---|---|---|"]
         for v in hl["via_points"]:
             if "rms_before_m" in v:
-                md.append(f"| {v['muscle']} | {len(v['dofs'])} | {v['via_points']} | {v['rms_before_m'] * 1e3:.3f} | "
+                md.append(f"| {v['muscle']} | {len(v['dofs'])} | {v['via_points']} | {v.get('path_points_fitted', 0)} | "
+                          f"{v['rms_before_m'] * 1e3:.3f} | "
                           f"{v['rms_after_m'] * 1e3:.3f} | {v['target_rms_m'] * 1e3:.3f} | {v.get('note', '')} |")
         md += ["", "## Hindlimb parameters beside Table 2", "",
                "| muscle | F_max (N) | l_opt (mm) model / paper | l_slack (mm) model / paper | α_o (°) | l_slack/l_opt model / paper | rel. error l_opt, l_slack |",
