@@ -213,3 +213,16 @@ def test_transferred_points_stay_on_one_chain_of_the_skeleton():
         assert sum(d[k][b] for k, b in enumerate(got)) == pytest.approx(sum(d[k][b] for k, b in enumerate(best)))
         assert all(x in line(y) or y in line(x) for x, y in zip(got, got[1:]))
         assert got[2] == got[3] == got[4]  # nearest alone: Phal1 -> Phal2 -> Phal1
+
+
+def test_extra_via_points_name_a_muscle_and_the_bone_of_one_of_its_ends():
+    from mbuild.model import Muscle, Waypoint
+    from mbuild.stages.hindlimb import check_extra
+
+    mg = Muscle("R_MG", 1.0, 0.01, 0.01, 0.0, 0.1, [Waypoint("RFemur", np.zeros(3)), Waypoint("RTarsus", np.zeros(3))])
+    check_extra({"MG": ["RTarsus", "RFemur"]}, [mg], "r.yaml")
+    with pytest.raises(MbuildError, match="no hindlimb muscle 'XX'") as e:
+        check_extra({"XX": ["RTarsus"]}, [mg], "r.yaml")
+    assert e.value.file == "r.yaml" and e.value.key == "hindlimb.via_point_fit.extra.XX"
+    with pytest.raises(MbuildError, match="'RTibia' carries neither end of MG"):
+        check_extra({"MG": ["RTibia"]}, [mg], "r.yaml")
