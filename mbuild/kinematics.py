@@ -220,6 +220,8 @@ class MusclePaths:
             Q = model.apply_couplings(np.atleast_2d(np.asarray(q, float)))
             for c in reversed(list(model.couplings.values())):
                 k = index[c.dof]
+                if not dL[:, :, k].any():  # a DoF that moves none of these paths passes nothing on
+                    continue
                 if c.driver is not None:
                     slope = np.polynomial.polynomial.polyval(Q[:, index[c.driver]],
                                                              np.polynomial.polynomial.polyder(c.coefs))

@@ -224,7 +224,7 @@ class Model:
         index = {n: i for i, n in enumerate(self.dof_names())}
         for c in self.couplings.values():
             x = q[..., index[c.driver]] if c.driver is not None else np.zeros(q.shape[:-1])
-            q[..., index[c.dof]] = np.polynomial.polynomial.polyval(x, c.coefs)
+            q[..., index[c.dof]] = horner(x, c.coefs)
         return q
 
     def bones(self) -> list[Body]:
@@ -244,3 +244,12 @@ class Model:
         lo = np.array([d.lower for d in dofs])
         hi = np.array([d.upper for d in dofs])
         return lo + (hi - lo) * np.random.default_rng(seed).random((n, len(dofs)))
+
+
+def horner(x, coefs):
+    """numpy's polyval (the same operations, so the same bits) without its per-call overhead, which
+    dominates for the thousands of short polynomials a coupled model evaluates."""
+    y = coefs[-1] + np.zeros_like(x, dtype=float)
+    for a in coefs[-2::-1]:
+        y = a + y * x
+    return y

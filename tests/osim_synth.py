@@ -314,6 +314,38 @@ def conditional(folder):
     return _write(m, folder)
 
 
+def conditional_wrist(folder):
+    """ConditionalPathPoints that switch on past a wrist angle (as the Wrist model's flexors): one on
+    the forearm, two on the hand, each on the straight path at the switch, so that beyond it they
+    bend the path around the wrist. At the wrist's default all are off, and the path runs straight
+    from the upper arm to the hand: a carrier must then keep off its way over the whole elbow range."""
+    m = _model("conditional_wrist")
+    upper, lower = _pin_arm(m, m.getGround())
+    hand, wrist = _wrist(m, lower, -0.8, 1.5, 0.0)
+    switch = 0.3
+    origin, insertion = np.array([0.01, -0.29, 0.0]), np.array([0.015, -0.08, 0.0])
+    elbow, joint = np.array([0.0, -0.3, 0.0]), np.array([0.0, -0.25, 0.0])
+    c, s = math.cos(switch), math.sin(switch)
+    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    c0, s0 = math.cos(0.3), math.sin(0.3)  # the elbow at its default
+    Re = np.array([[c0, -s0, 0.0], [s0, c0, 0.0], [0.0, 0.0, 1.0]])
+    start = Re.T @ (origin - elbow)  # the origin in the forearm's frame
+    end = joint + Rz @ insertion
+    points = []
+    for name, body, t in (("c1", lower, 0.7), ("c2", hand, 0.85), ("c3", hand, 0.93)):
+        x = start + t * (end - start)
+        cp = osim.ConditionalPathPoint()
+        cp.setName(name)
+        cp.setParentFrame(body)
+        cp.set_location(V(*(x if body is lower else Rz.T @ (x - joint))))
+        cp.setCoordinate(wrist)
+        cp.setRangeMin(switch)
+        cp.setRangeMax(1.5)
+        points.append(cp)
+    _muscle(m, "flexor", [("o", upper, tuple(origin)), *points, ("i", hand, tuple(insertion))])
+    return _write(m, folder)
+
+
 def moving(folder):
     """A MovingPathPoint on the lower body whose x and y follow the elbow (as Gait2354's patellar
     tendon); its z stays constant (a Constant of the elbow)."""
@@ -374,7 +406,7 @@ def wrap_sphere(folder):
 
 BUILDERS = {f.__name__: f for f in (
     custom_linear, custom_polynomial, custom_simmspline, custom_multiplier, pin_offset, slider, universal,
-    ball, gimbal, planar, free, weld_root, coupler, locked, pathpoint, conditional, moving, wrap_cylinder,
+    ball, gimbal, planar, free, weld_root, coupler, locked, pathpoint, conditional, conditional_wrist, moving, wrap_cylinder,
     wrap_sphere)}
 MODELS = list(BUILDERS)
 # conversions that need no approximation of the kinematics: every body frame must agree with OpenSim

@@ -624,7 +624,8 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
                     if not always and not gp.getWrapSet().getSize() and coord is not None:
                         driver = _resolve(coord, lambda x: x, (1.0, 0.0), ctx[0], ctx[1], here)[0]
                         pending.append({"muscle": name, "index": len(pts), "point": pp.getName(),
-                                        "body": base, "location": p + R @ loc, "driver": driver})
+                                        "body": base, "location": p + R @ loc, "driver": driver,
+                                        "coordinate": coord, "range": active})
                     notes.conditional_points.append({
                         "muscle": name, "point": pp.getName(), "coordinate": coord, "range": active,
                         "how": "active over the coordinate's whole range: exact" if always else
