@@ -206,7 +206,7 @@ class Twin:
                 continue
             b = int(m.jnt_bodyid[j])
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b)
-            if name not in self._osim_bodies():
+            if name not in self.osim_bodies():
                 continue
             p, R = self.osim_body(name)
             a = m.jnt_qposadr[j]
@@ -222,7 +222,12 @@ class Twin:
                 q[a:a + 4] = _quat(R0.T @ R)
         return q
 
-    def _osim_bodies(self) -> set[str]:
+    def body_name(self, b: int) -> str:
+        import mujoco
+
+        return mujoco.mj_id2name(self.mj, mujoco.mjtObj.mjOBJ_BODY, b) or ""
+
+    def osim_bodies(self) -> set[str]:
         if not hasattr(self, "_bodies"):
             bs = self.os.getBodySet()
             self._bodies = {bs.get(i).getName() for i in range(bs.getSize())}

@@ -39,7 +39,7 @@ def validate(osim_path, mjcf_path, report_dir=None, n_poses: int = 20, n_sweep: 
     and return its summary and tables as a dict (the same content as validation.json)."""
     twin = Twin(osim_path, mjcf_path)
     frames = compare_frames(twin, n_poses, seed)
-    muscles = compare_muscles(twin, n_sweep, notes or {}, progress)
+    muscles = compare_muscles(twin, n_sweep, notes or {}, progress, frames["coupling"])
     result = summarise(twin, frames, muscles, conversion_time, n_poses, n_sweep, seed)
     if report_dir is not None:
         from .validation_report import write
@@ -141,7 +141,8 @@ def sweep_grid(c, n: int) -> np.ndarray:
     return np.linspace(c.lower, c.upper, n)
 
 
-def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=None) -> dict:
+def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=None,
+                    coupling_error: dict[str, float] | None = None) -> dict:
     ms = twin.os.getMuscles()
     muscles = [ms.get(i) for i in range(ms.getSize())]
     names = [m.getName() for m in muscles]
@@ -189,8 +190,10 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
                 pair["problem"] = "no MuJoCo tendon of this name"
             elif c.name not in twin.coord_joint and _ball_free_count(twin) == 0:
                 pair["problem"] = "no MuJoCo joint named after the coordinate"
+            if not pair["within_bar"] and path_features(twin, muscles[i])["wraps"]:
+                pair["rms_vs_dLdq_m"] = _rms_vs_dLdq(twin, muscles[i], c, grid, r_mj[:, i])
             pair["reason"] = "" if pair["within_bar"] else failure_reason(twin, muscles[i], c.name, pair,
-                                                                         notes.get(n, ""))
+                                                                         notes.get(n, ""), coupling_error)
             pairs.append(pair)
             curves[(n, c.name)] = {"x": x.copy(), "rotational": c.rotational, "r_os": r_os[:, i].copy(),
                                    "r_mj": r_mj[:, i].copy(), "L_os": L_os[:, i].copy(), "L_mj": L_mj[:, i].copy()}
@@ -200,6 +203,22 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
     spurious.sort(key=lambda p: (p["muscle"], p["coordinate"]))
     missing = sorted(n for n in names if tid[n] < 0)
     return {"pairs": pairs, "curves": curves, "spurious": spurious, "missing_tendons": missing}
+
+
+def _rms_vs_dLdq(twin: Twin, muscle, c, grid: np.ndarray, r_mj: np.ndarray) -> float:
+    """RMS of MuJoCo's moment arm against OpenSim's own -dL/dq (its lengths by central differences,
+    inside the range): on a wrapped path OpenSim's computeMomentArm need not equal it, and where the
+    two differ MuJoCo's -dL/dq can only follow the latter."""
+    h = 1e-5 * (c.upper - c.lower)
+    r = np.empty(len(grid))
+    for k, v in enumerate(grid):
+        a, b = max(v - h, c.lower), min(v + h, c.upper)
+        L = []
+        for x in (a, b):
+            twin.pose({c.name: float(x)})
+            L.append(muscle.getLength(twin.state))
+        r[k] = -(L[1] - L[0]) / (b - a)
+    return float(np.sqrt(np.mean((r_mj - r) ** 2)))
 
 
 def _ball_free_count(twin: Twin) -> int:
@@ -245,7 +264,11 @@ def pair_metrics(r_os, r_mj, L_os, L_mj) -> dict:
             "myoconverter_pass": myo, "max_dL_m": len_max, "mean_dL_m": len_offset, "problem": ""}
 
 
-def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str) -> str:
+FITTED = 1e-9  # a coupled joint further than this from OpenSim's coordinate is fitted, not exact
+
+
+def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str,
+                   coupling_error: dict[str, float] | None = None) -> str:
     """The likely cause of a pair outside the bar, from what its OpenSim path holds."""
     if pair.get("problem"):
         return pair["problem"]
@@ -255,20 +278,33 @@ def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str) -> str
         why.append(note)
     if f["wraps"]:
         why.append("wrapping (" + ", ".join(f["wraps"]) + ")")
+        if "rms_vs_dLdq_m" in pair:
+            to_dL = pair["rms_vs_dLdq_m"]
+            why.append(f"against OpenSim's own -dL/dq RMS {to_dL * 1e3:.3f} mm"
+                       + (" (within the bar: OpenSim's computeMomentArm is not -dL/dq here)"
+                          if to_dL <= pair["bar_m"] else ""))
     # a conditional or moving point changes the path over its own coordinate's range but, converted to
     # a fixed via point, misplaces it at every pose: named whichever coordinate is swept
     swept = {coord} | {dep for dep, indeps, _ in twin.couplers if coord in indeps}  # with what it couples
     for kind in ("moving", "conditional"):
         if f[kind]:
             on = sorted(set(f[kind]))
-            why.append(f"{kind} path point on {', '.join(on)}" + ("" if swept & set(on) else " (not the swept one)"))
+            carrier = " (a carrier on polynomials of it, which cannot switch a point off)" if kind == "conditional" else ""
+            why.append(f"{kind} path point on {', '.join(on)}" + ("" if swept & set(on) else ", not the swept one")
+                       + carrier)
     if np.isfinite(pair["mean_dL_m"]) and abs(pair["mean_dL_m"]) > LENGTH_OFF:
         dL = pair["mean_dL_m"] * 1e3
         why.append(f"MuJoCo's path {abs(dL):.1f} mm {'longer' if dL > 0 else 'shorter'} on average")
+    # coupled coordinates that follow the swept one only approximately (a path point's carrier
+    # slides are named above as its point)
+    errors = coupling_error or {}
     coupled = [twin.jname[j] for j in twin.dep_order
-               if twin.dependents[j][0] >= 0 and twin.jname[twin.dependents[j][0]] == coord]
+               if twin.dependents[j][0] >= 0 and twin.jname[twin.dependents[j][0]] == coord
+               and twin.body_name(int(twin.mj.jnt_bodyid[j])) in twin.osim_bodies()
+               and errors.get(twin.jname[j], np.inf) > FITTED]
     if coupled:
-        why.append("coupled joints " + ", ".join(coupled) + " (polynomial couplings)")
+        worst = max(errors.get(n, np.inf) for n in coupled)
+        why.append("coupled joints " + ", ".join(coupled) + f" (polynomial couplings, fitted: off by up to {worst:.2g})")
     if f.get("other_path"):
         why.append(f"path type {f['other_path']}")
     return "; ".join(why) or "unknown"
