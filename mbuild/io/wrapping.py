@@ -605,7 +605,7 @@ class _Muscle:
 
     def path(self, choices: list[Choice], tag: str, own: bool = False):
         """(tendon path, geoms, sites) for `choices`; names carry `tag` where they are per candidate.
-        With `own`, every approximated geom and in-between site is this muscle's (to be fitted)."""
+        With `own`, every geom and in-between site is this muscle's (to be fitted)."""
         from .mjcf import site_name
 
         m = self.m
@@ -630,7 +630,7 @@ class _Muscle:
                     path.append(("site", sname))
                     prev = None  # a site already separates what follows
                     continue
-                gname = f"{c.wrap}~s{c.shape}~{m.name}~{tag}" if (own and not s.exact) else f"{c.wrap}~s{c.shape}"
+                gname = f"{c.wrap}~s{c.shape}~{m.name}~{tag}" if own else f"{c.wrap}~s{c.shape}"
                 geoms[gname] = Geom(gname, w.body, s.kind, s.pos, s.rot, s.radius, max(s.half_length, 1e-4))
                 direction = self.sides[c.wrap][c.shape][c.side][0]
                 side = None
@@ -837,9 +837,11 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
             else:
                 g = trial.geoms[item[1]]
                 wrap, shape = item[1].split("~")[0], int(item[1].split("~")[1][1:])
-                exact = mm.shapes[wrap][shape].exact
-                gname = wrap if exact else f"{wrap}_{mname}"
                 gid = trial.id("geom", item[1])
+                # an exact shape is shared by the muscles that wrap over it, unless a fit resized it
+                exact = mm.shapes[wrap][shape].exact and math.isclose(
+                    float(trial.mj.geom_size[gid][0]), mm.shapes[wrap][shape].radius, rel_tol=1e-9)
+                gname = wrap if exact else f"{wrap}_{mname}"
                 out.geoms[gname] = replace(g, name=gname, radius=float(trial.mj.geom_size[gid][0]),
                                            pos=trial.mj.geom_pos[gid].copy())
                 side = None
@@ -874,9 +876,9 @@ def objective(res: np.ndarray) -> float:
 
 
 def _fit(trial: Trial, mm: _Muscle, mname: str, tag: str, Q, tags) -> dict:
-    """Least squares over this muscle's approximated shapes' radii (each keeping its pole; its side
-    site follows) and its in-between and torus sites, in place in the trial model; kept only if it
-    lowers the objective."""
+    """Least squares over this muscle's shapes' radii (an approximated one keeping its pole, an exact
+    one its centre; a side site follows) and its in-between and torus sites, in place in the trial
+    model; kept only if it lowers the objective. The muscle then wraps over a copy of its own."""
     from scipy.optimize import least_squares
 
     geoms, vias = [], []
