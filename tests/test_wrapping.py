@@ -153,6 +153,30 @@ def test_mujoco_moment_arms_within_the_bar(exported):
     assert plan.report["summary"]["within"] == plan.report["summary"]["pairs"] == 2
 
 
+def test_exact_wrap_off_the_bar_gets_a_fitted_radius_of_its_own(tmp_path):
+    """The cylinder handed to MuJoCo 30 % thinner than OpenSim's (a stand-in off the bar, as on a
+    model where MuJoCo's wrapping and OpenSim's differ): the fit resizes the flexor's own copy back
+    within the bar, and the shared cylinder, which the extensor does not use, keeps its radius."""
+    from dataclasses import replace
+
+    _synthetic(tmp_path / "source.osim")
+    model = osim_read.read(tmp_path / "source.osim", warn=lambda s: None)
+    model.simulation = {"mujoco": {"limit_solref": [0.02, 1.0]}}
+    w = model.wrap_objects["cyl"]
+    model.wrap_objects["cyl"] = replace(w, dimensions=np.array([0.7 * w.dimensions[0], w.dimensions[1]]))
+    plan = wrapping.plan(model, reference=tmp_path / "source.osim")
+    fit = plan.report["flexor"]["fit"]
+    assert fit and fit["kept"] and fit["objective_after"] < fit["objective_before"]
+    assert "cyl_flexor" in plan.geoms and "cyl" not in plan.geoms
+    assert plan.geoms["cyl_flexor"].radius > 0.7 * 0.025 * 1.05  # grown toward OpenSim's 25 mm
+    mjcf.export(model, tmp_path / "model.xml", wrap_plan=plan)
+    Q = np.linspace(-1.5, 0.6, N)
+    _, MA0 = _opensim(tmp_path / "source.osim", Q)
+    _, MA2 = _mujoco(tmp_path / "model.xml", Q)
+    bar = max(0.05 * np.max(np.abs(MA0[:, 0])), 1e-4)
+    assert np.sqrt(np.mean((MA2[:, 0] - MA0[:, 0]) ** 2)) <= bar
+
+
 def test_mjcf_has_wrapping_geoms_with_side_sites(exported):
     from lxml import etree
 
