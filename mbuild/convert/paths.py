@@ -219,10 +219,27 @@ def _fit_point(model: Model, kin, paths, m, p: dict, Q, cols, weight, target_r, 
         r = -(dL0 - dLc0 + dLc)
         return np.concatenate([weight * (r - target_r), LENGTH_WEIGHT * weight * (L - target_L)])
 
-    _set_coefs(model, m.name, p, gauss_newton(residuals, theta0), (lo, hi))
+    def jacobian(theta):
+        """d residuals / d theta in closed form: per neighbour, the segment's unit vector u and
+        length n give dn/d(delta) = -u and d(u . w)/d(delta) = -(w - u (u . w)) / n, w its rate."""
+        T = theta.reshape(3, DEGREE + 1).T
+        delta, dd = B @ T, D @ T
+        gL, gr, grd = (np.zeros((len(Q), 3)) for _ in range(3))
+        for x, dx in zip(nb, dnb):
+            v = x - (c0 + delta)
+            n = np.maximum(np.linalg.norm(v, axis=1), 1e-12)[:, None]
+            u, w = v / n, dx - dd
+            gL -= u
+            gr -= (w - u * np.einsum("pi,pi->p", u, w)[:, None]) / n
+            grd -= u
+        JL = (gL[:, :, None] * B[:, None, :]).reshape(len(Q), -1)
+        JdL = (gr[:, :, None] * B[:, None, :] + grd[:, :, None] * D[:, None, :]).reshape(len(Q), -1)
+        return np.vstack([-weight[:, None] * JdL, LENGTH_WEIGHT * weight[:, None] * JL])
+
+    _set_coefs(model, m.name, p, gauss_newton(residuals, theta0, jacobian=jacobian), (lo, hi))
 
 
-def gauss_newton(residuals, theta, iterations: int = 60, step: float = 1e-7) -> np.ndarray:
+def gauss_newton(residuals, theta, iterations: int = 60, step: float = 1e-7, jacobian=None) -> np.ndarray:
     """Least squares by Levenberg-Marquardt with a forward-difference Jacobian: the residuals are
     nearly linear in the slides' coefficients, so a few steps reach the minimum (scipy's
     least_squares spends thousands of evaluations on the same)."""
@@ -230,11 +247,14 @@ def gauss_newton(residuals, theta, iterations: int = 60, step: float = 1e-7) -> 
     cost = float(f @ f)
     lam = 1e-3
     for _ in range(iterations):
-        J = np.empty((f.size, theta.size))
-        for k in range(theta.size):
-            t = theta.copy()
-            t[k] += step
-            J[:, k] = (residuals(t) - f) / step
+        if jacobian is not None:
+            J = jacobian(theta)
+        else:
+            J = np.empty((f.size, theta.size))
+            for k in range(theta.size):
+                t = theta.copy()
+                t[k] += step
+                J[:, k] = (residuals(t) - f) / step
         A, g = J.T @ J, J.T @ f
         # Marquardt's scaling, floored: a coefficient the residuals hardly see (a slide across the
         # path's plane, to first order) must not take a huge step
