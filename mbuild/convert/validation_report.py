@@ -71,6 +71,7 @@ def markdown(result: dict) -> str:
         f"| MyoConverter's check (every sample within 1 mm or 5 %) | {c['pairs_myoconverter_pass']} "
         f"({pct(c['pairs_myoconverter_pass'])}) |",
         f"| gravity (OpenSim / MuJoCo) | {_v(result['gravity']['opensim'])} / {_v(result['gravity']['mujoco'])} |",
+        *dLdq_row(result),
         "",
         "Moment arm r = -dL/dq (OpenSim's sign). OpenSim's from `computeMomentArm`; MuJoCo's from the "
         "tendon Jacobian, coupled joints included through their equality polynomials. Each coordinate is "
@@ -129,6 +130,16 @@ def markdown(result: dict) -> str:
     lines += ["Every pair: `pairs.csv`; every sample: `curves.csv`; per body: `frames.csv`; all of it: "
               "`validation.json`.", ""]
     return "\n".join(lines)
+
+
+def dLdq_row(result: dict) -> list[str]:
+    """The wrapped pairs outside the bar that are within it against OpenSim's own -dL/dq (where its
+    computeMomentArm, the bar's oracle, is not -dL/dq), if any pair outside the bar is wrapped."""
+    asked = [p for p in outside(result) if "rms_vs_dLdq_m" in p]
+    if not asked:
+        return []
+    k = sum(p["rms_vs_dLdq_m"] <= p["bar_m"] for p in asked)
+    return [f"| wrapped pairs outside the bar, within it against OpenSim's own -dL/dq | {k} of {len(asked)} |"]
 
 
 def _v(x) -> str:
