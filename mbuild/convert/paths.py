@@ -22,7 +22,7 @@ import numpy as np
 
 from ..model import Body, Coupling, Dof, Inertial, Joint, Model, Waypoint
 
-N_SWEEP = 31  # not the validation's 21: a fit between its samples cannot pass unseen
+N_SWEEP = 31  # not the validation's 21 (they share 11): the fit also sees between the points it is checked at
 LENGTH_WEIGHT = 0.3  # lengths count less than moment arms (as in io/wrapping.py)
 DEGREE = 4
 PASSES = 2  # over a muscle's points: the first fitted, refitted once the others are
@@ -240,9 +240,9 @@ def _fit_point(model: Model, kin, paths, m, p: dict, Q, cols, weight, target_r, 
 
 
 def gauss_newton(residuals, theta, iterations: int = 60, step: float = 1e-7, jacobian=None) -> np.ndarray:
-    """Least squares by Levenberg-Marquardt with a forward-difference Jacobian: the residuals are
-    nearly linear in the slides' coefficients, so a few steps reach the minimum (scipy's
-    least_squares spends thousands of evaluations on the same)."""
+    """Least squares by Levenberg-Marquardt, with `jacobian` or else a forward-difference one: the
+    residuals are nearly linear in the slides' coefficients, so a few steps reach the minimum
+    (scipy's least_squares spends thousands of evaluations on the same)."""
     f = residuals(theta)
     cost = float(f @ f)
     lam = 1e-3

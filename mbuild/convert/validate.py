@@ -289,7 +289,8 @@ def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str,
     for kind in ("moving", "conditional"):
         if f[kind]:
             on = sorted(set(f[kind]))
-            carrier = " (a carrier on polynomials of it, which cannot switch a point off)" if kind == "conditional" else ""
+            carrier = (" (a carrier on polynomials of it, which cannot switch a point off)"
+                       if kind == "conditional" else "")
             why.append(f"{kind} path point on {', '.join(on)}" + ("" if swept & set(on) else ", not the swept one")
                        + carrier)
     if np.isfinite(pair["mean_dL_m"]) and abs(pair["mean_dL_m"]) > LENGTH_OFF:
@@ -304,7 +305,8 @@ def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str,
                and errors.get(twin.jname[j], np.inf) > FITTED]
     if coupled:
         worst = max(errors.get(n, np.inf) for n in coupled)
-        why.append("coupled joints " + ", ".join(coupled) + f" (polynomial couplings, fitted: off by up to {worst:.2g})")
+        why.append("coupled joints " + ", ".join(coupled)
+                   + f" (polynomial couplings, fitted: off by up to {worst:.2g})")
     if f.get("other_path"):
         why.append(f"path type {f['other_path']}")
     return "; ".join(why) or "unknown"
