@@ -304,9 +304,9 @@ def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str,
                and twin.body_name(int(twin.mj.jnt_bodyid[j])) in twin.osim_bodies()
                and errors.get(twin.jname[j], np.inf) > FITTED]
     if coupled:
-        worst = max(errors.get(n, np.inf) for n in coupled)
-        why.append("coupled joints " + ", ".join(coupled)
-                   + f" (polynomial couplings, fitted: off by up to {worst:.2g})")
+        known = [errors[n] for n in coupled if n in errors]  # measured on the joints named after coordinates
+        why.append("coupled joints " + ", ".join(coupled) + " (polynomial couplings"
+                   + (f"; the coordinates off by up to {max(known):.2g})" if known else ")"))
     if f.get("other_path"):
         why.append(f"path type {f['other_path']}")
     return "; ".join(why) or "unknown"
