@@ -15,7 +15,7 @@ from mbuild.convert.validate import validate
 MODELS = ["Arm26/arm26.osim", "Gait2354_Simbody/gait2354_simbody.osim",
           "Gait2392_Simbody/gait2392_thelen2003muscle.osim", "Rajagopal/Rajagopal2016.osim",
           "Leg6Dof9Musc/leg6dof9musc.osim", "WristModel/wrist.osim", "Tug_of_War/Tug_of_War_Millard.osim"]
-# of all pairs over the seven models: issue 9 asks for 95 %; measured 96.8 % (728/752, with this
+# of all pairs over the seven models: issue 9 asks for 95 %; measured 96.9 % (729/752, with this
 # test's sampling and with a conversion's own); this guards what is reached
 WITHIN_BAR = 0.965
 
