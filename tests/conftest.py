@@ -30,6 +30,18 @@ def data_root() -> Path:
     return root
 
 
+def on_one_line(parent: dict[str, str], a: str, b: str) -> bool:
+    """Whether bones a and b (child -> parent map) are one bone or an ancestor and its descendant."""
+    def line(x):
+        out = {x}
+        while x in parent:
+            x = parent[x]
+            out.add(x)
+        return out
+
+    return a in line(b) or b in line(a)
+
+
 def tiny_recipe(tmp: Path, **overrides) -> Path:
     """A three-bone arm on synthetic box meshes: base -> upper (3 DoFs, one joint frame rotated) ->
     lower (1 DoF) -> tip (fixed). Writes meshes, a manifest and the recipe; returns the recipe path."""

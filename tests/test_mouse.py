@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import REPO
+from conftest import REPO, on_one_line
 
 pytestmark = pytest.mark.slow
 
@@ -285,19 +285,12 @@ def test_hindlimb_paths_follow_one_chain_of_bones(built):
     parent = {b.get("name"): b.getparent().get("name") for b in etree.parse(str(built[0] / "mouse.xml")).iter("body")
               if b.getparent().tag == "body"}
 
-    def line(b):
-        out = {b}
-        while b in parent:
-            b = parent[b]
-            out.add(b)
-        return out
-
     for name, m in doc["muscles"].items():
         if m["group"] != "hindlimb":
             continue
         bones = [w[0]["link"] for w in m["waypoints"]]
         for a, b in zip(bones, bones[1:]):
-            assert a in line(b) or b in line(a), (name, bones)
+            assert on_one_line(parent, a, b), (name, bones)
 
 
 def test_fig6_in_the_engines_is_mbuilds(built):

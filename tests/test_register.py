@@ -187,6 +187,7 @@ def test_transferred_points_stay_on_one_chain_of_the_skeleton():
     import itertools
     from types import SimpleNamespace
 
+    from conftest import on_one_line
     from mbuild.stages.transfer import on_one_chain
 
     parent = {"Meta1": "Tarsus", "Meta2": "Tarsus", "Phal1": "Meta1", "Phal2": "Meta2", "Tarsus": "Tibia"}
@@ -194,24 +195,17 @@ def test_transferred_points_stay_on_one_chain_of_the_skeleton():
     rng = np.random.default_rng(3)
     bones = ["Tarsus", "Meta1", "Meta2", "Phal1", "Phal2"]
 
-    def line(b):
-        out = {b}
-        while b in parent:
-            b = parent[b]
-            out.add(b)
-        return out
-
     for _ in range(50):
         d = [{b: float(rng.uniform(0, 1)) for b in rng.choice(bones, size=3, replace=False)} for _ in range(5)]
         d[2], d[3], d[4] = {"Phal1": 0.1, "Phal2": 0.2}, {"Phal1": 0.3, "Phal2": 0.05}, {"Phal1": 0.1, "Phal2": 0.2}
         ok = [a for a in itertools.product(*d)
-              if all(x in line(y) or y in line(x) for x, y in zip(a, a[1:]))]
+              if all(on_one_line(parent, x, y) for x, y in zip(a, a[1:]))]
         if not ok:
             continue
         best = min(ok, key=lambda a: (sum(d[k][b] for k, b in enumerate(a)), a))
         got = on_one_chain(mouse, d)
         assert sum(d[k][b] for k, b in enumerate(got)) == pytest.approx(sum(d[k][b] for k, b in enumerate(best)))
-        assert all(x in line(y) or y in line(x) for x, y in zip(got, got[1:]))
+        assert all(on_one_line(parent, x, y) for x, y in zip(got, got[1:]))
         assert got[2] == got[3] == got[4]  # nearest alone: Phal1 -> Phal2 -> Phal1
 
 
