@@ -6,6 +6,7 @@ element, with nothing written."""
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -303,3 +304,30 @@ def test_missing_mesh_is_a_warning_recorded_in_the_recipe(data_root, tmp_path, c
     assert f"warning: {bad}: body r_humerus: mesh file arm_r_humerus.vtp not found (looked in {tmp_path}" in err
     missing = yaml.safe_load((tmp_path / "recipe.yaml").read_text())["found"]["missing_meshes"]
     assert "r_humerus: arm_r_humerus.vtp" in missing and len(missing) == err.count("warning:")
+
+
+@pytest.mark.slow
+def test_a_rodent_model_converts(data_root, tmp_path):
+    """Charles et al.'s mouse hindlimb (not one of OpenSim's distribution models): its foot's inertia
+    matrix is not positive definite (products larger than the moments), which MuJoCo refuses; the
+    conversion repairs it, says so in the recipe, and the MJCF simulates without a warning with its
+    moment arms within the bar against OpenSim (22 wrap objects: ellipsoids, cylinders, spheres)."""
+    import mujoco
+    import yaml
+
+    from mbuild.convert import convert
+
+    src = data_root / "charles-hindlimb" / "charles_hindlimb.osim"
+    convert(src, tmp_path / "out", to=("mjcf", "recipe"), validate=True, warn=lambda s: None)
+    found = yaml.safe_load((tmp_path / "out" / "recipe.yaml").read_text())["found"]
+    assert found["unphysical_inertia"] == ["Foot_r"]
+    mj = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "charles_hindlimb.xml"))
+    foot = mj.body_inertia[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, "Foot_r")]
+    a, b, c = np.sort(foot)
+    assert a > 0 and a + b >= c
+    md = mujoco.MjData(mj)
+    for _ in range(300):
+        mujoco.mj_step(mj, md)
+    assert not any(md.warning[i].number for i in range(len(md.warning)))
+    counts = json.loads((tmp_path / "out" / "report" / "validation.json").read_text())["counts"]
+    assert counts["pairs"] > 80 and counts["pairs_within_bar"] >= 0.95 * counts["pairs"], counts

@@ -366,17 +366,19 @@ def _body(b, notes: Notes, ch: Choices) -> Body:
     m, p = _np3(I.getMoments()), _np3(I.getProducts())
     inertia = np.array([[m[0], p[0], p[1]], [p[0], m[1], p[2]], [p[1], p[2], m[2]]])
     w, V = np.linalg.eigh(inertia)
-    if not mass > 0 or not w.min() > 0:
+    if not mass > 0:
         notes.massless.append(b.getName())
-        mass = max(mass, ch.min_mass)
+        mass = ch.min_mass
+    if not w.min() > 0 or w[0] + w[1] < w[2]:
+        # no mass distribution has these moments (one not positive, as Charles's Foot_r's products
+        # make it, or A + B < C); MuJoCo refuses them: a non-positive one is floored, then the two
+        # smaller are raised in proportion until A + B exceeds C by 1e-6 (relative), a margin that
+        # survives MuJoCo re-diagonalising the printed fullinertia
+        if mass == float(b.getMass()):
+            notes.unphysical_inertia.append(b.getName())
         w = np.maximum(w, ch.min_inertia)
-        inertia = (V * w) @ V.T
-    if w[0] + w[1] < w[2] * (1 - 1e-9):
-        # principal moments that no mass distribution has (A + B < C; MuJoCo refuses them): the two
-        # smaller ones are raised in proportion until A + B = C
-        notes.unphysical_inertia.append(b.getName())
-        w = w.copy()
-        w[:2] *= w[2] / (w[0] + w[1])
+        if w[0] + w[1] < w[2]:
+            w[:2] *= (1 + 1e-6) * w[2] / (w[0] + w[1])
         inertia = (V * w) @ V.T
     return Body(b.getName(), "osim", None, Inertial(mass, com, inertia))
 
