@@ -18,6 +18,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- convert:begin -->", "<!-- convert:end -->"
+# models outside OpenSim's distribution, relative to the data root: shown in a table of their own,
+# outside the seven's totals (issue 9's bar is over the seven)
+OTHERS = ["charles-hindlimb/charles_hindlimb.osim"]
 
 
 def _benchmark():
@@ -27,11 +30,11 @@ def _benchmark():
     return mod
 
 
-def results(out: Path, data_root: Path, fresh: bool) -> dict[str, dict]:
+def results(out: Path, data_root: Path, fresh: bool, models: list[str]) -> dict[str, dict]:
     bench = _benchmark()
     found = {}
-    for rel in bench.MODELS:
-        path = data_root / "opensim-models" / rel
+    for rel in models:
+        path = data_root / rel
         report = out / path.stem / "report" / "validation.json"
         if fresh or not report.is_file():
             print(f"converting {path.name}", file=sys.stderr)
@@ -41,7 +44,7 @@ def results(out: Path, data_root: Path, fresh: bool) -> dict[str, dict]:
     return found
 
 
-def block(res: dict[str, dict]) -> str:
+def block(res: dict[str, dict], others: dict[str, dict]) -> str:
     totals = _benchmark().totals(res)
     lines = [BEGIN, "", "Produced by `examples/convert_figures.py` from the conversions' reports (do not edit by hand). "
              "A pair is one muscle and one coordinate that moves it; within the bar: RMS moment-arm error "
@@ -52,6 +55,20 @@ def block(res: dict[str, dict]) -> str:
              "| model | bodies | coordinates | muscles | pairs within the bar | MyoConverter's check | "
              "max body frame error | conversion time |",
              "|---|---|---|---|---|---|---|---|"]
+    header = lines[-2:]
+    lines += _rows(res)
+    lines += ["", f"All models: {totals['within_bar']}/{totals['pairs']} pairs ({totals['within_bar_pct']:.1f} %) "
+              f"within the bar, {totals['myoconverter_pass']}/{totals['pairs']} ({totals['myoconverter_pct']:.1f} %) "
+              f"pass MyoConverter's check; {totals['converted']}/{totals['models']} models converted. "
+              "The times are this machine's; `benchmarks/convert.py` sets them beside OpenSim's own load.", ""]
+    if others:
+        lines += ["Beyond OpenSim's distribution (" + ", ".join(f"`{k}`" for k in OTHERS) + "):", "", *header,
+                  *_rows(others), ""]
+    return "\n".join(lines + [END])
+
+
+def _rows(res: dict[str, dict]) -> list[str]:
+    lines = []
     for stem, r in res.items():
         if "error" in r:
             lines.append(f"| {stem} | | | | **not converted**: {_cell(r['error'])[:200]} | | | |")
@@ -63,11 +80,7 @@ def block(res: dict[str, dict]) -> str:
                      f"{pct(c['pairs_within_bar'])} | {pct(c['pairs_myoconverter_pass'])} | "
                      f"{_frames(r['frames'])} | "
                      f"{r['conversion_time_s']:.1f} s |")
-    lines += ["", f"All models: {totals['within_bar']}/{totals['pairs']} pairs ({totals['within_bar_pct']:.1f} %) "
-              f"within the bar, {totals['myoconverter_pass']}/{totals['pairs']} ({totals['myoconverter_pct']:.1f} %) "
-              f"pass MyoConverter's check; {totals['converted']}/{totals['models']} models converted. "
-              "The times are this machine's; `benchmarks/convert.py` sets them beside OpenSim's own load.", "", END]
-    return "\n".join(lines)
+    return lines
 
 
 def _frames(fr: dict) -> str:
@@ -97,7 +110,9 @@ def main(argv=None) -> None:
     ap.add_argument("--data", default=None, help="data root (default: mbuild's)")
     ap.add_argument("--fresh", action="store_true", help="convert every model again")
     args = ap.parse_args(argv)
-    text = block(results(Path(args.out), Path(args.data or DEFAULT_DATA_ROOT), args.fresh))
+    root, out = Path(args.data or DEFAULT_DATA_ROOT), Path(args.out)
+    seven = results(out, root, args.fresh, [f"opensim-models/{rel}" for rel in _benchmark().MODELS])
+    text = block(seven, results(out, root, args.fresh, OTHERS))
     readme = Path(args.readme)
     readme.write_text(replace(readme.read_text(), text))
     print(text)

@@ -28,12 +28,14 @@ def test_block_between_markers(tmp_path):
     r = validate(osim_path, tmp_path / "out" / "pin_offset.xml", None, n_poses=3, n_sweep=7, conversion_time=0.25)
     results = {"pin_offset": r, "broken": {"error": "file.osim: CustomJoint knee | bad\nfunction",
                                            "conversion_time_s": 0.0}}
-    block = fig.block(results)
+    block = fig.block(results, {"other": r})
     c = r["counts"]
     assert f"| pin_offset | {c['bodies']} | {c['coordinates']} | {c['muscles']} | " \
            f"{c['pairs_within_bar']}/{c['pairs']} " in block
     assert "CustomJoint knee / bad function" in block  # one table cell: no bar, no line break
     assert "1/2 models converted" in block
+    # the models beyond the distribution: a table of their own, after the totals, outside them
+    assert block.index("1/2 models converted") < block.index("Beyond OpenSim's distribution") < block.rindex("| pin_offset |")
     readme = f"intro\n{fig.BEGIN}\nold table\n{fig.END}\noutro\n"
     once = fig.replace(readme, block)
     assert once.startswith("intro\n") and once.endswith("\noutro\n") and "old table" not in once
