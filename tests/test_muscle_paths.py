@@ -181,6 +181,33 @@ def test_appendix_c_inverts_the_equilibrium_and_lands_in_its_interval(tmp_path):
     assert lo <= est["l_slack_m"] <= hi and est["spread_m"] < 1e-4 * est["l_slack_m"]
 
 
+def test_appendix_c_exact_solution_matches_a_brute_force_oracle():
+    from mbuild.stages import slack
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):  # the 1-D consensus against a dense scan of its objective
+        lo = rng.uniform(0.0, 1.0, 4)
+        hi = lo + rng.uniform(0.0, 0.6, 4)
+        c = slack.consensus(lo, hi)
+        cost = lambda x: ((np.clip(x, lo, hi) - x) ** 2).sum()  # noqa: E731
+        scan = np.linspace(-0.1, 1.7, 20001)
+        assert cost(c) <= min(cost(x) for x in scan) + 1e-12
+        if lo.max() <= hi.min():
+            assert c == 0.5 * (lo.max() + hi.min())
+    # eq. 18 itself, two lengths too far apart to agree: the exact optimum against a 2-D grid over l~_m
+    l_opt, a0 = 0.008, math.radians(10)
+    lmt = np.array([0.012, 0.024])
+    est = slack.solve(lmt, l_opt, a0)
+    assert est["identifiable_interval_m"] is None
+    ls = slack.slack_from(lmt, np.array(est["norm_fibre_lengths"]), l_opt, a0)
+    assert abs(ls.mean() - est["l_slack_m"]) < 1e-12
+    g = np.linspace(0.6, 1.4, 801)
+    per = slack.slack_from(lmt[:, None], g[None, :], l_opt, a0)
+    brute = ((per[0][:, None] - per[1][None, :]) ** 2).min()
+    assert (ls[0] - ls[1]) ** 2 <= brute * (1 + 1e-9)
+    assert brute - (ls[0] - ls[1]) ** 2 < 1e-3 * brute  # and the grid gets close to it
+
+
 def test_hindlimb_reference_not_in_manifest(tmp_path):
     recipe_path = tiny_recipe(tmp_path, hindlimb={"reference": "nowhere/charles.osim",
                                                   "thigh_length": {"reference": 0.016, "model": 0.024}})
