@@ -19,11 +19,14 @@ from ..model import Model
 def cases(model: Model, n: int, wrapped: bool = False):
     """(muscle, DoF, sweep poses) of the polyline muscles, or with `wrapped` of the muscles that wrap
     (mbuild's polyline is not their path: they are compared OpenSim against MuJoCo, `compare`)."""
+    sweeps: dict[str, np.ndarray] = {}
     for m in model.muscles.values():
         if bool(m.wraps) != wrapped:
             continue
         for dof in span(model, m):
-            yield m, dof, sweep(model, dof, n)
+            if dof not in sweeps:
+                sweeps[dof] = sweep(model, dof, n)
+            yield m, dof, sweeps[dof]
 
 
 def mbuild_values(model: Model, n: int) -> dict:
@@ -50,25 +53,28 @@ def opensim_values(path: Path, model: Model, n: int, wrapped: bool = False) -> d
     for i in range(coords.getSize()):
         coords.get(i).setValue(state, 0.0, False)
     muscles = om.getMuscles()
+    # one realisation per pose serves every muscle across that DoF (a sweep depends on the DoF only)
+    by_dof: dict[str, list] = {}
     out = {}
-    for m, dof, Q in cases(model, n, wrapped):
-        mu = muscles.get(m.name)
+    for m, dof, _ in cases(model, n, wrapped):
+        by_dof.setdefault(dof, []).append((m.name, muscles.get(m.name)))
+        out[m.name, dof] = {"length": [], "dl_dq": [], "fibre": [], "force": []}
+        muscles.get(m.name).setActivation(state, 1.0)
+    names = model.dof_names()
+    for dof, group in by_dof.items():
         c = coords.get(dof)
-        L, dl, fib, force = [], [], [], []
-        col = model.dof_names().index(dof)
-        for q in Q[:, col]:
+        for q in sweep(model, dof, n)[:, names.index(dof)]:
             c.setValue(state, float(q), False)
-            mu.setActivation(state, 1.0)
             om.realizeDynamics(state)
-            path_ = mu.getGeometryPath()
-            L.append(path_.getLength(state))
-            dl.append(-path_.computeMomentArm(state, c))
-            fib.append(mu.getFiberLength(state))
-            force.append(mu.getTendonForce(state))
+            for name, mu in group:
+                v = out[name, dof]
+                v["length"].append(mu.getGeometryPath().getLength(state))
+                v["fibre"].append(mu.getFiberLength(state))
+                v["force"].append(mu.getTendonForce(state))
+            for name, mu in group:  # the moment-arm solver works on a copy of the state
+                out[name, dof]["dl_dq"].append(-mu.getGeometryPath().computeMomentArm(state, c))
         c.setValue(state, 0.0, False)
-        out[m.name, dof] = {"length": np.array(L), "dl_dq": np.array(dl), "fibre": np.array(fib),
-                            "force": np.array(force)}
-    return out
+    return {key: {k: np.array(x) for k, x in v.items()} for key, v in out.items()}
 
 
 def mujoco_values(path: Path, model: Model, n: int, wrapped: bool = False) -> dict:
@@ -76,22 +82,25 @@ def mujoco_values(path: Path, model: Model, n: int, wrapped: bool = False) -> di
 
     mm = mujoco.MjModel.from_xml_path(str(path))
     d = mujoco.MjData(mm)
+    by_dof: dict[str, list] = {}
     out = {}
-    for m, dof, Q in cases(model, n, wrapped):
-        t = mm.tendon(m.name).id
+    for m, dof, _ in cases(model, n, wrapped):
+        by_dof.setdefault(dof, []).append(m.name)
+        out[m.name, dof] = {"length": [], "dl_dq": []}
+    names = model.dof_names()
+    for dof, group in by_dof.items():
         j = mm.joint(dof)
-        col = model.dof_names().index(dof)
-        L, dl = [], []
-        for q in Q[:, col]:
+        tendons = [mm.tendon(name).id for name in group]
+        for q in sweep(model, dof, n)[:, names.index(dof)]:
             d.qpos[:] = mm.qpos0
             d.qpos[j.qposadr[0]] = q
             mujoco.mj_kinematics(mm, d)
             mujoco.mj_comPos(mm, d)
             mujoco.mj_tendon(mm, d)
-            L.append(d.ten_length[t])
-            dl.append(tendon_jacobian(mm, d, t)[j.dofadr[0]])
-        out[m.name, dof] = {"length": np.array(L), "dl_dq": np.array(dl)}
-    return out
+            for name, t in zip(group, tendons):
+                out[name, dof]["length"].append(d.ten_length[t])
+                out[name, dof]["dl_dq"].append(tendon_jacobian(mm, d, t)[j.dofadr[0]])
+    return {key: {k: np.array(x) for k, x in v.items()} for key, v in out.items()}
 
 
 def tendon_jacobian(mm, d, t: int) -> np.ndarray:
