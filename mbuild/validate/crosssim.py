@@ -89,6 +89,7 @@ def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.n
         columns.setdefault(carrier[b][0], []).append(i)
     dof_col = {n: i for i, n in enumerate(dof_names)}
     client = pb.connect(pb.DIRECT)
+    raw = []  # (pose, link, position, quaternion), turned into matrices in one go at the end
 
     def put(k, link, pos, Rm):
         for c in columns.get(link, []):
@@ -123,17 +124,23 @@ def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.n
                 com_p, com_q = pb.getBasePositionAndOrientation(uid, physicsClientId=client)
                 inv_p, inv_q = pb.invertTransform(dyn[3], dyn[4])
                 base_p, base_q = pb.multiplyTransforms(com_p, com_q, inv_p, inv_q)
+                # one call per pose for all joints and one for all links (per-joint calls cost 0.3 ms each)
+                joint_ids, link_ids = [i for i, _ in joints], list(links)
                 for k, q in enumerate(Q):
-                    for i, c in joints:
-                        pb.resetJointState(uid, i, float(q[c]), physicsClientId=client)
+                    if joint_ids:
+                        pb.resetJointStatesMultiDof(uid, joint_ids, [[float(q[c])] for _, c in joints],
+                                                    physicsClientId=client)
                     if base in columns:
-                        put(k, base, np.array(base_p), _quat_xyzw_to_matrix(base_q))
-                    for i, name in links.items():
-                        s = pb.getLinkState(uid, i, computeForwardKinematics=1, physicsClientId=client)
-                        put(k, name, np.array(s[4]), _quat_xyzw_to_matrix(s[5]))
+                        raw.append((k, base, base_p, base_q))
+                    states = pb.getLinkStates(uid, link_ids, computeForwardKinematics=1,
+                                              physicsClientId=client) if link_ids else []
+                    raw.extend((k, name, s[4], s[5]) for name, s in zip(links.values(), states))
                 pb.removeBody(uid, physicsClientId=client)
     finally:
         pb.disconnect(client)
+    if raw:
+        for (k, link, pos, _), Rm in zip(raw, _quat_xyzw_to_matrix([r[3] for r in raw])):
+            put(k, link, np.array(pos), Rm)
     return _relative(R, p)
 
 
