@@ -219,9 +219,11 @@ def fig6_all_png(report: dict) -> bytes:
         ax.axhline(0, color="0.7", lw=0.6)
         ax.set_title(f"{name} / {dof.replace('_r', '')}\nRMS {rms[key]:.3f}", fontsize=7)
         ax.tick_params(labelsize=6)
+        ax.locator_params(nbins=4)  # fewer tick labels: drawing the 42 panels' text is most of the time
     for ax in axes.ravel()[len(items):]:
         ax.axis("off")
     fig.suptitle("Moment arm / thigh length over each muscle's main coordinate (deg): Charles et al. in OpenSim "
                  "(dotted) and this model (solid)", fontsize=9)
-    fig.tight_layout()
+    # fixed margins: tight_layout measured every one of the 42 panels' labels (a third of the figure's time)
+    fig.subplots_adjust(left=0.03, right=0.995, bottom=0.03, top=0.935, wspace=0.32, hspace=0.62)
     return png_bytes(fig)
