@@ -21,6 +21,7 @@ import numpy as np
 from . import atomic
 from . import recipe as recipe_mod
 from .atomic import write_text
+from .background import Background
 from .errors import MbuildError
 from .io import mjcf, osim, sidecar, urdf
 from .model import Model
@@ -95,7 +96,13 @@ def export_all(model: Model, folder: Path) -> dict[str, Path]:
 
 
 def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log=print,
-             compare_paper: bool = False) -> dict:
+             compare_paper: bool = False, background: Background | None = None) -> dict:
+    """The validation results. The muscle-path check of the files runs in `background`'s worker
+    process (an own one if not given) while the rest is computed here."""
+    if background is None:
+        with Background() as bg:
+            return validate(model, files, n_poses, log, compare_paper, bg)
+    muscle_paths = background.submit(muscle_check.compare, model, files) if files and model.muscles else None
     facts = skeleton.paper_facts()
     rest = model.pose_vector(model.poses.get("rest", {}))
     results = {
@@ -153,9 +160,9 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
                 else:
                     log("validate: Fig. 6 in OpenSim and MuJoCo on the exported files")
                     results["hindlimb"]["fig6_engines"] = hl.fig6_engines(files, rep)
-        if files:
+        if muscle_paths is not None:
             log(f"validate: muscle paths, {len(model.muscles)} muscles x spanned DoFs x 11 poses (OpenSim, MuJoCo)")
-            results["muscle_crosssim"] = muscle_check.compare(model, files)
+            results["muscle_crosssim"] = muscle_paths.result()
     return results
 
 
@@ -245,6 +252,12 @@ def build(recipe_path: Path, out: Path | None = None, data: str | None = None, f
 
 
 def _build_into(model: Model, doc: dict, out: Path, inputs: str, n_poses: int, log, keep_failed) -> tuple[int, Path]:
+    with Background() as bg:  # started now, its worker imports the engines while inertia and export run
+        return _build_staged(model, doc, out, inputs, n_poses, log, keep_failed, bg)
+
+
+def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int, log, keep_failed,
+                  bg: Background) -> tuple[int, Path]:
     log(f"inertia: {doc['inertia']['method']} at {doc['inertia'].get('density', 1000.0)} kg/m^3")
     summary = inertia.compute(model, doc["inertia"], progress=_progress(log, "inertia"))
     try:
@@ -258,7 +271,7 @@ def _build_into(model: Model, doc: dict, out: Path, inputs: str, n_poses: int, l
         log("export: URDF, MJCF, OpenSim")
         staged = export_all(model, staging)
         results = validate(model, staged, n_poses=n_poses, log=log,
-                           compare_paper=doc.get("validate", {}).get("paper", False))
+                           compare_paper=doc.get("validate", {}).get("paper", False), background=bg)
         results["inertia"] = summary
         report.write(results, staging / "report")
         ok = all(report.passed(results).values())

@@ -19,6 +19,9 @@ class MbuildError(Exception):
         self.key = key
         super().__init__(self.format())
 
+    def __reduce__(self):  # rebuilt whole (file and key too) when raised in the build's worker process
+        return (type(self), (self.message, self.file, self.key))
+
     def format(self) -> str:
         where = ": ".join(part for part in (self.file, self.key) if part)
         return f"{where}: {self.message}" if where else self.message
