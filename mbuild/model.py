@@ -161,17 +161,23 @@ class Model:
     # kinematics in the order given (a driver is set before the DoFs it drives)
     couplings: dict[str, Coupling] = field(default_factory=dict)
     gravity: np.ndarray | None = None  # m/s^2 in the root frame; None: -9.81 along z (the mouse's)
+    # order()'s last answer and the tree it was for: the kinematics ask for it thousands of times a build
+    _order_memo: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def order(self) -> list[str]:
         """Bodies parents-first, siblings in declaration order."""
+        tree = (self.root, tuple((j.parent, j.child) for j in self.joints.values()))
+        if self._order_memo is not None and self._order_memo[0] == tree:
+            return list(self._order_memo[1])
         children: dict[str, list[str]] = {}
-        for j in self.joints.values():
-            children.setdefault(j.parent, []).append(j.child)
+        for parent, child in tree[1]:
+            children.setdefault(parent, []).append(child)
         out, stack = [], [self.root]
         while stack:
             name = stack.pop()
             out.append(name)
             stack.extend(reversed(children.get(name, [])))
+        self._order_memo = (tree, tuple(out))
         return out
 
     def ordered_joints(self) -> list[Joint]:
