@@ -207,7 +207,8 @@ def write(results: dict, folder: Path) -> None:
     if fs:
         md += ["", "## Forelimb tendon slack lengths (Appendix C)", "",
                "l_slack by the paper's modified Manal & Buchanan procedure. The problem is not identifiable: every "
-               "l_slack in the interval makes the objective zero; the optimiser settles on one of them.", "",
+               "l_slack in the interval makes the objective zero; mbuild takes its midpoint (a muscle whose lengths admit "
+               "no common value gets the least-squares compromise).", "",
                "| muscle | l_slack (mm) | Table 2 (mm) | admissible interval (mm) | Table 2 inside |", "|---|---|---|---|---|"]
         for r in fs["rows"]:
             iv = "none (compromise)" if r["interval_m"] is None else f"{r['interval_m'][0] * 1e3:.2f}–{r['interval_m'][1] * 1e3:.2f}"
