@@ -23,18 +23,45 @@ def timed(fn):
     return time.perf_counter() - t
 
 
+def phases(lines: list[tuple[float, str]], total: float) -> list[tuple[str, float]]:
+    """Wall time from each progress line the build prints to the next, summed by its prefix
+    ("hindlimb:", "validate: ...", ...): where a cold build spends its time."""
+    out: dict[str, float] = {}
+    marks = [(0.0, "start-up (imports, recipe)")] + lines + [(total, "")]
+    for (t, text), (t_next, _) in zip(marks, marks[1:]):
+        name = text if text.startswith("validate:") else text.split(":")[0]
+        name = name.split(",")[0][:60]
+        out[name] = out.get(name, 0.0) + t_next - t
+    return sorted(out.items(), key=lambda kv: -kv[1])
+
+
 def main() -> None:
     out = Path(tempfile.mkdtemp()) / "mouse"
     # a cold build: its own empty stage cache, so the hindlimb and Appendix C stages run too
-    env = {**os.environ, "MBUILD_CACHE": str(out.parent / "cache")}
+    env = {**os.environ, "MBUILD_CACHE": str(out.parent / "cache"), "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-m", "mbuild.cli", "build", "recipes/mouse.yaml", "--out", str(out)]
+    lines: list[tuple[float, str]] = []
 
     def build():
-        subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, env=env)
+        lines.clear()
+        t0 = time.perf_counter()
+        with subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              env=env) as p:
+            for line in p.stdout:
+                lines.append((time.perf_counter() - t0, line.strip()))
+        if p.returncode:
+            sys.exit("".join(f"{text}\n" for _, text in lines) + f"build failed ({p.returncode})")
 
     import resource
 
+    def cpu():
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
+    cpu0 = cpu()
     cold = timed(build)
+    cold_cpu = cpu() - cpu0  # the build and its worker process, both cores: robust to other load
+    cold_phases = phases(lines[:], cold)
     peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # kB on Linux
     noop = timed(build)
 
@@ -53,11 +80,15 @@ def main() -> None:
         pb.disconnect(c)
 
     load_pybullet = timed(load_pb)
-    print(f"cold build (all stages + validation) {cold:7.2f} s   (peak memory {peak_mb:.0f} MB)")
+    print(f"cold build (all stages + validation) {cold:7.2f} s   (CPU {cold_cpu:.2f} s, peak memory {peak_mb:.0f} MB)")
     print(f"no-op rebuild                        {noop:7.2f} s   ({cold / noop:.0f}x faster than cold)")
     print(f"MuJoCo compile of mouse.xml          {load_mj:7.2f} s   (cold build = {cold / load_mj:.1f}x)")
     print(f"OpenSim load + initSystem            {load_os:7.2f} s   (cold build = {cold / load_os:.1f}x)")
     print(f"pybullet loadURDF                    {load_pybullet:7.2f} s   (cold build = {cold / load_pybullet:.1f}x)")
+    print("cold build by phase (wall s, from the build's progress lines):")
+    for name, t in cold_phases:
+        if t >= 0.05:
+            print(f"  {t:6.2f}  {name}")
     shutil.rmtree(out.parent, ignore_errors=True)
 
 

@@ -14,7 +14,7 @@ from .model import Model
 
 @lru_cache(maxsize=256)
 def _hull(path: str, scale: float) -> np.ndarray:
-    return np.asarray(meshes.load(path, scale).convex_hull.vertices)
+    return np.asarray(meshes.convex_hull(path, scale).vertices)
 
 
 def lowest_point(model: Model, q: np.ndarray) -> float:

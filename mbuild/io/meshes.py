@@ -48,7 +48,19 @@ def load(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
     return _load_cached(str(Path(path).resolve()), float(scale)).copy()
 
 
-def sanity(mesh: trimesh.Trimesh) -> dict:
+@lru_cache(maxsize=512)
+def _hull_cached(path: str, scale: float) -> trimesh.Trimesh:
+    return _load_cached(path, scale).convex_hull
+
+
+def convex_hull(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
+    """The mesh's convex hull in metres, computed once per file and scale (inertia, the mesh report
+    and the standing height all need it); a copy."""
+    return _hull_cached(str(Path(path).resolve()), float(scale)).copy()
+
+
+def sanity(mesh: trimesh.Trimesh, hull: trimesh.Trimesh | None = None) -> dict:
+    """Counts, watertightness and volumes of `mesh` (`hull`: its convex hull, if already at hand)."""
     areas = mesh.area_faces
     return {
         "vertices": int(len(mesh.vertices)),
@@ -56,7 +68,7 @@ def sanity(mesh: trimesh.Trimesh) -> dict:
         "watertight": bool(mesh.is_watertight),
         "degenerate_faces": int(np.count_nonzero(areas <= 1e-18)),
         "volume_m3": float(mesh.volume) if mesh.is_watertight else None,
-        "hull_volume_m3": float(mesh.convex_hull.volume),
+        "hull_volume_m3": float((mesh.convex_hull if hull is None else hull).volume),
         "extent_m": [float(v) for v in mesh.extents],
     }
 

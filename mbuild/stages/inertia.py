@@ -19,8 +19,9 @@ from ..io import meshes
 from ..model import Inertial, Model
 
 
-def unit_solid(mesh, method: str, name: str) -> tuple[float, np.ndarray, np.ndarray]:
-    """(volume, centroid, inertia per unit density about the centroid) of the chosen solid."""
+def unit_solid(mesh, method: str, name: str, hull=None) -> tuple[float, np.ndarray, np.ndarray]:
+    """(volume, centroid, inertia per unit density about the centroid) of the chosen solid (`hull`:
+    the mesh's convex hull, if already at hand)."""
     if method == "bounding_box":
         lo, hi = mesh.bounds
         ext = hi - lo
@@ -29,7 +30,7 @@ def unit_solid(mesh, method: str, name: str) -> tuple[float, np.ndarray, np.ndar
         inertia = vol / 12.0 * np.diag([a2[1] + a2[2], a2[0] + a2[2], a2[0] + a2[1]])
         return vol, (lo + hi) / 2.0, inertia
     if method == "convex_hull":
-        solid = mesh.convex_hull
+        solid = mesh.convex_hull if hull is None else hull
     elif method == "mesh":
         if not mesh.is_watertight:
             raise MbuildError(
@@ -55,7 +56,8 @@ def compute(model: Model, settings: dict, progress=None) -> dict:
     bones = model.bones()
     for i, body in enumerate(bones):
         mesh = meshes.load(body.mesh.path, body.mesh.scale)
-        solids[body.name] = unit_solid(mesh, method, f"body {body.name} ({body.mesh.key})")
+        hull = meshes.convex_hull(body.mesh.path, body.mesh.scale) if method == "convex_hull" else None
+        solids[body.name] = unit_solid(mesh, method, f"body {body.name} ({body.mesh.key})", hull)
         if progress:
             progress(i + 1, len(bones), body.name)
     s = {b.name: float(expansion.get(b.group, 1.0)) for b in bones}

@@ -90,7 +90,7 @@ class Surface:
         self._query = None
 
     def nearest(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        d, i = self.tree.query(X)
+        d, i = self.tree.query(X, workers=2)  # exact either way; the second core halves the ICP's time
         return self.samples[i], d
 
     def closest(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -105,5 +105,6 @@ def nose_to_tail(model: Model, pose: np.ndarray) -> dict:
 
 
 def mesh_report(model: Model) -> list[dict]:
-    return [{"body": b.name, "mesh": b.mesh.key, **meshes.sanity(meshes.load(b.mesh.path, b.mesh.scale))}
+    return [{"body": b.name, "mesh": b.mesh.key,
+             **meshes.sanity(meshes.load(b.mesh.path, b.mesh.scale), meshes.convex_hull(b.mesh.path, b.mesh.scale))}
             for b in model.bones()]
