@@ -96,12 +96,13 @@ def export_all(model: Model, folder: Path) -> dict[str, Path]:
 
 
 def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log=print,
-             compare_paper: bool = False, background: Background | None = None) -> dict:
+             compare_paper: bool = False, background: Background | None = None, meanwhile=None) -> dict:
     """The validation results. The muscle-path check of the files runs in `background`'s worker
-    process (an own one if not given) while the rest is computed here."""
+    process (an own one if not given) while the rest is computed here; `meanwhile(results)` is
+    called with everything else before waiting for it."""
     if background is None:
         with Background() as bg:
-            return validate(model, files, n_poses, log, compare_paper, bg)
+            return validate(model, files, n_poses, log, compare_paper, bg, meanwhile)
     muscle_paths = background.submit(muscle_check.compare, model, files) if files and model.muscles else None
     facts = skeleton.paper_facts()
     rest = model.pose_vector(model.poses.get("rest", {}))
@@ -160,9 +161,11 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
                 else:
                     log("validate: Fig. 6 in OpenSim and MuJoCo on the exported files")
                     results["hindlimb"]["fig6_engines"] = hl.fig6_engines(files, rep)
-        if muscle_paths is not None:
-            log(f"validate: muscle paths, {len(model.muscles)} muscles x spanned DoFs x 11 poses (OpenSim, MuJoCo)")
-            results["muscle_crosssim"] = muscle_paths.result()
+    if meanwhile is not None:
+        meanwhile(results)
+    if muscle_paths is not None:
+        log(f"validate: muscle paths, {len(model.muscles)} muscles x spanned DoFs x 11 poses (OpenSim, MuJoCo)")
+        results["muscle_crosssim"] = muscle_paths.result()
     return results
 
 
@@ -270,10 +273,12 @@ def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int,
         write_text(staging / "stages" / "inertia.json", _dump(inertia_artefact(model, summary)))
         log("export: URDF, MJCF, OpenSim")
         staged = export_all(model, staging)
+        pngs = {}  # drawn while the worker checks the muscle paths
         results = validate(model, staged, n_poses=n_poses, log=log,
-                           compare_paper=doc.get("validate", {}).get("paper", False), background=bg)
+                           compare_paper=doc.get("validate", {}).get("paper", False), background=bg,
+                           meanwhile=lambda partial: pngs.update(report.figures(partial)))
         results["inertia"] = summary
-        report.write(results, staging / "report")
+        report.write(results, staging / "report", pngs)
         ok = all(report.passed(results).values())
         # the stamp lists every file the build wrote; "up to date" needs them all, unchanged
         stamp = {"schema": STAMP_SCHEMA, "inputs": inputs, "passed": ok, "files": atomic.manifest(staging)}

@@ -158,10 +158,26 @@ def _ranges_png(ranges: list[dict]) -> bytes:
     return png_bytes(fig, dpi=110)
 
 
-def write(results: dict, folder: Path) -> None:
+def figures(results: dict) -> dict[str, bytes]:
+    """The report's PNGs by file name. They need only the ranges and the hindlimb results, so a build
+    draws them while its worker process still checks the muscle paths."""
+    out = {"ranges.png": _ranges_png(results["ranges"])}
+    hl = results.get("hindlimb")
+    if hl:
+        from . import hindlimb as hlmod
+
+        out["fig6.png"] = hlmod.fig6_png(hl)
+        if hl.get("fig6_all"):
+            out["fig6_all.png"] = hlmod.fig6_all_png(hl)
+    return out
+
+
+def write(results: dict, folder: Path, pngs: dict[str, bytes] | None = None) -> None:
+    """validation.json, validation.md and the figures (`pngs`: figures(results), if already drawn)."""
     folder = Path(folder)
     write_text(folder / "validation.json", json.dumps(results, indent=1) + "\n")
-    write_bytes(folder / "ranges.png", _ranges_png(results["ranges"]))
+    for name, data in (figures(results) if pngs is None else pngs).items():
+        write_bytes(folder / name, data)
     md = [f"# Validation of `{results['model']}`", "", "## Summary", "", "```", *summary_lines(results), "```", ""]
     differs = [r for r in results["ranges"] if r["status"] == "differs" and not r["dof"].startswith("L")]
     md += ["## Ranges of motion beside Table 1", "", "![ranges](ranges.png)", "",
@@ -217,11 +233,6 @@ def write(results: dict, folder: Path) -> None:
             md.append(f"| {r['muscle']} | {r['l_slack_m'] * 1e3:.2f} | {t2} | {iv} | {inside} |")
     hl = results.get("hindlimb")
     if hl:
-        from . import hindlimb as hlmod
-
-        write_bytes(folder / "fig6.png", hlmod.fig6_png(hl))
-        if hl.get("fig6_all"):
-            write_bytes(folder / "fig6_all.png", hlmod.fig6_all_png(hl))
         md += ["", "## Hindlimb: registration of the Charles bones", "",
                "Each step's residuals: the landmark RMS over all landmarks (the extreme points are not always the same "
                "anatomy on both bones; the warp holds only the joint centres), and the distance of the registered "
