@@ -85,6 +85,34 @@ def test_engines_agree_on_arm_muscles(tmp_path):
             assert v["max"] <= MUSCLE_TOLERANCE[k], (engine, k, v)
 
 
+def test_validation_worker_answers_as_the_build_process_and_passes_its_errors_on(tmp_path, monkeypatch):
+    import pickle
+
+    from mbuild.background import Background
+    from mbuild.errors import MbuildError
+
+    model, doc, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    inertia.compute(model, doc["inertia"])
+    files = build.export_all(model, tmp_path / "out")
+    missing = {**files, "osim": tmp_path / "nowhere.osim"}
+    answers = {}
+    for jobs in ("1", "2"):
+        monkeypatch.setenv("MBUILD_JOBS", jobs)
+        with Background() as bg:
+            good, bad = bg.submit(check.compare, model, files), bg.submit(check.compare, model, missing)
+            answers[jobs] = good.result()
+            with pytest.raises(Exception) as err:
+                bad.result()
+            answers[jobs, "error"] = (type(err.value), str(err.value))
+    assert answers["1"] == answers["2"] == check.compare(model, files)
+    assert answers["1", "error"] == answers["2", "error"] and "nowhere.osim" in answers["1", "error"][1]
+    e = pickle.loads(pickle.dumps(MbuildError("expected a number", file="a.yaml", key="x.y")))
+    assert (e.message, e.file, e.key, str(e)) == ("expected a number", "a.yaml", "x.y", "a.yaml: x.y: expected a number")
+    monkeypatch.setenv("MBUILD_JOBS", "zero")
+    with pytest.raises(MbuildError, match="MBUILD_JOBS"):
+        Background()
+
+
 def test_wrong_waypoint_in_export_is_caught(tmp_path):
     model, doc, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     inertia.compute(model, doc["inertia"])
