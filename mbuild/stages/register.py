@@ -261,87 +261,105 @@ def register(mouse: Model, charles: Model, manifest: Manifest, config: dict | No
              refine: bool = False, warp: bool = False) -> dict[str, Registration]:
     """Per bone: landmarks -> anatomical (or affine) fit -> ICP (`refine`) -> thin-plate-spline
     warp (`warp`); the residuals after each step are in `Registration.stages`."""
+    from concurrent.futures import ThreadPoolExecutor
+
     cfg = config or yaml.safe_load(LANDMARKS.read_text())
     mf, cf = _zero_pose_frames(mouse), _zero_pose_frames(charles)
     out = {}
-    for bone, spec in cfg["bones"].items():
-        c, m = spec["charles"], spec["mouse"]
-        key = f"bones.{bone}"
-        # Charles side
-        P = np.loadtxt(manifest.resolve(c["points"])) * manifest.get(c["points"]).scale
-        cb = c["body"]
-        Rc0 = cf[cb][0]
-        c_lat, c_cran = Rc0.T @ np.array(cfg["charles"]["lateral"], float), Rc0.T @ np.array(cfg["charles"]["cranial"], float)
-        if spec["procedure"] == "pelvis":
-            c_prox, c_dist = charles.joints[c["hip"]].position, None
-        else:
-            c_prox = charles.joints[cb].child_position
-            c_dist = charles.joints[c["distal"]].position
-        # mouse side, in the first body's frame: the region of the bone that Charles's corresponds to
-        ref = m["bodies"][0]
-        mesh = surface.union(mouse, m["bodies"], mf, ref)
-        Rm0 = mf[ref][0]
-        m_lat, m_cran = Rm0.T @ np.array(cfg["mouse"]["lateral"], float), Rm0.T @ np.array(cfg["mouse"]["cranial"], float)
-        if spec["procedure"] == "pelvis":
-            m_prox, m_dist = mouse.joints[m["hip"]].position, None
-            if m.get("half") == "right":
-                other = mouse.joints[m["other_hip"]].position
-                mesh = surface.half(surface.main_pieces(mesh), (m_prox + other) / 2, (m_prox - other) / np.linalg.norm(m_prox - other))
-        else:
-            m_prox = np.zeros(3)
-            distal = m["distal"] if isinstance(m["distal"], list) else [m["distal"]]
-            m_dist = np.mean([_in_frame(mf, d, ref)[1] for d in distal], axis=0)
-        target = Surface(mesh, SAMPLE_SPACING)
-        V = mesh.vertices
-        lc = landmarks(spec["procedure"], P, c_prox, c_dist, c_lat, c_cran)
-        lm = landmarks(spec["procedure"], V, m_prox, m_dist, m_lat, m_cran)
-        names = list(lc)
-        method = spec.get("method", cfg.get("method", "anatomical"))
-        src_l, dst_l = np.array([lc[n] for n in names]), np.array([lm[n] for n in names])
-        w_l = landmark_weights(names)
-        if method == "affine":
-            A, t = fit_affine(src_l, dst_l, key, w_l)
-            solve = _affine_lstsq
-        elif method == "anatomical":
-            def E(prox, dist, lat, cran):
-                return frame(prox, prox + cran, lat) if dist is None else frame(prox, dist, lat)
-            Es, Ed = E(c_prox, c_dist, c_lat, c_cran), E(m_prox, m_dist, m_lat, m_cran)
-            A, t = fit_anatomical(src_l, dst_l, Es, Ed, key, w_l)
-
-            def solve(src, dst, w, Es=Es, Ed=Ed, key=key):
-                return _anatomical_lstsq(src, dst, w, Es, Ed, key)
-        else:
-            raise MbuildError(f"unknown registration method {method!r}: expected anatomical or affine",
-                              file=LANDMARKS, key=f"{key}.method")
-        reg = Registration(bone, cb, ref, A, t, {n: (lc[n], lm[n]) for n in names}, method=method, surface=target)
-        reg.stages.append(_residuals("landmarks", reg, P, src_l, dst_l, target))
-        if refine:
-            reg.A, reg.t = icp(P, target, A, t, src_l, dst_l, solve, weights=w_l)
-            reg.stages.append(_residuals("icp", reg, P, src_l, dst_l, target))
-        if warp:
-            # the joint centres, and the landmarks the bone's `warp_holds` names (anatomy the
-            # surface pairs alone misplace)
-            unknown = sorted(set(spec.get("warp_holds", [])) - set(names))
-            if unknown:
-                raise MbuildError(f"warp_holds names {', '.join(unknown)}, not a landmark of this bone "
-                                  f"(its landmarks: {', '.join(names)})", file=LANDMARKS, key=f"{key}.warp_holds")
-            joints = (w_l == JOINT_CENTRE_WEIGHT) | np.isin(names, spec.get("warp_holds", []))
-            reg.warp = tps_warp(P, reg, src_l[joints], dst_l[joints], target)
-            reg.stages.append(_residuals("tps", reg, P, src_l, dst_l, target))
-        last = reg.stages[-1]
-        reg.rms_residual = last["rms_landmark_residual_m"]
-        reg.surface_distance = last["surface_distance"]
-        out[bone] = reg
+    # the residuals only report (no step uses them), and their exact closest points take as long as
+    # the fit: one thread works them out while the fit goes on
+    with ThreadPoolExecutor(1) as pool:
+        for bone, spec in cfg["bones"].items():
+            out[bone] = _register_bone(mouse, charles, manifest, cfg, bone, spec, mf, cf, refine, warp, pool)
+        for reg in out.values():
+            reg.stages = [s.result() for s in reg.stages]
+            last = reg.stages[-1]
+            reg.rms_residual = last["rms_landmark_residual_m"]
+            reg.surface_distance = last["surface_distance"]
     return out
+
+
+def _register_bone(mouse: Model, charles: Model, manifest: Manifest, cfg: dict, bone: str, spec: dict, mf, cf,
+                   refine: bool, warp: bool, pool) -> Registration:
+    c, m = spec["charles"], spec["mouse"]
+    key = f"bones.{bone}"
+    # Charles side
+    P = np.loadtxt(manifest.resolve(c["points"])) * manifest.get(c["points"]).scale
+    cb = c["body"]
+    Rc0 = cf[cb][0]
+    c_lat, c_cran = Rc0.T @ np.array(cfg["charles"]["lateral"], float), Rc0.T @ np.array(cfg["charles"]["cranial"], float)
+    if spec["procedure"] == "pelvis":
+        c_prox, c_dist = charles.joints[c["hip"]].position, None
+    else:
+        c_prox = charles.joints[cb].child_position
+        c_dist = charles.joints[c["distal"]].position
+    # mouse side, in the first body's frame: the region of the bone that Charles's corresponds to
+    ref = m["bodies"][0]
+    mesh = surface.union(mouse, m["bodies"], mf, ref)
+    Rm0 = mf[ref][0]
+    m_lat, m_cran = Rm0.T @ np.array(cfg["mouse"]["lateral"], float), Rm0.T @ np.array(cfg["mouse"]["cranial"], float)
+    if spec["procedure"] == "pelvis":
+        m_prox, m_dist = mouse.joints[m["hip"]].position, None
+        if m.get("half") == "right":
+            other = mouse.joints[m["other_hip"]].position
+            mesh = surface.half(surface.main_pieces(mesh), (m_prox + other) / 2, (m_prox - other) / np.linalg.norm(m_prox - other))
+    else:
+        m_prox = np.zeros(3)
+        distal = m["distal"] if isinstance(m["distal"], list) else [m["distal"]]
+        m_dist = np.mean([_in_frame(mf, d, ref)[1] for d in distal], axis=0)
+    target = Surface(mesh, SAMPLE_SPACING)
+    V = mesh.vertices
+    lc = landmarks(spec["procedure"], P, c_prox, c_dist, c_lat, c_cran)
+    lm = landmarks(spec["procedure"], V, m_prox, m_dist, m_lat, m_cran)
+    names = list(lc)
+    method = spec.get("method", cfg.get("method", "anatomical"))
+    src_l, dst_l = np.array([lc[n] for n in names]), np.array([lm[n] for n in names])
+    w_l = landmark_weights(names)
+    if method == "affine":
+        A, t = fit_affine(src_l, dst_l, key, w_l)
+        solve = _affine_lstsq
+    elif method == "anatomical":
+        def E(prox, dist, lat, cran):
+            return frame(prox, prox + cran, lat) if dist is None else frame(prox, dist, lat)
+        Es, Ed = E(c_prox, c_dist, c_lat, c_cran), E(m_prox, m_dist, m_lat, m_cran)
+        A, t = fit_anatomical(src_l, dst_l, Es, Ed, key, w_l)
+
+        def solve(src, dst, w, Es=Es, Ed=Ed, key=key):
+            return _anatomical_lstsq(src, dst, w, Es, Ed, key)
+    else:
+        raise MbuildError(f"unknown registration method {method!r}: expected anatomical or affine",
+                          file=LANDMARKS, key=f"{key}.method")
+    reg = Registration(bone, cb, ref, A, t, {n: (lc[n], lm[n]) for n in names}, method=method, surface=target)
+    reg.stages.append(_residuals("landmarks", reg, P, src_l, dst_l, target, pool))
+    if refine:
+        reg.A, reg.t = icp(P, target, A, t, src_l, dst_l, solve, weights=w_l)
+        reg.stages.append(_residuals("icp", reg, P, src_l, dst_l, target, pool))
+    if warp:
+        # the joint centres, and the landmarks the bone's `warp_holds` names (anatomy the
+        # surface pairs alone misplace)
+        unknown = sorted(set(spec.get("warp_holds", [])) - set(names))
+        if unknown:
+            raise MbuildError(f"warp_holds names {', '.join(unknown)}, not a landmark of this bone "
+                              f"(its landmarks: {', '.join(names)})", file=LANDMARKS, key=f"{key}.warp_holds")
+        joints = (w_l == JOINT_CENTRE_WEIGHT) | np.isin(names, spec.get("warp_holds", []))
+        reg.warp = tps_warp(P, reg, src_l[joints], dst_l[joints], target)
+        reg.stages.append(_residuals("tps", reg, P, src_l, dst_l, target, pool))
+    return reg
 
 
 # spacing of the surface sample that the iterations' closest points come from (m)
 SAMPLE_SPACING = 5e-5
 
 
-def _residuals(step: str, reg: Registration, P, src_l, dst_l, target: Surface) -> dict:
-    res = reg.apply(src_l) - dst_l
-    _, d = target.closest(reg.apply(P))
+def _residuals(step: str, reg: Registration, P, src_l, dst_l, target: Surface, pool):
+    """The step's residuals, as a future: the points are mapped now (the next step changes `reg`),
+    their closest points on the surface found by `pool`."""
+    res, X = reg.apply(src_l) - dst_l, reg.apply(P)
+    return pool.submit(_residual_report, step, res, X, len(P), target)
+
+
+def _residual_report(step: str, res: np.ndarray, X: np.ndarray, n: int, target: Surface) -> dict:
+    _, d = target.closest(X)
     return {"step": step, "rms_landmark_residual_m": float(np.sqrt((res ** 2).sum(1).mean())),
             "surface_distance": {"median_m": float(np.median(d)), "p95_m": float(np.percentile(d, 95)),
-                                 "max_m": float(d.max()), "points": int(len(P))}}
+                                 "max_m": float(d.max()), "points": int(n)}}
