@@ -7,6 +7,7 @@ the outputs (measured in the same run), printed as ratios.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -24,13 +25,19 @@ def timed(fn):
 
 
 def phases(lines: list[tuple[float, str]], total: float) -> list[tuple[str, float]]:
-    """Wall time from each progress line the build prints to the next, summed by its prefix
-    ("hindlimb:", "validate: ...", ...): where a cold build spends its time."""
+    """Wall time from each progress line the build prints ("stage: ...") to the next, summed by
+    stage (validation by step): where a cold build spends its time. Other lines (an engine's banner,
+    the summary) belong to the phase they appear in."""
     out: dict[str, float] = {}
-    marks = [(0.0, "start-up (imports, recipe)")] + lines + [(total, "")]
-    for (t, text), (t_next, _) in zip(marks, marks[1:]):
-        name = text if text.startswith("validate:") else text.split(":")[0]
-        name = name.split(",")[0][:60]
+    marks = [(0.0, "start-up (imports, recipe)")]
+    for t, text in lines:
+        if re.match(r"[a-z_]+: ", text) and not text.startswith("built "):
+            name = text.split(",")[0] if text.startswith("validate:") else text.split(":")[0]
+            marks.append((t, name[:70]))
+        elif text.startswith("built "):
+            marks.append((t, "summary, exit"))
+    marks.append((total, ""))
+    for (t, name), (t_next, _) in zip(marks, marks[1:]):
         out[name] = out.get(name, 0.0) + t_next - t
     return sorted(out.items(), key=lambda kv: -kv[1])
 

@@ -273,10 +273,14 @@ def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int,
         write_text(staging / "stages" / "inertia.json", _dump(inertia_artefact(model, summary)))
         log("export: URDF, MJCF, OpenSim")
         staged = export_all(model, staging)
-        pngs = {}  # drawn while the worker checks the muscle paths
+        pngs = {}
+
+        def draw(partial: dict) -> None:  # while the worker checks the muscle paths
+            log("report: figures")
+            pngs.update(report.figures(partial))
+
         results = validate(model, staged, n_poses=n_poses, log=log,
-                           compare_paper=doc.get("validate", {}).get("paper", False), background=bg,
-                           meanwhile=lambda partial: pngs.update(report.figures(partial)))
+                           compare_paper=doc.get("validate", {}).get("paper", False), background=bg, meanwhile=draw)
         results["inertia"] = summary
         report.write(results, staging / "report", pngs)
         ok = all(report.passed(results).values())
