@@ -80,6 +80,8 @@ class Background:
                 return Pending(None, 0, (True, _call(fn, snapshot, args)))
             except Exception as e:  # noqa: BLE001 - raised by result(), as the worker's would be
                 return Pending(None, 0, (False, e))
+        if self._jobs.closed:
+            raise RuntimeError("Background.submit after finish()")
         payload = pickle.dumps((fn, snapshot, args))
         index = self._sent
         self._sent += 1
@@ -108,11 +110,16 @@ class Background:
                 raise RuntimeError(f"the build's worker process ended unexpectedly (exit code {code})") from None
         return self._received.pop(index)
 
-    def close(self) -> None:
-        if self._proc is not None:
+    def finish(self) -> None:
+        """No more jobs: the worker ends at the end of its input, meanwhile (answers stay readable)."""
+        if self._proc is not None and not self._jobs.closed:
             for t in self._senders:
                 t.join()
-            self._jobs.close()  # the worker ends at the end of its input
+            self._jobs.close()
+
+    def close(self) -> None:
+        if self._proc is not None:
+            self.finish()
             self._proc.wait()
             self._answers.close()
             self._proc = None

@@ -281,6 +281,7 @@ def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int,
 
         results = validate(model, staged, n_poses=n_poses, log=log,
                            compare_paper=doc.get("validate", {}).get("paper", False), background=bg, meanwhile=draw)
+        bg.finish()  # the worker exits while the report is written
         results["inertia"] = summary
         report.write(results, staging / "report", pngs)
         ok = all(report.passed(results).values())
