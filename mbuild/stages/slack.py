@@ -57,19 +57,24 @@ def lengths_of_interest(model: Model, m: Muscle, n: int = 21, significant: float
 
 def consensus(lo: np.ndarray, hi: np.ndarray) -> float:
     """The c minimising sum_i dist(c, [lo_i, hi_i])^2: the intersection's midpoint if the intervals
-    overlap, else the root of the piecewise-linear derivative (exact on the piece that holds it)."""
+    overlap, else a root of the piecewise-linear derivative: on each piece between the intervals'
+    ends the objective is one quadratic, whose minimum (clipped to the piece) is exact."""
     a, b = float(np.max(lo)), float(np.min(hi))
     if a <= b:
         return 0.5 * (a + b)
     knots = np.unique(np.concatenate([lo, hi]))
     knots = knots[(knots >= b) & (knots <= a)]
+
+    def cost(c: float) -> float:
+        return float(((np.clip(c, lo, hi) - c) ** 2).sum())
+
+    candidates = []
     for left, right in zip(knots[:-1], knots[1:]):
         mid = 0.5 * (left + right)
         below, above = hi < mid, lo > mid  # intervals left of c pull it down, right of c up
-        c = float((hi[below].sum() + lo[above].sum()) / (below.sum() + above.sum()))
-        if left <= c <= right:
-            return c
-    raise AssertionError("a convex piecewise quadratic has a minimiser")  # not reached
+        c = (hi[below].sum() + lo[above].sum()) / (below.sum() + above.sum())
+        candidates.append(float(min(max(c, left), right)))
+    return min(candidates, key=cost)
 
 
 def _lm_for(lmt: float, target: float, grid: np.ndarray, per: np.ndarray, l_opt: float, alpha0: float) -> float:
