@@ -106,7 +106,9 @@ def test_mouse_drop_opensim(built_mouse, data_root):
     assert landed.max_limit_excess_deg < 5.0, landed.lines()
     assert math.isfinite(landed.kinetic_energy_J) and landed.kinetic_energy_J > 0
     assert landed.data["spheres"] == len(contacts.paw_spheres(model)) > 20  # the digits and the trunk
-    assert landed.data["z_end_m"] < landed.data["z_start_m"], landed.lines()
+    # the paws reach the floor from 2 mm (the pelvis may then rise again: at activation 0.01 the
+    # passive hip and knee muscles extend the legs against it)
+    assert landed.data["lowest_sphere_seen_m"] < 2e-4, landed.lines()
     assert landed.contacts > 0 and landed.data["floor_force_N"] > 0.01, landed.lines()
     # excited muscles (uniform in [0, 1]) integrate too
     res2 = engine.simulate(folder, 0.005, "random:1.0:0.005", log=lambda *_: None)

@@ -209,6 +209,7 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
             res.extra["floor force"] = f"{probe.floor_force(state):.3g} N (weight {model.getTotalMass(state) * 9.81:.3g} N)"
             res.data["floor_force_N"] = probe.floor_force(state)
             if probe.spheres:
+                res.data["lowest_sphere_seen_m"] = float(probe.lowest_seen)
                 res.extra["lowest sphere"] = (f"{probe.lowest_sphere(state) * 1e3:.3f} mm above the floor at the end, "
                                               f"{probe.lowest_seen * 1e3:.3f} mm lowest")
         except Exception as e:
