@@ -133,6 +133,11 @@ def built_mouse_pybullet(tmp_path_factory, data_root) -> Path:
     return _build_once("recipes/mouse-pybullet.yaml", _shared(tmp_path_factory), data_root)
 
 
+@pytest.fixture(scope="session")
+def built_mouse_wrapping(tmp_path_factory, data_root) -> Path:
+    return _build_once("recipes/mouse-wrapping.yaml", _shared(tmp_path_factory), data_root)
+
+
 def _shared(tmp_path_factory) -> Path:
     # under xdist every worker has its own base temp inside one shared parent
     base = tmp_path_factory.getbasetemp()
