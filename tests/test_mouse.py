@@ -268,6 +268,11 @@ def test_hindlimb_attachments_lie_on_the_bone(built):
     ad = hl["attachment_distances"]
     assert ad["final"]["points"] == 84 and ad["final"]["median_m"] <= 3e-4 and ad["final"]["p95_m"] <= 1e-3
     assert ad["pelvis_final"]["p95_m"] <= 1e-3
+    # via points are off the bone by design (they stand in for wrap tangent points), but stay within
+    # the limb: measured median 0.6 / max 4.7 mm (LG behind the knee); this guards that none strays
+    doc = yaml.safe_load((built[0] / "mouse.muscles.yaml").read_text())["muscles"]
+    inner = sum(len(m["waypoints"]) - 2 for n, m in doc.items() if n.startswith("R_") and m["group"] == "hindlimb")
+    assert ad["via_points"]["points"] == inner and ad["via_points"]["max_m"] < 5e-3, ad["via_points_farthest"]
     for bone, r in hl["registration"].items():
         steps = {s["step"]: s["surface_distance"] for s in r["steps"]}
         assert steps["tps"]["median_m"] < steps["landmarks"]["median_m"], bone

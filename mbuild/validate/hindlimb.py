@@ -64,18 +64,22 @@ def attachment_distances(model: Model, report: dict) -> dict:
 
     from ..io import meshes
 
-    queries, rows = {}, {}
+    queries, rows, via = {}, {}, []
+
+    def distance(w):
+        if w.body not in queries:
+            b = model.bodies[w.body]
+            mesh = meshes.load(b.mesh.path, b.mesh.scale)
+            queries[w.body] = trimesh.proximity.ProximityQuery(trimesh.Trimesh(mesh.vertices, mesh.faces))
+        return float(queries[w.body].on_surface(np.asarray(w.point)[None])[1][0])
+
     for m in model.muscles.values():
         if m.group != "hindlimb" or not m.name.startswith("R_"):
             continue
-        ends = []
-        for w in (m.waypoints[0], m.waypoints[-1]):
-            if w.body not in queries:
-                b = model.bodies[w.body]
-                mesh = meshes.load(b.mesh.path, b.mesh.scale)
-                mesh = trimesh.Trimesh(mesh.vertices, mesh.faces)
-                queries[w.body] = trimesh.proximity.ProximityQuery(mesh)
-            ends.append(float(queries[w.body].on_surface(np.asarray(w.point)[None])[1][0]))
+        ends = [distance(m.waypoints[0]), distance(m.waypoints[-1])]
+        # a via point stands in for a tangent point on a wrap surface or a point on soft tissue:
+        # off the bone by design, but how far says whether the path still runs through the limb
+        via += [(distance(w), m.name[2:], w.body) for w in m.waypoints[1:-1]]
         reg = (report.get("attachments") or {}).get(m.name, {})
         rows[m.name[2:]] = {"origin_m": ends[0], "insertion_m": ends[1], "origin_body": m.waypoints[0].body,
                             "insertion_body": m.waypoints[-1].body,
@@ -86,8 +90,11 @@ def attachment_distances(model: Model, report: dict) -> dict:
 
     on_pelvis = [r[k] for r in rows.values() for k, b in (("origin_m", "origin_body"), ("insertion_m", "insertion_body"))
                  if r[b] == "Pelvis"]
+    via.sort(key=lambda r: (-r[0], r[1]))
     return {"rows": rows, "final": stats(["origin_m", "insertion_m"]),
-            "registered": stats(["registered_origin_m", "registered_insertion_m"]), "pelvis_final": stats_of(on_pelvis)}
+            "registered": stats(["registered_origin_m", "registered_insertion_m"]), "pelvis_final": stats_of(on_pelvis),
+            "via_points": stats_of([d for d, _, _ in via]),
+            "via_points_farthest": [{"muscle": n, "body": b, "distance_m": d} for d, n, b in via[:5]]}
 
 
 def stats_of(d) -> dict | None:

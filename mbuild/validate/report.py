@@ -119,6 +119,11 @@ def summary_lines(results: dict) -> list[str]:
             lines.append(f"attachments      origins/insertions to their bone's surface: median {ad['final']['median_m'] * 1e3:.3f} / "
                          f"p95 {ad['final']['p95_m'] * 1e3:.3f} mm (as registered, before projection: median "
                          f"{ad['registered']['median_m'] * 1e3:.3f} / p95 {ad['registered']['p95_m'] * 1e3:.3f} mm)")
+        if ad and ad.get("via_points"):
+            v, far = ad["via_points"], ad["via_points_farthest"]
+            lines.append(f"via points off   {v['points']} intermediate points to their bone's surface: median "
+                         f"{v['median_m'] * 1e3:.2f} / p95 {v['p95_m'] * 1e3:.2f} / max {v['max_m'] * 1e3:.2f} mm "
+                         f"(farthest: " + ", ".join(f"{f['muscle']} on {f['body']} {f['distance_m'] * 1e3:.1f}" for f in far[:3]) + ")")
         med = hl["table2"]["median_abs_rel_error"]
         lines.append("Table 2 median   " + ", ".join(f"{k} {v:.1%}" for k, v in med.items() if v is not None)
                      + f" |rel. error| over {len(hl['table2']['rows'])} hindlimb muscles")
