@@ -152,6 +152,15 @@ class PathMoments:
                 np.einsum("pwji,pwj->pwi", self.R, v))
 
 
+def depth_of(depth: dict, body: str) -> float:
+    """A bone's soft-tissue depth (`off_bone.depth`): the first pattern (fnmatch, in the recipe's
+    order) matching the body, else the default."""
+    for pattern, d in (depth.get("bones") or {}).items():
+        if fnmatchcase(body, pattern):
+            return float(d)
+    return float(depth["default"])
+
+
 class OffBone:
     """How far each fitted point lies beyond its host bone's allowed soft-tissue depth, with the
     gradient: the distance to the nearest point of a dense sample of the bone's surface (k-d tree,
@@ -165,13 +174,6 @@ class OffBone:
         self.weight = float(cfg.get("weight", 1.0))
         self.spacing = float(cfg.get("spacing", 1e-4))
         self._surfaces = {}
-
-    def depth_of(self, body: str) -> float:
-        """The first pattern (fnmatch, in the recipe's order) matching the body, else the default."""
-        for pattern, d in (self.depth.get("bones") or {}).items():
-            if fnmatchcase(body, pattern):
-                return float(d)
-        return float(self.depth["default"])
 
     def surface(self, body: str):
         if body not in self._surfaces:
@@ -189,7 +191,7 @@ class OffBone:
         for body in sorted(set(bodies)):
             k = np.array([i for i, b in enumerate(bodies) if b == body])
             Y, d = self.surface(body).nearest(X[k], workers=1)
-            beyond = d - self.depth_of(body)
+            beyond = d - depth_of(self.depth, body)
             on = beyond > 0
             out[k[on]] = beyond[on]
             grad[k[on]] = (X[k[on]] - Y[on]) / d[on, None]
