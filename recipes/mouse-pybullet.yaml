@@ -63,8 +63,13 @@ simulation:
     # simulation.mujoco.bone_contacts (digitised bones interpenetrate at rest).
     # welded bodies join their parent's link: the URDF has 35 links instead of 225
     merge_fixed: true
-    # 1 kHz, the control rate of a muscle-driven mouse; the heavy bones integrate stably at it
-    timestep: 0.001
+    # 8 kHz, with one internal step (numSubSteps below): the muscle forces are computed at every step
+    # pybullet takes. At 1 kHz with 8 internal steps they were held over 1 ms, explicit on links whose
+    # muscle stiffness gives omega dt > 2 at 1 ms: under random excitation (0.3, 50 ms, 0.5 s) the
+    # final mean link speed was 0.09-7.5 m/s over excitation seeds 0-4, kinetic energy up to 0.95 J
+    # (MuJoCo on the same seeds: 0.016-0.046 m/s, ~1e-5 J); at 0.125 ms, 0.008-0.043 m/s, <= 4e-5 J.
+    # The contacts and hard limits see the same 0.125 ms internal step as before.
+    timestep: 0.000125
     # no URDF joint damping (`joint_damping`): pybullet applies it explicitly, and even 1e-6 N m s/rad
     # made the spine of a free-falling mouse ring at +-100 rad/s (alternating signs) within 50 ms at
     # 1 kHz: inside a free body a spine joint's effective inertia is far below its vertebra's
@@ -79,17 +84,17 @@ simulation:
     spring_max_omega_dt: 1.0e-3
     # the model starts at rest with its lowest point this far above the plane
     drop_height: 0.02
-    # pybullet.setPhysicsEngineParameter keywords. numSubSteps: each 1 ms stepSimulation (the step the
-    # user and the muscles see; muscle forces are held over it, measured: an applied force acts on all
-    # internal steps) is 8 internal steps of 0.125 ms. Its hard <limit>s, not the explicit forces, need
-    # them: on the 2 s drop with muscles at 0.01 the worst excess beyond a range after 50 ms was
+    # pybullet.setPhysicsEngineParameter keywords. numSubSteps: 1, each 0.125 ms stepSimulation one
+    # internal step (measured: an applied force acts on all internal steps, so 8 internal steps per
+    # 1 ms held the muscles' forces for 1 ms; see timestep). The hard <limit>s need the 0.125 ms
+    # internal step: at 1 ms, on the 2 s drop with muscles at 0.01 the worst excess beyond a range after 50 ms was
     # 17.4 deg (RShoulder_rotation, a steady creep) with 1 step, 25.6 with 2, 1.05 with 4, 0.47 with 8
     # (Cervical4_flexion); under random excitation (0.3, 50 ms, 0.5 s) 9.9 deg with 4, 0.84 with 8.
     # numSolverIterations stays pybullet's 50: 200 iterations at 1 step still leaked 16 deg, 20
     # iterations at 8 steps 9.6 deg; solverResidualThreshold 1e-14 (the mouse's impulses are small)
-    # changed nothing. Cost: stepSimulation ~7 ms per 1 ms step, realtime factor ~0.1.
+    # changed nothing.
     engine_parameters:
-      numSubSteps: 8
+      numSubSteps: 1
       numSolverIterations: 50
     # changeDynamics: pybullet's default linear/angular damping (0.04 1/s) is kept: it is
     # mass-proportional drag, a time constant of 25 s, no drag to speak of for a 34 g mouse over 2 s

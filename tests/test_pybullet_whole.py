@@ -45,7 +45,7 @@ def test_whole_urdf_loads_and_every_link_state_answers(built):
 
 @pytest.mark.slow
 def test_two_second_drop_settles(built):
-    """The issue's check: on a plane, 2 s at 1 kHz (8 internal sub-steps), motors off, the 120 muscles at
+    """The issue's check: on a plane, 2 s at 8 kHz (one internal step each), motors off, the 120 muscles at
     activation 0.01 through MuscleRuntime and LimitSprings running: every link state answers and is
     finite, the mean link speed at the end is below 0.05 m/s, and after the first 50 ms every joint
     stays within its range + 5 deg."""
@@ -54,8 +54,8 @@ def test_two_second_drop_settles(built):
     r = simulate(built, 2.0, None, log=lambda *a: None)
     print("\n".join(r.lines()))
     assert r.finite and not r.warnings  # includes: every link state answered, with finite values
-    assert r.seconds == pytest.approx(2.0) and r.timestep == pytest.approx(0.001)
-    assert r.extra["engine"]["numSubSteps"] == 8
+    assert r.seconds == pytest.approx(2.0) and r.timestep == pytest.approx(0.000125)
+    assert r.extra["engine"]["numSubSteps"] == 1
     assert r.extra["activation"] == pytest.approx(0.01) and r.extra["muscles"] == 120
     assert "limit springs" in r.extra
     assert r.mean_link_speed_m_s < 0.05
@@ -64,16 +64,19 @@ def test_two_second_drop_settles(built):
 
 
 @pytest.mark.slow
-def test_muscle_driven_run_stays_finite(built):
-    """Random excitations (uniform in [0, 0.3], resampled every 50 ms) for 0.5 s: finite, in range."""
+@pytest.mark.parametrize("seed", [0, 3])
+def test_muscle_driven_run_stays_finite(built, seed):
+    """Random excitations (uniform in [0, 0.3], resampled every 50 ms) for 0.5 s: finite, in range,
+    and calm at the end as in MuJoCo (0.016-0.046 m/s over seeds 0-4). Seed 3 is the one on which,
+    with the muscle forces held over 1 ms, the mouse ended at 7.5 m/s and 0.95 J."""
     from mbuild.simulate.pybullet import simulate
 
-    r = simulate(built, 0.5, "random:0.3:0.05", log=lambda *a: None)
+    r = simulate(built, 0.5, "random:0.3:0.05", log=lambda *a: None, seed=seed)
     print("\n".join(r.lines()))
     assert r.finite and not r.warnings
     assert r.seconds == pytest.approx(0.5)
     assert r.max_limit_excess_deg < 5.0
-    assert r.mean_link_speed_m_s < 2.0
+    assert r.mean_link_speed_m_s < 0.5 and r.kinetic_energy_J < 1e-3, r.lines()
 
 
 @pytest.mark.slow

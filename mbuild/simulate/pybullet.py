@@ -126,7 +126,7 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
         if options.get("muscles", True) and doc.get("muscles"):
             muscles = MuscleRuntime(pb, uid, sidecar, client, names=options.get("muscle_names"))
             muscles.activation[:] = activation
-            excitation = Excitation(excite, muscles.names, rest=activation)
+            excitation = Excitation(excite, muscles.names, rest=activation, seed=int(options.get("seed") or 0))
         steps = int(round(seconds / dt))
         worst, worst_joint, worst_t, finite = 0.0, "", 0.0, True
         trace = options.get("trace")  # a list to append (t, max excess rad, its joint) to, each step
