@@ -73,6 +73,29 @@ hindlimb:
     # of thigh length); its peak sat 30 deg from his. The paper added via points by hand where needed:
     # one on the tarsus beside the insertion, where the tendon passes behind the heel (RMS 0.035 -> 0.000)
     extra: {MG: [RTarsus]}
+    # a fitted via point stands for tissue the path rests on, and the mouse has tissue only so far
+    # from the bone: each fitted point's distance to its host bone's surface beyond `depth` is a
+    # residual (weight 1: 1 mm beyond costs what 1 mm of RMS moment-arm error does; measured at most
+    # 0.16 mm beyond, on a metatarsal; weight 10 held all within 0.01 mm, no Fig. 6 RMS changed by
+    # over 0.0003, but took 1.7 x the fit's CPU time). The depths are the limb's radius less the
+    # bone's, per segment (adult mouse, ~25 g)
+    off_bone:
+      weight: 1.0
+      depth:
+        # the pelvis and thigh: thigh ~8 mm across at mid-femur, the shaft ~1.5 mm; the gluteals and
+        # hamstrings stand 3 mm and more off the ilium and femur
+        default: 0.003
+        bones:
+          # the shank: ~5 mm across at the calf belly (gastrocnemius, soleus), tibia ~1 mm
+          RTibia: 0.002
+          # the ankle and heel: ~3 mm front to back over tarsals ~1.5 mm, the Achilles tendon and its
+          # fat pad behind them. MG's extra via point (behind the heel) needs all of it: held to 1 mm,
+          # its Fig. 6 RMS rose 0.000 -> 0.009 (its moment-arm residual 25 % of the start's)
+          RTarsus: 0.0015
+          # the sole ~1.5 mm thick over metatarsals ~0.4 mm across: the flexor tendons and pads
+          RMetatarsus*: 0.0006
+          # toes ~0.8 mm across over phalanges ~0.3 mm
+          RBPhalange*: 0.0003
   # the paper's path model: polylines, Charles's wrapping replaced by the fitted via points, which
   # every engine computes alike (1e-9 m). `wrapping` keeps Charles's path points and carries his wrap
   # cylinders, spheres and ellipsoids onto the bones instead, exported natively (recipes/mouse-wrapping.yaml)

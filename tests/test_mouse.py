@@ -14,6 +14,8 @@ import yaml
 
 from conftest import REPO, on_one_line
 
+from mbuild.stages.viapoints import depth_of
+
 pytestmark = pytest.mark.slow
 
 
@@ -269,10 +271,16 @@ def test_hindlimb_attachments_lie_on_the_bone(built):
     assert ad["final"]["points"] == 84 and ad["final"]["median_m"] <= 3e-4 and ad["final"]["p95_m"] <= 1e-3
     assert ad["pelvis_final"]["p95_m"] <= 1e-3
     # via points are off the bone by design (they stand in for wrap tangent points), but stay within
-    # the limb: measured median 0.6 / max 4.7 mm (LG behind the knee); this guards that none strays
+    # the limb: the fit holds each within its bone's soft-tissue depth (recipe: via_point_fit.off_bone,
+    # a soft residual: measured at most 0.16 mm beyond, on a metatarsal), median 0.5 / max 3.0 mm (on
+    # the pelvis, its depth), where main had 4.7 mm behind the knee and 3.6 mm under a toe
     doc = yaml.safe_load((built[0] / "mouse.muscles.yaml").read_text())["muscles"]
     inner = sum(len(m["waypoints"]) - 2 for n, m in doc.items() if n.startswith("R_") and m["group"] == "hindlimb")
-    assert ad["via_points"]["points"] == inner and ad["via_points"]["max_m"] < 5e-3, ad["via_points_farthest"]
+    assert ad["via_points"]["points"] == inner and ad["via_points"]["max_m"] < 3.1e-3, ad["via_points_farthest"]
+    off = yaml.safe_load((REPO / "recipes" / "mouse.yaml").read_text())["hindlimb"]["via_point_fit"]["off_bone"]["depth"]
+    for body, st in ad["via_points_by_body"].items():
+        depth = depth_of(off, body)
+        assert st["max_m"] <= depth + 2.5e-4, (body, st, depth)
     for bone, r in hl["registration"].items():
         steps = {s["step"]: s["surface_distance"] for s in r["steps"]}
         assert steps["tps"]["median_m"] < steps["landmarks"]["median_m"], bone

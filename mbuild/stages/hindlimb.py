@@ -92,9 +92,11 @@ def build(model: Model, settings: dict, manifest: Manifest, bodies_doc: list, lo
     polylines = {m.name: list(m.waypoints) for m in muscles}
     via, vf = [], settings.get("via_point_fit", {})
     check_extra(vf.get("extra", {}), muscles, file)
+    off_bone = viapoints.OffBone(model, vf["off_bone"]) if vf.get("off_bone") else None
     for i, m in enumerate(muscles):
         via.append(viapoints.fit(model, charles, m, ref, sweeps, regs, cfg, ratio, bound=vf.get("bound", 0.002),
-                                 path_points=vf.get("path_points", False), extra=vf.get("extra", {}).get(m.name[2:], []))
+                                 path_points=vf.get("path_points", False), extra=vf.get("extra", {}).get(m.name[2:], []),
+                                 off_bone=off_bone)
                    if settings.get("via_points") == "fit" else {"muscle": m.name})
         if (i + 1) % 14 == 0:
             say(f"hindlimb: via points {i + 1}/{len(muscles)}")

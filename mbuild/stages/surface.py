@@ -89,8 +89,10 @@ class Surface:
         self.tree = cKDTree(self.samples)
         self._query = None
 
-    def nearest(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        d, i = self.tree.query(X, workers=2)  # exact either way; the second core halves the ICP's time
+    def nearest(self, X: np.ndarray, workers: int = 2) -> tuple[np.ndarray, np.ndarray]:
+        # exact either way; the second core halves the ICP's time, and costs a thread start per call
+        # (more than the query itself for a few points)
+        d, i = self.tree.query(X, workers=workers)
         return self.samples[i], d
 
     def closest(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

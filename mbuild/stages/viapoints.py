@@ -10,9 +10,16 @@ geometry cannot give Charles's moment arms (`via_point_fit`). Origins and insert
 transfer put them, on the bone. The residual per muscle is reported before and after.
 
 The fit is a bounded least squares with the exact Jacobian (`PathMoments`): the frames at the
-sweep poses are computed once per muscle, and each evaluation is a few array operations."""
+sweep poses are computed once per muscle, and each evaluation is a few array operations.
+
+A fixed via point has no tissue to rest on where the mouse has none: with `off_bone`, each fitted
+point's distance to its host bone's surface beyond an allowed soft-tissue depth (per bone, recipe
+data) is one more residual (`OffBone`), so that the moment arms are not bought with a loop through
+the air under the foot."""
 
 from __future__ import annotations
+
+from fnmatch import fnmatchcase
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -145,16 +152,63 @@ class PathMoments:
                 np.einsum("pwji,pwj->pwi", self.R, v))
 
 
+def depth_of(depth: dict, body: str) -> float:
+    """A bone's soft-tissue depth (`off_bone.depth`): the first pattern (fnmatch, in the recipe's
+    order) matching the body, else the default."""
+    for pattern, d in (depth.get("bones") or {}).items():
+        if fnmatchcase(body, pattern):
+            return float(d)
+    return float(depth["default"])
+
+
+class OffBone:
+    """How far each fitted point lies beyond its host bone's allowed soft-tissue depth, with the
+    gradient: the distance to the nearest point of a dense sample of the bone's surface (k-d tree,
+    `surface.Surface`), in the bone's own frame, as the waypoints are. The gradient is the unit
+    vector from that sample point, exact for the sampled distance (the sample is `spacing` apart,
+    well under the depths)."""
+
+    def __init__(self, model: Model, cfg: dict):
+        self.model = model
+        self.depth = cfg["depth"]
+        self.weight = float(cfg.get("weight", 1.0))
+        self.spacing = float(cfg.get("spacing", 1e-4))
+        self._surfaces = {}
+
+    def surface(self, body: str):
+        if body not in self._surfaces:
+            from ..io import meshes
+            from .surface import Surface
+
+            b = self.model.bodies[body]
+            self._surfaces[body] = Surface(meshes.load(b.mesh.path, b.mesh.scale), self.spacing)
+        return self._surfaces[body]
+
+    def excess(self, bodies: list[str], X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per point: its distance beyond its bone's depth (0 within it), and the gradient (unit
+        vector away from the surface; 0 within the depth)."""
+        out, grad = np.zeros(len(X)), np.zeros_like(X)
+        for body in sorted(set(bodies)):
+            k = np.array([i for i, b in enumerate(bodies) if b == body])
+            Y, d = self.surface(body).nearest(X[k], workers=1)
+            beyond = d - depth_of(self.depth, body)
+            on = beyond > 0
+            out[k[on]] = beyond[on]
+            grad[k[on]] = (X[k[on]] - Y[on]) / d[on, None]
+        return out, grad
+
+
 def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, sweeps: Sweeps, regs, cfg,
         scale: float, bound: float = 0.002, length_weight: float = 1.0, path_points: bool = False,
-        extra: list[str] = ()) -> dict:
+        extra: list[str] = (), off_bone: OffBone | None = None) -> dict:
     """Insert and fit via points for one transferred muscle (in place); return residuals (m).
 
     Free, each within `bound` (m, per coordinate) of where the registration put it: the tangent
     points of Charles's wraps carried over (muscles that wrap in his model), and with `path_points`
     Charles's own intermediate path points too (the origin and insertion stay on the bone).
     `extra`: bodies on which one more via point is placed beside the muscle's end on that body,
-    starting EXTRA_START up the path from it, free like the others."""
+    starting EXTRA_START up the path from it, free like the others. `off_bone`: the fitted points
+    held within their bones' soft-tissue depths (a residual per point, `OffBone`)."""
     cname = muscle.name.split("_", 1)[1]
     cm = charles.muscles[cname]
     dofs = [d for d in charles.spanned_dofs([w.body for w in cm.waypoints]) if d in sweeps.dofs]
@@ -239,23 +293,37 @@ def fit(mouse: Model, charles: Model, muscle: Muscle, ref: OpenSimReference, swe
         dev = float(np.mean(L - target_length))
         return np.sign(dev) * max(abs(dev) - tol, 0.0)
 
+    # the off-bone residuals weighed like the moment arms' RMS: at weight 1, a point 1 mm beyond its
+    # depth costs what 1 mm of RMS moment-arm error over the poses does
+    free_bodies = [wps[i].body for i in free]
+    w_off = (off_bone.weight if off_bone else 0.0) * np.sqrt(len(Qm))
+
+    def off(x):
+        if off_bone is None:
+            return np.zeros(0), np.zeros((0, 3 * len(free)))
+        e, g = off_bone.excess(free_bodies, x[free])
+        J = np.zeros((len(free), len(free), 3))
+        J[np.arange(len(free)), np.arange(len(free))] = g
+        return w_off * e, w_off * J.reshape(len(free), -1)
+
     def f(s, hold=True):
-        m, L = paths(local_of(s), grad=False)
-        return np.r_[m - target, w_len * excess(L) if hold else 0.0]
+        x = local_of(s)
+        m, L = paths(x, grad=False)
+        return np.r_[m - target, w_len * excess(L) if hold else 0.0, off(x)[0]]
 
     def jac(s, hold=True):
         x = local_of(s)
         _, L, dm, dL = paths(x)
         on = hold and excess(L) != 0.0
         return np.r_[dm[:, free].reshape(len(Qm), -1), (w_len * dL[:, free].mean(0).reshape(1, -1)) if on else
-                     np.zeros((1, 3 * len(free)))]
+                     np.zeros((1, 3 * len(free))), off(x)[1]]
 
     # the moment arms first, then (only if the length strayed beyond the band) both from there.
     # Stopped at a relative change of 1e-5: scipy's default 1e-8 took twice the iterations and moved
     # no Fig. 6 RMS in its third decimal (the 42 muscles' residuals sum to 15.408 mm against 15.419)
     opts = dict(bounds=(-bound, bound), x_scale=1e-4, jac=jac, ftol=1e-5, xtol=1e-5)
     sol = least_squares(f, np.zeros(3 * len(free)), kwargs={"hold": False}, **opts)
-    if f(sol.x)[-1] != 0.0:
+    if f(sol.x)[len(Qm)] != 0.0:
         sol = least_squares(f, sol.x, **opts)
     x = local_of(sol.x)
     m, L = paths(x, grad=False)

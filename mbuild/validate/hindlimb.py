@@ -91,7 +91,11 @@ def attachment_distances(model: Model, report: dict) -> dict:
     on_pelvis = [r[k] for r in rows.values() for k, b in (("origin_m", "origin_body"), ("insertion_m", "insertion_body"))
                  if r[b] == "Pelvis"]
     via.sort(key=lambda r: (-r[0], r[1]))
-    return {"rows": rows, "final": stats(["origin_m", "insertion_m"]),
+    # per bone: the recipe's soft-tissue depth (via_point_fit.off_bone) is per bone
+    by_body = {}
+    for d, _, b in via:
+        by_body.setdefault(b, []).append(d)
+    return {"via_points_by_body": {b: stats_of(d) for b, d in sorted(by_body.items())},"rows": rows, "final": stats(["origin_m", "insertion_m"]),
             "registered": stats(["registered_origin_m", "registered_insertion_m"]), "pelvis_final": stats_of(on_pelvis),
             "via_points": stats_of([d for d, _, _ in via]),
             "via_points_farthest": [{"muscle": n, "body": b, "distance_m": d} for d, n, b in via[:5]]}
