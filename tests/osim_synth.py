@@ -369,17 +369,24 @@ def moving(folder):
     return _write(m, folder)
 
 
+def _extensor_cylinder(name, translation, rotation):
+    """The elbow's wrap cylinder of the extensor models (radius 16 mm, on the -x side), in the frame
+    that will own it."""
+    cyl = osim.WrapCylinder()
+    cyl.setName(name)
+    cyl.set_radius(0.016)
+    cyl.set_length(0.1)
+    cyl.set_translation(V(*translation))
+    cyl.set_xyz_body_rotation(V(*rotation))
+    cyl.set_quadrant("-x")
+    return cyl
+
+
 def wrap_cylinder(folder):
     """An extensor over a cylinder at the elbow (as Arm26's triceps over TRI)."""
     m = _model("wrap_cylinder")
     upper, lower = _pin_arm(m, m.getGround())
-    cyl = osim.WrapCylinder()
-    cyl.setName("elbow_cyl")
-    cyl.set_radius(0.016)
-    cyl.set_length(0.1)
-    cyl.set_translation(V(0, -0.3, 0))
-    cyl.set_xyz_body_rotation(V(0, 0, 0))
-    cyl.set_quadrant("-x")
+    cyl = _extensor_cylinder("elbow_cyl", (0, -0.3, 0), (0, 0, 0))
     upper.addWrapObject(cyl)
     mus = _muscle(m, "extensor", [("o", upper, (-0.02, -0.1, 0.0)), ("i", lower, (-0.02, -0.04, 0.0))])
     mus.updGeometryPath().addPathWrap(cyl)
@@ -410,13 +417,7 @@ def wrap_ground(folder):
     WrapObjectSet, and MuJoCo's world carries the wrapping geom."""
     m = _model("wrap_ground")
     upper, lower = _pin_arm(m, m.getGround())  # the elbow is at (0, 0.7, 0) in ground
-    cyl = osim.WrapCylinder()
-    cyl.setName("ground_cyl")
-    cyl.set_radius(0.016)
-    cyl.set_length(0.1)
-    cyl.set_translation(V(0, 0.7, 0))
-    cyl.set_xyz_body_rotation(V(0, 0, 0.2))
-    cyl.set_quadrant("-x")
+    cyl = _extensor_cylinder("ground_cyl", (0, 0.7, 0), (0, 0, 0.2))
     m.updGround().addWrapObject(cyl)
     mus = _muscle(m, "extensor", [("o", upper, (-0.02, -0.1, 0.0)), ("i", lower, (-0.02, -0.04, 0.0))])
     mus.updGeometryPath().addPathWrap(cyl)
