@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from mbuild.analysis import all as steps
+from mbuild.apps import analyse as steps
 
 GOAL_S = 180.0
 

@@ -36,9 +36,9 @@ def opensim_load_time(path: Path, repeat: int) -> float:
 def convert_one(path: Path, out: Path) -> dict:
     """Convert, then validate into OUT/report; returns the validation result with the conversion and
     validation times in it, or {'error': ...}."""
-    from mbuild.convert import convert
-    from mbuild.convert.validate import validate
-    from mbuild.errors import MbuildError
+    from mbuild.apps.convert import convert
+    from mbuild.validate.conversion import validate
+    from mbuild.core.errors import MbuildError
 
     t = time.perf_counter()
     try:
@@ -68,7 +68,7 @@ def main(argv=None) -> int:
     ap.add_argument("--data", default=None, help="data root (default: mbuild's)")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
-    from mbuild.sources import DEFAULT_DATA_ROOT
+    from mbuild.inputs.sources import DEFAULT_DATA_ROOT
 
     root = Path(args.data or DEFAULT_DATA_ROOT) / "opensim-models"
     results, loads = {}, {}

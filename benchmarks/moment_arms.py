@@ -25,8 +25,8 @@ def main() -> None:
                        cwd=REPO, check=True, capture_output=True)
     import mujoco
 
-    from mbuild import recipe
-    from mbuild.kinematics import Kinematics, MusclePaths
+    from mbuild.inputs import recipe
+    from mbuild.core.kinematics import Kinematics, MusclePaths
     from mbuild.validate.crosssim import quiet_opensim
     from mbuild.validate.muscles import cases, tendon_jacobian
 

@@ -18,7 +18,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
-    from mbuild import recipe
+    from mbuild.inputs import recipe
     from mbuild.analysis import sensitivity as sa
     from mbuild.analysis.fig7 import FIGURE_JOINTS
 

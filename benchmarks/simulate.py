@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mbuild.simulate import run
+from mbuild.apps.simulate import run
 
 RUNS = {  # engine -> (seconds, excitation) pairs; OpenSim's variable step makes long runs costly
     "mujoco": [(2.0, None), (0.5, "random:0.3:0.05")],
@@ -30,7 +30,7 @@ def mujoco_profile(folder: Path, steps: int = 400) -> dict:
     """Where MuJoCo's step time goes (its own timers), after the drop has landed."""
     import mujoco
 
-    from mbuild.simulate import mujoco as sm
+    from mbuild.apps.simulate import mujoco as sm
 
     _, m = sm.load(folder)
     d = sm.start(m, drop=0.0)

@@ -102,7 +102,7 @@ def replace(text: str, block_text: str) -> str:
 
 
 def main(argv=None) -> None:
-    from mbuild.sources import DEFAULT_DATA_ROOT
+    from mbuild.inputs.sources import DEFAULT_DATA_ROOT
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--readme", default=str(REPO / "README.md"))

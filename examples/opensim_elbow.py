@@ -18,7 +18,7 @@ import numpy as np
 def run(build_dir: Path, muscle: str, seconds: float = 0.05) -> dict:
     import opensim as osim
 
-    from mbuild.io.osim import DEFAULTS, read_settings
+    from mbuild.backends.osim import DEFAULTS, read_settings
 
     path = Path(build_dir) / f"{Path(build_dir).name}.osim"
     integ = {**DEFAULTS["integrator"], **read_settings(path).get("integrator", {})}

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
-from mbuild.io import urdf
-from mbuild.runtime.pybullet_muscles import MuscleRuntime
+from mbuild.backends import urdf
+from mbuild.apps.runtime.pybullet_muscles import MuscleRuntime
 
 
 def run(build_dir: Path, muscle: str, steps: int = 200, dt: float = 1e-4) -> dict:
@@ -49,8 +49,8 @@ def run(build_dir: Path, muscle: str, steps: int = 200, dt: float = 1e-4) -> dic
 
 def predicted_direction(recipe_path: Path, muscle: str, q_elbow: float) -> float:
     """-dl/dq at the start pose from mbuild's kinematics: the direction the elbow should move."""
-    from mbuild import recipe
-    from mbuild.kinematics import Kinematics, MusclePaths
+    from mbuild.inputs import recipe
+    from mbuild.core.kinematics import Kinematics, MusclePaths
 
     model, _, _ = recipe.load(recipe_path)
     names = model.dof_names()

@@ -3,7 +3,7 @@ and the simulation block), so that the numbers there are the code's as it is, ne
 
     .venv/bin/python examples/simulation_figures.py [--readme README.md] [--images docs/img]
 
-It runs the whole-body drop in each engine (`mbuild.simulate`), the muscle-driven elbow examples,
+It runs the whole-body drop in each engine (`mbuild.apps.simulate`), the muscle-driven elbow examples,
 renders the MuJoCo drop (offscreen, EGL), and rewrites the block between the README's
 `<!-- simulation:begin -->` and `<!-- simulation:end -->` markers."""
 
@@ -33,7 +33,7 @@ def example(name: str):
 
 
 def drops(folders: dict[str, Path]) -> list[dict]:
-    from mbuild.simulate import run
+    from mbuild.apps.simulate import run
 
     plan = [("mujoco", 2.0, None), ("mujoco", 0.5, "random:0.3:0.05"), ("pybullet", 2.0, None),
             ("pybullet", 0.5, "random:0.3:0.05"), ("opensim", 0.05, None)]
@@ -70,7 +70,7 @@ def render(folder: Path, out: Path) -> Path:
     import mujoco
     from PIL import Image
 
-    from mbuild.simulate import mujoco as sm
+    from mbuild.apps.simulate import mujoco as sm
 
     _, m = sm.load(folder)
     d = sm.start(m)
@@ -114,7 +114,7 @@ def summary(folder: Path) -> str:
     """The build's validation summary, as `mbuild build` prints it, from its report."""
     import json
 
-    from mbuild.validate.report import summary_lines
+    from mbuild.report.validation import summary_lines
 
     results = json.loads((folder / "report" / "validation.json").read_text())
     return "\n".join([SUMMARY[0], "```", *summary_lines(results), "```", SUMMARY[1]])

@@ -20,8 +20,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mbuild.io import mjcf, osim, osim_read, wrapping  # noqa: E402
-from mbuild.model import Joint  # noqa: E402
+from mbuild.backends import mjcf, osim  # noqa: E402
+from mbuild.inputs import osim_read  # noqa: E402
+from mbuild.stages import wrapfit as wrapping  # noqa: E402
+from mbuild.core.model import Joint  # noqa: E402
 
 
 def reframe(model):

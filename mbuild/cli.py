@@ -10,8 +10,8 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__
-from .errors import MbuildError
+from mbuild import __version__
+from mbuild.core.errors import MbuildError
 
 HELP = """Compile the whole-body mouse musculoskeletal model into URDF (pybullet), MJCF (MuJoCo)
 and OpenSim (.osim), and check each against the paper and the simulators.
@@ -70,10 +70,10 @@ def build(recipe, out, data, fixed_root, poses, force, keep_failed, no_validate)
     A conversion recipe (the recipe.yaml of `mbuild convert`, schema mbuild-osim-conversion/1)
     converts its OpenSim model again with the recipe's choices: the same files as `mbuild convert`,
     validated against OpenSim unless --no-validate (default folder build/convert/<name>)."""
-    from .convert.recipe import is_conversion
+    from mbuild.inputs.conversion import is_conversion
 
     if is_conversion(Path(recipe)):
-        from .convert.run import build as convert_recipe
+        from mbuild.apps.convert import build as convert_recipe
 
         ctx = click.get_current_context()
         given = [f"--{p.replace('_', '-')}" for p in ("fixed_root", "poses", "keep_failed")
@@ -89,7 +89,7 @@ def build(recipe, out, data, fixed_root, poses, force, keep_failed, no_validate)
     if no_validate:
         raise MbuildError("--no-validate is for conversion recipes; a mouse build always validates",
                           file=recipe)
-    from .build import build as run
+    from mbuild.apps.build import build as run
 
     code, _ = run(Path(recipe), Path(out) if out else None, data, fixed_root, poses, force, log=_log,
                   keep_failed=Path(keep_failed) if keep_failed else None)
@@ -107,7 +107,7 @@ def import_():
               help="Recipe file to write (default <stem>.recipe.yaml beside the model).")
 def import_osim(osim, out):
     """Write the conversion recipe of an OpenSim model (what `mbuild convert` would make of it)."""
-    from .convert import import_recipe
+    from mbuild.apps.convert import import_recipe
 
     out = out or str(Path(osim).with_suffix(".recipe.yaml"))
     rec = import_recipe(Path(osim), Path(out), warn=lambda s: click.echo(s, err=True))
@@ -124,7 +124,7 @@ def import_osim(osim, out):
 @click.option("--no-validate", is_flag=True, help="Skip the comparison with OpenSim (report/).")
 def convert_cmd(osim, to, out, no_validate):
     """Convert an OpenSim model (.osim, read by OpenSim itself) into MJCF, URDF, .osim and a recipe."""
-    from .convert import convert
+    from mbuild.apps.convert import convert
 
     summary = convert(Path(osim), Path(out), to=to, progress=lambda s: None, validate=not no_validate,
                       warn=lambda s: click.echo(s, err=True))
@@ -152,10 +152,10 @@ def _converted(summary: dict, out=None) -> None:
 @data_option
 def import_sdf(sdf, out, name, pose, sources, data):
     """Write a recipe from an SDF skeleton (links + revolute/fixed joints, multi-DoF chains merged)."""
-    from .atomic import write_text
-    from .io import sdf as sdf_mod
-    from .recipe import dump
-    from .sources import data_root
+    from mbuild.core.files import write_text
+    from mbuild.inputs import sdf as sdf_mod
+    from mbuild.inputs.recipe import dump
+    from mbuild.inputs.sources import data_root
 
     root = data_root(data)
     skel = sdf_mod.read_sdf(Path(sdf), root)
@@ -198,7 +198,7 @@ def sources():
 @data_option
 def sources_check(manifest, data):
     """Verify that every file in the manifest exists under the data root and is unchanged."""
-    from .sources import REPO_ROOT, Manifest, data_root
+    from mbuild.inputs.sources import REPO_ROOT, Manifest, data_root
 
     m = Manifest(Path(manifest) if manifest else REPO_ROOT / "sources" / "manifest.yaml", data_root(data))
     for key in m.sources:
@@ -213,9 +213,9 @@ def sources_check(manifest, data):
 @data_option
 def sources_lock(recipes, extra, manifest, data):
     """Pin the meshes of RECIPES and the --extra files into the manifest (sha256, units m)."""
-    from .check import data_path
-    from .recipe import read
-    from .sources import REPO_ROOT, data_root, write_manifest
+    from mbuild.inputs.check import data_path
+    from mbuild.inputs.recipe import read
+    from mbuild.inputs.sources import REPO_ROOT, data_root, write_manifest
 
     root = data_root(data)
     keys = set(extra)
@@ -237,8 +237,8 @@ def sources_lock(recipes, extra, manifest, data):
 @data_option
 def inertia(recipe, data):
     """Compute the bones' masses and inertias and print them (kg, kg m^2)."""
-    from . import recipe as recipe_mod
-    from .stages import inertia as stage
+    from mbuild.inputs import recipe as recipe_mod
+    from mbuild.stages import inertia as stage
 
     model, doc, _ = recipe_mod.load(Path(recipe), data)
     s = stage.compute(model, doc["inertia"])
@@ -262,12 +262,12 @@ def validate(recipe, out, poses, data):
     obeying the triangle inequality, the recipe's muscles with positive parameters). A file that
     differs or makes no physical sense is a FAIL line (exit code 1, the simulator comparison is
     skipped); no stamp, or a model file that cannot be loaded, is an error (exit code 2)."""
-    from . import recipe as recipe_mod
-    from .build import output_files
-    from .build import validate as run
-    from .stages import inertia as stage
-    from .validate import folder as folder_check
-    from .validate import report
+    from mbuild.inputs import recipe as recipe_mod
+    from mbuild.apps.build import output_files
+    from mbuild.apps.build import validate as run
+    from mbuild.stages import inertia as stage
+    from mbuild.validate import folder as folder_check
+    from mbuild.report import validation as report
 
     stamp = folder_check.read_stamp(Path(out), recipe) if out else None  # before anything else
     model, doc, manifest = recipe_mod.load(Path(recipe), data)
@@ -293,7 +293,7 @@ def validate(recipe, out, poses, data):
 
 
 def _hindlimb_report(recipe, data):
-    from . import recipe as recipe_mod
+    from mbuild.inputs import recipe as recipe_mod
 
     model, _, _ = recipe_mod.load(Path(recipe), data, log=_log)
     if "hindlimb" not in model.stage_reports:
@@ -331,7 +331,7 @@ def register_cmd(recipe, data):
 @data_option
 def scale_cmd(recipe, data):
     """Scale the hindlimb muscles' l_opt and l_slack (Modenese); print them beside Table 2."""
-    from .validate.hindlimb import table2_comparison
+    from mbuild.validate.hindlimb import table2_comparison
 
     model, rep = _hindlimb_report(recipe, data)
     t2 = table2_comparison(model)
@@ -355,8 +355,8 @@ def analyse():
 @data_option
 def moment_arms(recipe, out, poses, data):
     """Moment arm and isometric moment (a = 1) of every muscle over each DoF it spans."""
-    from . import recipe as recipe_mod
-    from .analysis import moment_arms as ma
+    from mbuild.inputs import recipe as recipe_mod
+    from mbuild.analysis import moment_arms as ma
 
     model, _, _ = recipe_mod.load(Path(recipe), data)
     if not model.muscles:
@@ -373,8 +373,8 @@ def moment_arms(recipe, out, poses, data):
 @data_option
 def fibre_lengths(recipe, out, data):
     """Range of each muscle's normalised fibre length over the DoFs it spans (paper Fig. 8)."""
-    from . import recipe as recipe_mod
-    from .analysis import fibre_lengths as fl
+    from mbuild.inputs import recipe as recipe_mod
+    from mbuild.analysis import fibre_lengths as fl
 
     model, _, _ = recipe_mod.load(Path(recipe), data)
     if not model.muscles:
@@ -400,8 +400,8 @@ def fibre_lengths(recipe, out, data):
 @data_option
 def sensitivity(recipe, out, muscles, samples, ci_width, data):
     """Sobol indices of moment arms (attachment points) and moments (parameters), as paper Fig. 9."""
-    from . import recipe as recipe_mod
-    from .analysis import sensitivity as sa
+    from mbuild.inputs import recipe as recipe_mod
+    from mbuild.analysis import sensitivity as sa
 
     model, _, _ = recipe_mod.load(Path(recipe), data)
     chosen = list(muscles) or [n for n in model.muscles if n.startswith("R_")]
@@ -427,7 +427,7 @@ def _figure(recipe, build_dir, data, name, **kw):
     """Run mbuild.analysis.<name>.make into DIR/analysis/ and print its summary."""
     import importlib
 
-    from . import recipe as recipe_mod
+    from mbuild.inputs import recipe as recipe_mod
 
     model, _, _ = recipe_mod.load(Path(recipe), data)
     if not model.muscles:
@@ -478,7 +478,7 @@ def analyse_all(recipe, build_dir, only, data):
     """Every analysis of the model built from RECIPE: figures into DIR/analysis/ (fig7.png ... fig11.png,
     the moment-arm plots, the MuJoCo drop), the renders and the registration sheet into DIR/report/,
     and DIR/report/index.html refreshed last. DIR must be a folder written by `mbuild build`."""
-    from .analysis import all as steps
+    from mbuild.apps import analyse as steps
 
     names = [n for n, _ in steps.STEPS]
     unknown = [s for s in only if s not in names]
@@ -506,7 +506,7 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
     """Drop the model built in FOLDER (e.g. build/mouse) from its rest pose onto a floor and report
     what to check before trusting a run: engine warnings, NaN, the worst excursion beyond a joint
     range, contacts, kinetic energy at the end, realtime factor. Exit code 1 if it was unstable."""
-    from .simulate import run
+    from mbuild.apps.simulate import run
 
     options = {"drop": drop, "seed": seed}
     if frames:
@@ -517,7 +517,7 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
     for line in res.lines():
         click.echo(line)
     if as_json:
-        from .atomic import write_text
+        from mbuild.core.files import write_text
 
         write_text(Path(as_json), json.dumps(res.as_dict(), indent=1) + "\n")
     sys.exit(0 if res.stable else 1)
@@ -530,7 +530,7 @@ def check_cmd(recipe, data):
     """Check RECIPE without building: safe YAML (no duplicate keys), the schema, finite and sensible
     numbers, names and the joint graph, the sources (inside the data root, unchanged, unique file
     names) and that every mesh is readable. Exit 0 if all is well, 2 with the first problem."""
-    from .check import check as run
+    from mbuild.inputs.check import check as run
 
     counts = run(Path(recipe), data)
     click.echo(f"ok: {recipe} ({counts['bodies']} bodies, {counts['dofs']} DoFs, {counts['sources']} sources verified)")
@@ -539,7 +539,7 @@ def check_cmd(recipe, data):
 @cli.command()
 def schema():
     """Print the recipe JSON Schema (for editors and other tools)."""
-    from .recipe import schema as get
+    from mbuild.inputs.recipe import schema as get
 
     click.echo(json.dumps(get(), indent=2))
 

@@ -11,7 +11,7 @@ import pytest
 import trimesh
 import yaml
 
-from mbuild.sources import DATA_ENV, DEFAULT_DATA_ROOT, sha256
+from mbuild.inputs.sources import DATA_ENV, DEFAULT_DATA_ROOT, sha256
 
 # MuJoCo picks its OpenGL platform once, when first imported: offscreen rendering in any test of a
 # worker needs EGL chosen before the first test imports mujoco

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mbuild import muscle as hill
-from mbuild import recipe
+from mbuild.core import muscle as hill
+from mbuild.inputs import recipe
 from mbuild.analysis import fig7, fig10, fig11, sensitivity
 from mbuild.analysis.sweeps import rest_pose
-from mbuild.kinematics import Kinematics, MusclePaths
+from mbuild.core.kinematics import Kinematics, MusclePaths
 from mbuild.validate.crosssim import quiet_opensim
 
 REPO = Path(__file__).resolve().parents[1]

@@ -18,9 +18,9 @@ import pytest
 import yaml
 
 from conftest import REPO, tiny_recipe
-from mbuild.check import check
-from mbuild.errors import MbuildError
-from mbuild.sources import sha256
+from mbuild.inputs.check import check
+from mbuild.core.errors import MbuildError
+from mbuild.inputs.sources import sha256
 
 
 def run_cli(capsys, *args):
@@ -292,7 +292,7 @@ def test_missing_recipe(tmp_path, capsys):
 
 
 def test_axis_is_normalised_safely(tmp_path):
-    from mbuild import recipe as recipe_mod
+    from mbuild.inputs import recipe as recipe_mod
 
     recipe = edit(tiny_recipe(tmp_path), lambda d: dof(d).update(axis=[1e11, 1e11, 0]))
     model, _, _ = recipe_mod.load(recipe, str(tmp_path / "data"))
@@ -348,7 +348,7 @@ def test_renamed_landmark_body(tmp_path, capsys, data_root):
 
 
 def test_osim_empty_and_malformed(tmp_path):
-    from mbuild.io import osim_read
+    from mbuild.inputs import osim_read
 
     for text, needle in [("", "cannot read .osim"), ("<OpenSimDocument/>", "no <Model>"),
                          ("<OpenSimDocument><Model name='m'/></OpenSimDocument>", "malformed .osim")]:
@@ -364,7 +364,7 @@ def test_osim_empty_and_malformed(tmp_path):
 
 
 def test_osim_nan(tmp_path, data_root):
-    from mbuild.io import osim_read
+    from mbuild.inputs import osim_read
 
     text = (data_root / "charles-hindlimb" / "charles_hindlimb.osim").read_text()
     bad = re.sub(r"<mass>[^<]*</mass>", "<mass>nan</mass>", text, count=1)

@@ -9,7 +9,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def charles(data_root):
-    from mbuild.io import osim_read
+    from mbuild.inputs import osim_read
 
     warnings = []
     model = osim_read.read(data_root / "charles-hindlimb" / "charles_hindlimb.osim", warn=warnings.append)
@@ -37,8 +37,8 @@ def test_non_wrapping_paths_agree_with_opensim(charles, data_root):
 
 
 def test_unsupported_joint_function_is_refused(tmp_path, data_root):
-    from mbuild.errors import MbuildError
-    from mbuild.io import osim_read
+    from mbuild.core.errors import MbuildError
+    from mbuild.inputs import osim_read
 
     text = (data_root / "charles-hindlimb" / "charles_hindlimb.osim").read_text()
     bad = text.replace("<coefficients>1.0 0.0</coefficients>", "<coefficients>2.0 0.0</coefficients>", 1)

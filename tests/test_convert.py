@@ -35,7 +35,7 @@ def osim_file(data_root: Path, folder: str) -> Path:
 @pytest.fixture(scope="module")
 def converted(tmp_path_factory, data_root):
     """folder -> (osim path, output folder, summary, CPU seconds); validation is its own test file's."""
-    from mbuild.convert import convert
+    from mbuild.apps.convert import convert
 
     out = {}
     for folder in MODELS:
@@ -79,7 +79,7 @@ def test_converts_loads_and_agrees_with_opensim(converted, folder):
     import mujoco
     import opensim
 
-    from mbuild.convert.reader import read
+    from mbuild.inputs.osim import read
 
     src, dst, summary, seconds = converted[folder]
     assert seconds <= TIME_BAR, f"{folder} took {seconds:.1f} s of CPU"
@@ -207,7 +207,7 @@ def test_opensim3_file_is_upgraded(tmp_path):
     import mujoco
     import opensim
 
-    from mbuild.convert import convert
+    from mbuild.apps.convert import convert
 
     src = tmp_path / "pendulum3.osim"
     src.write_text(V3)
@@ -315,7 +315,7 @@ def test_a_rodent_model_converts(data_root, tmp_path):
     import mujoco
     import yaml
 
-    from mbuild.convert import convert
+    from mbuild.apps.convert import convert
 
     src = data_root / "charles-hindlimb" / "charles_hindlimb.osim"
     convert(src, tmp_path / "out", to=("mjcf", "recipe"), validate=True, warn=lambda s: None)

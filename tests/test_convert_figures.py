@@ -7,7 +7,7 @@ import importlib.util
 from pathlib import Path
 
 import osim_synth
-from mbuild.convert.validate import validate
+from mbuild.validate.conversion import validate
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -20,7 +20,7 @@ def _script():
 
 
 def test_block_between_markers(tmp_path):
-    from mbuild.convert import convert
+    from mbuild.apps.convert import convert
 
     fig = _script()
     osim_path = osim_synth.build("pin_offset", tmp_path)

@@ -26,7 +26,7 @@ def _sweep(path, coord: str, muscle: str, n: int = 23):
 
 
 def test_ground_wrap_in_the_osim_output(tmp_path):
-    from mbuild.convert import convert
+    from mbuild.apps.convert import convert
 
     src = osim_synth.build("wrap_ground", tmp_path)
     convert(src, tmp_path / "out", to=("osim",), validate=False, warn=lambda s: None)
@@ -52,8 +52,8 @@ def _straight_length(src):
 
 
 def test_ground_wrap_in_the_mjcf(tmp_path):
-    from mbuild.convert import convert
-    from mbuild.convert.validate import validate
+    from mbuild.apps.convert import convert
+    from mbuild.validate.conversion import validate
 
     src = osim_synth.build("wrap_ground", tmp_path)
     convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from mbuild.convert.validate import validate
+from mbuild.validate.conversion import validate
 
 MODELS = ["Arm26/arm26.osim", "Gait2354_Simbody/gait2354_simbody.osim",
           "Gait2392_Simbody/gait2392_thelen2003muscle.osim", "Rajagopal/Rajagopal2016.osim",
@@ -22,7 +22,7 @@ WITHIN_BAR = 0.965
 
 @pytest.fixture(scope="module")
 def validated(tmp_path_factory, data_root) -> dict[str, dict]:
-    from mbuild.convert import convert
+    from mbuild.apps.convert import convert
 
     out = {}
     for rel in MODELS:

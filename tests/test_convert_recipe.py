@@ -214,7 +214,7 @@ def test_changed_source_is_refused(tmp_path, capsys):
 
 def test_mouse_options_are_refused_and_mouse_recipes_untouched(tmp_path, capsys):
     from conftest import REPO
-    from mbuild.convert.recipe import is_conversion
+    from mbuild.inputs.conversion import is_conversion
 
     src = osim_synth.build("pathpoint", tmp_path)
     assert _cli(capsys, "convert", src, "--out", tmp_path / "out", "--no-validate")[0] == 0

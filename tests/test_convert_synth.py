@@ -10,7 +10,7 @@ import time
 import pytest
 
 import osim_synth
-from mbuild.convert.validate import validate
+from mbuild.validate.conversion import validate
 
 # a fitted coupling (SimmSpline -> polynomial) may move a body by no more than the moment-arm bar's
 # absolute floor: 0.1 mm
@@ -18,7 +18,7 @@ FITTED_FRAME_TOL = 1e-4
 
 
 def _convert(name, tmp_path):
-    from mbuild.convert import convert
+    from mbuild.apps.convert import convert
 
     osim_path = osim_synth.build(name, tmp_path)
     out = tmp_path / "out"

@@ -1,4 +1,4 @@
-"""`mbuild.convert.validate` itself, OpenSim as the oracle: on OpenSim's Arm26 written to MJCF by the
+"""`mbuild.validate.conversion` itself, OpenSim as the oracle: on OpenSim's Arm26 written to MJCF by the
 existing reader and exporter (exact frames, straight-line paths where OpenSim wraps), and on copies of
 that MJCF broken on purpose, which it must catch."""
 
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from mbuild.convert.twin import Twin
-from mbuild.convert.validate import validate
+from mbuild.validate.twin import Twin
+from mbuild.validate.conversion import validate
 
 
 def arm26(data_root: Path) -> Path:
@@ -24,7 +24,8 @@ def arm26(data_root: Path) -> Path:
 def arm26_mjcf(tmp_path_factory, data_root) -> Path:
     """Arm26 through `osim_read` + `mjcf.export`, with the two things that keep MuJoCo from loading it
     patched (issue 9): its massless base gets a token mass, the undefined limit time constant a value."""
-    from mbuild.io import mjcf, osim_read
+    from mbuild.backends import mjcf
+    from mbuild.inputs import osim_read
 
     model = osim_read.read(arm26(data_root), warn=lambda *a: None)
     for b in model.bodies.values():
@@ -68,7 +69,7 @@ def test_arm26_frames_exact_and_wrapping_flagged(arm26_mjcf, data_root, tmp_path
 def test_moment_arm_is_minus_tendon_length_derivative(arm26_mjcf, data_root):
     """MuJoCo's moment arm from the tendon Jacobian equals -dL/dq of the tendon lengths by central
     differences, and OpenSim's computeMomentArm its own -dL/dq (the sign convention of both sides)."""
-    from mbuild.convert.validate import _pose_derivative
+    from mbuild.validate.conversion import _pose_derivative
 
     t = Twin(arm26(data_root), arm26_mjcf)
     muscles = t.os.getMuscles()
@@ -131,7 +132,7 @@ def test_ball_joint_posed_from_opensim(tmp_path):
     side. The synthetic BallJoint model, converted, with its three hinges replaced by one ball, must
     still agree with OpenSim in frames and moment arms."""
     import osim_synth
-    from mbuild.convert import convert
+    from mbuild.apps.convert import convert
 
     osim_path = osim_synth.build("ball", tmp_path)
     convert(osim_path, tmp_path / "out", to=("mjcf",), validate=False)
@@ -150,7 +151,7 @@ def test_ball_joint_posed_from_opensim(tmp_path):
 
 
 def test_unreadable_inputs_are_clean_errors(arm26_mjcf, data_root, tmp_path):
-    from mbuild.errors import MbuildError
+    from mbuild.core.errors import MbuildError
 
     bad = tmp_path / "bad.xml"
     bad.write_text("<mujoco><worldbody><body name='x'><joint type='nonsense'/></body></worldbody></mujoco>")
@@ -167,7 +168,7 @@ def test_missing_coupling_is_caught(tmp_path):
     reported loose, and the two-joint muscle's elbow moment arm (which OpenSim takes through the
     coupling) leaves the bar while the one-joint muscle's stays within it."""
     import osim_synth
-    from mbuild.convert import convert
+    from mbuild.apps.convert import convert
 
     osim_path = osim_synth.build("coupler", tmp_path)
     convert(osim_path, tmp_path / "out", to=("mjcf",), validate=False)

@@ -86,7 +86,7 @@ def test_corrupt_mesh_file(tmp_path):
 
 
 def test_non_mesh_file(tmp_path):
-    from mbuild.sources import sha256
+    from mbuild.inputs.sources import sha256
 
     recipe = tiny_recipe(tmp_path)
     bad = tmp_path / "data" / "meshes" / "Lower.stl"

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from mbuild import recipe
-from mbuild.errors import MbuildError
+from mbuild.inputs import recipe
+from mbuild.core.errors import MbuildError
 from mbuild.stages import inertia
 
 

@@ -9,9 +9,10 @@ import zlib
 import numpy as np
 import pytest
 
-from mbuild.errors import MbuildError
-from mbuild.io import meshes, sdf
-from mbuild.sources import data_root
+from mbuild.core.errors import MbuildError
+from mbuild.core import meshes
+from mbuild.inputs import sdf
+from mbuild.inputs.sources import data_root
 
 VERTS = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
 QUAD_AND_TRI = ([0, 1, 2, 3, 0, 1, 3], [4, 7])

@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mbuild import build, recipe
-from mbuild.kinematics import Kinematics, axis_angle_matrices
+from mbuild.apps import build
+from mbuild.inputs import recipe
+from mbuild.core.kinematics import Kinematics, axis_angle_matrices
 from mbuild.stages import inertia
-from mbuild.validate import crosssim, report
+from mbuild.validate import crosssim
+from mbuild.report import validation as report
 
 
 def test_axis_angle_matches_scipy():

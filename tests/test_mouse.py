@@ -56,7 +56,7 @@ def test_counts_mass_length(built, data_root):
 
 
 def test_cross_simulator_agreement(built):
-    from mbuild.validate.report import TOLERANCE
+    from mbuild.report.validation import TOLERANCE
 
     cs = results(built[0])["crosssim"]
     assert cs["poses"] >= 50 and cs["bodies"] == 108
@@ -123,7 +123,7 @@ def test_noop_rebuild_is_up_to_date(built, data_root):
 
 
 def test_paper_recipe_bounding_boxes_give_the_paper_mass(data_root, tmp_path):
-    from mbuild import recipe
+    from mbuild.inputs import recipe
     from mbuild.stages import inertia
 
     model, doc, _ = recipe.load(REPO / "recipes" / "mouse-paper.yaml", str(data_root))
@@ -152,8 +152,8 @@ def test_sources_check(data_root):
 
 
 def test_kinematics_rest_pose_differs_from_zero(data_root):
-    from mbuild import recipe
-    from mbuild.kinematics import Kinematics
+    from mbuild.inputs import recipe
+    from mbuild.core.kinematics import Kinematics
 
     model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
     kin = Kinematics(model)
@@ -164,8 +164,8 @@ def test_kinematics_rest_pose_differs_from_zero(data_root):
 
 def test_left_muscles_mirror_the_right(data_root):
     """A left muscle in the mirrored pose has the right muscle's length and opposite-or-equal moment arms."""
-    from mbuild import recipe
-    from mbuild.kinematics import Kinematics, MusclePaths
+    from mbuild.inputs import recipe
+    from mbuild.core.kinematics import Kinematics, MusclePaths
 
     model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
     assert len(model.muscles) == 120
@@ -201,8 +201,8 @@ def test_pybullet_muscle_moves_the_elbow_as_its_moment_arm_says(built, data_root
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)
     r = example.run(built[0], muscle, steps=100)
-    from mbuild import recipe
-    from mbuild.kinematics import Kinematics, MusclePaths
+    from mbuild.inputs import recipe
+    from mbuild.core.kinematics import Kinematics, MusclePaths
 
     model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
     names = model.dof_names()
@@ -320,8 +320,8 @@ def test_fig6_in_the_engines_is_mbuilds(built):
 def test_pybullet_limit_springs_push_a_joint_back_into_range(built, tmp_path):
     import pybullet as pb
 
-    from mbuild.io import urdf
-    from mbuild.runtime.pybullet_limits import LimitSprings
+    from mbuild.backends import urdf
+    from mbuild.apps.runtime.pybullet_limits import LimitSprings
 
     part = tmp_path / "forelimb.urdf"
     part.write_bytes(urdf.subtree(built[0] / "mouse.urdf", "Thoracic1", "RScapula"))
@@ -346,7 +346,7 @@ def test_pybullet_limit_springs_push_a_joint_back_into_range(built, tmp_path):
 
 def test_fibre_length_ranges_reproduce_paper_fig8_observations(data_root, tmp_path):
     """Paper §III-C: gluteus maximus works in the active region only; EHL in the passive only."""
-    from mbuild import recipe
+    from mbuild.inputs import recipe
     from mbuild.analysis import fibre_lengths
 
     model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))

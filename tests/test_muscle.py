@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from mbuild import muscle
+from mbuild.core import muscle
 
 
 @pytest.fixture(scope="module")

@@ -10,12 +10,13 @@ import pytest
 import yaml
 
 from conftest import tiny_recipe
-from mbuild import build, recipe
-from mbuild.kinematics import Kinematics, MusclePaths
-from mbuild.sources import sha256
+from mbuild.apps import build
+from mbuild.inputs import recipe
+from mbuild.core.kinematics import Kinematics, MusclePaths
+from mbuild.inputs.sources import sha256
 from mbuild.stages import inertia
 from mbuild.validate import muscles as check
-from mbuild.validate.report import MUSCLE_TOLERANCE
+from mbuild.report.validation import MUSCLE_TOLERANCE
 from test_errors import assert_clean_failure, run
 
 MUSCLES = {
@@ -88,8 +89,8 @@ def test_engines_agree_on_arm_muscles(tmp_path):
 def test_validation_worker_answers_as_the_build_process_and_passes_its_errors_on(tmp_path, monkeypatch):
     import pickle
 
-    from mbuild.background import Background
-    from mbuild.errors import MbuildError
+    from mbuild.engines.worker import Background
+    from mbuild.core.errors import MbuildError
 
     model, doc, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     inertia.compute(model, doc["inertia"])
@@ -152,7 +153,7 @@ def test_bad_muscle_input(tmp_path, case):
 
 def test_limit_torque_matches_opensim_coordinate_limit_force():
     """The pybullet runtime's limit law against OpenSim's CoordinateLimitForce on one coordinate."""
-    from mbuild.runtime.pybullet_limits import limit_torque
+    from mbuild.apps.runtime.pybullet_limits import limit_torque
     from mbuild.validate.crosssim import quiet_opensim
 
     osim = quiet_opensim()
@@ -192,7 +193,7 @@ def test_sobol_sensitivity_on_the_arm(tmp_path):
 
 
 def test_appendix_c_inverts_the_equilibrium_and_lands_in_its_interval(tmp_path):
-    from mbuild import muscle as hill
+    from mbuild.core import muscle as hill
     from mbuild.stages import slack
 
     # forward: a tendon of slack length ls carrying the fibres' isometric force at l~_m

@@ -43,7 +43,7 @@ def litter(out: Path) -> list[Path]:
 
 def complete(out: Path) -> bool:
     """The folder is one whole build: its stamp lists every file, each with its size and sha256."""
-    from mbuild import atomic
+    from mbuild.core import files as atomic
 
     stamp = json.loads((out / ".mbuild-stamp").read_text())
     return stamp["passed"] and atomic.matches(out, stamp["files"]) and (out / "arm.urdf").is_file()
@@ -223,7 +223,7 @@ def test_read_only_output_is_a_clean_error(arm, arm_data, tmp_path):
 
 @pytest.mark.parametrize("damage", ["empty", "truncated", "garbage", "checksum", "unreadable"])
 def test_corrupt_cache_entry_is_recomputed(tmp_path, monkeypatch, capsys, damage):
-    from mbuild import cache
+    from mbuild.inputs import cache
 
     monkeypatch.setenv("MBUILD_CACHE", str(tmp_path / "cache"))
     cache.store("stage", "k1", {"value": [1, 2, 3]})
@@ -253,8 +253,8 @@ def test_corrupt_cache_entry_is_recomputed(tmp_path, monkeypatch, capsys, damage
 
 
 def test_cache_that_is_a_file_is_a_clean_error(tmp_path, monkeypatch):
-    from mbuild import cache
-    from mbuild.errors import MbuildError
+    from mbuild.inputs import cache
+    from mbuild.core.errors import MbuildError
 
     blocker = tmp_path / "cache"
     blocker.write_text("x")

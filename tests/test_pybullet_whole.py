@@ -11,8 +11,8 @@ import pytest
 import subprocess
 import sys
 
-from mbuild import recipe
-from mbuild.kinematics import Kinematics
+from mbuild.inputs import recipe
+from mbuild.core.kinematics import Kinematics
 
 from conftest import tiny_recipe
 
@@ -49,7 +49,7 @@ def test_two_second_drop_settles(built):
     activation 0.01 through MuscleRuntime and LimitSprings running: every link state answers and is
     finite, the mean link speed at the end is below 0.05 m/s, and after the first 50 ms every joint
     stays within its range + 5 deg."""
-    from mbuild.simulate.pybullet import simulate
+    from mbuild.apps.simulate.pybullet import simulate
 
     r = simulate(built, 2.0, None, log=lambda *a: None)
     print("\n".join(r.lines()))
@@ -69,7 +69,7 @@ def test_muscle_driven_run_stays_finite(built, seed):
     """Random excitations (uniform in [0, 0.3], resampled every 50 ms) for 0.5 s: finite, in range,
     and calm at the end as in MuJoCo (0.016-0.046 m/s over seeds 0-4). Seed 3 is the one on which,
     with the muscle forces held over 1 ms, the mouse ended at 7.5 m/s and 0.95 J."""
-    from mbuild.simulate.pybullet import simulate
+    from mbuild.apps.simulate.pybullet import simulate
 
     r = simulate(built, 0.5, "random:0.3:0.05", log=lambda *a: None, seed=seed)
     print("\n".join(r.lines()))
@@ -84,8 +84,8 @@ def test_vectorised_muscles_match_per_segment_forces(built):
     """MuscleRuntime (net force + torque per link, length rate from link velocities) moves the mouse as
     the per-segment forces would, and its l_mt rate is the derivative of l_mt along the joint speeds."""
     import pybullet as pb
-    from mbuild import muscle as hill
-    from mbuild.runtime.pybullet_muscles import MuscleRuntime
+    from mbuild.core import muscle as hill
+    from mbuild.apps.runtime.pybullet_muscles import MuscleRuntime
 
     urdf, yml = built / "mouse-pybullet.urdf", built / "mouse-pybullet.muscles.yaml"
     out = []
@@ -162,7 +162,7 @@ def test_welded_joint_frames_equal_unwelded_kinematics(tmp_path):
 
 def test_merged_urdf_frames_match_in_pybullet(tmp_path):
     """Welded bodies merged into their parent link: pybullet's frames (link frame x offset) agree."""
-    from mbuild.io import urdf
+    from mbuild.backends import urdf
     from mbuild.stages import inertia
     from mbuild.validate import crosssim
 
@@ -198,7 +198,7 @@ def _mass(urdf_path, link):
 
 
 def test_weld_after_kept_dof_is_refused(tmp_path):
-    from mbuild.errors import MbuildError
+    from mbuild.core.errors import MbuildError
 
     path = tiny_recipe(tmp_path, reduce={"weld": ["Hip_flexion"]})
     with pytest.raises(MbuildError, match="Hip_flexion"):

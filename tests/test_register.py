@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mbuild.errors import MbuildError
+from mbuild.core.errors import MbuildError
 from mbuild.stages import register
 
 
@@ -54,8 +54,8 @@ def test_degenerate_landmarks_are_refused(case):
 
 @pytest.mark.slow
 def test_registration_of_the_real_bones(data_root):
-    from mbuild import recipe
-    from mbuild.io import osim_read
+    from mbuild.inputs import recipe
+    from mbuild.inputs import osim_read
 
     model, _, manifest = recipe.load(__import__("conftest").REPO / "recipes" / "mouse.yaml", str(data_root))
     charles = osim_read.read(data_root / "charles-hindlimb" / "charles_hindlimb.osim", warn=lambda s: None)
@@ -75,8 +75,8 @@ def test_registration_of_the_real_bones(data_root):
 @pytest.mark.slow
 def test_modenese_scaling_recovers_the_reference_on_itself(data_root):
     """Scaling the Charles model onto itself must return Charles's own l_opt and l_slack."""
-    from mbuild.io import osim_read
-    from mbuild.model import Muscle
+    from mbuild.inputs import osim_read
+    from mbuild.core.model import Muscle
     from mbuild.stages import scale, viapoints
 
     path = data_root / "charles-hindlimb" / "charles_hindlimb.osim"
@@ -96,7 +96,7 @@ def test_modenese_scaling_recovers_the_reference_on_itself(data_root):
 
 def test_pose_map_angles_recover_a_composed_rotation():
     """The batched Gauss-Newton of the pose map finds the angles that composed a rotation."""
-    from mbuild.kinematics import axis_angle_matrices
+    from mbuild.core.kinematics import axis_angle_matrices
     from mbuild.stages.transfer import solve_angles
 
     rng = np.random.default_rng(4)
@@ -134,8 +134,8 @@ def test_registration_steps_bring_the_charles_bones_onto_the_surface(data_root):
     pelvis is registered within the right hemipelvis."""
     import yaml
 
-    from mbuild import recipe
-    from mbuild.io import osim_read
+    from mbuild.inputs import recipe
+    from mbuild.inputs import osim_read
 
     model, _, manifest, _ = recipe.prepare(__import__("conftest").REPO / "recipes" / "mouse.yaml", str(data_root))
     charles = osim_read.read(data_root / "charles-hindlimb" / "charles_hindlimb.osim", warn=lambda s: None)
@@ -161,7 +161,7 @@ def test_registration_steps_bring_the_charles_bones_onto_the_surface(data_root):
 def test_wrap_objects_carried_by_a_known_map(data_root):
     """Charles's wrap objects carried onto Charles himself: by the identity they are unchanged; by a
     uniform scale about each bone's origin, their centres and sizes scale and their frames do not turn."""
-    from mbuild.io import osim_read
+    from mbuild.inputs import osim_read
     from mbuild.stages import wraps
 
     charles = osim_read.read(data_root / "charles-hindlimb" / "charles_hindlimb.osim", warn=lambda s: None)
@@ -210,7 +210,7 @@ def test_transferred_points_stay_on_one_chain_of_the_skeleton():
 
 
 def test_extra_via_points_name_a_muscle_and_the_bone_of_one_of_its_ends():
-    from mbuild.model import Muscle, Waypoint
+    from mbuild.core.model import Muscle, Waypoint
     from mbuild.stages.hindlimb import check_extra
 
     mg = Muscle("R_MG", 1.0, 0.01, 0.01, 0.0, 0.1, [Waypoint("RFemur", np.zeros(3)), Waypoint("RTarsus", np.zeros(3))])

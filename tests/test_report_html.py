@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mbuild.validate import page
+from mbuild.report import page
 
 REPO = Path(__file__).resolve().parents[1]
 RECIPE = REPO / "recipes" / "mouse.yaml"
@@ -32,7 +32,7 @@ PROBE = ("<script>window.addEventListener('load',function(){var b=[],im=document
 def report(built_mouse, data_root, tmp_path_factory) -> Path:
     """A copy of the built mouse with the renders, the registration sheet, Fig. 8 (cheap; shown from
     ../analysis/) and the page; the slow analyses left out: the page must list them as not made."""
-    from mbuild.analysis import all as steps
+    from mbuild.apps import analyse as steps
 
     folder = tmp_path_factory.mktemp("report") / "mouse"
     shutil.copytree(built_mouse, folder)
@@ -156,7 +156,7 @@ def test_renders_colour_the_muscle_groups(report):
     the forelimb close-up mostly orange, and the whole-body view shows both."""
     from PIL import Image
 
-    from mbuild.render import GROUP_RGBA
+    from mbuild.apps.render import GROUP_RGBA
 
     def share(name, group):
         px = np.asarray(Image.open(report / "report" / f"render_{name}.png").convert("RGB")).astype(float)

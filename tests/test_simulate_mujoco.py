@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from conftest import REPO, tiny_recipe
-from mbuild.simulate import Excitation, run
-from mbuild.simulate import mujoco as sm
+from mbuild.apps.simulate import Excitation, run
+from mbuild.apps.simulate import mujoco as sm
 
 LIMIT_SLACK_DEG = 5.0  # the "within range + 5 deg after the first 50 ms"
 
@@ -43,7 +43,7 @@ def test_rest_keyframe_is_inside_every_range_and_touches_nothing(built_mouse):
 
 @pytest.mark.slow
 def test_passive_muscle_forces_are_within_reason_at_rest(built_mouse):
-    from mbuild.io.mjcf import _mujoco_passive, fitted_fpmax
+    from mbuild.backends.mjcf import _mujoco_passive, fitted_fpmax
 
     m = mujoco.MjModel.from_xml_path(str(built_mouse / "mouse.xml"))
     d = mujoco.MjData(m)
@@ -69,8 +69,8 @@ def test_passive_muscle_forces_are_within_reason_at_rest(built_mouse):
 
 
 def test_fitted_fpmax_follows_the_paper_passive_curve():
-    from mbuild import muscle as hill
-    from mbuild.io.mjcf import MUJOCO_LMAX, _mujoco_passive, fitted_fpmax
+    from mbuild.core import muscle as hill
+    from mbuild.backends.mjcf import MUJOCO_LMAX, _mujoco_passive, fitted_fpmax
 
     L = np.linspace(1.0, MUJOCO_LMAX, 50)
     fitted = np.abs(_mujoco_passive(L, fitted_fpmax()) - hill.passive_force_length(L)).max()
@@ -161,7 +161,7 @@ def test_excitation_specs():
 @pytest.mark.parametrize("spec, words", [("random:2:0.05", "0 <= HI <= 1"), ("Z=0.5", "unknown muscle 'Z'"),
                                          ("A=x", "NAME=VALUE"), ("A=1.5", "[0, 1]")])
 def test_bad_excitation_is_a_clear_error(spec, words):
-    from mbuild.errors import MbuildError
+    from mbuild.core.errors import MbuildError
 
     with pytest.raises(MbuildError, match=None) as e:
         Excitation(spec, ["A", "B"])

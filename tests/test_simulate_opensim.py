@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from mbuild import recipe
-from mbuild.io import osim
+from mbuild.inputs import recipe
+from mbuild.backends import osim
 from mbuild.stages import contacts
 
 from conftest import REPO, tiny_recipe
@@ -35,7 +35,7 @@ def test_paw_sphere_at_distal_tip(tmp_path):
 
 
 def test_sphere_pattern_must_match(tmp_path):
-    from mbuild.errors import MbuildError
+    from mbuild.core.errors import MbuildError
 
     path = tiny_recipe(tmp_path, simulation={"contacts": {"spheres": [{"bodies": "^Paw$", "radius": 0.001}]}})
     model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
@@ -79,7 +79,7 @@ def test_osim_contacts_and_defaults_on_arm(tmp_path):
 @pytest.mark.slow
 def test_mouse_drop_opensim(built_mouse, data_root):
     opensim = pytest.importorskip("opensim")
-    from mbuild.simulate import opensim as engine
+    from mbuild.apps.simulate import opensim as engine
 
     folder = built_mouse
     model, doc, _ = recipe.load(REPO / "recipes" / "mouse.yaml", data=str(data_root))

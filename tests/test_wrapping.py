@@ -7,7 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mbuild.io import mjcf, osim, osim_read, wrapping
+from mbuild.backends import mjcf, osim
+from mbuild.inputs import osim_read
+from mbuild.stages import wrapfit as wrapping
 
 N = 21  # poses across the elbow's range
 
@@ -279,7 +281,7 @@ def test_mirrored_wrap_object_reflects_the_surface():
     original's; twice mirrored is the original."""
     from scipy.spatial.transform import Rotation
 
-    from mbuild.model import WrapObject
+    from mbuild.core.model import WrapObject
 
     R = Rotation.from_euler("XYZ", [0.3, -0.5, 1.1]).as_matrix()
     w = WrapObject("c", "RThigh", "WrapCylinder", np.array([0.01, -0.02, 0.003]), R, "+x", np.array([0.002, 0.01]))

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from mbuild.simulate import run
+from mbuild.apps.simulate import run
 
 pytestmark = pytest.mark.slow
 
@@ -36,7 +36,7 @@ def test_wrapping_variant_drops_in_mujoco(built_mouse_wrapping):
 
 def test_wrapping_variant_drops_in_opensim(built_mouse_wrapping):
     pytest.importorskip("opensim")
-    from mbuild.simulate import opensim as engine
+    from mbuild.apps.simulate import opensim as engine
 
     # from 1 mm: about 14 ms of free fall, then the paws reach the floor
     r = engine.simulate(built_mouse_wrapping, 0.02, None, log=lambda *_: None, drop=0.001)

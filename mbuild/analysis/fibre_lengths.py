@@ -7,10 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 
 
-from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths, sample_poses, span
-from ..model import Model
-from .output import pyplot, write_csv, write_png
+from mbuild.core import muscle as hill
+from mbuild.core.kinematics import Kinematics, MusclePaths, sample_poses, span
+from mbuild.core.model import Model
+from mbuild.core.figures import pyplot, write_csv, write_png
 
 
 def compute(model: Model, n_random: int = 512) -> list[dict]:

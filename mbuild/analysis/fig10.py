@@ -11,13 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MbuildError
-from ..kinematics import Kinematics, MusclePaths, span
-from ..model import Model
-from .fig7 import functions, joint_of
-from .output import pyplot, write_csv, write_png
-from .sensitivity import crossing_segment, perturbed_arms, perturbed_moments, samples
-from .sweeps import sweep_at_rest
+from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import Kinematics, MusclePaths, span
+from mbuild.core.model import Model
+from mbuild.analysis.fig7 import functions, joint_of
+from mbuild.core.figures import pyplot, write_csv, write_png
+from mbuild.analysis.sensitivity import crossing_segment, perturbed_arms, perturbed_moments, samples
+from mbuild.analysis.sweeps import sweep_at_rest
 
 MUSCLE = "R_GA"
 JOINTS = ("Hip", "Knee")  # the paper's panels; a muscle spanning neither shows all its DoFs

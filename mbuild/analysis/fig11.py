@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
-from ..kinematics import Kinematics, MusclePaths
-from ..model import Model
-from .fig7 import functions
-from .output import pyplot, write_csv, write_png
-from .sweeps import arm_and_moment, sweep_at_rest
+from mbuild.core.kinematics import Kinematics, MusclePaths
+from mbuild.core.model import Model
+from mbuild.analysis.fig7 import functions
+from mbuild.core.figures import pyplot, write_csv, write_png
+from mbuild.analysis.sweeps import arm_and_moment, sweep_at_rest
 
 # The paper's panels: (A, B) hip flexors, (C, D) elbow muscles.
 PANELS = (

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kinematics import Kinematics, span
-from ..model import Model
-from .output import pyplot, write_csv, write_png
-from .sweeps import ZERO_ARM, arm_and_moment, right_side, sweep_at_rest
+from mbuild.core.kinematics import Kinematics, span
+from mbuild.core.model import Model
+from mbuild.core.figures import pyplot, write_csv, write_png
+from mbuild.analysis.sweeps import ZERO_ARM, arm_and_moment, right_side, sweep_at_rest
 
 # The paper's Fig. 7 / Fig. 9 joints; the other spanned DoFs (lumbar, digits) are in the CSV only.
 FIGURE_JOINTS = ("Hip", "Knee", "Ankle", "Shoulder", "Elbow", "Wrist")

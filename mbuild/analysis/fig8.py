@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..model import Model
-from . import fibre_lengths
+from mbuild.core.model import Model
+from mbuild.analysis import fibre_lengths
 
 
 def make(model: Model, folder: Path, progress=None) -> dict:

@@ -7,9 +7,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..model import Model
-from . import sensitivity
-from .fig7 import FIGURE_JOINTS
+from mbuild.core.model import Model
+from mbuild.analysis import sensitivity
+from mbuild.analysis.fig7 import FIGURE_JOINTS
 
 
 def make(model: Model, folder: Path, progress=None) -> dict:

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths
-from ..model import Model
-from ..validate.muscles import cases
-from .output import pyplot, write_csv, write_png
+from mbuild.core import muscle as hill
+from mbuild.core.kinematics import Kinematics, MusclePaths
+from mbuild.core.model import Model
+from mbuild.validate.muscles import cases
+from mbuild.core.figures import pyplot, write_csv, write_png
 
 
 def compute(model: Model, n: int = 25) -> list[dict]:

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths
-from ..model import Model
+from mbuild.core import muscle as hill
+from mbuild.core.kinematics import Kinematics, MusclePaths
+from mbuild.core.model import Model
 
 # Below this a moment arm is numerically zero: the engines agree on moment arms to 1e-9 m (the
 # cross-simulator check), so a smaller value says nothing about the muscle's function.

@@ -20,8 +20,8 @@ import re
 
 import numpy as np
 
-from ..errors import MbuildError
-from ..model import Model
+from mbuild.core.errors import MbuildError
+from mbuild.core.model import Model
 
 DEFAULT_SPHERES = [{"bodies": r"^[LR][FB]Phalange[0-9]+$", "radius": 0.0005, "at": "distal"}]
 
@@ -36,7 +36,7 @@ def _origin_in_body(model: Model, body: str) -> np.ndarray:
 
 def paw_spheres(model: Model, settings: dict | None = None) -> list[tuple[str, np.ndarray, float]]:
     """[(body, centre in the body frame (m), radius (m))] in model order."""
-    from ..io import meshes
+    from mbuild.core import meshes
 
     if settings is None:
         settings = (model.simulation or {}).get("contacts", {})
@@ -78,7 +78,7 @@ def paw_spheres(model: Model, settings: dict | None = None) -> list[tuple[str, n
 def lowest_point(model: Model, spheres, pose: dict[str, float] | None = None) -> float:
     """Lowest z (root frame, m) of any sphere's surface in `pose` (default: the rest pose), with the
     root at the origin and unrotated."""
-    from ..kinematics import Kinematics
+    from mbuild.core.kinematics import Kinematics
 
     kin = Kinematics(model)
     q = model.pose_vector(model.poses.get("rest", {}) if pose is None else pose)

@@ -8,14 +8,14 @@ from __future__ import annotations
 import numpy as np
 import yaml
 
-from .. import cache
-from ..io import osim_read
-from ..kinematics import Kinematics, MusclePaths, zero_pose_frames
-from ..model import Model, Muscle, PathWrap, Waypoint
-from ..errors import MbuildError
-from ..sources import Manifest
-from . import register, scale, transfer, viapoints, wraps
-from .muscles import mirror
+from mbuild.inputs import cache
+from mbuild.inputs import osim_read
+from mbuild.core.kinematics import Kinematics, MusclePaths, zero_pose_frames
+from mbuild.core.model import Model, Muscle, PathWrap, Waypoint
+from mbuild.core.errors import MbuildError
+from mbuild.inputs.sources import Manifest
+from mbuild.stages import register, scale, transfer, viapoints, wraps
+from mbuild.stages.muscles import mirror
 
 # paper Fig. 6: two muscles per joint, moment arms about the joint's flexion
 FIG6 = [("PECT", "Hip_flexion_r"), ("BFA", "Hip_flexion_r"), ("SM", "Knee_extension_r"),
@@ -23,7 +23,7 @@ FIG6 = [("PECT", "Hip_flexion_r"), ("BFA", "Hip_flexion_r"), ("SM", "Knee_extens
 
 
 CODE = ("stages/register.py", "stages/surface.py", "stages/transfer.py", "stages/viapoints.py", "stages/scale.py",
-        "stages/hindlimb.py", "stages/muscles.py", "stages/wraps.py", "kinematics.py", "muscle.py", "io/osim_read.py", "io/meshes.py")
+        "stages/hindlimb.py", "stages/muscles.py", "stages/wraps.py", "core/kinematics.py", "core/muscle.py", "inputs/osim_read.py", "core/meshes.py")
 
 
 def muscle_to_json(m: Muscle) -> dict:

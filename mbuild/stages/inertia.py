@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import MbuildError
-from ..io import meshes
-from ..model import Inertial, Model
+from mbuild.core.errors import MbuildError
+from mbuild.core import meshes
+from mbuild.core.model import Inertial, Model
 
 
 def unit_solid(mesh, method: str, name: str, hull=None) -> tuple[float, np.ndarray, np.ndarray]:

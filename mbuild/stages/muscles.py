@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..errors import MbuildError
-from ..kinematics import Kinematics, MusclePaths, sample_poses, span, zero_pose_frames
-from ..model import Model, Muscle, Waypoint
-from ..sources import REPO_ROOT, Manifest
+from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import Kinematics, MusclePaths, sample_poses, span, zero_pose_frames
+from mbuild.core.model import Model, Muscle, Waypoint
+from mbuild.inputs.sources import REPO_ROOT, Manifest
 
 MIRROR = np.array([-1.0, 1.0, 1.0])
 MODELS = {"millard_rt", "degroote", "hill_rigid"}
@@ -162,11 +162,11 @@ def skeleton_fingerprint(model: Model) -> list:
 
 def _manal_buchanan(model: Model, muscles: list[Muscle], entry: dict, manifest: Manifest) -> list[dict]:
     """l_slack by the paper's Appendix C for each muscle (cached by content); sets m.l_slack."""
-    from .. import cache
-    from . import slack
+    from mbuild.inputs import cache
+    from mbuild.stages import slack
 
     k = cache.key(entry, manifest.get(entry["source"]).sha256, skeleton_fingerprint(model),
-                  code=("stages/slack.py", "stages/muscles.py", "muscle.py", "kinematics.py"))
+                  code=("stages/slack.py", "stages/muscles.py", "core/muscle.py", "core/kinematics.py"))
     doc = cache.load("l_slack", k)
     if doc is None:
         doc = [slack.estimate(model, m) for m in muscles]

@@ -20,9 +20,9 @@ from fnmatch import fnmatchcase
 
 import numpy as np
 
-from ..errors import MbuildError
-from ..kinematics import axis_angle_matrices
-from ..model import Model
+from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import axis_angle_matrices
+from mbuild.core.model import Model
 
 
 def _rot(axis: np.ndarray, angle: float) -> np.ndarray:

@@ -20,13 +20,13 @@ import numpy as np
 import yaml
 from scipy.spatial import cKDTree
 
-from ..errors import MbuildError
-from ..kinematics import frame_in as _in_frame
-from ..kinematics import zero_pose_frames as _zero_pose_frames
-from ..model import Model
-from ..sources import REPO_ROOT, Manifest
-from . import surface
-from .surface import Surface
+from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import frame_in as _in_frame
+from mbuild.core.kinematics import zero_pose_frames as _zero_pose_frames
+from mbuild.core.model import Model
+from mbuild.inputs.sources import REPO_ROOT, Manifest
+from mbuild.stages import surface
+from mbuild.stages.surface import Surface
 
 LANDMARKS = REPO_ROOT / "sources" / "landmarks" / "charles_to_mouse.yaml"
 

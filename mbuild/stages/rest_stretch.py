@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths, sample_poses, span
-from ..model import Model
+from mbuild.core import muscle as hill
+from mbuild.core.kinematics import Kinematics, MusclePaths, sample_poses, span
+from mbuild.core.model import Model
 
 # MuJoCo's muscle produces active force on [0.5, 1.6] l_opt (its lmin, lmax)
 BAND = (0.5, 1.6)

@@ -11,9 +11,9 @@ import itertools
 import numpy as np
 from scipy.optimize import nnls
 
-from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths
-from ..model import Model, Muscle
+from mbuild.core import muscle as hill
+from mbuild.core.kinematics import Kinematics, MusclePaths
+from mbuild.core.model import Model, Muscle
 
 
 def grid(charles: Model, dofs: list[str], n: int, cap: int = 300) -> np.ndarray:

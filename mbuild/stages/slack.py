@@ -26,9 +26,9 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths, span, sweep
-from ..model import Model, Muscle
+from mbuild.core import muscle as hill
+from mbuild.core.kinematics import Kinematics, MusclePaths, span, sweep
+from mbuild.core.model import Model, Muscle
 
 LM_BOUNDS = (0.6, 1.4)
 GRID = 401  # l~_m samples over the bounds for each length's interval R_i

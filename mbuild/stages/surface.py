@@ -13,9 +13,9 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
-from ..io import meshes
-from ..kinematics import frame_in
-from ..model import Model
+from mbuild.core import meshes
+from mbuild.core.kinematics import frame_in
+from mbuild.core.model import Model
 
 # pieces of a mesh under this share of its largest connected piece's vertices are not the bone
 # proper (the sacral vertebrae in the pelvis mesh: 12-14 % each)

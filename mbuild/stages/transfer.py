@@ -17,13 +17,13 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from ..errors import MbuildError
-from ..kinematics import Kinematics, axis_angle_matrices
-from ..model import Model, Muscle, Waypoint
-from ..kinematics import frame_in as _in_frame
-from ..kinematics import zero_pose_frames as _zero_pose_frames
-from . import surface
-from .register import Registration
+from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import Kinematics, axis_angle_matrices
+from mbuild.core.model import Model, Muscle, Waypoint
+from mbuild.core.kinematics import frame_in as _in_frame
+from mbuild.core.kinematics import zero_pose_frames as _zero_pose_frames
+from mbuild.stages import surface
+from mbuild.stages.register import Registration
 
 
 def rotation_part(A: np.ndarray) -> np.ndarray:

@@ -24,10 +24,10 @@ from fnmatch import fnmatchcase
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..kinematics import Kinematics, MusclePaths, sweep
-from ..model import Model, Muscle, Waypoint
-from ..kinematics import frame_in as _in_frame
-from ..kinematics import zero_pose_frames as _zero_pose_frames
+from mbuild.core.kinematics import Kinematics, MusclePaths, sweep
+from mbuild.core.model import Model, Muscle, Waypoint
+from mbuild.core.kinematics import frame_in as _in_frame
+from mbuild.core.kinematics import zero_pose_frames as _zero_pose_frames
 
 
 def charles_sweeps(charles: Model, dofs: list[str], n: int) -> tuple[np.ndarray, list[tuple[str, int]]]:
@@ -40,7 +40,7 @@ class OpenSimReference:
     """The Charles model in OpenSim: wrapped lengths, moment arms and wrap tangent points."""
 
     def __init__(self, path):
-        from ..validate.crosssim import quiet_opensim
+        from mbuild.validate.crosssim import quiet_opensim
 
         self.osim = quiet_opensim()
         self.model = self.osim.Model(str(path))
@@ -177,8 +177,8 @@ class OffBone:
 
     def surface(self, body: str):
         if body not in self._surfaces:
-            from ..io import meshes
-            from .surface import Surface
+            from mbuild.core import meshes
+            from mbuild.stages.surface import Surface
 
             b = self.model.bodies[body]
             self._surfaces[body] = Surface(meshes.load(b.mesh.path, b.mesh.scale), self.spacing)

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kinematics import Kinematics
-from ..model import Model
+from mbuild.core.kinematics import Kinematics
+from mbuild.core.model import Model
 
 
 def _relative(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -40,7 +40,7 @@ PYBULLET_MAX_LINKS = 127
 
 def urdf_subtrees(urdf: Path, bodies: list[str], max_links: int = PYBULLET_MAX_LINKS) -> list[bytes]:
     """The URDF cut into documents of at most `max_links` non-base links that together hold `bodies`."""
-    from ..io.urdf import cut, parent_links
+    from mbuild.backends.urdf import cut, parent_links
 
     parents = parent_links(urdf)
     roots = set(parents.values()) - set(parents)
@@ -72,7 +72,7 @@ def urdf_link_count(urdf: Path) -> int:
 
 def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray,
                     link_of: dict | None = None):
-    """Frames of `bodies` relative to the first, from pybullet. `link_of` (mbuild.io.urdf.link_frames)
+    """Frames of `bodies` relative to the first, from pybullet. `link_of` (mbuild.backends.urdf.link_frames)
     maps a body merged into another URDF link to (link, R, p): its frame is the link's frame times that
     fixed offset. A URDF of fewer than 128 links is queried whole, a larger one in sub-trees."""
     import tempfile
@@ -213,7 +213,7 @@ def compare(model: Model, files: dict[str, Path], n_poses: int = 50, seed: int =
         if fmt not in files:
             continue
         if engine == "pybullet":
-            from ..io.urdf import link_frames
+            from mbuild.backends.urdf import link_frames
 
             R, p = fn(files[fmt], bodies, names, Q, link_of=link_frames(model))
         else:

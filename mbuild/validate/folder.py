@@ -20,8 +20,8 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from ..errors import MbuildError
-from ..model import Model
+from mbuild.core.errors import MbuildError
+from mbuild.core.model import Model
 
 STAMP = ".mbuild-stamp"
 ENGINE_MESSAGE_MAX = 300
@@ -76,7 +76,7 @@ def read_stamp(folder: Path, recipe: str) -> dict:
 
 def stamp_failures(folder: Path, doc: dict) -> list[str]:
     """A FAIL line per file of the stamp that is missing or not as the build wrote it."""
-    from ..atomic import file_sha256
+    from mbuild.core.files import file_sha256
 
     out = []
     for rel, (size, digest) in sorted(doc["files"].items()):
@@ -97,7 +97,7 @@ def stamp_failures(folder: Path, doc: dict) -> list[str]:
 
 def mesh_failures(model: Model, manifest, folder: Path) -> list[str]:
     """Every body's meshes/<file> is its pinned source mesh (sha256); no other meshes/*.stl."""
-    from ..atomic import file_sha256
+    from mbuild.core.files import file_sha256
 
     out, expected = [], {}
     for b in model.bones():
@@ -152,7 +152,7 @@ def load_mjcf(path: Path, recipe: str):
 def load_osim(path: Path, recipe: str):
     from lxml import etree
 
-    from .crosssim import quiet_opensim
+    from mbuild.validate.crosssim import quiet_opensim
 
     _need(path, recipe)
     opensim = quiet_opensim()
@@ -208,7 +208,7 @@ def _floats(text, n: int):
 
 
 def urdf_failures(root, model: Model, name: str) -> list[str]:
-    from ..io.urdf import link_frames
+    from mbuild.backends.urdf import link_frames
 
     out, links = [], {}
     for link in root.findall("link"):

@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 
-from ..model import Model
-from ..stages.muscles import table2
+from mbuild.core.model import Model
+from mbuild.stages.muscles import table2
 
 
 def table2_comparison(model: Model) -> dict:
@@ -62,7 +62,7 @@ def attachment_distances(model: Model, report: dict) -> dict:
     distance at which the registration had put it before any projection."""
     import trimesh
 
-    from ..io import meshes
+    from mbuild.core import meshes
 
     queries, rows, via = {}, {}, []
 
@@ -124,8 +124,8 @@ def fig6_engines(files: dict, report: dict) -> dict:
     with mbuild's own curve to 1e-9 m; with native wrapping each engine wraps in its own way."""
     import mujoco
 
-    from .crosssim import quiet_opensim
-    from .muscles import tendon_jacobian
+    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.validate.muscles import tendon_jacobian
 
     osim = quiet_opensim()
     om = osim.Model(str(files["osim"]))
@@ -165,7 +165,7 @@ def fig6_engines(files: dict, report: dict) -> dict:
 
 
 def fig6_png(report: dict) -> bytes:
-    from ..analysis.output import png_bytes, pyplot
+    from mbuild.core.figures import png_bytes, pyplot
 
     plt = pyplot()
     ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
@@ -213,7 +213,7 @@ def forelimb_slack_comparison(estimates: list[dict]) -> dict:
 
 def fig6_all_png(report: dict) -> bytes:
     """Every hindlimb muscle's moment arm over its main coordinate, this model against Charles's."""
-    from ..analysis.output import png_bytes, pyplot
+    from mbuild.core.figures import png_bytes, pyplot
 
     plt = pyplot()
     ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import muscle as hill
-from ..kinematics import Kinematics, MusclePaths, span, sweep
-from ..model import Model
+from mbuild.core import muscle as hill
+from mbuild.core.kinematics import Kinematics, MusclePaths, span, sweep
+from mbuild.core.model import Model
 
 
 def cases(model: Model, n: int, wrapped: bool = False):
@@ -43,7 +43,7 @@ def mbuild_values(model: Model, n: int) -> dict:
 
 
 def opensim_values(path: Path, model: Model, n: int, wrapped: bool = False) -> dict:
-    from .crosssim import quiet_opensim
+    from mbuild.validate.crosssim import quiet_opensim
 
     osim = quiet_opensim()
     om = osim.Model(str(path))

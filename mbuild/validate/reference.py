@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kinematics import Kinematics, MusclePaths
-from ..model import Model
+from mbuild.core.kinematics import Kinematics, MusclePaths
+from mbuild.core.model import Model
 
 
 def opensim_lengths(path: Path, model: Model, muscles: list[str], Q: np.ndarray) -> np.ndarray:
-    from .crosssim import quiet_opensim
+    from mbuild.validate.crosssim import quiet_opensim
 
     osim = quiet_opensim()
     om = osim.Model(str(path))

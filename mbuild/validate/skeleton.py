@@ -8,10 +8,10 @@ import re
 import numpy as np
 import yaml
 
-from ..io import meshes
-from ..kinematics import Kinematics
-from ..model import Model
-from ..sources import REPO_ROOT
+from mbuild.core import meshes
+from mbuild.core.kinematics import Kinematics
+from mbuild.core.model import Model
+from mbuild.inputs.sources import REPO_ROOT
 
 TABLES = REPO_ROOT / "sources" / "tables"
 

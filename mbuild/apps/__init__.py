@@ -1,0 +1,1 @@
+"""The applications behind the commands: build, convert, simulate, runtime, render, analyse."""

@@ -1,0 +1,201 @@
+"""One conversion: read the .osim through OpenSim, write the chosen outputs into a staging folder
+beside DIR, validate, and swap the folder in whole (nothing half-written on failure)."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from mbuild.core import files as atomic
+from mbuild.core.errors import MbuildError
+from mbuild.inputs import osim as reader
+from mbuild.inputs import conversion as recipe_file
+from mbuild.inputs.choices import DEFAULT, Choices
+
+TARGETS = ("mjcf", "urdf", "osim", "recipe")
+
+
+def _targets(to) -> tuple[str, ...]:
+    if isinstance(to, str):
+        to = [t.strip() for t in to.split(",") if t.strip()]
+    to = tuple(to)
+    bad = [t for t in to if t not in TARGETS]
+    if bad or not to:
+        raise MbuildError(f"unknown output {', '.join(bad) or '(none)'}; supported: {', '.join(TARGETS)}",
+                          key="--to")
+    return to
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return x
+
+
+def found(model, notes: reader.Notes) -> dict:
+    """What the conversion made of the model, for the recipe's `found` (a report, never read)."""
+    return _plain({
+        "massless_bodies": notes.massless,
+        "unphysical_inertia": notes.unphysical_inertia,
+        "couplings": [{"dof": c.dof, "driver": c.driver, "polycoef": c.coefs, "source": c.source,
+                       "fit_rms": c.fit_rms, "fit_max": c.fit_max} for c in model.couplings.values()],
+        "dependent_coordinates": notes.dependent,
+        "limits": notes.limits,
+        "moving_path_points": notes.moving_points,
+        "conditional_path_points": notes.conditional_points,
+        "skipped_forces": notes.skipped_forces,
+        "missing_meshes": notes.missing_meshes,
+    })
+
+
+def recipe_text(model, notes: reader.Notes, source: dict, choices: Choices) -> str:
+    return recipe_file.dump(model.name, source, model.gravity, choices, found(model, notes))
+
+
+def _read(osim_path: Path, warn, choices: Choices, name: str | None, gravity):
+    """The model with the recipe's choices and its overrides of the model's name and gravity."""
+    model, notes = reader.read(osim_path, warn=warn, choices=choices)
+    if name is not None:
+        model.name = name
+    if gravity is not None:
+        model.gravity = np.asarray(gravity, float)
+    return model, notes
+
+
+def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, progress):
+    """OpenSim against the MJCF (mbuild.validate.conversion): report/ and its summary."""
+    from mbuild.validate import conversion as val
+
+    why = {}
+    for p in notes.moving_points:
+        why.setdefault(p["muscle"], f"MovingPathPoint on a carrier body (fit error {p['fit_max_m']:.2g} m)")
+    result = val.validate(osim_path, mjcf_path, report_dir, conversion_time=elapsed, notes=why,
+                          progress=lambda i, n, coord: progress(f"validate: coordinate {i}/{n} {coord}"))
+    return {"counts": result["counts"], "max_dp_m": result["frames"]["max_dp_m"],
+            "max_dR_rad": result["frames"]["max_dR_rad"], "missing_bodies": result["frames"]["missing_bodies"],
+            "missing_tendons": result["missing_tendons"], "unmapped_mujoco_joints": result["unmapped_mujoco_joints"],
+            "outside_bar": [f"{p['muscle']} x {p['coordinate']}: {p['reason']}" for p in result["pairs"]
+                            if not p["within_bar"]]}
+
+
+def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True, warn=None,
+            choices: Choices = DEFAULT, name: str | None = None, gravity=None, source_root: str | None = None,
+            data: str | None = None) -> dict:
+    """Converts `osim_path` into `out_dir` (replaced as a whole) with `choices` (and, from a recipe,
+    its model name and gravity); returns the summary with timings. The recipe written names the
+    source under the data root (`data`) or relative to `out_dir` (see recipe.py); `source_root`
+    ("data" or "recipe") keeps the way a rebuilt recipe named it."""
+    t0 = time.perf_counter()
+    cpu0 = time.process_time()
+    log = progress or (lambda s: None)
+    warnings: list[str] = []
+
+    def warn_(msg):
+        warnings.append(msg)
+        (warn or log)(msg)
+
+    osim_path = Path(osim_path).resolve()
+    out = Path(out_dir).resolve()
+    to = _targets(to)
+    timings = {}
+    t = time.perf_counter()
+    model, notes = _read(osim_path, warn_, choices, name, gravity)
+    source = recipe_file.source_entry(osim_path, out, data, source_root)
+    timings["read"] = time.perf_counter() - t
+    stem = osim_path.stem
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic.locked(out):
+        atomic.clean_litter(out)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-{os.getpid()}-", dir=out.parent))
+        try:
+            os.chmod(staging, 0o755)
+            files = {}
+            if {"mjcf", "urdf", "osim"} & set(to):
+                from mbuild.backends.geometry import write_meshes
+
+                t = time.perf_counter()
+                log("meshes")
+                mesh_report = write_meshes(model, notes.meshes, staging / "meshes", warn_)
+                timings["meshes"] = time.perf_counter() - t
+            else:
+                mesh_report = {}
+            for fmt, suffix in (("mjcf", ".xml"), ("urdf", ".urdf"), ("osim", ".osim")):
+                if fmt in to:
+                    t = time.perf_counter()
+                    log(fmt)
+                    files[fmt] = staging / f"{stem}{suffix}"
+                    importlib.import_module(f"..io.{fmt}", __package__).export(model, files[fmt])
+                    timings[fmt] = time.perf_counter() - t
+            if "recipe" in to:
+                files["recipe"] = staging / "recipe.yaml"
+                atomic.write_text(files["recipe"], recipe_text(model, notes, source, choices))
+            validation = None
+            if validate and "mjcf" in to:
+                t = time.perf_counter()
+                log("validate")
+                validation = _validate(osim_path, files["mjcf"], staging / "report",
+                                       time.perf_counter() - t0, notes, log)
+                timings["validate"] = time.perf_counter() - t
+            timings["total"] = time.perf_counter() - t0
+            timings["total_cpu"] = time.process_time() - cpu0  # this process alone (the cores are shared)
+            summary = _plain({
+                "model": model.name, "source": str(osim_path), "out": str(out),
+                "files": {k: str(out / v.relative_to(staging)) for k, v in files.items()},
+                "bodies": sum(b.group == "osim" for b in model.bodies.values()),
+                "path_point_carriers": sum(b.group in ("moving_point", "conditional_point")
+                                           for b in model.bodies.values()),
+                "dofs": len(model.dof_names()),
+                "coordinates_free": [n for n in model.dof_names() if n not in model.couplings],
+                "couplings": len(model.couplings),
+                "coupling_fit_max": max((c.fit_max for c in model.couplings.values()), default=0.0),
+                "muscles": len(model.muscles), "wrap_objects": len(model.wrap_objects),
+                "meshes": mesh_report, "massless_bodies": notes.massless,
+                "moving_path_points": len(notes.moving_points),
+                "conditional_path_points": len(notes.conditional_points),
+                "warnings": warnings, "timings_s": timings,
+                "validation": validation,
+            })
+            atomic.write_text(staging / "report" / "conversion.json", json.dumps(summary, indent=1))
+            atomic.swap_in(staging, out)
+        except BaseException:
+            import shutil
+
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+    return summary
+
+
+def import_recipe(osim_path, out_path, warn=print) -> dict:
+    """`mbuild import osim`: the conversion recipe alone (its source relative to the recipe's folder
+    unless under the data root)."""
+    osim_path = Path(osim_path).resolve()
+    out_path = Path(out_path)
+    model, notes = reader.read(osim_path, warn=warn)
+    text = recipe_text(model, notes, recipe_file.source_entry(osim_path, out_path.parent), DEFAULT)
+    atomic.write_text(out_path, text)
+    return yaml.safe_load(text)
+
+
+def build(recipe_path, out_dir=None, data: str | None = None, validate: bool = True, progress=None,
+          warn=None) -> dict:
+    """`mbuild build` of a conversion recipe: its source model converted again with its choices, the
+    same outputs as `mbuild convert` (default folder: build/convert/<name> beside the repository)."""
+    from mbuild.inputs.sources import REPO_ROOT
+
+    rec = recipe_file.load(Path(recipe_path), data)
+    out = Path(out_dir) if out_dir else REPO_ROOT / "build" / "convert" / rec.name
+    return convert(rec.osim, out, progress=progress, validate=validate, warn=warn, choices=rec.choices,
+                   name=rec.name, gravity=rec.gravity, source_root=rec.source_root, data=data)

@@ -1,0 +1,133 @@
+"""`mbuild simulate`: drop a built model from its rest pose onto a floor in one engine and measure what a
+user checks before trusting a run: engine warnings, NaN, the worst excursion beyond a joint range,
+contacts, the kinetic energy at the end and the realtime factor.
+
+Each engine lives in its own module (`mujoco`, `pybullet`, `opensim`) with one function,
+`simulate(folder, seconds, excitation, log) -> Result`; this module holds what they share."""
+
+from __future__ import annotations
+
+import importlib
+import re
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mbuild.core.errors import MbuildError
+
+ENGINES = ("mujoco", "pybullet", "opensim")
+
+
+@dataclass
+class Result:
+    engine: str
+    model: str  # the file simulated
+    seconds: float  # simulated time reached
+    timestep: float  # s (the file's own, or the integrator's mean step for variable-step engines)
+    steps: int
+    wall_s: float
+    finite: bool = True
+    warnings: list[str] = field(default_factory=list)
+    max_limit_excess_deg: float = 0.0  # worst excursion beyond any joint range after the settling time
+    worst_joint: str = ""
+    contacts: int = 0  # at the end
+    kinetic_energy_J: float = float("nan")  # at the end
+    mean_link_speed_m_s: float = float("nan")  # at the end
+    extra: dict = field(default_factory=dict)  # further lines to print, label -> text
+    data: dict = field(default_factory=dict)  # further measurements as numbers, for tests and scripts
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.seconds / self.wall_s if self.wall_s > 0 else float("inf")
+
+    @property
+    def stable(self) -> bool:
+        return self.finite and not self.warnings
+
+    def lines(self) -> list[str]:
+        out = [
+            f"engine           {self.engine} ({self.model})",
+            f"simulated        {self.seconds:.3f} s "
+            + (f"in {self.steps} steps of {self.timestep * 1e3:.3g} ms, " if self.steps > 0 else "(variable step), ")
+            + f"{self.wall_s:.2f} s wall, realtime factor {self.realtime_factor:.3g}",
+            f"finite           {'yes' if self.finite else 'NO (NaN or inf in the state)'}",
+            f"warnings         {'; '.join(self.warnings) if self.warnings else 'none'}",
+            f"limit excess     {self.max_limit_excess_deg:.2f} deg worst beyond range"
+            + (f" ({self.worst_joint})" if self.worst_joint else ""),
+            f"contacts         {self.contacts} at the end",
+            f"kinetic energy   {self.kinetic_energy_J:.3g} J at the end",
+            f"mean link speed  {self.mean_link_speed_m_s:.3g} m/s at the end",
+        ]
+        out += [f"{k:<16s} {v}" for k, v in self.extra.items()]
+        out.append(f"verdict          {'STABLE' if self.stable else 'UNSTABLE'}")
+        return out
+
+    def as_dict(self) -> dict:
+        return {**asdict(self), "realtime_factor": self.realtime_factor, "stable": self.stable}
+
+
+class Excitation:
+    """Muscle excitations over time. `spec` is one of
+    - None or "off": every muscle at the model's default activation,
+    - "random:HI:PERIOD" : every muscle uniform in [0, HI], resampled every PERIOD seconds (seeded),
+    - "NAME=VALUE,NAME=VALUE" : named muscles held at VALUE, the others at `rest`."""
+
+    def __init__(self, spec: str | None, muscles: list[str], rest: float = 0.0, seed: int = 0):
+        self.muscles, self.rest, self.seed = list(muscles), float(rest), seed
+        self.kind, self.hi, self.period, self.fixed = "off", 0.0, 0.0, {}
+        if spec in (None, "", "off"):
+            return
+        m = re.fullmatch(r"random:([0-9.eE+-]+):([0-9.eE+-]+)", spec)
+        if m:
+            self.kind, self.hi, self.period = "random", float(m.group(1)), float(m.group(2))
+            if not (0 <= self.hi <= 1) or self.period <= 0:
+                raise MbuildError(f"--excite {spec!r}: expected random:HI:PERIOD with 0 <= HI <= 1, PERIOD > 0 s")
+            self._rng_cache: dict[int, np.ndarray] = {}
+            return
+        self.kind = "fixed"
+        for part in spec.split(","):
+            name, _, value = part.partition("=")
+            if name not in self.muscles:
+                raise MbuildError(f"--excite: unknown muscle {name!r}; the model has {len(self.muscles)} muscles "
+                                  f"(e.g. {', '.join(self.muscles[:3])})")
+            try:
+                v = float(value)
+            except ValueError:
+                raise MbuildError(f"--excite {part!r}: expected NAME=VALUE with VALUE in [0, 1]") from None
+            if not 0 <= v <= 1:
+                raise MbuildError(f"--excite {part!r}: VALUE must lie in [0, 1]")
+            self.fixed[name] = v
+
+    def at(self, t: float) -> np.ndarray:
+        """Excitation of every muscle (in `muscles` order) at time t."""
+        n = len(self.muscles)
+        if self.kind == "off":
+            return np.full(n, self.rest)
+        if self.kind == "fixed":
+            return np.array([self.fixed.get(m, self.rest) for m in self.muscles])
+        k = int(t / self.period + 1e-9)
+        if k not in self._rng_cache:
+            self._rng_cache[k] = np.random.default_rng([self.seed, k]).uniform(0.0, self.hi, n)
+        return self._rng_cache[k]
+
+
+def model_file(folder: Path, suffix: str, kind: str) -> Path:
+    """The built model of one format in `folder`: `<folder name><suffix>`, else the only such file
+    (files starting with `_` are scratch copies, not models)."""
+    folder = Path(folder)
+    files = sorted(f for f in folder.glob(f"*{suffix}") if not f.name.startswith("_"))
+    if not files:
+        raise MbuildError(f"no {kind} ({suffix}) model in the folder (run `mbuild build` first)", file=folder)
+    named = [f for f in files if f.stem == folder.name]
+    return named[0] if named else files[0]
+
+
+def run(folder: Path, engine: str, seconds: float, excite: str | None = None, log=print, **options) -> Result:
+    if engine not in ENGINES:
+        raise MbuildError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise MbuildError("not a built model folder (run `mbuild build` first)", file=folder)
+    mod = importlib.import_module(f".{engine}", __name__)
+    return mod.simulate(folder, seconds, excite, log=log, **options)

@@ -1,0 +1,49 @@
+"""A reference model's geometry as one STL per body: every mesh attached to the body (or to a frame on
+it) read (.vtp through lxml, .stl / .obj through trimesh), scaled by its own scale_factors, moved into
+the body frame and joined. Back ends then see one mesh per body in the body frame, at scale 1."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from mbuild.core.errors import MbuildError
+from mbuild.core import meshes
+from mbuild.core.model import MeshRef, Model
+
+
+def body_mesh(parts: list[dict]) -> trimesh.Trimesh:
+    out = []
+    for part in parts:
+        m = meshes.load(Path(part["file"]))
+        v = np.asarray(m.vertices, float) * np.asarray(part["scale"], float)
+        out.append(trimesh.Trimesh(v @ np.asarray(part["R"]).T + np.asarray(part["p"]), m.faces, process=False))
+    return trimesh.util.concatenate(out) if len(out) > 1 else out[0]
+
+
+def write_meshes(model: Model, parts: dict[str, list[dict]], mesh_dir: Path, warn=print) -> dict[str, dict]:
+    """Writes `mesh_dir/<body>.stl` for each body with geometry and points the IR's bodies at them;
+    a mesh that cannot be read is a warning (as in OpenSim), and its body keeps the others."""
+    from mbuild.core.files import write_bytes
+
+    report = {}
+    for body, items in sorted(parts.items()):
+        if body not in model.bodies:
+            continue
+        good = []
+        for part in items:
+            try:
+                meshes.load(Path(part["file"]))
+                good.append(part)
+            except MbuildError as e:
+                warn(f"warning: {e}; body {body} is drawn without it")
+        if not good:
+            continue
+        mesh = body_mesh(good)
+        path = mesh_dir / f"{body}.stl"
+        write_bytes(path, trimesh.exchange.stl.export_stl(mesh))
+        model.bodies[body].mesh = MeshRef(f"meshes/{body}.stl", path, 1.0)
+        report[body] = {"files": [Path(p["file"]).name for p in good], "faces": int(len(mesh.faces))}
+    return report

@@ -1,0 +1,709 @@
+"""An OpenSim model read through OpenSim's own Python API into the IR, one function per element kind.
+
+OpenSim itself loads the file, so what it handles is handled here: 3.x documents (upgraded on load),
+defaults of omitted properties, sockets, frames owned by other components (a joint's offset frame
+may sit on another joint's frame: every frame is resolved to its base body with
+`findTransformInBaseFrame`).
+
+The IR's root is `ground`. Each joint becomes an IR joint from its parent's base body to its child's:
+the parent offset frame is the IR joint frame, the child offset frame the IR child frame. Its motion
+(translation then body-fixed rotations, as OpenSim's SpatialTransform) becomes IR DoFs in that order:
+  - an axis that is the identity function of a coordinate (or its negative: the axis flips) is the
+    coordinate itself, named after it;
+  - an axis that is any other function of one coordinate is a driven DoF named `<joint>_<axis>`,
+    coupled to the independent coordinate by a polynomial of degree <= 4 (MuJoCo's joint equality),
+    fitted to OpenSim's own function over the coordinate's range (fit error in the coupling);
+  - a constant axis is folded into the joint frame where it comes before any moving rotation, else a
+    DoF held at the constant (exact).
+A CoordinateCouplerConstraint couples its dependent coordinate the same way; functions of a
+dependent coordinate are composed with its coupling, so every driver is an independent coordinate.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mbuild.core.errors import MbuildError
+from mbuild.inputs.choices import DEFAULT, Choices
+from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, Waypoint, WrapObject
+
+# the physics choices (min_mass, min_inertia, coupling_degree, limits, ...) are data: choices.py
+FIT_SAMPLES = 401
+
+JOINT_TYPES = ("CustomJoint", "PinJoint", "SliderJoint", "UniversalJoint", "BallJoint", "GimbalJoint",
+               "PlanarJoint", "FreeJoint", "WeldJoint")
+WRAP_TYPES = ("WrapCylinder", "WrapSphere", "WrapEllipsoid", "WrapTorus")
+PATH_POINT_TYPES = ("PathPoint", "ConditionalPathPoint", "MovingPathPoint")
+
+
+def element(kind: str, name: str, *rest: str) -> str:
+    """The path of a model element in the .osim document, for error messages."""
+    sets = {"Joint": "JointSet", "Body": "BodySet", "Force": "ForceSet", "Constraint": "ConstraintSet"}
+    group = next((v for k, v in sets.items() if kind.endswith(k) or kind == k), None)
+    if kind.endswith("Muscle") or kind.endswith("Actuator"):
+        group = "ForceSet"
+    base = f"/OpenSimDocument/Model/{group or kind}/objects/{kind}[@name='{name}']"
+    return "/".join([base, *rest])
+
+
+@dataclass
+class Notes:
+    """What the reader approximated or left out, for the report."""
+
+    massless: list[str] = field(default_factory=list)
+    unphysical_inertia: list[str] = field(default_factory=list)
+    conditional_points: list[dict] = field(default_factory=list)
+    moving_points: list[dict] = field(default_factory=list)
+    skipped_forces: list[str] = field(default_factory=list)
+    meshes: dict[str, list[dict]] = field(default_factory=dict)  # body -> [{file, R, p, scale}]
+    missing_meshes: list[str] = field(default_factory=list)
+    dependent: dict[str, str] = field(default_factory=dict)  # coordinate -> how it is represented
+    limits: dict[str, str] = field(default_factory=dict)  # coordinate -> where its MJCF limit comes from
+    version: int = 0
+
+
+def _np3(v) -> np.ndarray:
+    return np.array([v.get(i) for i in range(3)], float)
+
+
+def _mat(R) -> np.ndarray:
+    M = R.asMat33()
+    return np.array([[M.get(i, j) for j in range(3)] for i in range(3)], float)
+
+
+def _frame(frame) -> tuple[str, np.ndarray, np.ndarray]:
+    """(base body name, R, p) of an OpenSim frame in its base frame."""
+    X = frame.findTransformInBaseFrame()
+    return frame.findBaseFrame().getName(), _mat(X.R()), _np3(X.p())
+
+
+def _fn(opensim, f):
+    """A vectorised callable of one variable for an OpenSim Function."""
+    def call(x):
+        x = np.atleast_1d(np.asarray(x, float))
+        return np.array([f.calcValue(opensim.Vector(1, float(v))) for v in x])
+    return call
+
+
+def _linear(opensim, f) -> tuple[float, float] | None:
+    """(slope, intercept) if f is a LinearFunction."""
+    if f.getConcreteClassName() != "LinearFunction":
+        return None
+    lf = opensim.LinearFunction.safeDownCast(f)
+    return float(lf.getSlope()), float(lf.getIntercept())
+
+
+def fit(func, lo: float, hi: float, exact: np.ndarray | None = None,
+        degree: int = DEFAULT.coupling_degree) -> tuple[np.ndarray, float, float]:
+    """Power-basis coefficients (of `degree`) of `func` over [lo, hi] and the fit's RMS and max error;
+    `exact` coefficients are used as they are (error 0)."""
+    if exact is not None:
+        return np.asarray(exact, float), 0.0, 0.0
+    if not hi > lo:
+        v = float(func(np.array([lo]))[0])
+        return np.array([v]), 0.0, 0.0
+    # Chebyshev nodes: the least-squares fit there is close to the minimax one
+    t = np.cos(np.pi * (np.arange(FIT_SAMPLES) + 0.5) / FIT_SAMPLES)
+    x = 0.5 * (lo + hi) + 0.5 * (hi - lo) * t
+    y = func(x)
+    coefs = np.polynomial.polynomial.Polynomial.fit(x, y, degree).convert().coef
+    xs = np.linspace(lo, hi, 1001)
+    err = np.polynomial.polynomial.polyval(xs, coefs) - func(xs)
+    coefs = np.where(np.abs(coefs) < 1e-15 * max(1.0, np.abs(coefs).max()), 0.0, coefs)
+    return coefs, float(np.sqrt(np.mean(err ** 2))), float(np.abs(err).max())
+
+
+# ---- joints -------------------------------------------------------------------------------------
+
+@dataclass
+class _Axis:
+    kind: str  # slide | hinge
+    axis: np.ndarray
+    coord: str | None  # the coordinate the axis follows (None: constant)
+    func: object = None  # callable of the coordinate's value
+    linear: tuple[float, float] | None = None  # (slope, intercept) if linear
+    label: str = ""
+    where: str = ""
+
+
+def _fixed_axes(jtype: str, coords: list[str], where: str) -> list[_Axis]:
+    """The motion of the joint types with fixed axes, as OpenSim (Simbody) defines them: translations
+    in the parent offset frame first, then body-fixed rotations."""
+    e = np.eye(3)
+
+    def hinge(k, c):
+        return _Axis("hinge", e[k], c, linear=(1.0, 0.0), label=c, where=where)
+
+    def slide(k, c):
+        return _Axis("slide", e[k], c, linear=(1.0, 0.0), label=c, where=where)
+
+    if jtype == "PinJoint":
+        return [hinge(2, coords[0])]
+    if jtype == "SliderJoint":
+        return [slide(0, coords[0])]
+    if jtype == "UniversalJoint":
+        return [hinge(0, coords[0]), hinge(1, coords[1])]
+    if jtype in ("BallJoint", "GimbalJoint"):
+        return [hinge(k, coords[k]) for k in range(3)]
+    if jtype == "PlanarJoint":  # coordinates rz, tx, ty
+        return [slide(0, coords[1]), slide(1, coords[2]), hinge(2, coords[0])]
+    if jtype == "FreeJoint":  # coordinates rx, ry, rz, tx, ty, tz
+        return [slide(k, coords[3 + k]) for k in range(3)] + [hinge(k, coords[k]) for k in range(3)]
+    return []
+
+
+def _custom_axes(opensim, joint, where: str) -> list[_Axis]:
+    st = opensim.CustomJoint.safeDownCast(joint).getSpatialTransform()
+    out = []
+    # OpenSim's SpatialTransform: translation (in the parent offset frame) then the rotations
+    for k in (3, 4, 5, 0, 1, 2):
+        ta = st.getTransformAxis(k)
+        label = ta.getName()
+        here = f"{where}/SpatialTransform/TransformAxis[@name='{label}']"
+        names = ta.getCoordinateNamesInArray()
+        names = [names.get(i) for i in range(names.size())]
+        axis = _np3(ta.getAxis())
+        if not np.linalg.norm(axis) > 0:
+            raise MbuildError(f"zero axis of {label}", key=here)
+        axis = axis / np.linalg.norm(axis)
+        kind = "slide" if label.startswith("translation") else "hinge"
+        if not ta.hasFunction():
+            continue
+        f = ta.get_function()
+        fname = f.getConcreteClassName()
+        if len(names) > 1:
+            raise MbuildError(f"{fname} of {len(names)} coordinates ({', '.join(names)}) is not supported: "
+                              "a transform axis may follow one coordinate (MuJoCo's joint equality takes one)",
+                              key=f"{here}/function")
+        func = _fn(opensim, f)
+        if fname == "Constant" or not names:
+            value = float(func(np.array([0.0]))[0])
+            if value != 0.0:
+                out.append(_Axis(kind, axis, None, lambda x, v=value: np.full(np.shape(x), v), (0.0, value),
+                                 label, here))
+            continue
+        out.append(_Axis(kind, axis, names[0], func, _linear(opensim, f), label, here))
+    return out
+
+
+def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Notes]:
+    """The model at `path` as IR (root `ground`, not floating) and the reader's notes, made with
+    `choices` (the conversion recipe's)."""
+    import opensim
+
+    path = Path(path)
+    f = str(path)
+    root = _check_document(path)
+    try:
+        opensim.Logger.setLevelString("error")
+    except Exception:  # older bindings
+        pass
+    try:
+        osim = opensim.Model(f)
+        state = osim.initSystem()
+    except Exception as e:  # OpenSim raises RuntimeError (sometimes others) with its own message
+        unknown = re.search(r"object type '\{?(\w+)\}?' is not a registered Object", str(e))
+        el = next(root.iter(unknown.group(1)), None) if unknown else None
+        if el is not None:
+            raise MbuildError(f"{el.tag} is not a type OpenSim knows (a misspelling, or a plugin's type "
+                              "that is not loaded): OpenSim would ignore the element", file=f,
+                              key=_xpath(el)) from None
+        raise MbuildError(f"OpenSim cannot load the model: {str(e).strip()[:600]}", file=f) from None
+    notes = Notes()
+    try:
+        return _read(opensim, osim, state, path, notes, warn, choices), notes
+    except MbuildError as e:
+        if e.file is None:
+            raise MbuildError(e.message, file=f, key=e.key) from None
+        raise
+
+
+# properties of lengths, angles, masses and sizes, where an infinite value is a broken model (an
+# infinite control limit, as OpenSim writes for actuators, is fine)
+FINITE = {"location", "translation", "orientation", "xyz_body_rotation", "mass", "mass_center", "inertia",
+          "radius", "length", "dimensions", "inner_radius", "outer_radius", "range", "default_value",
+          "scale_factors", "location_in_parent", "orientation_in_parent", "axis"}
+
+
+def _check_document(path: Path):
+    """A clear refusal before OpenSim sees the file: missing, not XML, not an OpenSim document, a
+    number that is NaN (or infinite where a length, angle or mass is), a range whose minimum
+    exceeds its maximum. Returns the document's root element."""
+    from lxml import etree
+
+    f = str(path)
+    if not path.exists():
+        raise MbuildError("file not found", file=f)
+    if path.is_dir():
+        raise MbuildError("is a directory, not an .osim file", file=f)
+    try:
+        root = etree.parse(f, etree.XMLParser(huge_tree=True)).getroot()
+    except (OSError, etree.XMLSyntaxError) as e:
+        raise MbuildError(f"not an XML document ({e}); expected an OpenSim .osim model", file=f) from None
+    if root.tag != "OpenSimDocument" or root.find("Model") is None:
+        raise MbuildError(f"root element <{root.tag}> is not an OpenSim document: expected "
+                          "<OpenSimDocument><Model>", file=f, key=f"/{root.tag}")
+    # what OpenSim would only warn about or crash on, named by its element path
+    for el in root.iter():
+        if not isinstance(el.tag, str):
+            continue
+        up = el.getparent()
+        up2 = up.getparent() if up is not None else None
+        # a 4.x joint sits in JointSet/objects, a 3.x one in its child's Body/Joint
+        if el.tag.endswith("Joint") and up2 is not None and el.tag not in JOINT_TYPES \
+                and ((up.tag, up2.tag) in (("objects", "JointSet"), ("Joint", "Body"))):
+            raise MbuildError(f"joint type {el.tag} is not supported; supported: {', '.join(JOINT_TYPES)}",
+                              file=f, key=_xpath(el))
+        words = (el.text or "").split()
+        if not words or len(words) > 64:
+            continue
+        try:
+            values = [float(w) for w in words]
+        except ValueError:
+            continue
+        if any(math.isnan(v) for v in values) or (el.tag in FINITE and not all(map(math.isfinite, values))):
+            raise MbuildError(f"{el.text.strip()!r} is not a finite number", file=f, key=_xpath(el))
+        if el.tag == "range" and up is not None and up.tag == "Coordinate" \
+                and len(values) == 2 and values[0] > values[1]:
+            raise MbuildError(f"range {el.text.strip()}: the minimum exceeds the maximum; expected "
+                              "'min max'", file=f, key=_xpath(el))
+    return root
+
+
+def _xpath(el) -> str:
+    """/OpenSimDocument/Model/JointSet/objects/EllipsoidJoint[@name='knee_r']: an element's path,
+    named where it has a name."""
+    parts = []
+    while el is not None:
+        parts.append(el.tag + (f"[@name='{el.get('name')}']" if el.get("name") else ""))
+        el = el.getparent()
+    return "/" + "/".join(reversed(parts))
+
+
+def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> Model:
+    bodies = {"ground": Body("ground", "ground")}
+    for b in osim.getBodySet():
+        bodies[b.getName()] = _body(b, notes, ch)
+    coords = {c.getName(): c for c in osim.getCoordinateSet()}
+    couplers = _couplers(opensim, osim)
+    joints, specs = {}, {}
+    for j in osim.getJointSet():
+        jtype = j.getConcreteClassName()
+        where = element(jtype, j.getName())
+        if jtype not in JOINT_TYPES:
+            raise MbuildError(f"joint type {jtype} is not supported; supported: {', '.join(JOINT_TYPES)}",
+                              key=where)
+        names = [j.get_coordinates(k).getName() for k in range(j.numCoordinates())]
+        axes = _custom_axes(opensim, j, where) if jtype == "CustomJoint" else _fixed_axes(jtype, names, where)
+        specs[j.getName()] = (j, jtype, axes, where)
+    # which coordinate each identity axis stands for (the first such axis of each)
+    own = {}
+    for jname, (_, _, axes, _) in specs.items():
+        for a in axes:
+            if a.coord is not None and a.linear and abs(a.linear[0]) == 1.0 and a.linear[1] == 0.0 \
+                    and a.coord not in own:
+                own[a.coord] = (jname, id(a))
+    model = Model(osim.getName(), "ground", False, bodies, joints, LimitSpring(0.0, 0.0, 0.0))
+    model.gravity = _np3(osim.getGravity())
+    model.simulation = {"mujoco": {"min_inertia": ch.min_dof_inertia}}
+    clf = _limit_forces(opensim, osim, coords)
+    couplings: dict[str, Coupling] = {}
+    for jname, (j, jtype, axes, where) in specs.items():
+        joints_child = _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch)
+        if joints_child.child in joints:
+            raise MbuildError(f"body {joints_child.child} is the child of two joints ("
+                              f"{joints[joints_child.child].name}, {jname}): closed loops are not supported",
+                              key=where)
+        if joints_child.child == "ground":
+            raise MbuildError("a joint whose child is ground (a reversed joint) is not supported", key=where)
+        joints[joints_child.child] = joints_child
+    for name in bodies:
+        if name != "ground" and name not in joints:
+            raise MbuildError(f"body {name} has no joint", key=element("Body", name))
+    # dependent coordinates that have a DoF of their own follow their independent coordinate
+    for dep, (indep, func, linear, where) in couplers.items():
+        if dep in own:
+            driver, h, exact = _resolve(indep, func, linear, couplers, own, where)
+            lo, hi = _range(coords[driver])
+            coefs, rms, mx = fit(h, lo, hi, exact, ch.coupling_degree)
+            couplings[dep] = Coupling(dep, driver, coefs, f"CoordinateCouplerConstraint {where}", rms, mx)
+            notes.dependent[dep] = f"joint equality on {driver} (CoordinateCouplerConstraint)"
+        else:
+            notes.dependent[dep] = f"no joint of its own: its axes follow {_resolve(indep, func, linear, couplers, own, where)[0]}"
+    # locked coordinates are held at their default value; what they drive follows them
+    held = {}
+    for name, c in coords.items():
+        if c.get_locked() and name in own and name not in couplings:
+            held[name] = Coupling(name, None, np.array([c.getDefaultValue()]), "locked coordinate")
+    model.couplings = {**held, **couplings}
+    _check_order(model)
+    model.poses["rest"] = _defaults(model, coords, own)
+    for name, c in coords.items():
+        if name in own and name not in couplings and name not in held:
+            notes.limits[name] = ("none (choices.limits: none)" if ch.limits == "none" else
+                                  "CoordinateLimitForce" if name in clf else
+                                  "range (clamped)" if c.get_clamped() else
+                                  "range (choices.limits: range)" if ch.limits == "range" else
+                                  "none (unclamped: OpenSim does not enforce the range)")
+    _wraps(opensim, osim, model)
+    _markers(osim, model)
+    _muscles(opensim, osim, state, model, notes, warn, (couplers, own, coords, ch))
+    _check_order(model)
+    _geometry(opensim, osim, path, notes, warn)
+    return model
+
+
+def _body(b, notes: Notes, ch: Choices) -> Body:
+    mass = float(b.getMass())
+    com = _np3(b.getMassCenter())
+    I = b.getInertia()
+    m, p = _np3(I.getMoments()), _np3(I.getProducts())
+    inertia = np.array([[m[0], p[0], p[1]], [p[0], m[1], p[2]], [p[1], p[2], m[2]]])
+    w, V = np.linalg.eigh(inertia)
+    if not mass > 0:
+        notes.massless.append(b.getName())
+        mass = ch.min_mass
+    if not w.min() > 0 or w[0] + w[1] < w[2]:
+        # no mass distribution has these moments (one not positive, as Charles's Foot_r's products
+        # make it, or A + B < C); MuJoCo refuses them: a non-positive one is floored, then the two
+        # smaller are raised in proportion until A + B exceeds C by 1e-6 (relative), a margin that
+        # survives MuJoCo re-diagonalising the printed fullinertia
+        if mass == float(b.getMass()):
+            notes.unphysical_inertia.append(b.getName())
+        w = np.maximum(w, ch.min_inertia)
+        if w[0] + w[1] < w[2]:
+            w[:2] *= (1 + 1e-6) * w[2] / (w[0] + w[1])
+        inertia = (V * w) @ V.T
+    return Body(b.getName(), "osim", None, Inertial(mass, com, inertia))
+
+
+def _range(c) -> tuple[float, float]:
+    return float(c.getRangeMin()), float(c.getRangeMax())
+
+
+def _couplers(opensim, osim) -> dict:
+    """dependent coordinate -> (independent coordinate, callable, linear coefficients, element path)."""
+    out = {}
+    for c in osim.getConstraintSet():
+        kind = c.getConcreteClassName()
+        where = element(kind, c.getName())
+        if kind != "CoordinateCouplerConstraint":
+            raise MbuildError(f"constraint type {kind} is not supported; supported: CoordinateCouplerConstraint",
+                              key=where)
+        if not c.get_isEnforced():
+            continue
+        cc = opensim.CoordinateCouplerConstraint.safeDownCast(c)
+        names = cc.getIndependentCoordinateNames()
+        names = [names.get(i) for i in range(names.size())]
+        if len(names) != 1:
+            raise MbuildError(f"a coupler of {len(names)} independent coordinates is not supported (one is)",
+                              key=f"{where}/independent_coordinate_names")
+        f = cc.getFunction()
+        scale = float(cc.get_scale_factor()) if hasattr(cc, "get_scale_factor") else 1.0
+        func = _fn(opensim, f)
+        lin = _linear(opensim, f)
+        if scale != 1.0:
+            func = (lambda g, s: (lambda x: s * g(x)))(func, scale)
+            lin = (scale * lin[0], scale * lin[1]) if lin else None
+        out[cc.getDependentCoordinateName()] = (names[0], func, lin, where)
+    return out
+
+
+def _resolve(coord, func, linear, couplers, own, where):
+    """(independent driver, callable of it, exact polynomial or None) for an axis that is `func` of
+    `coord`: a dependent coordinate without a DoF of its own is replaced by its coupling."""
+    seen = set()
+    exact = None if linear is None else np.array([linear[1], linear[0]])
+    while coord in couplers and coord not in seen:
+        seen.add(coord)
+        indep, g, glin, _ = couplers[coord]
+        func = (lambda f1, g1: (lambda x: f1(g1(x))))(func, g)
+        if exact is not None and glin is not None:
+            a, b = exact[1], exact[0]
+            exact = np.array([a * glin[1] + b, a * glin[0]])
+        else:
+            exact = None
+        coord = indep
+    if coord not in own:
+        raise MbuildError(f"coordinate {coord} drives no transform axis as the identity function, so it has "
+                          "no joint of its own to drive the others; supported: an independent coordinate "
+                          "with at least one axis that is LinearFunction 1 0 (or -1 0)", key=where)
+    return coord, func, exact
+
+
+def _limit_forces(opensim, osim, coords) -> dict:
+    """coordinate -> (lower, upper) of its CoordinateLimitForce (rad or m)."""
+    out = {}
+    for f in osim.getForceSet():
+        if f.getConcreteClassName() != "CoordinateLimitForce":
+            continue
+        clf = opensim.CoordinateLimitForce.safeDownCast(f)
+        name = clf.get_coordinate()
+        c = coords.get(name)
+        if c is None:
+            continue
+        rot = c.getMotionType() == opensim.Coordinate.Rotational
+        k = math.pi / 180.0 if rot else 1.0  # OpenSim states these limits in degrees for rotations
+        out[name] = (clf.get_lower_limit() * k, clf.get_upper_limit() * k)
+    return out
+
+
+def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch: Choices) -> Joint:
+    parent, Rp, pp = _frame(j.getParentFrame())
+    child, Rc, pc = _frame(j.getChildFrame())
+    offset = np.zeros(3)
+    pre = np.eye(3)
+    dofs: list[Dof] = []
+    slides: list[Dof] = []
+    moving_rotation = False
+    for a in axes:
+        if a.coord is None:  # constant
+            value = a.linear[1]
+            if a.kind == "slide":
+                offset = offset + value * a.axis
+                continue
+            if not moving_rotation:
+                from scipy.spatial.transform import Rotation
+
+                pre = pre @ Rotation.from_rotvec(a.axis * value).as_matrix()
+                continue
+            name = f"{jname}_{a.label}"
+            dofs.append(Dof(name, a.axis, value, value, kind="hinge", limited=False))
+            couplings[name] = Coupling(name, None, np.array([value]), f"constant {a.where}")
+            continue
+        identity = own.get(a.coord) == (jname, id(a))
+        if identity:
+            c = coords[a.coord]
+            lo, hi = _range(c)
+            axis = a.axis * a.linear[0]
+            limited = ch.limits == "range" or (ch.limits == "clamped"
+                                               and (a.coord in clf or bool(c.get_clamped())))
+            if a.coord in clf:
+                lo, hi = clf[a.coord]
+            d = Dof(a.coord, axis, lo, hi, locked=bool(c.get_locked()), kind=a.kind, limited=limited)
+        else:
+            driver, h, exact = _resolve(a.coord, a.func, a.linear, couplers, own, a.where)
+            lo, hi = _range(coords[driver])
+            coefs, rms, mx = fit(h, lo, hi, exact, ch.coupling_degree)
+            values = np.polynomial.polynomial.polyval(np.linspace(lo, hi, 201), coefs)
+            name = f"{jname}_{a.label}"
+            d = Dof(name, a.axis, float(values.min()), float(values.max()), kind=a.kind, limited=False)
+            couplings[name] = Coupling(name, driver, coefs, f"{a.where}/function", rms, mx)
+        if a.kind == "hinge":
+            moving_rotation = True
+            dofs.append(d)
+        else:
+            slides.append(d)
+    # the constant rotations before the first moving one turn the joint frame; the translations,
+    # stated in the unturned frame, are expressed in the turned one
+    for d in slides:
+        d.axis = pre.T @ d.axis
+    return Joint(jname, parent, child, pp + Rp @ offset, Rp @ pre, slides + dofs,
+                 child_position=pc, child_rotation=Rc)
+
+
+def _check_order(model: Model) -> None:
+    names = set(model.dof_names())
+    for c in model.couplings.values():
+        if c.dof not in names or (c.driver is not None and c.driver not in names):
+            raise MbuildError(f"coupling of {c.dof} to {c.driver}: a coordinate without a joint", key=c.source)
+
+
+def _defaults(model: Model, coords, own) -> dict[str, float]:
+    q = np.zeros(len(model.dof_names()))
+    index = {n: i for i, n in enumerate(model.dof_names())}
+    for name, c in coords.items():
+        if name in index:
+            q[index[name]] = c.getDefaultValue()
+    q = model.apply_couplings(q[None])[0]
+    return {n: float(q[i]) for n, i in index.items() if q[i] != 0.0}
+
+
+# ---- wrap objects, markers, muscles, geometry ---------------------------------------------------
+
+def _wraps(opensim, osim, model: Model) -> None:
+    from scipy.spatial.transform import Rotation
+
+    for fr in osim.getFrameList():
+        fr = opensim.PhysicalFrame.safeDownCast(fr)
+        if fr is None:
+            continue
+        ws = fr.getWrapObjectSet()
+        base, R, p = _frame(fr)
+        for i in range(ws.getSize()):
+            w = ws.get(i)
+            kind = w.getConcreteClassName()
+            if kind not in WRAP_TYPES:
+                continue
+            cast = getattr(opensim, kind).safeDownCast(w)
+            if kind == "WrapCylinder":
+                dims = [cast.get_radius(), cast.get_length()]
+            elif kind == "WrapSphere":
+                dims = [cast.get_radius()]
+            elif kind == "WrapEllipsoid":
+                dims = list(_np3(cast.get_dimensions()))
+            else:
+                dims = [cast.get_inner_radius(), cast.get_outer_radius()]
+            Rw = Rotation.from_euler("XYZ", _np3(w.get_xyz_body_rotation())).as_matrix()
+            model.wrap_objects[w.getName()] = WrapObject(
+                w.getName(), base, kind, p + R @ _np3(w.get_translation()), R @ Rw, str(w.get_quadrant()),
+                np.array(dims, float))
+
+
+def _markers(osim, model: Model) -> None:
+    for mk in osim.getMarkerSet():
+        base, R, p = _frame(mk.getParentFrame())
+        model.markers[mk.getName()] = Waypoint(base, p + R @ _np3(mk.get_location()))
+
+
+def mp_f_max(pp) -> float:
+    """F_max of the muscle that owns path point `pp` (its owner's owner's ... until a Muscle)."""
+    import opensim
+
+    c = pp
+    while c.hasOwner():
+        c = c.getOwner()
+        m = opensim.Muscle.safeDownCast(c)
+        if m is not None:
+            return m.getMaxIsometricForce()
+    return 1.0
+
+
+def _moving_point(opensim, pp, muscle, base, R, p, model: Model, ctx, notes: Notes, where) -> Waypoint:
+    """A MovingPathPoint as a site on a massless carrier body: a child of the point's body at its
+    frame, moved by three slides (its x, y, z) that follow their coordinates through fitted
+    polynomials (joint equalities), so the point moves with the coordinate as in OpenSim."""
+    mp = opensim.MovingPathPoint.safeDownCast(pp)
+    couplers, own, coords, ch = ctx
+    carrier = f"{muscle}_{pp.getName()}"
+    offset = np.zeros(3)
+    dofs, fits = [], []
+    for k, (axis_name, fn, has, get) in enumerate((
+            ("x", mp.get_x_location(), mp.hasXCoordinate, mp.getXCoordinate),
+            ("y", mp.get_y_location(), mp.hasYCoordinate, mp.getYCoordinate),
+            ("z", mp.get_z_location(), mp.hasZCoordinate, mp.getZCoordinate))):
+        func = _fn(opensim, fn)
+        coord = get().getName() if has() else None
+        if coord is None or fn.getConcreteClassName() == "Constant":
+            offset[k] = float(func(np.array([0.0]))[0])
+            continue
+        driver, h, exact = _resolve(coord, func, _linear(opensim, fn), couplers, own, f"{where}/{axis_name}_location")
+        lo, hi = _range(coords[driver])
+        coefs, rms, mx = fit(h, lo, hi, exact, ch.coupling_degree)
+        dof = f"{carrier}_{axis_name}"
+        values = np.polynomial.polynomial.polyval(np.linspace(lo, hi, 201), coefs)
+        dofs.append(Dof(dof, np.eye(3)[k], float(values.min()), float(values.max()), kind="slide", limited=False))
+        model.couplings[dof] = Coupling(dof, driver, coefs, f"{where}/{axis_name}_location", rms, mx)
+        fits.append(mx)
+    arm = model.simulation.setdefault("mujoco", {}).setdefault("dof_armature", {})
+    for d in dofs:
+        arm[d.name] = ch.carrier_armature_per_n * float(mp_f_max(pp))
+    model.bodies[carrier] = Body(carrier, "moving_point", None,
+                                 Inertial(ch.min_mass, np.zeros(3), np.eye(3) * ch.min_inertia))
+    model.joints[carrier] = Joint(f"{carrier}_joint", base, carrier, p + R @ offset, R, dofs)
+    notes.moving_points.append({"muscle": muscle, "point": pp.getName(), "body": carrier,
+                                "how": "site on a massless carrier body whose slides follow the coordinate "
+                                       "(polynomial fit)", "fit_max_m": max(fits, default=0.0)})
+    return Waypoint(carrier, np.zeros(3))
+
+
+def coords_of(model, coord, ctx):
+    return ctx[2][coord]
+
+
+def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> None:
+    muscles = osim.getMuscles()
+    names = {muscles.get(i).getName() for i in range(muscles.getSize())}
+    for f in osim.getForceSet():
+        if f.getName() not in names and f.getConcreteClassName() != "CoordinateLimitForce":
+            notes.skipped_forces.append(f"{f.getConcreteClassName()} {f.getName()}")
+    osim.realizePosition(state)
+    pending = []  # conditional points to fit (paths.fit_conditional)
+    for i in range(muscles.getSize()):
+        mu = muscles.get(i)
+        name = mu.getName()
+        where = element(mu.getConcreteClassName(), name)
+        gp = mu.getGeometryPath()
+        pts = []
+        pset = gp.getPathPointSet()
+        for k in range(pset.getSize()):
+            pp = pset.get(k)
+            kind = pp.getConcreteClassName()
+            here = f"{where}/GeometryPath/PathPointSet/objects/{kind}[@name='{pp.getName()}']"
+            if kind not in PATH_POINT_TYPES:
+                raise MbuildError(f"path point type {kind} is not supported; supported: "
+                                  f"{', '.join(PATH_POINT_TYPES)}", key=here)
+            base, R, p = _frame(pp.getParentFrame())
+            if kind == "MovingPathPoint":
+                pts.append(_moving_point(opensim, pp, name, base, R, p, model, ctx, notes, here))
+                continue
+            else:
+                loc = _np3(opensim.PathPoint.safeDownCast(pp).get_location()) if kind == "PathPoint" else \
+                    _np3(opensim.ConditionalPathPoint.safeDownCast(pp).get_location())
+                if kind == "ConditionalPathPoint":
+                    cp = opensim.ConditionalPathPoint.safeDownCast(pp)
+                    coord = cp.getCoordinate().getName() if cp.hasCoordinate() else None
+                    active = [float(cp.get_range(0)), float(cp.get_range(1))]
+                    lo, hi = _range(coords_of(model, coord, ctx))
+                    always = active[0] <= lo and hi <= active[1]
+                    fitted = ctx[3].conditional_path_points == "fit"
+                    if fitted and not always and not gp.getWrapSet().getSize() and coord is not None:
+                        driver = _resolve(coord, lambda x: x, (1.0, 0.0), ctx[0], ctx[1], here)[0]
+                        pending.append({"muscle": name, "index": len(pts), "point": pp.getName(),
+                                        "body": base, "location": p + R @ loc, "driver": driver,
+                                        "coordinate": coord, "range": active})
+                    notes.conditional_points.append({
+                        "muscle": name, "point": pp.getName(), "coordinate": coord, "range": active,
+                        "how": "active over the coordinate's whole range: exact" if always else
+                               "kept as a fixed via point over the whole range (MuJoCo cannot switch a "
+                               "site off): outside its range it bends the path where OpenSim's is straight"})
+            pts.append(Waypoint(base, p + R @ loc))
+        wraps, path_wraps = [], {}
+        for k in range(gp.getWrapSet().getSize()):
+            pw = gp.getWrapSet().get(k)
+            wname = pw.getWrapObjectName()
+            if wname not in model.wrap_objects:
+                continue
+            wraps.append(wname)
+            path_wraps[wname] = PathWrap(str(pw.getMethodName()) if hasattr(pw, "getMethodName") else "hybrid",
+                                         (int(pw.getStartPoint()), int(pw.getEndPoint())))
+        l_opt = float(mu.getOptimalFiberLength())
+        model.muscles[name] = Muscle(
+            name, float(mu.getMaxIsometricForce()), l_opt, float(mu.getTendonSlackLength()),
+            float(mu.getPennationAngleAtOptimalFiberLength()), float(mu.getMaxContractionVelocity()) * l_opt,
+            pts, group=mu.getConcreteClassName(), wraps=wraps, path_wraps=path_wraps)
+    if pending:
+        from mbuild.stages.conditional import fit_conditional
+
+        ch = ctx[3]
+        fit_conditional(opensim, osim, state, model, pending, notes, ch.min_mass, ch.min_inertia,
+                        ch.carrier_armature_per_n)
+
+
+def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
+    """Mesh files attached to every frame, gathered per base body with their frame and scale."""
+    search = [path.parent, path.parent / "Geometry"]
+    for fr in osim.getFrameList():
+        n = fr.getPropertyByName("attached_geometry").size()
+        if not n:
+            continue
+        base, R, p = _frame(fr)
+        for k in range(n):
+            g = fr.get_attached_geometry(k)
+            mesh = opensim.Mesh.safeDownCast(g)
+            if mesh is None:
+                continue
+            fname = mesh.get_mesh_file()
+            found = next((d / fname for d in search if (d / fname).is_file()), None)
+            if found is None:
+                notes.missing_meshes.append(f"{base}: {fname}")
+                warn(f"warning: {path}: body {base}: mesh file {fname} not found (looked in "
+                     f"{', '.join(str(d) for d in search)}); the body gets no geometry")
+                continue
+            notes.meshes.setdefault(base, []).append(
+                {"file": str(found), "R": R, "p": p, "scale": _np3(g.get_scale_factors())})

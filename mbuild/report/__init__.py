@@ -1,0 +1,1 @@
+"""The validation report (markdown + JSON + figures), the HTML page and the conversion report."""

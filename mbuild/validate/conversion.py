@@ -1,0 +1,364 @@
+"""A converted model proven against OpenSim: body frames at random poses, and every muscle's length
+and moment arm over each coordinate that moves it.
+
+Moment arm r = -dL/dq, OpenSim's sign (a muscle that shortens as q grows has r > 0). OpenSim's is
+`Muscle.computeMomentArm`, which follows coupled coordinates through their constraints; MuJoCo's is
+-ten_J . dqvel/dq, where dqvel/dq carries the chain rule through every `<equality joint>` polynomial
+that moves with q (the coupled joints move in MuJoCo too).
+
+The bar for a muscle x coordinate pair: RMS(r_mujoco - r_opensim) <= max(5 % of the pair's peak
+|r_opensim|, 0.1 mm). Beside it, MyoConverter's own check (myoconverter/optimization/utils/
+UtilsLengthOpt.py, getMomentArmDiff): a sample is off when |dr| > 1 mm AND |dr| / max(|r_opensim|,
+1 mm) > 5 %; a pair passes when no sample is off."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mbuild.validate.twin import Twin, rotation_angle
+
+BAR_RELATIVE = 0.05
+BAR_ABSOLUTE = 1e-4  # m: 0.1 mm, below which 5 % of a small animal's moment arm is below measurement
+MYO_ABSOLUTE = 1e-3  # m, MyoConverter's
+MYO_RELATIVE = 0.05
+MYO_FLOOR = 1e-3  # m, MyoConverter's floor on the relative error's denominator
+# a coordinate "moves" a muscle when OpenSim's moment arm reaches 1 micrometre somewhere in the
+# range: below that the wrapping solver's noise and a moment arm that matters cannot be told apart
+MOVES = 1e-6
+LENGTH_CHANGES = 1e-10  # m: a length change above round-off
+LENGTH_OFF = 1e-3  # m: a mean length difference worth naming as a cause
+STEP = 1e-6  # rad or m: central differences of the MuJoCo pose mapping (polynomials, quaternions)
+
+
+def validate(osim_path, mjcf_path, report_dir=None, n_poses: int = 20, n_sweep: int = 21, seed: int = 0,
+             conversion_time: float | None = None, notes: dict[str, str] | None = None,
+             progress=None) -> dict:
+    """Compare `mjcf_path` with OpenSim's `osim_path`; write the report into `report_dir` (if given)
+    and return its summary and tables as a dict (the same content as validation.json)."""
+    twin = Twin(osim_path, mjcf_path)
+    frames = compare_frames(twin, n_poses, seed)
+    muscles = compare_muscles(twin, n_sweep, notes or {}, progress, frames["coupling"])
+    result = summarise(twin, frames, muscles, conversion_time, n_poses, n_sweep, seed)
+    if report_dir is not None:
+        from mbuild.report.conversion import write
+
+        write(result, muscles["curves"], Path(report_dir))
+    return result
+
+
+# --- frames ---------------------------------------------------------------------------------------
+def _finite_range(c) -> bool:
+    """A coordinate with a range to sample (an unbounded or empty one stays at its default)."""
+    return bool(np.isfinite(c.lower) and np.isfinite(c.upper) and c.upper > c.lower)
+
+
+def sample_poses(twin: Twin, n: int, seed: int) -> list[dict[str, float]]:
+    """`n` poses, each independent unlocked coordinate uniform in its range (the first pose is the
+    default pose)."""
+    rng = np.random.default_rng(seed)
+    free = [c for c in twin.coords.values() if not c.locked and not c.dependent and _finite_range(c)]
+    poses = [{}]
+    for _ in range(max(n - 1, 0)):
+        poses.append({c.name: float(rng.uniform(c.lower, c.upper)) for c in free})
+    return poses[:n]
+
+
+def compare_frames(twin: Twin, n_poses: int, seed: int) -> dict:
+    bs = twin.os.getBodySet()
+    names = [bs.get(i).getName() for i in range(bs.getSize())]
+    present = [b for b in names if twin.body_id(b) >= 0]
+    dp = {b: 0.0 for b in present}
+    dR = {b: 0.0 for b in present}
+    coupling = {}  # dependent MuJoCo joint named after an OpenSim coordinate -> max |q_mj - q_os|
+    for values in sample_poses(twin, n_poses, seed):
+        twin.pose(values)
+        q = twin.qpos()
+        twin.mj_pose(q)
+        for b in present:
+            p, R = twin.osim_body(b)
+            i = twin.body_id(b)
+            dp[b] = max(dp[b], float(np.linalg.norm(twin.md.xpos[i] - p)))
+            dR[b] = max(dR[b], rotation_angle(R, twin.md.xmat[i].reshape(3, 3)))
+        vals = twin.values()
+        for j in twin.dep_order:
+            name = twin.jname[j]
+            if name in vals:
+                err = abs(float(q[twin.mj.jnt_qposadr[j]]) - vals[name])
+                coupling[name] = max(coupling.get(name, 0.0), err)
+    return {"bodies": [{"body": b, "max_dp_m": dp[b], "max_dR_rad": dR[b], "coupled": coupled_chain(twin, b)}
+                       for b in present],
+            "missing_bodies": [b for b in names if b not in present], "coupling": coupling}
+
+
+def coupled_chain(twin: Twin, body: str) -> bool:
+    """Whether a joint driven by another through an `<equality joint>` polynomial moves the body (a
+    fitted coupling may then place it only approximately)."""
+    m = twin.mj
+    b = twin.body_id(body)
+    while b > 0:
+        for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+            if j in twin.dependents and twin.dependents[j][0] >= 0:
+                return True
+        b = int(m.body_parentid[b])
+    return False
+
+
+# --- muscles --------------------------------------------------------------------------------------
+def path_features(twin: Twin, muscle) -> dict:
+    """What in the OpenSim path may make MuJoCo's differ: wrap objects, conditional and moving points."""
+    import opensim
+
+    out = {"wraps": [], "conditional": [], "moving": []}
+    gp = opensim.GeometryPath.safeDownCast(muscle.getPath())
+    if gp is None:
+        out["other_path"] = muscle.getPath().getConcreteClassName()
+        return out
+    pps = gp.getPathPointSet()
+    for i in range(pps.getSize()):
+        pp = pps.get(i)
+        cp = opensim.ConditionalPathPoint.safeDownCast(pp)
+        if cp is not None:
+            out["conditional"].append(cp.getCoordinate().getName())
+        mp = opensim.MovingPathPoint.safeDownCast(pp)
+        if mp is not None:
+            names = set()
+            for get in ("getXCoordinate", "getYCoordinate", "getZCoordinate"):
+                try:
+                    names.add(getattr(mp, get)().getName())
+                except RuntimeError:  # that axis follows no coordinate
+                    pass
+            out["moving"].extend(sorted(names))
+    ws = gp.getWrapSet()
+    for i in range(ws.getSize()):
+        w = ws.get(i).getWrapObject()
+        out["wraps"].append(f"{w.getConcreteClassName()} {w.getName()}")
+    return out
+
+
+def sweep_grid(c, n: int) -> np.ndarray:
+    return np.linspace(c.lower, c.upper, n)
+
+
+def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=None,
+                    coupling_error: dict[str, float] | None = None) -> dict:
+    ms = twin.os.getMuscles()
+    muscles = [ms.get(i) for i in range(ms.getSize())]
+    names = [m.getName() for m in muscles]
+    tid = {n: twin.tendon_id(n) for n in names}
+    swept = [c for c in twin.coords.values() if not c.locked and not c.dependent and _finite_range(c)]
+    pairs, curves, spurious = [], {}, []
+    for ci, c in enumerate(swept):
+        grid = sweep_grid(c, n_sweep)
+        L_os = np.empty((n_sweep, len(names)))
+        L_mj = np.full((n_sweep, len(names)), np.nan)
+        r_mj = np.full((n_sweep, len(names)), np.nan)
+        x = np.empty(n_sweep)
+        for k, v in enumerate(grid):
+            twin.pose({c.name: float(v)})
+            vals = twin.values()
+            x[k] = vals[c.name]
+            L_os[k] = [m.getLength(twin.state) for m in muscles]
+            q = twin.qpos()
+            twin.mj_pose(q)
+            ten_len = twin.md.ten_length.copy()
+            J = twin.tendon_jacobian()
+            dqdc = _pose_derivative(twin, c.name, vals, q)
+            for i, n in enumerate(names):
+                if tid[n] >= 0:
+                    L_mj[k, i] = ten_len[tid[n]]
+                    if dqdc is not None:
+                        r_mj[k, i] = -float(J[tid[n]] @ dqdc)
+        # only muscles whose length changes at all are asked for moment arms (OpenSim's solver is slow)
+        moved = [i for i in range(len(names)) if np.ptp(L_os[:, i]) > LENGTH_CHANGES]
+        r_os = np.zeros((n_sweep, len(names)))
+        if moved:
+            for k, v in enumerate(grid):
+                twin.pose({c.name: float(v)})
+                for i in moved:
+                    r_os[k, i] = muscles[i].computeMomentArm(twin.state, twin.coord_obj[c.name])
+        for i, n in enumerate(names):
+            if np.max(np.abs(r_os[:, i])) < MOVES:
+                if np.nanmax(np.abs(np.nan_to_num(r_mj[:, i]))) >= MOVES:
+                    spurious.append({"muscle": n, "coordinate": c.name,
+                                     "peak_mujoco_m": float(np.nanmax(np.abs(r_mj[:, i])))})
+                continue
+            pair = pair_metrics(r_os[:, i], r_mj[:, i], L_os[:, i], L_mj[:, i])
+            pair.update(muscle=n, coordinate=c.name)
+            if tid[n] < 0:
+                pair["problem"] = "no MuJoCo tendon of this name"
+            elif c.name not in twin.coord_joint and _ball_free_count(twin) == 0:
+                pair["problem"] = "no MuJoCo joint named after the coordinate"
+            if not pair["within_bar"] and path_features(twin, muscles[i])["wraps"]:
+                pair["rms_vs_dLdq_m"] = _rms_vs_dLdq(twin, muscles[i], c, grid, r_mj[:, i])
+            pair["reason"] = "" if pair["within_bar"] else failure_reason(twin, muscles[i], c.name, pair,
+                                                                         notes.get(n, ""), coupling_error)
+            pairs.append(pair)
+            curves[(n, c.name)] = {"x": x.copy(), "rotational": c.rotational, "r_os": r_os[:, i].copy(),
+                                   "r_mj": r_mj[:, i].copy(), "L_os": L_os[:, i].copy(), "L_mj": L_mj[:, i].copy()}
+        if progress:
+            progress(ci + 1, len(swept), c.name)
+    pairs.sort(key=lambda p: (p["muscle"], p["coordinate"]))
+    spurious.sort(key=lambda p: (p["muscle"], p["coordinate"]))
+    missing = sorted(n for n in names if tid[n] < 0)
+    return {"pairs": pairs, "curves": curves, "spurious": spurious, "missing_tendons": missing}
+
+
+def _rms_vs_dLdq(twin: Twin, muscle, c, grid: np.ndarray, r_mj: np.ndarray) -> float:
+    """RMS of MuJoCo's moment arm against OpenSim's own -dL/dq (its lengths by central differences,
+    inside the range): on a wrapped path OpenSim's computeMomentArm need not equal it, and where the
+    two differ MuJoCo's -dL/dq can only follow the latter."""
+    h = 1e-5 * (c.upper - c.lower)
+    r = np.empty(len(grid))
+    for k, v in enumerate(grid):
+        a, b = max(v - h, c.lower), min(v + h, c.upper)
+        L = []
+        for x in (a, b):
+            twin.pose({c.name: float(x)})
+            L.append(muscle.getLength(twin.state))
+        r[k] = -(L[1] - L[0]) / (b - a)
+    return float(np.sqrt(np.mean((r_mj - r) ** 2)))
+
+
+def _ball_free_count(twin: Twin) -> int:
+    return sum(t in (twin.FREE, twin.BALL) for t in twin.jtype)
+
+
+def _pose_derivative(twin: Twin, coord: str, vals: dict[str, float], q: np.ndarray):
+    """dqvel/dq_coord at the current pose, or None when the coordinate moves nothing in MuJoCo that
+    can be found. A coordinate on a MuJoCo hinge or slide: that joint plus its coupled joints through
+    their polynomials. Otherwise (e.g. one of a ball's angles): OpenSim posed either side and mapped."""
+    if coord in twin.coord_joint:
+        qp = twin.qpos({**vals, coord: vals[coord] + STEP}, solve_balls=False)
+        qm = twin.qpos({**vals, coord: vals[coord] - STEP}, solve_balls=False)
+        twin.md.qpos[:] = q
+        return twin.velocity(qm, qp, 2 * STEP)
+    if _ball_free_count(twin) == 0:
+        return None
+    sides = []
+    for s in (-STEP, STEP):
+        twin.pose({**{k: v for k, v in vals.items() if not twin.coords[k].dependent}, coord: vals[coord] + s})
+        sides.append(twin.qpos())
+    twin.pose({k: v for k, v in vals.items() if not twin.coords[k].dependent})
+    twin.mj_pose(q)
+    return twin.velocity(sides[0], sides[1], 2 * STEP)
+
+
+def pair_metrics(r_os, r_mj, L_os, L_mj) -> dict:
+    d = r_mj - r_os
+    peak = float(np.max(np.abs(r_os)))
+    finite = bool(np.all(np.isfinite(d)))
+    rms = float(np.sqrt(np.mean(d ** 2))) if finite else float("inf")
+    bar = max(BAR_RELATIVE * peak, BAR_ABSOLUTE)
+    if finite:
+        off = (np.abs(d) > MYO_ABSOLUTE) & (np.abs(d) / np.maximum(np.abs(r_os), MYO_FLOOR) > MYO_RELATIVE)
+        myo = not bool(np.any(off))
+        dL = L_mj - L_os
+        len_max = float(np.max(np.abs(dL)))
+        len_offset = float(np.mean(dL))
+        max_dr = float(np.max(np.abs(d)))
+    else:
+        myo, len_max, len_offset, max_dr = False, float("inf"), float("inf"), float("inf")
+    return {"peak_m": peak, "rms_m": rms, "max_dr_m": max_dr, "bar_m": bar, "within_bar": rms <= bar,
+            "myoconverter_pass": myo, "max_dL_m": len_max, "mean_dL_m": len_offset, "problem": ""}
+
+
+FITTED = 1e-9  # a coupled joint further than this from OpenSim's coordinate is fitted, not exact
+
+
+def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str,
+                   coupling_error: dict[str, float] | None = None) -> str:
+    """The likely cause of a pair outside the bar, from what its OpenSim path holds."""
+    if pair.get("problem"):
+        return pair["problem"]
+    f = path_features(twin, muscle)
+    why = []
+    if note:
+        why.append(note)
+    if f["wraps"]:
+        why.append("wrapping (" + ", ".join(f["wraps"]) + ")")
+        if "rms_vs_dLdq_m" in pair:
+            to_dL = pair["rms_vs_dLdq_m"]
+            why.append(f"against OpenSim's own -dL/dq RMS {to_dL * 1e3:.3f} mm"
+                       + (" (within the bar: OpenSim's computeMomentArm is not -dL/dq here)"
+                          if to_dL <= pair["bar_m"] else ""))
+    # a conditional or moving point changes the path over its own coordinate's range but, converted to
+    # a fixed via point, misplaces it at every pose: named whichever coordinate is swept
+    swept = {coord} | {dep for dep, indeps, _ in twin.couplers if coord in indeps}  # with what it couples
+    for kind in ("moving", "conditional"):
+        if f[kind]:
+            on = sorted(set(f[kind]))
+            carrier = (" (a carrier on polynomials of it, which cannot switch a point off)"
+                       if kind == "conditional" else "")
+            why.append(f"{kind} path point on {', '.join(on)}" + ("" if swept & set(on) else ", not the swept one")
+                       + carrier)
+    if np.isfinite(pair["mean_dL_m"]) and abs(pair["mean_dL_m"]) > LENGTH_OFF:
+        dL = pair["mean_dL_m"] * 1e3
+        why.append(f"MuJoCo's path {abs(dL):.1f} mm {'longer' if dL > 0 else 'shorter'} on average")
+    # coupled coordinates that follow the swept one only approximately (a path point's carrier
+    # slides are named above as its point)
+    errors = coupling_error or {}
+    coupled = [twin.jname[j] for j in twin.dep_order
+               if twin.dependents[j][0] >= 0 and twin.jname[twin.dependents[j][0]] == coord
+               and twin.body_name(int(twin.mj.jnt_bodyid[j])) in twin.osim_bodies()
+               and errors.get(twin.jname[j], np.inf) > FITTED]
+    if coupled:
+        known = [errors[n] for n in coupled if n in errors]  # measured on the joints named after coordinates
+        why.append("coupled joints " + ", ".join(coupled) + " (polynomial couplings"
+                   + (f"; the coordinates off by up to {max(known):.2g})" if known else ")"))
+    if f.get("other_path"):
+        why.append(f"path type {f['other_path']}")
+    return "; ".join(why) or "unknown"
+
+
+def loose_coordinates(twin: Twin) -> dict[str, str]:
+    """OpenSim coordinates that MuJoCo lets move on their own although OpenSim does not: a coupled
+    coordinate whose joint no `<equality joint>` drives, a locked one neither held by an equality nor
+    given a zero range. (The poses compared set such joints to OpenSim's values, so their frames look
+    right; a simulation would not keep them there.)"""
+    out = {}
+    m = twin.mj
+    for name, j in twin.coord_joint.items():
+        c = twin.coords[name]
+        if j in twin.dependents:
+            continue
+        if c.dependent:
+            out[name] = "coupled in OpenSim, free in MuJoCo"
+        elif c.locked and not (m.jnt_limited[j] and m.jnt_range[j][1] - m.jnt_range[j][0] <= 1e-12):
+            out[name] = "locked in OpenSim, free in MuJoCo"
+    return out
+
+
+# --- summary --------------------------------------------------------------------------------------
+def summarise(twin: Twin, frames: dict, muscles: dict, conversion_time, n_poses, n_sweep, seed) -> dict:
+    pairs = muscles["pairs"]
+    n = len(pairs)
+    within = sum(p["within_bar"] for p in pairs)
+    myo = sum(p["myoconverter_pass"] for p in pairs)
+    bodies = frames["bodies"]
+    g_os = np.array([twin.os.getGravity().get(i) for i in range(3)])
+    return {
+        "model": twin.os.getName(),
+        "osim": twin.osim_path.name,
+        "mjcf": twin.mjcf_path.name,
+        "counts": {"bodies": twin.os.getBodySet().getSize(), "coordinates": len(twin.coords),
+                   "muscles": twin.os.getMuscles().getSize(), "mujoco_joints": twin.mj.njnt,
+                   "mujoco_tendons": twin.mj.ntendon, "pairs": n, "pairs_within_bar": within,
+                   "pairs_myoconverter_pass": myo},
+        "settings": {"n_poses": n_poses, "n_sweep": n_sweep, "seed": seed, "bar_relative": BAR_RELATIVE,
+                     "bar_absolute_m": BAR_ABSOLUTE, "moves_threshold_m": MOVES},
+        "conversion_time_s": conversion_time,
+        "gravity": {"opensim": g_os.tolist(), "mujoco": [float(v) for v in twin.mj.opt.gravity]},
+        "frames": {"max_dp_m": max((b["max_dp_m"] for b in bodies), default=0.0),
+                   "max_dR_rad": max((b["max_dR_rad"] for b in bodies), default=0.0),
+                   "max_dp_uncoupled_m": max((b["max_dp_m"] for b in bodies if not b["coupled"]), default=0.0),
+                   "max_dR_uncoupled_rad": max((b["max_dR_rad"] for b in bodies if not b["coupled"]), default=0.0),
+                   "bodies": bodies, "missing_bodies": frames["missing_bodies"],
+                   "coupling_error": dict(sorted(frames["coupling"].items()))},
+        "unmapped_mujoco_joints": twin.unmapped,
+        "loose_coordinates": loose_coordinates(twin),
+        "missing_tendons": muscles["missing_tendons"],
+        "pairs": pairs,
+        "spurious_pairs": muscles["spurious"],
+    }
