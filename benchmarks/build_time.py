@@ -75,7 +75,7 @@ def main() -> None:
     import mujoco
     import pybullet as pb
 
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     opensim = quiet_opensim()
     load_mj = timed(lambda: mujoco.MjModel.from_xml_path(str(out / "mouse.xml")))

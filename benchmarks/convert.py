@@ -37,7 +37,7 @@ def convert_one(path: Path, out: Path) -> dict:
     """Convert, then validate into OUT/report; returns the validation result with the conversion and
     validation times in it, or {'error': ...}."""
     from mbuild.apps.convert import convert
-    from mbuild.validate.conversion import validate
+    from mbuild.report.conversion import validate
     from mbuild.core.errors import MbuildError
 
     t = time.perf_counter()

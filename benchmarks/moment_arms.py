@@ -26,11 +26,13 @@ def main() -> None:
     import mujoco
 
     from mbuild.inputs import recipe
+
+    from mbuild.stages import pipeline
     from mbuild.core.kinematics import Kinematics, MusclePaths
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
     from mbuild.validate.muscles import cases, tendon_jacobian
 
-    model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml")
+    model, _, _ = pipeline.load(REPO / "recipes" / "mouse.yaml")
     names = model.dof_names()
     pairs = list(cases(model, N))
     kin = Kinematics(model)

@@ -19,6 +19,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def main() -> None:
     from mbuild.inputs import recipe
+    from mbuild.stages import pipeline
     from mbuild.analysis import sensitivity as sa
     from mbuild.analysis.fig7 import FIGURE_JOINTS
 
@@ -26,7 +27,7 @@ def main() -> None:
     ap.add_argument("--fixed", default="1024", help="comma-separated fixed N to report the widest interval at")
     ap.add_argument("--joints", choices=["paper", "all"], default="paper")
     args = ap.parse_args()
-    model = recipe.load(REPO / "recipes" / "mouse.yaml")[0]
+    model = pipeline.load(REPO / "recipes" / "mouse.yaml")[0]
     joints = FIGURE_JOINTS if args.joints == "paper" else None
     print(f"{len(sa.pairs(model, joints=joints))} muscle-DoF pairs ({args.joints} joints), target width {sa.CI_WIDTH}")
     for n in [int(x) for x in args.fixed.split(",") if x]:

@@ -50,9 +50,10 @@ def run(build_dir: Path, muscle: str, steps: int = 200, dt: float = 1e-4) -> dic
 def predicted_direction(recipe_path: Path, muscle: str, q_elbow: float) -> float:
     """-dl/dq at the start pose from mbuild's kinematics: the direction the elbow should move."""
     from mbuild.inputs import recipe
+    from mbuild.stages import pipeline
     from mbuild.core.kinematics import Kinematics, MusclePaths
 
-    model, _, _ = recipe.load(recipe_path)
+    model, _, _ = pipeline.load(recipe_path)
     names = model.dof_names()
     q = np.zeros(len(names))
     q[names.index("RElbow_flexion")] = q_elbow

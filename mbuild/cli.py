@@ -238,9 +238,10 @@ def sources_lock(recipes, extra, manifest, data):
 def inertia(recipe, data):
     """Compute the bones' masses and inertias and print them (kg, kg m^2)."""
     from mbuild.inputs import recipe as recipe_mod
+    from mbuild.stages import pipeline
     from mbuild.stages import inertia as stage
 
-    model, doc, _ = recipe_mod.load(Path(recipe), data)
+    model, doc, _ = pipeline.load(Path(recipe), data)
     s = stage.compute(model, doc["inertia"])
     for b in model.bones():
         I = b.inertial.inertia
@@ -263,6 +264,7 @@ def validate(recipe, out, poses, data):
     differs or makes no physical sense is a FAIL line (exit code 1, the simulator comparison is
     skipped); no stamp, or a model file that cannot be loaded, is an error (exit code 2)."""
     from mbuild.inputs import recipe as recipe_mod
+    from mbuild.stages import pipeline
     from mbuild.apps.build import output_files
     from mbuild.apps.build import validate as run
     from mbuild.stages import inertia as stage
@@ -270,7 +272,7 @@ def validate(recipe, out, poses, data):
     from mbuild.report import validation as report
 
     stamp = folder_check.read_stamp(Path(out), recipe) if out else None  # before anything else
-    model, doc, manifest = recipe_mod.load(Path(recipe), data)
+    model, doc, manifest = pipeline.load(Path(recipe), data)
     folder = Path(out) if out else Path("build") / model.name
     if stamp is None:
         stamp = folder_check.read_stamp(folder, recipe)
@@ -294,8 +296,9 @@ def validate(recipe, out, poses, data):
 
 def _hindlimb_report(recipe, data):
     from mbuild.inputs import recipe as recipe_mod
+    from mbuild.stages import pipeline
 
-    model, _, _ = recipe_mod.load(Path(recipe), data, log=_log)
+    model, _, _ = pipeline.load(Path(recipe), data, log=_log)
     if "hindlimb" not in model.stage_reports:
         raise MbuildError("the recipe has no hindlimb section", file=recipe, key="hindlimb")
     return model, model.stage_reports["hindlimb"]
@@ -356,9 +359,10 @@ def analyse():
 def moment_arms(recipe, out, poses, data):
     """Moment arm and isometric moment (a = 1) of every muscle over each DoF it spans."""
     from mbuild.inputs import recipe as recipe_mod
+    from mbuild.stages import pipeline
     from mbuild.analysis import moment_arms as ma
 
-    model, _, _ = recipe_mod.load(Path(recipe), data)
+    model, _, _ = pipeline.load(Path(recipe), data)
     if not model.muscles:
         raise MbuildError("the recipe has no muscles", file=recipe, key="muscles")
     folder = Path(out) if out else Path("build") / model.name / "analysis" / "moment_arms"
@@ -374,9 +378,10 @@ def moment_arms(recipe, out, poses, data):
 def fibre_lengths(recipe, out, data):
     """Range of each muscle's normalised fibre length over the DoFs it spans (paper Fig. 8)."""
     from mbuild.inputs import recipe as recipe_mod
+    from mbuild.stages import pipeline
     from mbuild.analysis import fibre_lengths as fl
 
-    model, _, _ = recipe_mod.load(Path(recipe), data)
+    model, _, _ = pipeline.load(Path(recipe), data)
     if not model.muscles:
         raise MbuildError("the recipe has no muscles", file=recipe, key="muscles")
     folder = Path(out) if out else Path("build") / model.name / "analysis" / "fibre_lengths"
@@ -401,9 +406,10 @@ def fibre_lengths(recipe, out, data):
 def sensitivity(recipe, out, muscles, samples, ci_width, data):
     """Sobol indices of moment arms (attachment points) and moments (parameters), as paper Fig. 9."""
     from mbuild.inputs import recipe as recipe_mod
+    from mbuild.stages import pipeline
     from mbuild.analysis import sensitivity as sa
 
-    model, _, _ = recipe_mod.load(Path(recipe), data)
+    model, _, _ = pipeline.load(Path(recipe), data)
     chosen = list(muscles) or [n for n in model.muscles if n.startswith("R_")]
     unknown = sorted(set(chosen) - set(model.muscles))
     if unknown:
@@ -429,7 +435,9 @@ def _figure(recipe, build_dir, data, name, **kw):
 
     from mbuild.inputs import recipe as recipe_mod
 
-    model, _, _ = recipe_mod.load(Path(recipe), data)
+    from mbuild.stages import pipeline
+
+    model, _, _ = pipeline.load(Path(recipe), data)
     if not model.muscles:
         raise MbuildError("the recipe has no muscles", file=recipe, key="muscles")
     folder = (Path(build_dir) if build_dir else Path("build") / model.name) / "analysis"
@@ -530,7 +538,7 @@ def check_cmd(recipe, data):
     """Check RECIPE without building: safe YAML (no duplicate keys), the schema, finite and sensible
     numbers, names and the joint graph, the sources (inside the data root, unchanged, unique file
     names) and that every mesh is readable. Exit 0 if all is well, 2 with the first problem."""
-    from mbuild.inputs.check import check as run
+    from mbuild.inputs.recipe import check_only as run
 
     counts = run(Path(recipe), data)
     click.echo(f"ok: {recipe} ({counts['bodies']} bodies, {counts['dofs']} DoFs, {counts['sources']} sources verified)")

@@ -13,17 +13,18 @@ import pytest
 
 from mbuild.core import muscle as hill
 from mbuild.inputs import recipe
+from mbuild.stages import pipeline
 from mbuild.analysis import fig7, fig10, fig11, sensitivity
 from mbuild.analysis.sweeps import rest_pose
 from mbuild.core.kinematics import Kinematics, MusclePaths
-from mbuild.validate.crosssim import quiet_opensim
+from mbuild.engines.opensim import quiet_opensim
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def model(data_root):
-    return recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))[0]
+    return pipeline.load(REPO / "recipes" / "mouse.yaml", str(data_root))[0]
 
 
 class OpenSimSweep:

@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from conftest import REPO, tiny_recipe
-from mbuild.inputs.check import check
+from mbuild.inputs.recipe import check_only as check
 from mbuild.core.errors import MbuildError
 from mbuild.inputs.sources import sha256
 
@@ -293,9 +293,10 @@ def test_missing_recipe(tmp_path, capsys):
 
 def test_axis_is_normalised_safely(tmp_path):
     from mbuild.inputs import recipe as recipe_mod
+    from mbuild.stages import pipeline
 
     recipe = edit(tiny_recipe(tmp_path), lambda d: dof(d).update(axis=[1e11, 1e11, 0]))
-    model, _, _ = recipe_mod.load(recipe, str(tmp_path / "data"))
+    model, _, _ = pipeline.load(recipe, str(tmp_path / "data"))
     axis = model.joints["Upper"].dofs[0].axis
     assert abs(axis[0] - 2 ** -0.5) < 1e-15 and abs(axis[1] - 2 ** -0.5) < 1e-15
 

@@ -79,7 +79,7 @@ def test_converts_loads_and_agrees_with_opensim(converted, folder):
     import mujoco
     import opensim
 
-    from mbuild.inputs.osim import read
+    from mbuild.stages.pipeline import read_osim as read
 
     src, dst, summary, seconds = converted[folder]
     assert seconds <= TIME_BAR, f"{folder} took {seconds:.1f} s of CPU"

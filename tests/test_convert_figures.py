@@ -7,7 +7,7 @@ import importlib.util
 from pathlib import Path
 
 import osim_synth
-from mbuild.validate.conversion import validate
+from mbuild.report.conversion import validate
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -53,7 +53,7 @@ def _straight_length(src):
 
 def test_ground_wrap_in_the_mjcf(tmp_path):
     from mbuild.apps.convert import convert
-    from mbuild.validate.conversion import validate
+    from mbuild.report.conversion import validate
 
     src = osim_synth.build("wrap_ground", tmp_path)
     convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from mbuild.validate.conversion import validate
+from mbuild.report.conversion import validate
 
 MODELS = ["Arm26/arm26.osim", "Gait2354_Simbody/gait2354_simbody.osim",
           "Gait2392_Simbody/gait2392_thelen2003muscle.osim", "Rajagopal/Rajagopal2016.osim",

@@ -10,7 +10,7 @@ import time
 import pytest
 
 import osim_synth
-from mbuild.validate.conversion import validate
+from mbuild.report.conversion import validate
 
 # a fitted coupling (SimmSpline -> polynomial) may move a body by no more than the moment-arm bar's
 # absolute floor: 0.1 mm

@@ -13,7 +13,7 @@ import pytest
 from lxml import etree
 
 from mbuild.validate.twin import Twin
-from mbuild.validate.conversion import validate
+from mbuild.report.conversion import validate
 
 
 def arm26(data_root: Path) -> Path:

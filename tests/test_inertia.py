@@ -7,6 +7,8 @@ import pytest
 import trimesh
 
 from mbuild.inputs import recipe
+
+from mbuild.stages import pipeline
 from mbuild.core.errors import MbuildError
 from mbuild.stages import inertia
 
@@ -42,7 +44,7 @@ def test_mesh_method_refuses_open_mesh():
 
 
 def test_expansion_and_calibration(arm, arm_data):
-    model, doc, _ = recipe.load(arm, arm_data)
+    model, doc, _ = pipeline.load(arm, arm_data)
     base = inertia.compute(model, {"method": "convex_hull", "density": 1000.0})
     m0 = {b.name: (b.inertial.mass, b.inertial.inertia.copy()) for b in model.bones()}
     s = inertia.compute(model, {"method": "convex_hull", "density": 1000.0, "expansion": {"hindlimb": 1.2},

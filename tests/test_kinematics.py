@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from mbuild.apps import build
 from mbuild.inputs import recipe
+from mbuild.stages import pipeline
 from mbuild.core.kinematics import Kinematics, axis_angle_matrices
 from mbuild.stages import inertia
 from mbuild.validate import crosssim
@@ -23,7 +24,7 @@ def test_axis_angle_matches_scipy():
 
 
 def test_forward_composes_ordered_dofs(arm, arm_data):
-    model, _, _ = recipe.load(arm, arm_data)
+    model, _, _ = pipeline.load(arm, arm_data)
     kin = Kinematics(model)
     q = np.array([[0.1, -0.2, 0.3, -1.0]])
     R, p = kin.forward(q)
@@ -41,7 +42,7 @@ def test_forward_composes_ordered_dofs(arm, arm_data):
 
 
 def test_batch_equals_one_by_one(arm, arm_data):
-    model, _, _ = recipe.load(arm, arm_data)
+    model, _, _ = pipeline.load(arm, arm_data)
     kin = Kinematics(model)
     Q = model.random_poses(20, seed=3)
     R, p = kin.forward(Q)
@@ -51,7 +52,7 @@ def test_batch_equals_one_by_one(arm, arm_data):
 
 
 def test_random_poses_inside_ranges(arm, arm_data):
-    model, _, _ = recipe.load(arm, arm_data)
+    model, _, _ = pipeline.load(arm, arm_data)
     Q = model.random_poses(100, seed=1)
     lo = np.array([d.lower for d in model.dofs()])
     hi = np.array([d.upper for d in model.dofs()])
@@ -60,7 +61,7 @@ def test_random_poses_inside_ranges(arm, arm_data):
 
 @pytest.mark.parametrize("floating", [True, False])
 def test_engines_agree_on_tiny_arm(arm, arm_data, tmp_path, floating):
-    model, doc, _ = recipe.load(arm, arm_data)
+    model, doc, _ = pipeline.load(arm, arm_data)
     model.floating = floating
     inertia.compute(model, doc["inertia"])
     files = build.export_all(model, tmp_path / "out")
@@ -74,7 +75,7 @@ def test_engines_agree_on_tiny_arm(arm, arm_data, tmp_path, floating):
 
 def test_crosssim_detects_a_wrong_axis(arm, arm_data, tmp_path):
     """The check can fail: an export whose knee axis differs from the IR's is caught by every engine."""
-    model, doc, _ = recipe.load(arm, arm_data)
+    model, doc, _ = pipeline.load(arm, arm_data)
     inertia.compute(model, doc["inertia"])
     knee = model.joints["Lower"].dofs[0]
     knee.axis = np.array([0.8, 0.0, 0.6])
@@ -89,7 +90,7 @@ def test_crosssim_detects_a_wrong_axis(arm, arm_data, tmp_path):
 def test_urdf_subtrees_cover_bodies_within_link_budget(arm, arm_data, tmp_path):
     from lxml import etree
 
-    model, doc, _ = recipe.load(arm, arm_data)
+    model, doc, _ = pipeline.load(arm, arm_data)
     inertia.compute(model, doc["inertia"])
     files = build.export_all(model, tmp_path / "out")
     bodies = [b.name for b in model.bones()]

@@ -84,7 +84,7 @@ def test_ranges_beside_table1(built):
 def test_engines_load_the_files(built):
     import mujoco
 
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     opensim = quiet_opensim()
     out = built[0]
@@ -124,9 +124,10 @@ def test_noop_rebuild_is_up_to_date(built, data_root):
 
 def test_paper_recipe_bounding_boxes_give_the_paper_mass(data_root, tmp_path):
     from mbuild.inputs import recipe
+    from mbuild.stages import pipeline
     from mbuild.stages import inertia
 
-    model, doc, _ = recipe.load(REPO / "recipes" / "mouse-paper.yaml", str(data_root))
+    model, doc, _ = pipeline.load(REPO / "recipes" / "mouse-paper.yaml", str(data_root))
     assert doc["inertia"]["method"] == "bounding_box" and "target_mass" not in doc["inertia"]
     s = inertia.compute(model, doc["inertia"])
     assert s["calibration_factor"] == 1.0
@@ -153,9 +154,10 @@ def test_sources_check(data_root):
 
 def test_kinematics_rest_pose_differs_from_zero(data_root):
     from mbuild.inputs import recipe
+    from mbuild.stages import pipeline
     from mbuild.core.kinematics import Kinematics
 
-    model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
+    model, _, _ = pipeline.load(REPO / "recipes" / "mouse.yaml", str(data_root))
     kin = Kinematics(model)
     R, p = kin.forward(np.stack([np.zeros(223), model.pose_vector(model.poses["rest"])]))
     knee = kin.index["RTibia"]
@@ -165,9 +167,10 @@ def test_kinematics_rest_pose_differs_from_zero(data_root):
 def test_left_muscles_mirror_the_right(data_root):
     """A left muscle in the mirrored pose has the right muscle's length and opposite-or-equal moment arms."""
     from mbuild.inputs import recipe
+    from mbuild.stages import pipeline
     from mbuild.core.kinematics import Kinematics, MusclePaths
 
-    model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
+    model, _, _ = pipeline.load(REPO / "recipes" / "mouse.yaml", str(data_root))
     assert len(model.muscles) == 120
     assert sum(1 for m in model.muscles.values() if m.group == "hindlimb") == 84
     names = model.dof_names()
@@ -202,9 +205,10 @@ def test_pybullet_muscle_moves_the_elbow_as_its_moment_arm_says(built, data_root
     spec.loader.exec_module(example)
     r = example.run(built[0], muscle, steps=100)
     from mbuild.inputs import recipe
+    from mbuild.stages import pipeline
     from mbuild.core.kinematics import Kinematics, MusclePaths
 
-    model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
+    model, _, _ = pipeline.load(REPO / "recipes" / "mouse.yaml", str(data_root))
     names = model.dof_names()
     q = np.zeros(len(names))
     q[names.index("RElbow_flexion")] = r["start_rad"]
@@ -347,9 +351,10 @@ def test_pybullet_limit_springs_push_a_joint_back_into_range(built, tmp_path):
 def test_fibre_length_ranges_reproduce_paper_fig8_observations(data_root, tmp_path):
     """Paper §III-C: gluteus maximus works in the active region only; EHL in the passive only."""
     from mbuild.inputs import recipe
+    from mbuild.stages import pipeline
     from mbuild.analysis import fibre_lengths
 
-    model, _, _ = recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))
+    model, _, _ = pipeline.load(REPO / "recipes" / "mouse.yaml", str(data_root))
     rows = {r["muscle"]: r for r in fibre_lengths.compute(model)}
     assert len(rows) == 120
     for gm in ("R_GM_dorsal", "R_GM_mid", "R_GM_ventral"):

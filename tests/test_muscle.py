@@ -12,7 +12,7 @@ from mbuild.core import muscle
 
 @pytest.fixture(scope="module")
 def degroote():
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     m = quiet_opensim().DeGrooteFregly2016Muscle()
     m.set_passive_fiber_strain_at_one_norm_force(muscle.EPS0)

@@ -12,6 +12,7 @@ import yaml
 from conftest import tiny_recipe
 from mbuild.apps import build
 from mbuild.inputs import recipe
+from mbuild.stages import pipeline
 from mbuild.core.kinematics import Kinematics, MusclePaths
 from mbuild.inputs.sources import sha256
 from mbuild.stages import inertia
@@ -48,7 +49,7 @@ def arm_with_muscles(tmp, muscles=MUSCLES, **entry):
 
 
 def test_analytic_derivative_matches_finite_differences(tmp_path):
-    model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    model, _, _ = pipeline.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     paths = MusclePaths(Kinematics(model), list(model.muscles.values()))
     Q = model.random_poses(7, seed=2)
     L, dL = paths.lengths_and_derivatives(Q)
@@ -62,7 +63,7 @@ def test_analytic_derivative_matches_finite_differences(tmp_path):
 
 
 def test_spanned_dofs_and_provisional_slack(tmp_path):
-    model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    model, _, _ = pipeline.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     flex, ext = model.muscles["R_FLEX"], model.muscles["R_EXT"]
     assert model.spanned_dofs([w.body for w in flex.waypoints]) == ["Hip_rotation", "Hip_adduction",
                                                                      "Hip_flexion", "Knee_flexion"]
@@ -75,7 +76,7 @@ def test_spanned_dofs_and_provisional_slack(tmp_path):
 
 
 def test_engines_agree_on_arm_muscles(tmp_path):
-    model, doc, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    model, doc, _ = pipeline.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     inertia.compute(model, doc["inertia"])
     files = build.export_all(model, tmp_path / "out")
     assert (tmp_path / "out" / "arm.muscles.yaml").is_file()
@@ -92,7 +93,7 @@ def test_validation_worker_answers_as_the_build_process_and_passes_its_errors_on
     from mbuild.engines.worker import Background
     from mbuild.core.errors import MbuildError
 
-    model, doc, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    model, doc, _ = pipeline.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     inertia.compute(model, doc["inertia"])
     files = build.export_all(model, tmp_path / "out")
     missing = {**files, "osim": tmp_path / "nowhere.osim"}
@@ -115,7 +116,7 @@ def test_validation_worker_answers_as_the_build_process_and_passes_its_errors_on
 
 
 def test_wrong_waypoint_in_export_is_caught(tmp_path):
-    model, doc, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    model, doc, _ = pipeline.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     inertia.compute(model, doc["inertia"])
     w = model.muscles["R_FLEX"].waypoints[3]
     w.point = w.point + 0.001
@@ -154,7 +155,7 @@ def test_bad_muscle_input(tmp_path, case):
 def test_limit_torque_matches_opensim_coordinate_limit_force():
     """The pybullet runtime's limit law against OpenSim's CoordinateLimitForce on one coordinate."""
     from mbuild.apps.runtime.pybullet_limits import limit_torque
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     osim = quiet_opensim()
     model = osim.Model()
@@ -180,7 +181,7 @@ def test_limit_torque_matches_opensim_coordinate_limit_force():
 def test_sobol_sensitivity_on_the_arm(tmp_path):
     from mbuild.analysis import sensitivity
 
-    model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    model, _, _ = pipeline.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     rows = sensitivity.analyse(model, n_nodes=9, n_base=512, ci_width=None)
     assert {(r["muscle"], r["dof"]) for r in rows} == {("R_FLEX", d) for d in
                                                       ("Hip_rotation", "Hip_adduction", "Hip_flexion", "Knee_flexion")} | {("R_EXT", "Knee_flexion")}
@@ -204,7 +205,7 @@ def test_appendix_c_inverts_the_equilibrium_and_lands_in_its_interval(tmp_path):
     f = (hill.active_force_length(lm) + hill.passive_force_length(lm)) * cos_a
     lmt = lm * l_opt * cos_a + ls * hill.tendon_length_for_force(f)
     assert np.allclose(slack.slack_from(lmt, lm, l_opt, a0), ls, rtol=1e-13)
-    model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    model, _, _ = pipeline.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     est = slack.estimate(model, model.muscles["R_FLEX"])
     lo, hi = est["identifiable_interval_m"]
     assert lo <= est["l_slack_m"] <= hi and est["spread_m"] < 1e-4 * est["l_slack_m"]
@@ -255,7 +256,7 @@ def test_path_moments_and_their_gradient_are_exact(tmp_path):
     MusclePaths' own, and their gradient with respect to every waypoint is the finite difference's."""
     from mbuild.stages.viapoints import PathMoments
 
-    model, _, _ = recipe.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    model, _, _ = pipeline.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
     flex = model.muscles["R_FLEX"]
     Q = model.random_poses(6, seed=3)
     Jr = np.random.default_rng(4).normal(size=Q.shape)

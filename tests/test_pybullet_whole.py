@@ -12,6 +12,8 @@ import subprocess
 import sys
 
 from mbuild.inputs import recipe
+
+from mbuild.stages import pipeline
 from mbuild.core.kinematics import Kinematics
 
 from conftest import tiny_recipe
@@ -141,10 +143,10 @@ def test_vectorised_muscles_match_per_segment_forces(built):
 def test_welded_joint_frames_equal_unwelded_kinematics(tmp_path):
     rest = {"Hip_rotation": 5.0, "Hip_adduction": -12.0, "Knee_flexion": -70.0}  # degrees
     full_path = tiny_recipe(tmp_path / "full", poses={"rest": rest})
-    full, _, _ = recipe.load(full_path, str(tmp_path / "full" / "data"))
+    full, _, _ = pipeline.load(full_path, str(tmp_path / "full" / "data"))
     red_path = tiny_recipe(tmp_path / "red", poses={"rest": rest},
                            reduce={"weld": ["Hip_rot*", "Hip_adduction", "Knee_flexion"]})
-    red, _, _ = recipe.load(red_path, str(tmp_path / "red" / "data"))
+    red, _, _ = pipeline.load(red_path, str(tmp_path / "red" / "data"))
     rep = red.stage_reports["reduce"]
     assert red.dof_names() == ["Hip_flexion"] and rep["kept_dofs"] == ["Hip_flexion"]
     assert set(rep["welded_dofs"]) == {"Hip_rotation", "Hip_adduction", "Knee_flexion"}
@@ -168,7 +170,7 @@ def test_merged_urdf_frames_match_in_pybullet(tmp_path):
 
     path = tiny_recipe(tmp_path, poses={"rest": {"Knee_flexion": -70.0}},
                        reduce={"weld": ["Knee_flexion"]}, simulation={"pybullet": {"merge_fixed": True}})
-    model, doc, _ = recipe.load(path, str(tmp_path / "data"))
+    model, doc, _ = pipeline.load(path, str(tmp_path / "data"))
     inertia.compute(model, doc["inertia"])
     import shutil
 
@@ -202,7 +204,7 @@ def test_weld_after_kept_dof_is_refused(tmp_path):
 
     path = tiny_recipe(tmp_path, reduce={"weld": ["Hip_flexion"]})
     with pytest.raises(MbuildError, match="Hip_flexion"):
-        recipe.load(path, str(tmp_path / "data"))
+        pipeline.load(path, str(tmp_path / "data"))
 
 
 def test_weld_pattern_matching_nothing_exits_2(tmp_path):

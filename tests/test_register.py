@@ -55,9 +55,10 @@ def test_degenerate_landmarks_are_refused(case):
 @pytest.mark.slow
 def test_registration_of_the_real_bones(data_root):
     from mbuild.inputs import recipe
+    from mbuild.stages import pipeline
     from mbuild.inputs import osim_read
 
-    model, _, manifest = recipe.load(__import__("conftest").REPO / "recipes" / "mouse.yaml", str(data_root))
+    model, _, manifest = pipeline.load(__import__("conftest").REPO / "recipes" / "mouse.yaml", str(data_root))
     charles = osim_read.read(data_root / "charles-hindlimb" / "charles_hindlimb.osim", warn=lambda s: None)
     regs = register.register(model, charles, manifest)
     assert set(regs) == {"pelvis", "femur", "tibia", "pedal"}
@@ -135,6 +136,8 @@ def test_registration_steps_bring_the_charles_bones_onto_the_surface(data_root):
     import yaml
 
     from mbuild.inputs import recipe
+
+    from mbuild.stages import pipeline
     from mbuild.inputs import osim_read
 
     model, _, manifest, _ = recipe.prepare(__import__("conftest").REPO / "recipes" / "mouse.yaml", str(data_root))

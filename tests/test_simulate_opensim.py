@@ -11,6 +11,8 @@ import pytest
 import trimesh
 
 from mbuild.inputs import recipe
+
+from mbuild.stages import pipeline
 from mbuild.backends import osim
 from mbuild.stages import contacts
 
@@ -21,7 +23,7 @@ def test_paw_sphere_at_distal_tip(tmp_path):
     """On the synthetic arm the Tip box hangs from its joint along -y: the sphere sits at the
     farthest corner of the box, pulled in by its radius, and touches that corner."""
     path = tiny_recipe(tmp_path, simulation={"contacts": {"spheres": [{"bodies": "^(Tip|Lower)$", "radius": 0.001}]}})
-    model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
+    model, _, _ = pipeline.load(path, data=str(tmp_path / "data"))
     spheres = contacts.paw_spheres(model)
     assert [b for b, _, _ in spheres] == ["Lower", "Tip"]
     for body, centre, r in spheres:
@@ -38,7 +40,7 @@ def test_sphere_pattern_must_match(tmp_path):
     from mbuild.core.errors import MbuildError
 
     path = tiny_recipe(tmp_path, simulation={"contacts": {"spheres": [{"bodies": "^Paw$", "radius": 0.001}]}})
-    model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
+    model, _, _ = pipeline.load(path, data=str(tmp_path / "data"))
     with pytest.raises(MbuildError, match="no body matches"):
         contacts.paw_spheres(model)
 
@@ -50,7 +52,7 @@ def test_osim_contacts_and_defaults_on_arm(tmp_path):
     sim = {"activation": 0.02, "opensim": {"min_inertia": 1e-9, "start_clearance": 0.003},
            "contacts": {"spheres": [{"bodies": "^Tip$", "radius": 0.001}]}}
     path = tiny_recipe(tmp_path, simulation=sim)
-    model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
+    model, _, _ = pipeline.load(path, data=str(tmp_path / "data"))
     from mbuild.stages import inertia
 
     inertia.compute(model, {"method": "convex_hull", "density": 1000.0})
@@ -82,7 +84,7 @@ def test_mouse_drop_opensim(built_mouse, data_root):
     from mbuild.apps.simulate import opensim as engine
 
     folder = built_mouse
-    model, doc, _ = recipe.load(REPO / "recipes" / "mouse.yaml", data=str(data_root))
+    model, doc, _ = pipeline.load(REPO / "recipes" / "mouse.yaml", data=str(data_root))
 
     # the default state is the recipe's rest pose, the muscles at the recipe's activation
     opensim.Logger.setLevelString("error")

@@ -17,7 +17,7 @@ N = 21  # poses across the elbow's range
 def _synthetic(path, variant="exact"):
     """`exact`: the cylinder and the sphere; `approximated`: the sphere as a round WrapEllipsoid, and
     a third muscle threading a WrapTorus."""
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     o = quiet_opensim()
     m = o.Model()
@@ -72,7 +72,7 @@ def _synthetic(path, variant="exact"):
 
 
 def _opensim(path, Q):
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     o = quiet_opensim()
     m = o.Model(str(path))
@@ -214,7 +214,7 @@ def approximated(tmp_path_factory):
 
 
 def test_exported_osim_writes_ellipsoids_and_tori_as_the_source(approximated):
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     tmp, _, _ = approximated
     o = quiet_opensim()
@@ -246,7 +246,7 @@ def test_ellipsoid_and_torus_approximated_within_the_bar(approximated):
     threader = root.find("tendon/spatial[@name='threader']")
     assert [e.tag for e in threader] == ["site", "site", "site"]
     Q = np.linspace(-1.5, 0.6, N)
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     o = quiet_opensim()
     m = o.Model(str(tmp / "source.osim"))

@@ -12,14 +12,13 @@ import yaml
 from mbuild.inputs import osim_read
 from mbuild.stages import register
 from mbuild.core.figures import pyplot, write_png
+from mbuild.inputs import recipe as recipe_mod
 
 
 def registrations(recipe: Path, data: str | None = None) -> tuple[dict, object, object, dict]:
     """(bone -> Registration, model, manifest, landmark config): the registration the build runs,
     with the recipe's own steps (ICP, thin-plate-spline warp), recomputed here because the warp is a
     function, not a cacheable matrix (about 10 s)."""
-    from mbuild.inputs import recipe as recipe_mod
-
     model, doc, manifest, _ = recipe_mod.prepare(Path(recipe), data)  # before any stage welds a DoF
     settings = doc.get("hindlimb")
     if not settings:

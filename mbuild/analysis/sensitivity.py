@@ -35,6 +35,7 @@ from mbuild.core.kinematics import Kinematics, MusclePaths, span
 from mbuild.core.model import Model
 from mbuild.core.figures import pyplot, write_csv, write_png
 from mbuild.analysis.sweeps import right_side, sweep_at_rest
+from mbuild.analysis.fig7 import joint_of
 
 N_BASE = 1024
 N_MAX = 1 << 17
@@ -160,8 +161,6 @@ def first_order(problem: dict, Y: np.ndarray, seed: int, resamples: int = 100) -
 def pairs(model: Model, muscles=None, joints=None) -> list[tuple]:
     """(muscle, DoF) for the muscles named (default the right side's) and the DoFs they span, or
     those of `joints` only (e.g. the paper's Fig. 9: hip, knee, ankle, shoulder, elbow, wrist)."""
-    from mbuild.analysis.fig7 import joint_of
-
     return [(m, dof) for m in (right_side(model) if muscles is None else [model.muscles[n] for n in muscles])
             for dof in span(model, m) if joints is None or joint_of(dof)[0] in joints]
 

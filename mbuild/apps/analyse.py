@@ -16,6 +16,15 @@ from pathlib import Path
 
 from mbuild.core.files import write_text
 from mbuild.core.errors import MbuildError
+from mbuild.analysis import moment_arms as ma
+from mbuild.analysis import registration as reg
+from mbuild.apps import render
+from mbuild.apps.simulate import run
+from mbuild.core.figures import write_csv
+from mbuild.inputs import recipe as recipe_mod
+from mbuild.stages import pipeline
+from mbuild.report import page as html
+from mbuild.validate import folder as folder_check
 
 
 @dataclass
@@ -41,9 +50,6 @@ def _every(k: int):
 
 
 def moment_arms(ctx: Context) -> str:
-    from mbuild.analysis import moment_arms as ma
-    from mbuild.core.figures import write_csv
-
     rows = ma.compute(ctx.model, 25)
     # the table only: a plot per muscle costs one to two seconds (minutes for all), and Figs 7 and 11
     # show the moment arms; `mbuild analyse moment-arms` draws them
@@ -68,8 +74,6 @@ def _short(v) -> bool:
 
 
 def simulate(ctx: Context) -> str:
-    from mbuild.apps.simulate import run
-
     res = run(ctx.folder, "mujoco", ctx.seconds, None, log=lambda s: None)
     write_text(ctx.analysis / "simulate_mujoco.json", json.dumps(res.as_dict(), indent=1) + "\n")
     return (f"analysis/simulate_mujoco.json: {ctx.seconds:g} s drop, {'stable' if res.stable else 'UNSTABLE'}, "
@@ -77,15 +81,11 @@ def simulate(ctx: Context) -> str:
 
 
 def renders(ctx: Context) -> str:
-    from mbuild.apps import render
-
     files = render.render(ctx.folder, ctx.report, *render.groups_of(ctx.model))
     return f"report/: {', '.join(p.name for p in files)}"
 
 
 def registration(ctx: Context) -> str:
-    from mbuild.analysis import registration as reg
-
     out = reg.sheet(ctx.recipe, ctx.report / "registration.png", ctx.data)
     if not out:
         return "skipped: the recipe registers no bones (no hindlimb section)"
@@ -93,8 +93,6 @@ def registration(ctx: Context) -> str:
 
 
 def page(ctx: Context) -> str:
-    from mbuild.report import page as html
-
     path, missing = html.write(ctx.folder)
     broken = html.problems(path)
     if broken:  # the page is written from what exists: a reference to nothing is a bug here
@@ -108,8 +106,6 @@ STEPS = [("moment-arms", moment_arms), *((f"fig{n}", paper_figure(n)) for n in (
 
 def check_built(folder: Path, recipe: str) -> None:
     """MbuildError unless `folder` holds a model built by `mbuild build` (stamp and report)."""
-    from mbuild.validate import folder as folder_check
-
     folder_check.read_stamp(folder, recipe)
     if not (folder / "report" / "validation.json").is_file():
         raise MbuildError(f"no report/validation.json: not a built model's folder; rebuild it: "
@@ -119,15 +115,13 @@ def check_built(folder: Path, recipe: str) -> None:
 def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=print,
         steps=None) -> dict[str, tuple[str, float]]:
     """Run the steps (default all); returns step -> (result line, seconds)."""
-    from mbuild.inputs import recipe as recipe_mod
-
     # before anything imports mujoco: it picks its OpenGL platform once, at import
     os.environ.setdefault("MUJOCO_GL", "egl")
     recipe = Path(recipe)
     if folder is not None:
         check_built(Path(folder), str(recipe))  # before the recipe's stages run
     log(f"loading {recipe} (the stages' cache makes this quick unless the code or data changed)")
-    model, _, _ = recipe_mod.load(recipe, data, log=log)
+    model, _, _ = pipeline.load(recipe, data, log=log)
     folder = Path(folder) if folder is not None else Path("build") / model.name
     check_built(folder, str(recipe))
     if not model.muscles:

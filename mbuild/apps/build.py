@@ -19,13 +19,16 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core import files as atomic
-from mbuild.inputs import recipe as recipe_mod
 from mbuild.core.files import write_text
 from mbuild.engines.worker import Background
 from mbuild.core.errors import MbuildError
 from mbuild.backends import mjcf, osim, sidecar, urdf
 from mbuild.core.model import Model
-from mbuild.stages import inertia
+from mbuild.core.stamp import STAMP, STAMP_SCHEMA, read_stamp
+from mbuild.core.kinematics import length_ranges, span
+from mbuild.core.wrapplan import Plan
+from mbuild.stages import pipeline, rest_stretch
+from mbuild.validate import hindlimb as hl
 from mbuild.validate import crosssim, skeleton
 from mbuild.report import validation as report
 from mbuild.validate import muscles as muscle_check
@@ -82,7 +85,7 @@ def _dump(obj) -> str:
     return json.dumps(obj, indent=1, sort_keys=False) + "\n"
 
 
-def export_all(model: Model, folder: Path) -> dict[str, Path]:
+def export_all(model: Model, folder: Path, wrap_plan: Plan | None = None) -> dict[str, Path]:
     files = output_files(model.name, folder)
     meshes = folder / "meshes"
     meshes.mkdir(parents=True, exist_ok=True)
@@ -91,7 +94,7 @@ def export_all(model: Model, folder: Path) -> dict[str, Path]:
     urdf.export(model, files["urdf"])
     # the sidecar carries what URDF cannot say: the muscles and the limit springs
     sidecar.export(model, folder / f"{model.name}.muscles.yaml")
-    mjcf.export(model, files["mjcf"])
+    mjcf.export(model, files["mjcf"], wrap_plan=wrap_plan)
     osim.export(model, files["osim"])
     return files
 
@@ -126,9 +129,6 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
         log(f"validate: cross-simulator check, {n_poses} random poses (pybullet, MuJoCo, OpenSim)")
         results["crosssim"] = crosssim.compare(model, files, n_poses=n_poses)
     if model.muscles:
-        from mbuild.core.kinematics import span
-        from mbuild.stages.muscles import length_ranges
-
         ranges = length_ranges(model)
         results["muscles"] = [
             {"name": m.name, "f_max_N": m.f_max, "l_opt_m": m.l_opt, "l_slack_m": m.l_slack,
@@ -136,12 +136,8 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
              "waypoints": len(m.waypoints), "dofs": span(model, m), "length_range_m": list(ranges[m.name]),
              "provisional": m.provisional}
             for m in model.muscles.values()]
-        from mbuild.stages import rest_stretch
-
         results["fibre_lengths"] = {**rest_stretch.distribution(model),
                                     "rest_stretch": model.stage_reports.get("rest_stretch")}
-        from mbuild.validate import hindlimb as hl
-
         if "l_slack" in model.stage_reports:
             results["forelimb_l_slack"] = hl.forelimb_slack_comparison(model.stage_reports["l_slack"])
         if "hindlimb" in model.stage_reports:
@@ -170,22 +166,9 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
     return results
 
 
-STAMP = ".mbuild-stamp"
-STAMP_SCHEMA = "mbuild-stamp/2"
 # what a build writes at the top of its folder besides <name>.*; anything else found in an old
 # folder (e.g. analysis/ from `mbuild analyse`) is carried over into the new one
 _BUILT_DIRS = ("meshes", "report", "stages")
-
-
-def read_stamp(out: Path) -> dict | None:
-    """The stamp of the build in `out` (None if missing, unreadable or of an older format)."""
-    try:
-        doc = json.loads((out / STAMP).read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(doc, dict) or doc.get("schema") != STAMP_SCHEMA or not isinstance(doc.get("files"), dict):
-        return None
-    return doc
 
 
 def up_to_date(out: Path, inputs: str) -> bool:
@@ -236,7 +219,7 @@ def build(recipe_path: Path, out: Path | None = None, data: str | None = None, f
     recipe_path = Path(recipe_path)
     if out is not None:
         _check_writable(Path(out))
-    model, doc, manifest = recipe_mod.load(recipe_path, data, log=log)
+    model, doc, manifest = pipeline.load(recipe_path, data, log=log)
     if fix_root:
         model.floating = False
     out = Path(out) if out else Path("build") / model.name
@@ -262,8 +245,8 @@ def _build_into(model: Model, doc: dict, out: Path, inputs: str, n_poses: int, l
 
 def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int, log, keep_failed,
                   bg: Background) -> tuple[int, Path]:
-    log(f"inertia: {doc['inertia']['method']} at {doc['inertia'].get('density', 1000.0)} kg/m^3")
-    summary = inertia.compute(model, doc["inertia"], progress=_progress(log, "inertia"))
+    finished = pipeline.finish(model, doc, log=log, progress=_progress(log, "inertia"))
+    summary = finished.inertia
     try:
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-{os.getpid()}-", dir=out.parent))
     except OSError as e:
@@ -273,7 +256,7 @@ def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int,
         write_text(staging / "stages" / "skeleton.json", _dump(skeleton_artefact(model)))
         write_text(staging / "stages" / "inertia.json", _dump(inertia_artefact(model, summary)))
         log("export: URDF, MJCF, OpenSim")
-        staged = export_all(model, staging)
+        staged = export_all(model, staging, finished.wrap_plan)
         pngs = {}
 
         def draw(partial: dict) -> None:  # while the worker checks the muscle paths

@@ -3,9 +3,9 @@ beside DIR, validate, and swap the folder in whole (nothing half-written on fail
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -15,11 +15,17 @@ import yaml
 
 from mbuild.core import files as atomic
 from mbuild.core.errors import MbuildError
+from mbuild.backends import mjcf, osim, urdf
+from mbuild.backends.geometry import write_meshes
+from mbuild.inputs.sources import REPO_ROOT
+from mbuild.report import conversion as val
 from mbuild.inputs import osim as reader
+from mbuild.stages import pipeline
 from mbuild.inputs import conversion as recipe_file
 from mbuild.inputs.choices import DEFAULT, Choices
 
 TARGETS = ("mjcf", "urdf", "osim", "recipe")
+WRITERS = {"urdf": urdf, "osim": osim}
 
 
 def _targets(to) -> tuple[str, ...]:
@@ -67,7 +73,7 @@ def recipe_text(model, notes: reader.Notes, source: dict, choices: Choices) -> s
 
 def _read(osim_path: Path, warn, choices: Choices, name: str | None, gravity):
     """The model with the recipe's choices and its overrides of the model's name and gravity."""
-    model, notes = reader.read(osim_path, warn=warn, choices=choices)
+    model, notes = pipeline.read_osim(osim_path, warn=warn, choices=choices)
     if name is not None:
         model.name = name
     if gravity is not None:
@@ -77,8 +83,6 @@ def _read(osim_path: Path, warn, choices: Choices, name: str | None, gravity):
 
 def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, progress):
     """OpenSim against the MJCF (mbuild.validate.conversion): report/ and its summary."""
-    from mbuild.validate import conversion as val
-
     why = {}
     for p in notes.moving_points:
         why.setdefault(p["muscle"], f"MovingPathPoint on a carrier body (fit error {p['fit_max_m']:.2g} m)")
@@ -124,8 +128,6 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
             os.chmod(staging, 0o755)
             files = {}
             if {"mjcf", "urdf", "osim"} & set(to):
-                from mbuild.backends.geometry import write_meshes
-
                 t = time.perf_counter()
                 log("meshes")
                 mesh_report = write_meshes(model, notes.meshes, staging / "meshes", warn_)
@@ -137,7 +139,10 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                     t = time.perf_counter()
                     log(fmt)
                     files[fmt] = staging / f"{stem}{suffix}"
-                    importlib.import_module(f"..io.{fmt}", __package__).export(model, files[fmt])
+                    if fmt == "mjcf":
+                        mjcf.export(model, files[fmt], wrap_plan=pipeline.finish_conversion(model))
+                    else:
+                        WRITERS[fmt].export(model, files[fmt])
                     timings[fmt] = time.perf_counter() - t
             if "recipe" in to:
                 files["recipe"] = staging / "recipe.yaml"
@@ -171,8 +176,6 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
             atomic.write_text(staging / "report" / "conversion.json", json.dumps(summary, indent=1))
             atomic.swap_in(staging, out)
         except BaseException:
-            import shutil
-
             shutil.rmtree(staging, ignore_errors=True)
             raise
     return summary
@@ -183,7 +186,7 @@ def import_recipe(osim_path, out_path, warn=print) -> dict:
     unless under the data root)."""
     osim_path = Path(osim_path).resolve()
     out_path = Path(out_path)
-    model, notes = reader.read(osim_path, warn=warn)
+    model, notes = pipeline.read_osim(osim_path, warn=warn)
     text = recipe_text(model, notes, recipe_file.source_entry(osim_path, out_path.parent), DEFAULT)
     atomic.write_text(out_path, text)
     return yaml.safe_load(text)
@@ -193,8 +196,6 @@ def build(recipe_path, out_dir=None, data: str | None = None, validate: bool = T
           warn=None) -> dict:
     """`mbuild build` of a conversion recipe: its source model converted again with its choices, the
     same outputs as `mbuild convert` (default folder: build/convert/<name> beside the repository)."""
-    from mbuild.inputs.sources import REPO_ROOT
-
     rec = recipe_file.load(Path(recipe_path), data)
     out = Path(out_dir) if out_dir else REPO_ROOT / "build" / "convert" / rec.name
     return convert(rec.osim, out, progress=progress, validate=validate, warn=warn, choices=rec.choices,

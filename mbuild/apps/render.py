@@ -13,6 +13,7 @@ import numpy as np
 
 from mbuild.core.files import write_bytes
 from mbuild.core.errors import MbuildError
+from mbuild.apps.simulate import mujoco as sm
 
 # muscle paths by group (RGBA); anything else keeps a neutral red
 GROUP_RGBA = {"forelimb": (0.95, 0.45, 0.05, 1.0), "hindlimb": (0.10, 0.40, 0.95, 1.0)}
@@ -82,8 +83,6 @@ def render(folder: Path, out: Path, body_group: dict[str, str], muscle_group: di
     os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
     from PIL import Image
-
-    from mbuild.apps.simulate import mujoco as sm
 
     _, m = sm.load(Path(folder))
     d = sm.start(m, drop=0.0)  # the lowest bone point on the floor

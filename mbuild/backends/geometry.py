@@ -12,6 +12,7 @@ import trimesh
 from mbuild.core.errors import MbuildError
 from mbuild.core import meshes
 from mbuild.core.model import MeshRef, Model
+from mbuild.core.files import write_bytes
 
 
 def body_mesh(parts: list[dict]) -> trimesh.Trimesh:
@@ -26,8 +27,6 @@ def body_mesh(parts: list[dict]) -> trimesh.Trimesh:
 def write_meshes(model: Model, parts: dict[str, list[dict]], mesh_dir: Path, warn=print) -> dict[str, dict]:
     """Writes `mesh_dir/<body>.stl` for each body with geometry and points the IR's bodies at them;
     a mesh that cannot be read is a warning (as in OpenSim), and its body keeps the others."""
-    from mbuild.core.files import write_bytes
-
     report = {}
     for body, items in sorted(parts.items()):
         if body not in model.bodies:

@@ -9,6 +9,7 @@ dependent, through a massless interim body named as in the paper's SDF."""
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -16,8 +17,11 @@ import numpy as np
 from lxml import etree
 from scipy.spatial.transform import Rotation
 
+from mbuild.core import muscle as hill
+from mbuild.core.errors import MbuildError
 from mbuild.core.kinematics import axis_inertias
-from mbuild.core.model import Dof, Model
+from mbuild.core.model import Dof, Model, PathWrap, is_world
+from mbuild.core.placement import lowest_sphere_point
 from mbuild.backends.xmlfmt import INTERIM_INERTIA, INTERIM_MASS, interim_name, num, sub, vec, write
 
 FREE_COORDS = ("rx", "ry", "rz", "tx", "ty", "tz")
@@ -122,8 +126,6 @@ def _runs(dofs: list[Dof]) -> list[list[int]]:
         n += 1
     if any(d.kind == "slide" for d in dofs[n:]) or n > 3 or (
             n and np.linalg.matrix_rank(np.array([d.axis for d in dofs[:n]]), tol=1e-9) < n):
-        from mbuild.core.errors import MbuildError
-
         raise MbuildError("a slide after a rotation (or dependent slides) cannot be written as an OpenSim "
                           "CustomJoint", key=", ".join(d.name for d in dofs))
     if n == len(dofs):
@@ -174,8 +176,6 @@ def settings(model: Model) -> dict:
 
 def read_settings(path: Path) -> dict:
     """The settings export() recorded in the file's leading comment (what mbuild.apps.simulate reads)."""
-    import json
-
     root = etree.parse(str(path)).getroot()
     node = root.getprevious()
     while node is not None:
@@ -205,16 +205,12 @@ def limit_damping(model: Model, min_inertia: float) -> dict[str, float]:
 
 
 def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
-    import json
-
-    from mbuild.stages import contacts
-
     opts = settings(model)
     # the massless links that split a joint get the inertia floor too: at the ankle, whose inversion
     # and adduction share an axis, their difference moves the interim link alone
     interim_inertia = max(INTERIM_INERTIA, float(opts["min_inertia"]))
     rest = model.poses.get("rest", {})
-    spheres = contacts.paw_spheres(model) if model.floating else []
+    spheres = list(model.contacts) if model.floating else []
     doc = etree.Element("OpenSimDocument", Version="40000")
     m = sub(doc, "Model", name=model.name)
     sub(m, "gravity", "0 0 -9.81" if model.gravity is None else vec(model.gravity))
@@ -223,8 +219,6 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
     bodyset = sub(sub(m, "BodySet", name="bodyset"), "objects")
     jointset = sub(sub(m, "JointSet", name="jointset"), "objects")
     forceset = sub(sub(m, "ForceSet", name="forceset"), "objects")
-
-    from mbuild.backends.mjcf import is_world
 
     world = is_world(model)  # a reference model's ground is OpenSim's ground again
 
@@ -246,7 +240,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
                 j = sub(jointset, "FreeJoint", name=f"{name}_free")
                 coords = sub(j, "coordinates")
                 # start above the floor: the lowest sphere `start_clearance` above z = 0
-                height = (float(opts["start_clearance"]) - contacts.lowest_point(model, spheres)) if spheres else 0.0
+                height = (float(opts["start_clearance"]) - lowest_sphere_point(model, spheres)) if spheres else 0.0
                 for c in FREE_COORDS:
                     big = math.pi if c.startswith("r") else 1.0
                     _coordinate(coords, f"{name}_{c}", -big, big, height if c == "tz" else 0.0)
@@ -382,8 +376,6 @@ def _wrap_objects(m, bodyset, model: Model, world: bool) -> None:
 
 def _path_wraps(path, m) -> None:
     """The muscle's PathWrapSet: its wrap objects in path order, with their method and point range."""
-    from mbuild.core.model import PathWrap
-
     objs = sub(sub(path, "PathWrapSet"), "objects")
     for k, name in enumerate(m.wraps):
         pw = m.path_wraps.get(name, PathWrap())
@@ -397,8 +389,6 @@ def _muscle(forceset, m, activation: float = 0.01, body_path=lambda n: f"/bodyse
     """DeGrooteFregly2016Muscle with a rigid tendon: De Groote's curves, as the paper's. Its f_v and
     f_PE are OpenSim's re-fits of the published constants (see mbuild.core.muscle.OPENSIM_CURVES); the
     tendon strain is chosen so that OpenSim's k_T = log(6) / strain equals Table 3's 35."""
-    from mbuild.core import muscle as hill
-
     el = sub(forceset, "DeGrooteFregly2016Muscle", name=m.name)
     sub(el, "appliesForce", "true")
     path = sub(el, "GeometryPath", name="path")

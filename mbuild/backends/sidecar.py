@@ -10,6 +10,7 @@ import yaml
 
 from mbuild.core.files import write_text
 from mbuild.core.model import Model, Muscle, Waypoint
+from mbuild.backends.urdf import link_frames
 
 
 # pybullet's step when the recipe names none: 1 kHz is the rate a muscle-driven mouse is controlled at
@@ -19,8 +20,6 @@ DEFAULT_TIMESTEP = 0.001
 
 
 def export(model: Model, path: Path) -> None:
-    from mbuild.backends.urdf import link_frames
-
     frames = link_frames(model)
 
     def on_link(w: Waypoint):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 
 class MbuildError(Exception):
     """A problem with the user's input. The CLI prints it without a traceback and exits with code 2."""
@@ -25,3 +27,22 @@ class MbuildError(Exception):
     def format(self) -> str:
         where = ": ".join(part for part in (self.file, self.key) if part)
         return f"{where}: {self.message}" if where else self.message
+
+
+ENGINE_MESSAGE_MAX = 300
+
+
+def engine_message(e: BaseException) -> str:
+    """The first line of an engine's error (a header ending in ':' joined to the next), bounded."""
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()] or [type(e).__name__]
+    msg = lines[0]
+    for ln in lines[1:]:
+        if not msg.endswith(":"):
+            break
+        msg = f"{msg} {ln}"
+    msg = re.sub(r"^std::exception in '.*?':\s*", "", msg)
+    msg = re.sub(r"SimTK Exception thrown at \S+:\d+:\s*", "", msg)
+    msg = " ".join(msg.split())
+    if len(msg) > ENGINE_MESSAGE_MAX:
+        msg = msg[:ENGINE_MESSAGE_MAX] + "..."
+    return msg

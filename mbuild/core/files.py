@@ -3,6 +3,7 @@ an output folder replaced as one set (swap_in), with its lock and the litter of 
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from pathlib import Path
@@ -42,6 +43,7 @@ import shutil
 import sys
 import time
 from contextlib import contextmanager
+from mbuild.core.errors import MbuildError
 
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
@@ -136,8 +138,6 @@ def locked(out: Path, log=None):
     try:
         f = open(path, "a")
     except OSError as e:
-        from mbuild.core.errors import MbuildError
-
         raise MbuildError(f"cannot create the build lock: {e.strerror}", file=path) from e
     with f:
         try:
@@ -152,10 +152,15 @@ def locked(out: Path, log=None):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-def file_sha256(path: Path) -> str:
-    from mbuild.inputs.sources import sha256
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
-    return sha256(path)
+
+file_sha256 = sha256
 
 
 def manifest(folder: Path, skip: tuple[str, ...] = ()) -> dict[str, list]:

@@ -286,3 +286,25 @@ def sweep(model: Model, dof: str, n: int) -> np.ndarray:
     Q = np.zeros((n, len(names)))
     Q[:, names.index(dof)] = np.linspace(d.lower, d.upper, n)
     return Q
+
+
+# the moment-arm bar, one definition for the wrap fit, the conditional-point fit and the conversion's
+# validation: RMS error <= max(5 % of the reference's peak |moment arm|, 0.1 mm); below 0.1 mm, 5 % of
+# a small animal's moment arm is below what can be measured
+BAR_FRACTION = 0.05
+BAR_FLOOR = 1e-4  # m
+
+
+def moment_arm_bar(peak: float) -> float:
+    """The bar (m) for a muscle x coordinate pair whose reference peak |moment arm| is `peak` (m)."""
+    return max(BAR_FRACTION * peak, BAR_FLOOR)
+
+
+def length_ranges(model: Model) -> dict[str, tuple[float, float]]:
+    """Each muscle's min and max l_mt over its spanned DoFs' ranges (MuJoCo's `lengthrange`)."""
+    kin = Kinematics(model)
+    out = {}
+    for m in model.muscles.values():
+        L = MusclePaths(kin, [m]).lengths(sample_poses(model, span(model, m)))[:, 0]
+        out[m.name] = (float(L.min()), float(L.max()))
+    return out

@@ -3,6 +3,7 @@ SI units and radians throughout; body frames are the bone meshes' frames."""
 
 from __future__ import annotations
 
+from typing import NamedTuple
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -141,6 +142,13 @@ class WrapObject:
     # [inner_radius, outer_radius] (torus)
 
 
+class ContactSphere(NamedTuple):
+    """A contact sphere fixed to a body (placed by the contacts stage, written by every back end)."""
+    body: str
+    centre: np.ndarray  # in the body frame, m
+    radius: float  # m
+
+
 @dataclass
 class Model:
     name: str
@@ -161,6 +169,8 @@ class Model:
     # kinematics in the order given (a driver is set before the DoFs it drives)
     couplings: dict[str, Coupling] = field(default_factory=dict)
     gravity: np.ndarray | None = None  # m/s^2 in the root frame; None: -9.81 along z (the mouse's)
+    # the contacts stage's spheres (empty until it runs, and for a model that does not float)
+    contacts: list[ContactSphere] = field(default_factory=list)
     # order()'s last answer and the tree it was for: the kinematics ask for it thousands of times a build
     _order_memo: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
@@ -259,3 +269,9 @@ def horner(x, coefs):
     for a in coefs[-2::-1]:
         y = a + y * x
     return y
+
+
+def is_world(model: Model) -> bool:
+    """A reference model's massless fixed `ground` is the engines' world (its geometry drawn there)."""
+    body = model.bodies[model.root]
+    return not model.floating and model.root == "ground" and body.inertial is None

@@ -34,3 +34,13 @@ def lowest_point(model: Model, q: np.ndarray) -> float:
 def root_height(model: Model, q: np.ndarray, clearance: float) -> float:
     """Root z that puts the lowest bone point `clearance` above the floor."""
     return clearance - lowest_point(model, q)
+
+
+def lowest_sphere_point(model: Model, spheres, pose: dict[str, float] | None = None) -> float:
+    """Lowest z (root frame, m) of any contact sphere's surface in `pose` (default: the rest pose),
+    with the root at the origin and unrotated."""
+    kin = Kinematics(model)
+    q = model.pose_vector(model.poses.get("rest", {}) if pose is None else pose)
+    R, p = kin.forward(q)
+    z = [float((R[0, kin.index[b]] @ c + p[0, kin.index[b]])[2]) - r for b, c, r in spheres]
+    return min(z)

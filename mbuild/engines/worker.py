@@ -19,6 +19,7 @@ import traceback
 from pathlib import Path
 
 from mbuild.core.errors import MbuildError
+from mbuild.engines.opensim import quiet_opensim
 
 
 def jobs() -> int:
@@ -133,10 +134,9 @@ class Background:
 
 def _serve(jobs_fd: int, answers_fd: int) -> None:
     with os.fdopen(jobs_fd, "rb") as jobs_in, os.fdopen(answers_fd, "wb") as answers:
-        # import the engines while the build process is still exporting (this takes a second or two)
-        from mbuild.validate import crosssim, muscles  # noqa: F401
-
-        crosssim.quiet_opensim()
+        # import the engines while the build process is still exporting (this takes a second or two);
+        # the job's own module (a check above this floor) is imported by unpickling its function
+        quiet_opensim()
         import mujoco  # noqa: F401
 
         while True:

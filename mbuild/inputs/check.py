@@ -1,4 +1,4 @@
-"""Input checks shared by `mbuild check` and `recipe.load()`: every bad input a clean MbuildError that
+"""Input checks shared by `mbuild check` and `pipeline.load()`: every bad input a clean MbuildError that
 names the file and the key, found before any expensive stage runs.
 
 Reading: bytes -> UTF-8 -> safe YAML with duplicate-key detection, a nesting bound and an alias budget
@@ -15,6 +15,7 @@ from pathlib import Path, PurePosixPath
 import yaml
 
 from mbuild.core.errors import MbuildError
+from mbuild.core import meshes
 
 MAX_BYTES = 64 << 20  # a recipe or manifest larger than this is not one
 MAX_DEPTH = 64  # nesting of YAML collections
@@ -311,8 +312,6 @@ MESH_EXTENT_M = (1e-5, 5.0)
 
 
 def check_mesh(path: Path, scale: float, key: str | None = None) -> None:
-    from mbuild.core import meshes
-
     if Path(path).suffix.lower() == ".stl":
         check_stl(path)
     size = float(max(meshes.load(path, scale).extents))
@@ -358,13 +357,3 @@ def check_landmarks(model, recipe_file, landmarks_file: Path) -> None:
             raise MbuildError(
                 f"body {body!r}, which the hindlimb registration needs, is not among the recipe's bodies "
                 f"(recipe {recipe_file}; renamed or removed?)", file=landmarks_file, key=key)
-
-
-# ------------------------------------------------------------------------------------------ command
-def check(recipe_path, data: str | None = None) -> dict:
-    """Everything `mbuild build` checks before its first expensive stage; returns counts."""
-    from mbuild.inputs import recipe as recipe_mod
-
-    model, doc, manifest, verified = recipe_mod.prepare(Path(recipe_path), data)
-    n_dofs = sum(len(j.dofs) for j in model.joints.values())
-    return {"bodies": len(model.bodies), "dofs": n_dofs, "sources": verified}

@@ -23,6 +23,7 @@ from mbuild.inputs import check
 from mbuild.core.errors import MbuildError
 from mbuild.inputs.sources import data_root, sha256
 from mbuild.inputs.choices import CHOICES, DEFAULT, Choices
+from mbuild.inputs.recipe import check_schema
 
 SCHEMA = "mbuild-osim-conversion/1"
 HEADER = """\
@@ -103,8 +104,6 @@ def is_conversion(path: Path) -> bool:
 def load(path: Path, data: str | None = None) -> Recipe:
     """Reads and checks a conversion recipe: the schema, finite numbers, the source model found and
     unchanged (sha256)."""
-    from mbuild.inputs.recipe import check_schema
-
     path = Path(path)
     doc = check.read_yaml(path, "recipe")
     if not isinstance(doc, dict):

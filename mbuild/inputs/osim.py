@@ -65,6 +65,10 @@ class Notes:
     dependent: dict[str, str] = field(default_factory=dict)  # coordinate -> how it is represented
     limits: dict[str, str] = field(default_factory=dict)  # coordinate -> where its MJCF limit comes from
     version: int = 0
+    # conditional path points left for the pipeline's fit (stages.conditional), with the live OpenSim
+    # model, its state and the choices it needs: a reader only reads
+    pending_conditional: list[dict] = field(default_factory=list)
+    live: tuple | None = field(default=None, repr=False)
 
 
 def _np3(v) -> np.ndarray:
@@ -341,7 +345,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
         if c.get_locked() and name in own and name not in couplings:
             held[name] = Coupling(name, None, np.array([c.getDefaultValue()]), "locked coordinate")
     model.couplings = {**held, **couplings}
-    _check_order(model)
+    check_order(model)
     model.poses["rest"] = _defaults(model, coords, own)
     for name, c in coords.items():
         if name in own and name not in couplings and name not in held:
@@ -353,7 +357,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     _wraps(opensim, osim, model)
     _markers(osim, model)
     _muscles(opensim, osim, state, model, notes, warn, (couplers, own, coords, ch))
-    _check_order(model)
+    check_order(model)
     _geometry(opensim, osim, path, notes, warn)
     return model
 
@@ -507,7 +511,7 @@ def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, 
                  child_position=pc, child_rotation=Rc)
 
 
-def _check_order(model: Model) -> None:
+def check_order(model: Model) -> None:
     names = set(model.dof_names())
     for c in model.couplings.values():
         if c.dof not in names or (c.driver is not None and c.driver not in names):
@@ -678,11 +682,8 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
             float(mu.getPennationAngleAtOptimalFiberLength()), float(mu.getMaxContractionVelocity()) * l_opt,
             pts, group=mu.getConcreteClassName(), wraps=wraps, path_wraps=path_wraps)
     if pending:
-        from mbuild.stages.conditional import fit_conditional
-
-        ch = ctx[3]
-        fit_conditional(opensim, osim, state, model, pending, notes, ch.min_mass, ch.min_inertia,
-                        ch.carrier_armature_per_n)
+        notes.pending_conditional = pending
+        notes.live = (opensim, osim, state, ctx[3])
 
 
 def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:

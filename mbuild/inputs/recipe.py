@@ -16,7 +16,10 @@ from scipy.spatial.transform import Rotation
 from mbuild.inputs import check
 from mbuild.core.errors import MbuildError
 from mbuild.core.model import Body, Dof, Joint, LimitSpring, MeshRef, Model
-from mbuild.inputs.sources import Manifest, data_root
+from mbuild.inputs.sources import REPO_ROOT, Manifest, data_root
+
+# Charles et al.'s landmarks on this model's bones (read by the register stage; checked here)
+LANDMARKS = REPO_ROOT / "sources" / "landmarks" / "charles_to_mouse.yaml"
 
 DEFAULT_LIMITS = {"stiffness": 0.01, "damping": 1e-4, "transition": 5.0}
 
@@ -134,45 +137,13 @@ def prepare(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest,
         check.data_path(m["source"], manifest.root, f, f"muscles[{i}].source", "muscle source")
         manifest.resolve(m["source"], f, f"muscles[{i}].source")
     if doc.get("hindlimb"):
-        from mbuild.stages import register
-
         ref = doc["hindlimb"]["reference"]
         check.data_path(ref, manifest.root, f, "hindlimb.reference", "reference model")
         manifest.resolve(ref, f, "hindlimb.reference")
-        check.check_landmarks(model, f, register.LANDMARKS)
+        check.check_landmarks(model, f, LANDMARKS)
     for b in model.bones():
         check.check_mesh(b.mesh.path, b.mesh.scale, key=f"{b.mesh.key} (units, body {b.name})")
     return model, doc, manifest, len(manifest.verified)
-
-
-def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Manifest]:
-    """Recipe file -> (IR, raw recipe, manifest with the data root)."""
-    path = Path(path)
-    model, doc, manifest, _ = prepare(path, data)
-    if doc.get("muscles"):
-        from mbuild.stages import muscles
-
-        muscles.load(model, doc["muscles"], manifest, str(path))
-    if doc.get("hindlimb"):
-        from mbuild.stages import hindlimb
-
-        found, report = hindlimb.build(model, doc["hindlimb"], manifest, doc["bodies"], log, file=str(path))
-        for m in found:
-            if m.name in model.muscles:
-                raise MbuildError(f"duplicate muscle {m.name!r}", file=str(path), key="hindlimb")
-            model.muscles[m.name] = m
-        model.stage_reports["hindlimb"] = report
-    if model.muscles and doc.get("muscle_lengths", {}).get("max_at_rest"):
-        from mbuild.stages import rest_stretch
-
-        model.stage_reports["rest_stretch"] = rest_stretch.bound(model, doc["muscle_lengths"]["max_at_rest"])
-    if doc.get("reduce"):
-        # welds DoFs last: the muscle stages (registration, pose maps, scaling) see the whole skeleton,
-        # and muscles reference bodies only, so welding leaves them as they are
-        from mbuild.stages import reduce
-
-        model.stage_reports["reduce"] = reduce.apply(model, doc["reduce"], model.poses.get("rest", {}), str(path))
-    return model, doc, manifest
 
 
 def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:
@@ -301,3 +272,10 @@ _Dumper.add_representer(list, _represent_list)
 
 def dump(doc: dict, header: str = "") -> str:
     return header + yaml.dump(doc, Dumper=_Dumper, sort_keys=False, width=120)
+
+
+def check_only(recipe_path, data: str | None = None) -> dict:
+    """Everything `mbuild build` checks before its first expensive stage; returns counts."""
+    model, doc, manifest, verified = prepare(Path(recipe_path), data)
+    n_dofs = sum(len(j.dofs) for j in model.joints.values())
+    return {"bodies": len(model.bodies), "dofs": n_dofs, "sources": verified}

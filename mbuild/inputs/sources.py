@@ -11,6 +11,8 @@ from pathlib import Path
 import yaml
 
 from mbuild.core.errors import MbuildError
+from mbuild.core.files import sha256, write_text
+from mbuild.inputs.check import data_path, read_yaml, shorten
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_DATA_ROOT = REPO_ROOT.parent / "shared" / "data"
@@ -35,14 +37,6 @@ def data_root(option: str | os.PathLike | None = None) -> Path:
     return root.resolve()
 
 
-def sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 @dataclass(frozen=True)
 class Source:
     key: str  # path under the data root, forward slashes
@@ -58,7 +52,6 @@ class Manifest:
     """sources/manifest.yaml: `files: {relative/path: {sha256: ..., units: m}}`."""
 
     def __init__(self, path: Path, root: Path, referrer: str | None = None):
-        from mbuild.inputs.check import data_path, read_yaml, shorten
 
         self.path = Path(path)
         self.root = root
@@ -105,7 +98,6 @@ class Manifest:
         path = self.root / key
         if key in self._verified:
             return path
-        from mbuild.inputs.check import data_path
 
         data_path(key, self.root, str(self.path), f"files.{key}")
         if path.is_dir():
@@ -142,6 +134,5 @@ def write_manifest(path: Path, root: Path, keys: list[str], units: dict[str, str
         "# --data or $MBUILD_DATA to override) with their sha256. See ../shared/data/README.md.\n"
         + yaml.safe_dump({"files": files}, sort_keys=True)
     )
-    from mbuild.core.files import write_text
 
     write_text(path, text)

@@ -11,6 +11,7 @@ import numpy as np
 
 from mbuild.core.figures import pyplot, write_csv, write_png
 from mbuild.core.files import write_text
+from mbuild.validate.conversion import compare
 
 SHEET_COLUMNS, SHEET_ROWS = 5, 4
 
@@ -251,3 +252,12 @@ def write(result: dict, curves: dict, folder: Path) -> list[Path]:
     write_text(folder / "validation.json", json.dumps(_round(result), indent=1, sort_keys=True) + "\n")
     write_text(folder / "validation.md", markdown(result))
     return out + [folder / "validation.json", folder / "validation.md"]
+
+
+def validate(osim_path, mjcf_path, report_dir=None, **options) -> dict:
+    """`validate.conversion.compare` (options as there), its report written into `report_dir` if given;
+    returns the summary and tables (the content of validation.json)."""
+    result, curves = compare(osim_path, mjcf_path, **options)
+    if report_dir is not None:
+        write(result, curves, Path(report_dir))
+    return result

@@ -8,6 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.files import write_bytes, write_text
+from mbuild.core.figures import png_bytes, pyplot
+from mbuild.validate import hindlimb as hlmod
+from mbuild.validate.hindlimb import fig6_rms as _rms
 
 # Agreement required of each engine against mbuild's kinematics, (metres, radians). MuJoCo and
 # OpenSim read and compute in double precision. pybullet 3.2.7 parses URDF numbers in single
@@ -140,8 +143,6 @@ def summary_lines(results: dict) -> list[str]:
 
 
 def _ranges_png(ranges: list[dict]) -> bytes:
-    from mbuild.core.figures import png_bytes, pyplot
-
     plt = pyplot()
     first: dict[str, dict] = {}
     for r in ranges:
@@ -171,8 +172,6 @@ def figures(results: dict) -> dict[str, bytes]:
     out = {"ranges.png": _ranges_png(results["ranges"])}
     hl = results.get("hindlimb")
     if hl:
-        from mbuild.validate import hindlimb as hlmod
-
         out["fig6.png"] = hlmod.fig6_png(hl)
         if hl.get("fig6_all"):
             out["fig6_all.png"] = hlmod.fig6_all_png(hl)
@@ -325,7 +324,6 @@ def write(results: dict, folder: Path, pngs: dict[str, bytes] | None = None) -> 
             for k, v in fe.items():
                 md.append(f"| {k} | {v['rms_opensim']:.4f} | {v['rms_mujoco']:.4f} | {v['max_engine_difference_m'] * 1e3:.4f} |")
         if hl.get("fig6_all"):
-            from mbuild.validate.hindlimb import fig6_rms as _rms
             all_rms = _rms(hl, "fig6_all")
             md += ["", "### Every hindlimb muscle over its main coordinate (via-point polylines, this model's kinematics "
                    "= OpenSim = MuJoCo to 1e-9 m)", "", "![fig6_all](fig6_all.png)", "",

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, Model, Waypoint
+from mbuild.core.kinematics import Kinematics, MusclePaths, moment_arm_bar
 
 N_SWEEP = 31  # not the validation's 21 (they share 11): the fit also sees between the points it is checked at
 LENGTH_WEIGHT = 0.3  # lengths count less than moment arms (as in io/wrapping.py)
@@ -117,16 +118,13 @@ def _opensim_samples(osim, state, model: Model, sweeps: dict[str, list[str]], in
 
 def _fit_muscle(model: Model, m, points: list[dict], sample: dict, index: dict) -> tuple[float, float]:
     """Fit one muscle's carriers; returns the moment arms' RMS error with the fixed points and fitted."""
-    from mbuild.core.kinematics import Kinematics, MusclePaths
-    from mbuild.validate.conversion import BAR_ABSOLUTE, BAR_RELATIVE
-
     Q, cols, target_r, target_L = sample["Q"], sample["cols"], sample["r"], sample["L"]
     # each sweep weighed by the bar its pair is held to (5 % of its peak, at least 0.1 mm): a small
     # moment arm about one coordinate counts as much as a large one about another
     weight = np.empty(len(Q))
     for col in np.unique(cols):
         rows = cols == col
-        weight[rows] = 1.0 / max(BAR_RELATIVE * float(np.max(np.abs(target_r[rows]))), BAR_ABSOLUTE)
+        weight[rows] = 1.0 / moment_arm_bar(float(np.max(np.abs(target_r[rows]))))
     kin = Kinematics(model, only=[w.body for w in m.waypoints])  # the muscle's bones alone
     paths = MusclePaths(kin, [m])
 

@@ -20,8 +20,9 @@ import re
 
 import numpy as np
 
+from mbuild.core import meshes
 from mbuild.core.errors import MbuildError
-from mbuild.core.model import Model
+from mbuild.core.model import ContactSphere, Model
 
 DEFAULT_SPHERES = [{"bodies": r"^[LR][FB]Phalange[0-9]+$", "radius": 0.0005, "at": "distal"}]
 
@@ -34,10 +35,8 @@ def _origin_in_body(model: Model, body: str) -> np.ndarray:
     return np.asarray(j.child_position, float)
 
 
-def paw_spheres(model: Model, settings: dict | None = None) -> list[tuple[str, np.ndarray, float]]:
+def paw_spheres(model: Model, settings: dict | None = None) -> list[ContactSphere]:
     """[(body, centre in the body frame (m), radius (m))] in model order."""
-    from mbuild.core import meshes
-
     if settings is None:
         settings = (model.simulation or {}).get("contacts", {})
     # the default (the mouse's digits) applies quietly where it matches; a recipe's own list must match
@@ -63,7 +62,7 @@ def paw_spheres(model: Model, settings: dict | None = None) -> list[tuple[str, n
                                   key=f"simulation.contacts.spheres[{k}].bodies")
             mesh = meshes.load(b.mesh.path, b.mesh.scale)
             if at == "centroid":
-                out.append((name, np.asarray(mesh.convex_hull.centroid, float), radius))
+                out.append(ContactSphere(name, np.asarray(mesh.convex_hull.centroid, float), radius))
                 continue
             v = np.asarray(mesh.vertices, float)
             origin = _origin_in_body(model, name)
@@ -71,17 +70,10 @@ def paw_spheres(model: Model, settings: dict | None = None) -> list[tuple[str, n
             tip = v[int(np.argmax(d))]
             direction = (tip - origin) / max(d.max(), 1e-12)
             centre = tip - radius * direction if d.max() > radius else origin.copy()
-            out.append((name, centre, radius))
+            out.append(ContactSphere(name, centre, radius))
     return out
 
 
-def lowest_point(model: Model, spheres, pose: dict[str, float] | None = None) -> float:
-    """Lowest z (root frame, m) of any sphere's surface in `pose` (default: the rest pose), with the
-    root at the origin and unrotated."""
-    from mbuild.core.kinematics import Kinematics
-
-    kin = Kinematics(model)
-    q = model.pose_vector(model.poses.get("rest", {}) if pose is None else pose)
-    R, p = kin.forward(q)
-    z = [float((R[0, kin.index[b]] @ c + p[0, kin.index[b]])[2]) - r for b, c, r in spheres]
-    return min(z)
+def place(model: Model) -> None:
+    """The pass: a floating model's contact spheres into the IR (`model.contacts`) for the writers."""
+    model.contacts = paw_spheres(model) if model.floating else []

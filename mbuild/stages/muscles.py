@@ -21,9 +21,11 @@ import numpy as np
 import yaml
 
 from mbuild.core.errors import MbuildError
-from mbuild.core.kinematics import Kinematics, MusclePaths, sample_poses, span, zero_pose_frames
+from mbuild.core.kinematics import Kinematics, MusclePaths, length_ranges, sample_poses, span, zero_pose_frames  # noqa: F401 (length_ranges: re-exported)
 from mbuild.core.model import Model, Muscle, Waypoint
 from mbuild.inputs.sources import REPO_ROOT, Manifest
+from mbuild.inputs import cache
+from mbuild.stages import slack
 
 MIRROR = np.array([-1.0, 1.0, 1.0])
 MODELS = {"millard_rt", "degroote", "hill_rigid"}
@@ -162,9 +164,6 @@ def skeleton_fingerprint(model: Model) -> list:
 
 def _manal_buchanan(model: Model, muscles: list[Muscle], entry: dict, manifest: Manifest) -> list[dict]:
     """l_slack by the paper's Appendix C for each muscle (cached by content); sets m.l_slack."""
-    from mbuild.inputs import cache
-    from mbuild.stages import slack
-
     k = cache.key(entry, manifest.get(entry["source"]).sha256, skeleton_fingerprint(model),
                   code=("stages/slack.py", "stages/muscles.py", "core/muscle.py", "core/kinematics.py"))
     doc = cache.load("l_slack", k)
@@ -176,13 +175,3 @@ def _manal_buchanan(model: Model, muscles: list[Muscle], entry: dict, manifest: 
         if est["identifiable_interval_m"] is None:
             m.provisional["l_slack"] = "Appendix C found no l_slack that all lengths agree on; compromise"
     return doc
-
-
-def length_ranges(model: Model) -> dict[str, tuple[float, float]]:
-    """Each muscle's min and max l_mt over its spanned DoFs' ranges (MuJoCo's `lengthrange`)."""
-    kin = Kinematics(model)
-    out = {}
-    for m in model.muscles.values():
-        L = MusclePaths(kin, [m]).lengths(sample_poses(model, span(model, m)))[:, 0]
-        out[m.name] = (float(L.min()), float(L.max()))
-    return out

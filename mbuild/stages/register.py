@@ -24,11 +24,11 @@ from mbuild.core.errors import MbuildError
 from mbuild.core.kinematics import frame_in as _in_frame
 from mbuild.core.kinematics import zero_pose_frames as _zero_pose_frames
 from mbuild.core.model import Model
-from mbuild.inputs.sources import REPO_ROOT, Manifest
+from mbuild.inputs.recipe import LANDMARKS
+from mbuild.inputs.sources import Manifest
 from mbuild.stages import surface
 from mbuild.stages.surface import Surface
 
-LANDMARKS = REPO_ROOT / "sources" / "landmarks" / "charles_to_mouse.yaml"
 
 
 def sphere_fit(P: np.ndarray) -> tuple[np.ndarray, float]:

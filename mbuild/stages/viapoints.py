@@ -28,6 +28,9 @@ from mbuild.core.kinematics import Kinematics, MusclePaths, sweep
 from mbuild.core.model import Model, Muscle, Waypoint
 from mbuild.core.kinematics import frame_in as _in_frame
 from mbuild.core.kinematics import zero_pose_frames as _zero_pose_frames
+from mbuild.core import meshes
+from mbuild.engines.opensim import quiet_opensim
+from mbuild.stages.surface import Surface
 
 
 def charles_sweeps(charles: Model, dofs: list[str], n: int) -> tuple[np.ndarray, list[tuple[str, int]]]:
@@ -40,8 +43,6 @@ class OpenSimReference:
     """The Charles model in OpenSim: wrapped lengths, moment arms and wrap tangent points."""
 
     def __init__(self, path):
-        from mbuild.validate.crosssim import quiet_opensim
-
         self.osim = quiet_opensim()
         self.model = self.osim.Model(str(path))
         self.state = self.model.initSystem()
@@ -177,9 +178,6 @@ class OffBone:
 
     def surface(self, body: str):
         if body not in self._surfaces:
-            from mbuild.core import meshes
-            from mbuild.stages.surface import Surface
-
             b = self.model.bodies[body]
             self._surfaces[body] = Surface(meshes.load(b.mesh.path, b.mesh.scale), self.spacing)
         return self._surfaces[body]

@@ -46,6 +46,7 @@ A model whose muscles have no wraps gets Plan() and exports byte-identically to 
 
 from __future__ import annotations
 
+import copy
 import math
 import tempfile
 from dataclasses import dataclass, field, replace
@@ -53,78 +54,24 @@ from pathlib import Path
 
 import numpy as np
 from lxml import etree
+from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from mbuild.core.model import Model, Muscle, PathWrap, WrapObject
+from mbuild.backends import mjcf, osim
+from mbuild.backends.mjcf import geom_xml, site_name
 from mbuild.backends.xmlfmt import num, sub, vec
+from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import BAR_FLOOR, BAR_FRACTION, sample_poses, span, zero_pose_frames
+from mbuild.core.model import Model, Muscle, PathWrap, WrapObject
+from mbuild.core.wrapplan import Geom, Plan, Site, Tendon
+from mbuild.engines import mujoco as mj
+from mbuild.engines.opensim import Reference
 
 SIDE_DISTANCE = 3.0  # side sites this many radii from the centre: outside even after the radius fit
 RADIUS_BOUNDS = (0.5, 2.0)  # fitted radius of an approximated shape, times its initial one
-BAR_FRACTION, BAR_FLOOR = 0.05, 1e-4  # the moment-arm bar: max(5 % of the peak, 0.1 mm)
 LENGTH_WEIGHT = 0.3  # lengths count less than moment arms: 2 % of l_mt weighs as 0.3 bar
 ROBUST_SCALE = 0.3  # residuals beyond about one bar per pose count linearly (soft l1)
 MAX_NFEV = 30  # least-squares iterations per fit (each costs a Jacobian by finite differences)
-GEOM_GROUP = "3"  # MuJoCo hides groups 3-5 by default: wrapping geoms are not bones
-GEOM_RGBA = "0.4 0.6 0.9 0.3"
-
-
-# ----------------------------------------------------------------------------------------------------
-# what the back end writes
-
-
-@dataclass
-class Geom:
-    name: str
-    body: str
-    kind: str  # sphere | cylinder
-    pos: np.ndarray
-    rot: np.ndarray
-    radius: float
-    half_length: float  # cylinders: for display only (MuJoCo wraps around the infinite cylinder)
-
-
-@dataclass
-class Site:
-    name: str
-    body: str
-    pos: np.ndarray
-
-
-@dataclass
-class Tendon:
-    path: list  # ("site", name) or ("geom", name, side site name or None), in path order
-    lengthrange: tuple[float, float] | None = None
-
-
-@dataclass
-class Plan:
-    geoms: dict[str, Geom] = field(default_factory=dict)
-    sites: dict[str, Site] = field(default_factory=dict)
-    tendons: dict[str, Tendon] = field(default_factory=dict)
-    report: dict = field(default_factory=dict)
-
-    def write_body(self, el, body: str) -> None:
-        """The wrapping geoms and extra sites fixed to `body` (MJCF body element `el`)."""
-        for g in self.geoms.values():
-            if g.body == body:
-                _geom_xml(el, g)
-        for s in self.sites.values():
-            if s.body == body:
-                sub(el, "site", name=s.name, pos=vec(s.pos), size="0.0002", group=GEOM_GROUP)
-
-    def write_tendon(self, t, muscle: str) -> None:
-        for item in self.tendons[muscle].path:
-            if item[0] == "site":
-                sub(t, "site", site=item[1])
-            else:
-                sub(t, "geom", geom=item[1], **({"sidesite": item[2]} if item[2] else {}))
-
-
-def _geom_xml(el, g: Geom) -> None:
-    x, y, z, w = Rotation.from_matrix(g.rot).as_quat()
-    size = num(g.radius) if g.kind == "sphere" else f"{num(g.radius)} {num(g.half_length)}"
-    sub(el, "geom", name=g.name, type=g.kind, size=size, pos=vec(g.pos), quat=vec([w, x, y, z]),
-        contype="0", conaffinity="0", group=GEOM_GROUP, rgba=GEOM_RGBA)
 
 
 def plan_for(model: Model, **kw) -> Plan:
@@ -181,8 +128,6 @@ def quadrant_axis(q: str) -> tuple[int, int] | None:
 
 def shapes(w: WrapObject) -> list[Shape]:
     """MuJoCo stand-ins for wrap object `w`, body frame; exact for spheres and cylinders."""
-    from mbuild.core.errors import MbuildError
-
     d = np.ravel(w.dimensions).astype(float)
     pos, rot = np.asarray(w.position, float), np.asarray(w.rotation, float)
     try:
@@ -279,110 +224,12 @@ def sides(w: WrapObject, s: Shape, observed: np.ndarray | None) -> list[tuple[np
 # the OpenSim reference
 
 
-def _engaged_segments(ref_osim, gp, state, fixed_index):
-    """OpenSim's current path as [(wrap object, segment, entry, exit, frame)]: the segment is the index
-    of the fixed path point the wrap follows; entry/exit in the wrap object's body frame."""
-    osim = ref_osim
-    cp = gp.getCurrentPath(state)
-    out, last = [], 0
-    i = 0
-    while i < cp.getSize():
-        pp = cp.get(i)
-        wp = osim.PathWrapPoint.safeDownCast(pp)
-        if wp is None:
-            last = fixed_index.get(pp.getName(), last)
-            i += 1
-            continue
-        name = wp.getWrapObject().getName()
-        pts = [wp]
-        while i + 1 < cp.getSize():
-            nxt = osim.PathWrapPoint.safeDownCast(cp.get(i + 1))
-            if nxt is None or nxt.getWrapObject().getName() != name:
-                break
-            pts.append(nxt)
-            i += 1
-        loc = [np.array([p.getLocation(state).get(k) for k in range(3)]) for p in (pts[0], pts[-1])]
-        out.append((name, last, loc[0], loc[1], pts[0].getParentFrame()))
-        i += 1
-    return out
-
-
-class Reference:
-    """OpenSim on an .osim whose body frames and names are the IR's: lengths, moment arms and where
-    the wrapped path runs, at given poses."""
-
-    def __init__(self, path: Path, model: Model):
-        from mbuild.validate.crosssim import quiet_opensim
-
-        self.osim = quiet_opensim()
-        self.m = self.osim.Model(str(path))
-        self.s = self.m.initSystem()
-        cs = self.m.getCoordinateSet()
-        # an IR DoF that is no coordinate here (an axis the model drives by a function of another)
-        # follows from the coordinates OpenSim has
-        self.coords = [cs.get(n) if cs.contains(n) else None for n in model.dof_names()]
-        for c in self.coords:
-            if c is not None:
-                c.setLocked(self.s, False)
-
-    def pose(self, q) -> None:
-        for c, v in zip(self.coords, q):
-            if c is not None:
-                c.setValue(self.s, float(v), False)
-        self.m.realizePosition(self.s)
-
-    def measure(self, muscles: list[Muscle], Q: np.ndarray, tags: np.ndarray, rows: dict[str, np.ndarray]):
-        """Per muscle: length and moment arm about each row's swept DoF at its rows, and where the
-        wrapped path ran there (`_positions`)."""
-        out = {m.name: {"L": np.empty(len(rows[m.name])), "MA": np.empty(len(rows[m.name])), "events": []}
-               for m in muscles}
-        gps = {m.name: self.m.getMuscles().get(m.name).getGeometryPath() for m in muscles}
-        fixed = {}
-        for m in muscles:
-            pps = gps[m.name].getPathPointSet()
-            fixed[m.name] = {pps.get(i).getName(): i for i in range(pps.getSize())}
-        where = {m.name: {int(r): k for k, r in enumerate(rows[m.name])} for m in muscles}
-        for r in range(len(Q)):
-            todo = [m for m in muscles if r in where[m.name]]
-            if not todo:
-                continue
-            self.pose(Q[r])
-            for m in todo:
-                k = where[m.name][r]
-                gp = gps[m.name]
-                o = out[m.name]
-                o["L"][k] = gp.getLength(self.s)
-                o["MA"][k] = gp.computeMomentArm(self.s, self.coords[tags[r]])
-                ev = _engaged_segments(self.osim, gp, self.s, fixed[m.name])
-                o["events"].append(self._positions(ev))
-        return out
-
-    def _positions(self, ev):
-        """Each engaged wrap's entry/exit (own body frame), and the midpoints between consecutive
-        wraps on one segment in either wrap's body frame."""
-        rec = []
-        for k, (name, seg, a, b, frame) in enumerate(ev):
-            item = {"wrap": name, "segment": seg, "order": k, "mid": (a + b) / 2}
-            if k > 0 and ev[k - 1][1] == seg:
-                pname, _, _, pexit, pframe = ev[k - 1]
-                here = self.osim.Vec3(*a)
-                v = frame.findStationLocationInAnotherFrame(self.s, here, pframe)
-                entry_in_prev = np.array([v.get(j) for j in range(3)])
-                v = pframe.findStationLocationInAnotherFrame(self.s, self.osim.Vec3(*pexit), frame)
-                exit_in_here = np.array([v.get(j) for j in range(3)])
-                item["between"] = (pname, (pexit + entry_in_prev) / 2, (exit_in_here + a) / 2)
-            rec.append(item)
-        return rec
-
-
 # ----------------------------------------------------------------------------------------------------
 # MuJoCo trials
 
 
 def _base(model: Model, tmp: Path):
     """The model's MJCF with polyline tendons, stripped to what path evaluation needs."""
-    from mbuild.backends import mjcf
-
     path = tmp / "base.xml"
     mjcf.export(model, path, wrap_plan=Plan())
     root = etree.parse(str(path)).getroot()
@@ -416,15 +263,11 @@ class Trial:
         self.tendons: dict[str, list] = {}
 
     def compile(self):
-        import copy
-
-        import mujoco
-
         root = copy.deepcopy(self.base)
         bodies = {b.get("name"): b for b in root.iter("body")}
         bodies.setdefault(self.model.root, root.find("worldbody"))  # a reference model's ground is the world
         for g in self.geoms.values():
-            _geom_xml(bodies[g.body], g)
+            geom_xml(bodies[g.body], g)
         for s in self.sites.values():
             sub(bodies[s.body], "site", name=s.name, pos=vec(s.pos), size="0.0002")
         tendons = sub(root, "tendon")
@@ -435,24 +278,17 @@ class Trial:
                     sub(t, "site", site=item[1])
                 else:
                     sub(t, "geom", geom=item[1], **({"sidesite": item[2]} if item[2] else {}))
-        self.mj = mujoco.MjModel.from_xml_string(etree.tostring(root, encoding="unicode"))
-        self.data = mujoco.MjData(self.mj)
-        jid = [mujoco.mj_name2id(self.mj, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.model.dof_names()]
+        self.mj, self.data = mj.from_xml_string(etree.tostring(root, encoding="unicode"))
+        jid = [mj.object_id(self.mj, "joint", n) for n in self.model.dof_names()]
         self.qadr = self.mj.jnt_qposadr[jid]
         self.vadr = self.mj.jnt_dofadr[jid]
         return self
 
     def id(self, kind: str, name: str) -> int:
-        import mujoco
-
-        obj = {"tendon": mujoco.mjtObj.mjOBJ_TENDON, "geom": mujoco.mjtObj.mjOBJ_GEOM,
-               "site": mujoco.mjtObj.mjOBJ_SITE}[kind]
-        return mujoco.mj_name2id(self.mj, obj, name)
+        return mj.object_id(self.mj, kind, name)
 
     def run(self, Q: np.ndarray, tags: np.ndarray | None, tendons: list[str]):
         """Lengths (P, T) and moment arms about each row's DoF `tags` (P, T): -dl/dq."""
-        import mujoco
-
         m, d = self.mj, self.data
         tid = np.array([self.id("tendon", n) for n in tendons])
         where = self._jacobian_index(tid)
@@ -463,9 +299,7 @@ class Trial:
         for r, q in enumerate(Q):
             d.qpos[self.qadr] = q
             # what tendon lengths and Jacobians need, and no more (no collisions, no mass matrix)
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_tendon(m, d)
+            mj.tendon_kinematics(m, d)
             L[r] = d.ten_length[tid]
             if tags is not None:
                 J = np.append(d.ten_J, 0.0)
@@ -607,8 +441,6 @@ class _Muscle:
     def path(self, choices: list[Choice], tag: str, own: bool = False):
         """(tendon path, geoms, sites) for `choices`; names carry `tag` where they are per candidate.
         With `own`, every geom and in-between site is this muscle's (to be fitted)."""
-        from mbuild.backends.mjcf import site_name
-
         m = self.m
         geoms, sites, path = {}, {}, []
         for k in range(len(m.waypoints)):
@@ -716,16 +548,11 @@ def _sweeps(model: Model, muscles: list[Muscle], n: int):
 def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = True, passes: int = 2,
          say=lambda s: None) -> Plan:
     """Decide every wrapped muscle's MuJoCo tendon (see the module's docstring)."""
-    from mbuild.core.kinematics import sample_poses, span, zero_pose_frames
-    from mbuild.backends import osim
-
     muscles = [m for m in model.muscles.values() if m.wraps]
     if not muscles:
         return Plan()
     missing = sorted({w for m in muscles for w in m.wraps if w not in model.wrap_objects})
     if missing:
-        from mbuild.core.errors import MbuildError
-
         raise MbuildError(f"muscles wrap over undefined wrap objects: {', '.join(missing)}")
     Q, tags, rows = _sweeps(model, muscles, n)
     names = model.dof_names()
@@ -880,7 +707,6 @@ def _fit(trial: Trial, mm: _Muscle, mname: str, tag: str, Q, tags) -> dict:
     """Least squares over this muscle's shapes' radii (an approximated one keeping its pole, an exact
     one its centre; a side site follows) and its in-between and torus sites, in place in the trial
     model; kept only if it lowers the objective. The muscle then wraps over a copy of its own."""
-    from scipy.optimize import least_squares
 
     geoms, vias = [], []
     tname = f"{mname}~{tag}"

@@ -14,6 +14,7 @@ from mbuild.core.kinematics import frame_in, zero_pose_frames
 from mbuild.core.model import Model, Muscle, PathWrap, WrapObject
 from mbuild.stages.muscles import mirror_body
 from mbuild.stages.transfer import rotation_part
+from mbuild.stages.wrapfit import mirrored as reflect
 
 
 def _jacobian(f, c: np.ndarray, h: float) -> np.ndarray:
@@ -60,8 +61,6 @@ def wrapped(m: Muscle, side: str = "R") -> Muscle:
 
 
 def mirrored(mouse: Model, objects: dict[str, WrapObject], side: str = "L") -> dict[str, WrapObject]:
-    from mbuild.stages.wrapfit import mirrored as reflect
-
     frames = zero_pose_frames(mouse)
     return {side + n[1:]: reflect(w, side + n[1:], mirror_body(w.body, side), frames) for n, w in objects.items()}
 

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from mbuild.core.kinematics import BAR_FLOOR, BAR_FRACTION
 from mbuild.validate.twin import Twin, rotation_angle
 
-BAR_RELATIVE = 0.05
-BAR_ABSOLUTE = 1e-4  # m: 0.1 mm, below which 5 % of a small animal's moment arm is below measurement
+BAR_RELATIVE, BAR_ABSOLUTE = BAR_FRACTION, BAR_FLOOR  # the one bar (core.kinematics), under this report's names
 MYO_ABSOLUTE = 1e-3  # m, MyoConverter's
 MYO_RELATIVE = 0.05
 MYO_FLOOR = 1e-3  # m, MyoConverter's floor on the relative error's denominator
@@ -32,20 +32,16 @@ LENGTH_OFF = 1e-3  # m: a mean length difference worth naming as a cause
 STEP = 1e-6  # rad or m: central differences of the MuJoCo pose mapping (polynomials, quaternions)
 
 
-def validate(osim_path, mjcf_path, report_dir=None, n_poses: int = 20, n_sweep: int = 21, seed: int = 0,
-             conversion_time: float | None = None, notes: dict[str, str] | None = None,
-             progress=None) -> dict:
-    """Compare `mjcf_path` with OpenSim's `osim_path`; write the report into `report_dir` (if given)
-    and return its summary and tables as a dict (the same content as validation.json)."""
+def compare(osim_path, mjcf_path, n_poses: int = 20, n_sweep: int = 21, seed: int = 0,
+            conversion_time: float | None = None, notes: dict[str, str] | None = None,
+            progress=None) -> tuple[dict, dict]:
+    """Compare `mjcf_path` with OpenSim's `osim_path`: (summary and tables as a dict, the same content
+    as validation.json; the swept curves for the report's figures). `report.conversion` writes them."""
     twin = Twin(osim_path, mjcf_path)
     frames = compare_frames(twin, n_poses, seed)
     muscles = compare_muscles(twin, n_sweep, notes or {}, progress, frames["coupling"])
     result = summarise(twin, frames, muscles, conversion_time, n_poses, n_sweep, seed)
-    if report_dir is not None:
-        from mbuild.report.conversion import write
-
-        write(result, muscles["curves"], Path(report_dir))
-    return result
+    return result, muscles["curves"]
 
 
 # --- frames ---------------------------------------------------------------------------------------

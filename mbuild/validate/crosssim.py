@@ -9,6 +9,9 @@ import numpy as np
 
 from mbuild.core.kinematics import Kinematics
 from mbuild.core.model import Model
+from mbuild.engines.opensim import quiet_opensim
+from mbuild.backends.urdf import cut, parent_links
+from mbuild.backends.urdf import link_frames
 
 
 def _relative(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -40,8 +43,6 @@ PYBULLET_MAX_LINKS = 127
 
 def urdf_subtrees(urdf: Path, bodies: list[str], max_links: int = PYBULLET_MAX_LINKS) -> list[bytes]:
     """The URDF cut into documents of at most `max_links` non-base links that together hold `bodies`."""
-    from mbuild.backends.urdf import cut, parent_links
-
     parents = parent_links(urdf)
     roots = set(parents.values()) - set(parents)
 
@@ -163,16 +164,6 @@ def mujoco_frames(xml: Path, bodies: list[str], dof_names: list[str], Q: np.ndar
     return _relative(R, p)
 
 
-def quiet_opensim():
-    """The opensim module, logging errors only and to no file: OpenSim changes directory to a model's
-    folder while loading it, so its default opensim.log would land among the build outputs."""
-    import opensim
-
-    opensim.Logger.setLevelString("error")
-    opensim.Logger.removeFileSink()
-    return opensim
-
-
 def opensim_frames(osim_path: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray):
     opensim = quiet_opensim()
     m = opensim.Model(str(osim_path))
@@ -213,8 +204,6 @@ def compare(model: Model, files: dict[str, Path], n_poses: int = 50, seed: int =
         if fmt not in files:
             continue
         if engine == "pybullet":
-            from mbuild.backends.urdf import link_frames
-
             R, p = fn(files[fmt], bodies, names, Q, link_of=link_frames(model))
         else:
             R, p = fn(files[fmt], bodies, names, Q)

@@ -20,64 +20,23 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from mbuild.core.errors import MbuildError
+from mbuild.core.errors import MbuildError, engine_message
+from mbuild.core.stamp import STAMP, require as read_stamp  # noqa: F401 (read_stamp: the checks' name)
 from mbuild.core.model import Model
+from mbuild.backends.urdf import link_frames
+from mbuild.core.files import file_sha256
+from mbuild.engines.opensim import quiet_opensim
 
-STAMP = ".mbuild-stamp"
-ENGINE_MESSAGE_MAX = 300
 
 
 def fail(what: str) -> str:
     return f"{'FAIL':<17}{what}"
 
 
-def engine_message(e: BaseException) -> str:
-    """The first line of an engine's error (a header ending in ':' joined to the next), bounded."""
-    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()] or [type(e).__name__]
-    msg = lines[0]
-    for ln in lines[1:]:
-        if not msg.endswith(":"):
-            break
-        msg = f"{msg} {ln}"
-    msg = re.sub(r"^std::exception in '.*?':\s*", "", msg)
-    msg = re.sub(r"SimTK Exception thrown at \S+:\d+:\s*", "", msg)
-    msg = " ".join(msg.split())
-    if len(msg) > ENGINE_MESSAGE_MAX:
-        msg = msg[:ENGINE_MESSAGE_MAX] + "..."
-    return msg
-
-
 # --- 1. the folder against its stamp ---------------------------------------------------------------
-
-def read_stamp(folder: Path, recipe: str) -> dict:
-    """The stamp's document; MbuildError (rebuild) if there is none or it is not a valid stamp."""
-    path = folder / STAMP
-    rebuild = f"rebuild it: mbuild build {recipe} --out {folder} --force"
-    if not folder.is_dir():
-        raise MbuildError(f"output folder not found; run `mbuild build {recipe}` first", file=folder)
-    if not path.is_file():
-        raise MbuildError(f"no build stamp: the folder was not written by `mbuild build` (or by an older mbuild); "
-                          f"{rebuild}", file=path)
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise MbuildError(f"the build stamp is not valid JSON ({engine_message(e)}); {rebuild}", file=path) from None
-    files = doc.get("files") if isinstance(doc, dict) else None
-    if not isinstance(files, dict) or not files:
-        raise MbuildError(f"the build stamp lists no files; {rebuild}", file=path, key="files")
-    for rel, entry in files.items():
-        p = PurePosixPath(rel)
-        if (not rel or p.is_absolute() or ".." in p.parts or not isinstance(entry, list) or len(entry) != 2
-                or not isinstance(entry[0], int) or isinstance(entry[0], bool) or not isinstance(entry[1], str)):
-            raise MbuildError(f"the build stamp's entry is not [size, sha256] of a file in the folder; {rebuild}",
-                              file=path, key=f"files.{rel}"[:400])
-    return doc
-
 
 def stamp_failures(folder: Path, doc: dict) -> list[str]:
     """A FAIL line per file of the stamp that is missing or not as the build wrote it."""
-    from mbuild.core.files import file_sha256
-
     out = []
     for rel, (size, digest) in sorted(doc["files"].items()):
         p = folder / rel
@@ -97,8 +56,6 @@ def stamp_failures(folder: Path, doc: dict) -> list[str]:
 
 def mesh_failures(model: Model, manifest, folder: Path) -> list[str]:
     """Every body's meshes/<file> is its pinned source mesh (sha256); no other meshes/*.stl."""
-    from mbuild.core.files import file_sha256
-
     out, expected = [], {}
     for b in model.bones():
         if b.mesh is None:
@@ -151,8 +108,6 @@ def load_mjcf(path: Path, recipe: str):
 
 def load_osim(path: Path, recipe: str):
     from lxml import etree
-
-    from mbuild.validate.crosssim import quiet_opensim
 
     _need(path, recipe)
     opensim = quiet_opensim()
@@ -208,8 +163,6 @@ def _floats(text, n: int):
 
 
 def urdf_failures(root, model: Model, name: str) -> list[str]:
-    from mbuild.backends.urdf import link_frames
-
     out, links = [], {}
     for link in root.findall("link"):
         links[link.get("name")] = link

@@ -10,6 +10,10 @@ import numpy as np
 
 from mbuild.core.model import Model
 from mbuild.stages.muscles import table2
+from mbuild.core import meshes
+from mbuild.core.figures import png_bytes, pyplot
+from mbuild.engines.opensim import quiet_opensim
+from mbuild.validate.muscles import tendon_jacobian
 
 
 def table2_comparison(model: Model) -> dict:
@@ -61,8 +65,6 @@ def attachment_distances(model: Model, report: dict) -> dict:
     is fixed to, measured on the built model (the bone's own mesh, in its own frame), beside the
     distance at which the registration had put it before any projection."""
     import trimesh
-
-    from mbuild.core import meshes
 
     queries, rows, via = {}, {}, []
 
@@ -124,9 +126,6 @@ def fig6_engines(files: dict, report: dict) -> dict:
     with mbuild's own curve to 1e-9 m; with native wrapping each engine wraps in its own way."""
     import mujoco
 
-    from mbuild.validate.crosssim import quiet_opensim
-    from mbuild.validate.muscles import tendon_jacobian
-
     osim = quiet_opensim()
     om = osim.Model(str(files["osim"]))
     state = om.initSystem()
@@ -165,8 +164,6 @@ def fig6_engines(files: dict, report: dict) -> dict:
 
 
 def fig6_png(report: dict) -> bytes:
-    from mbuild.core.figures import png_bytes, pyplot
-
     plt = pyplot()
     ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
     rms = fig6_rms(report)
@@ -213,8 +210,6 @@ def forelimb_slack_comparison(estimates: list[dict]) -> dict:
 
 def fig6_all_png(report: dict) -> bytes:
     """Every hindlimb muscle's moment arm over its main coordinate, this model against Charles's."""
-    from mbuild.core.figures import png_bytes, pyplot
-
     plt = pyplot()
     ratio_c, ratio_m = report["thigh_length_m"]["reference"], report["thigh_length_m"]["model"]
     rms = fig6_rms(report, "fig6_all")

@@ -14,6 +14,7 @@ import numpy as np
 from mbuild.core import muscle as hill
 from mbuild.core.kinematics import Kinematics, MusclePaths, span, sweep
 from mbuild.core.model import Model
+from mbuild.engines.opensim import quiet_opensim
 
 
 def cases(model: Model, n: int, wrapped: bool = False):
@@ -43,8 +44,6 @@ def mbuild_values(model: Model, n: int) -> dict:
 
 
 def opensim_values(path: Path, model: Model, n: int, wrapped: bool = False) -> dict:
-    from mbuild.validate.crosssim import quiet_opensim
-
     osim = quiet_opensim()
     om = osim.Model(str(path))
     state = om.initSystem()

@@ -9,11 +9,10 @@ import numpy as np
 
 from mbuild.core.kinematics import Kinematics, MusclePaths
 from mbuild.core.model import Model
+from mbuild.engines.opensim import quiet_opensim
 
 
 def opensim_lengths(path: Path, model: Model, muscles: list[str], Q: np.ndarray) -> np.ndarray:
-    from mbuild.validate.crosssim import quiet_opensim
-
     osim = quiet_opensim()
     om = osim.Model(str(path))
     state = om.initSystem()

@@ -16,6 +16,7 @@ import numpy as np
 
 from mbuild.core.errors import MbuildError
 from mbuild.apps.simulate import Excitation, Result, model_file
+from mbuild.backends.osim import DEFAULTS, read_settings
 
 SETTLE_S = 0.05  # limit excursions are counted after this time (the drop's first impact)
 METHODS = ("CPodes", "ExplicitEuler", "RungeKutta2", "RungeKutta3", "RungeKuttaFeldberg", "RungeKuttaMerson",
@@ -105,8 +106,6 @@ class _Probe:
 
 
 def simulate(folder: Path, seconds: float, excite: str | None = None, log=print, **options) -> Result:
-    from mbuild.backends.osim import DEFAULTS, read_settings
-
     osim = _quiet()
     path = model_file(folder, ".osim", "OpenSim")
     recorded = read_settings(path)

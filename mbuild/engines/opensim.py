@@ -1,0 +1,114 @@
+"""The OpenSim adapter: the module, quieted; models loaded at poses; lengths, moment arms and where
+a wrapped path runs (for the wrap fit), measured by OpenSim itself."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mbuild.core.model import Model, Muscle
+
+
+def quiet_opensim():
+    """The opensim module, logging errors only and to no file: OpenSim changes directory to a model's
+    folder while loading it, so its default opensim.log would land among the build outputs."""
+    import opensim  # deferred: loading OpenSim takes seconds, and most commands never need it
+
+    opensim.Logger.setLevelString("error")
+    opensim.Logger.removeFileSink()
+    return opensim
+
+
+def _engaged_segments(ref_osim, gp, state, fixed_index):
+    """OpenSim's current path as [(wrap object, segment, entry, exit, frame)]: the segment is the index
+    of the fixed path point the wrap follows; entry/exit in the wrap object's body frame."""
+    osim = ref_osim
+    cp = gp.getCurrentPath(state)
+    out, last = [], 0
+    i = 0
+    while i < cp.getSize():
+        pp = cp.get(i)
+        wp = osim.PathWrapPoint.safeDownCast(pp)
+        if wp is None:
+            last = fixed_index.get(pp.getName(), last)
+            i += 1
+            continue
+        name = wp.getWrapObject().getName()
+        pts = [wp]
+        while i + 1 < cp.getSize():
+            nxt = osim.PathWrapPoint.safeDownCast(cp.get(i + 1))
+            if nxt is None or nxt.getWrapObject().getName() != name:
+                break
+            pts.append(nxt)
+            i += 1
+        loc = [np.array([p.getLocation(state).get(k) for k in range(3)]) for p in (pts[0], pts[-1])]
+        out.append((name, last, loc[0], loc[1], pts[0].getParentFrame()))
+        i += 1
+    return out
+
+
+class Reference:
+    """OpenSim on an .osim whose body frames and names are the IR's: lengths, moment arms and where
+    the wrapped path runs, at given poses."""
+
+    def __init__(self, path: Path, model: Model):
+        self.osim = quiet_opensim()
+        self.m = self.osim.Model(str(path))
+        self.s = self.m.initSystem()
+        cs = self.m.getCoordinateSet()
+        # an IR DoF that is no coordinate here (an axis the model drives by a function of another)
+        # follows from the coordinates OpenSim has
+        self.coords = [cs.get(n) if cs.contains(n) else None for n in model.dof_names()]
+        for c in self.coords:
+            if c is not None:
+                c.setLocked(self.s, False)
+
+    def pose(self, q) -> None:
+        for c, v in zip(self.coords, q):
+            if c is not None:
+                c.setValue(self.s, float(v), False)
+        self.m.realizePosition(self.s)
+
+    def measure(self, muscles: list[Muscle], Q: np.ndarray, tags: np.ndarray, rows: dict[str, np.ndarray]):
+        """Per muscle: length and moment arm about each row's swept DoF at its rows, and where the
+        wrapped path ran there (`_positions`)."""
+        out = {m.name: {"L": np.empty(len(rows[m.name])), "MA": np.empty(len(rows[m.name])), "events": []}
+               for m in muscles}
+        gps = {m.name: self.m.getMuscles().get(m.name).getGeometryPath() for m in muscles}
+        fixed = {}
+        for m in muscles:
+            pps = gps[m.name].getPathPointSet()
+            fixed[m.name] = {pps.get(i).getName(): i for i in range(pps.getSize())}
+        where = {m.name: {int(r): k for k, r in enumerate(rows[m.name])} for m in muscles}
+        for r in range(len(Q)):
+            todo = [m for m in muscles if r in where[m.name]]
+            if not todo:
+                continue
+            self.pose(Q[r])
+            for m in todo:
+                k = where[m.name][r]
+                gp = gps[m.name]
+                o = out[m.name]
+                o["L"][k] = gp.getLength(self.s)
+                o["MA"][k] = gp.computeMomentArm(self.s, self.coords[tags[r]])
+                ev = _engaged_segments(self.osim, gp, self.s, fixed[m.name])
+                o["events"].append(self._positions(ev))
+        return out
+
+    def _positions(self, ev):
+        """Each engaged wrap's entry/exit (own body frame), and the midpoints between consecutive
+        wraps on one segment in either wrap's body frame."""
+        rec = []
+        for k, (name, seg, a, b, frame) in enumerate(ev):
+            item = {"wrap": name, "segment": seg, "order": k, "mid": (a + b) / 2}
+            if k > 0 and ev[k - 1][1] == seg:
+                pname, _, _, pexit, pframe = ev[k - 1]
+                here = self.osim.Vec3(*a)
+                v = frame.findStationLocationInAnotherFrame(self.s, here, pframe)
+                entry_in_prev = np.array([v.get(j) for j in range(3)])
+                v = pframe.findStationLocationInAnotherFrame(self.s, self.osim.Vec3(*pexit), frame)
+                exit_in_here = np.array([v.get(j) for j in range(3)])
+                item["between"] = (pname, (pexit + entry_in_prev) / 2, (exit_in_here + a) / 2)
+            rec.append(item)
+        return rec
