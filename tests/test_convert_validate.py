@@ -26,6 +26,7 @@ def arm26_mjcf(tmp_path_factory, data_root) -> Path:
     patched (issue 9): its massless base gets a token mass, the undefined limit time constant a value."""
     from mbuild.backends import mjcf
     from mbuild.inputs import osim_read
+    from mbuild.stages import pipeline
 
     model = osim_read.read(arm26(data_root), warn=lambda *a: None)
     for b in model.bodies.values():
@@ -34,6 +35,7 @@ def arm26_mjcf(tmp_path_factory, data_root) -> Path:
     out = tmp_path_factory.mktemp("arm26") / "arm26.xml"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # the limit time constant's division by zero
+        pipeline.prepare_writers(model)
         mjcf.export(model, out)
     out.write_text(out.read_text().replace('solreflimit="inf 1.0"', 'solreflimit="0.02 1.0"'))
     return out

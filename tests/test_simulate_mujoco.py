@@ -43,7 +43,7 @@ def test_rest_keyframe_is_inside_every_range_and_touches_nothing(built_mouse):
 
 @pytest.mark.slow
 def test_passive_muscle_forces_are_within_reason_at_rest(built_mouse):
-    from mbuild.backends.mjcf import _mujoco_passive, fitted_fpmax
+    from mbuild.engines.mujoco import _mujoco_passive, fitted_fpmax
 
     m = mujoco.MjModel.from_xml_path(str(built_mouse / "mouse.xml"))
     d = mujoco.MjData(m)
@@ -70,7 +70,7 @@ def test_passive_muscle_forces_are_within_reason_at_rest(built_mouse):
 
 def test_fitted_fpmax_follows_the_paper_passive_curve():
     from mbuild.core import muscle as hill
-    from mbuild.backends.mjcf import MUJOCO_LMAX, _mujoco_passive, fitted_fpmax
+    from mbuild.engines.mujoco import MUJOCO_LMAX, _mujoco_passive, fitted_fpmax
 
     L = np.linspace(1.0, MUJOCO_LMAX, 50)
     fitted = np.abs(_mujoco_passive(L, fitted_fpmax()) - hill.passive_force_length(L)).max()

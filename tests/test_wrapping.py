@@ -9,6 +9,7 @@ import pytest
 
 from mbuild.backends import mjcf, osim
 from mbuild.inputs import osim_read
+from mbuild.stages import pipeline
 from mbuild.stages import wrapfit as wrapping
 
 N = 21  # poses across the elbow's range
@@ -200,6 +201,7 @@ def test_no_wraps_no_change(exported, tmp_path):
         m.wraps, m.path_wraps = [], {}
     model.wrap_objects = {}
     assert not wrapping.plan_for(model).tendons
+    pipeline.prepare_writers(model)
     mjcf.export(model, tmp_path / "a.xml")
     mjcf.export(model, tmp_path / "b.xml", wrap_plan=wrapping.Plan())
     osim.export(model, tmp_path / "a.osim")

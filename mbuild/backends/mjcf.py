@@ -220,24 +220,6 @@ def _equalities(root, model: Model) -> None:
 MUJOCO_LMAX = 1.6  # MuJoCo's default upper end of the active force-length band (l_opt)
 
 
-def _mujoco_passive(L: np.ndarray, fpmax: float, lmax: float = MUJOCO_LMAX) -> np.ndarray:
-    """MuJoCo's own passive force-length curve (mju_muscleBias, F_max = 1) at normalised lengths L."""
-    import mujoco
-
-    prm = np.array([0.5, 1.5, 1.0, 200.0, 0.5, lmax, 1.5, fpmax, 1.2])
-    lr = np.array([0.5, 1.5])  # with this lengthrange and range, MuJoCo's normalised length is l itself
-    return np.array([-mujoco.mju_muscleBias(float(x), lr, 1.0, prm) for x in np.ravel(L)]).reshape(np.shape(L))
-
-
-def fitted_fpmax() -> float:
-    """MuJoCo's `fpmax` (its passive force at lmax, default 1.3 F_max) fitted by least squares to the
-    paper's De Groote passive curve over [1, lmax]: MuJoCo's default gives 1.52 F_max at 1.5 l_opt
-    where the paper's curve gives 0.50. MuJoCo's curve is linear in fpmax, so the fit is closed form."""
-    L = np.linspace(1.0, MUJOCO_LMAX, 121)
-    shape = _mujoco_passive(L, 1.0)
-    return float(shape @ hill.passive_force_length(L) / (shape @ shape))
-
-
 def site_name(muscle: str, i: int) -> str:
     return f"{muscle}_p{i}"
 
@@ -255,7 +237,10 @@ def _muscles(root, model: Model, wrap_plan) -> None:
     tendons = sub(root, "tendon")
     actuators = sub(root, "actuator")
     ranges = length_ranges(model)
-    fpmax = fitted_fpmax()
+    fpmax = model.mujoco_fpmax
+    if fpmax is None:
+        raise MbuildError("the muscles' MuJoCo fpmax is not set: run the pipeline's late passes "
+                          "(stages.pipeline.finish, or prepare_writers) before writing the MJCF")
     for m in model.muscles.values():
         t = sub(tendons, "spatial", name=m.name, width="0.0001")
         if m.name in wrap_plan.tendons:

@@ -10,7 +10,7 @@ import yaml
 
 from mbuild.core.files import write_text
 from mbuild.core.model import Model, Muscle, Waypoint
-from mbuild.backends.urdf import link_frames
+from mbuild.core.links import link_frames
 
 
 # pybullet's step when the recipe names none: 1 kHz is the rate a muscle-driven mouse is controlled at

@@ -18,6 +18,7 @@ import numpy as np
 from lxml import etree
 from scipy.spatial.transform import Rotation
 
+from mbuild.core.links import link_frames, merges_fixed  # noqa: F401 (link_frames: also the checks' name here)
 from mbuild.core.model import Model
 from mbuild.backends.xmlfmt import INTERIM_INERTIA, INTERIM_MASS, interim_name, num, sub, vec, write
 
@@ -84,30 +85,6 @@ def _joint(robot, name, jtype, parent, child, xyz, rpy, axis=None, dof=None, dam
         if damping is not None:
             sub(j, "dynamics", damping=num(damping), friction="0.0")
     return j
-
-
-def merges_fixed(model: Model) -> bool:
-    return bool(model.simulation.get("pybullet", {}).get("merge_fixed", False))
-
-
-def link_frames(model: Model, merge: bool | None = None) -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
-    """body -> (URDF link carrying it, R, p of the body frame in that link's frame). Without merging
-    every body is its own link at the identity."""
-    merge = merges_fixed(model) if merge is None else merge
-    out = {}
-    for name in model.order():
-        j = model.joints.get(name)
-        if j is None or not j.fixed or not merge:
-            out[name] = (name, np.eye(3), np.zeros(3))
-            continue
-        link, Rl, pl = out[j.parent]
-        p = pl + Rl @ j.position
-        R = Rl @ j.rotation
-        if np.any(j.child_position) or not np.array_equal(j.child_rotation, np.eye(3)):
-            p = p - R @ j.child_rotation.T @ j.child_position
-            R = R @ j.child_rotation.T
-        out[name] = (link, R, p)
-    return out
 
 
 def _merged_inertial(parts) -> tuple[float, np.ndarray, np.ndarray]:

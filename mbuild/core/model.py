@@ -171,6 +171,8 @@ class Model:
     gravity: np.ndarray | None = None  # m/s^2 in the root frame; None: -9.81 along z (the mouse's)
     # the contacts stage's spheres (empty until it runs, and for a model that does not float)
     contacts: list[ContactSphere] = field(default_factory=list)
+    # MuJoCo's muscle `fpmax`, fitted to the paper's passive curve by the pipeline's late passes
+    mujoco_fpmax: float | None = None
     # order()'s last answer and the tree it was for: the kinematics ask for it thousands of times a build
     _order_memo: tuple | None = field(default=None, init=False, repr=False, compare=False)
 

@@ -21,6 +21,7 @@ from mbuild.inputs import osim as osim_reader
 from mbuild.inputs import recipe as recipe_mod
 from mbuild.inputs.choices import DEFAULT, Choices
 from mbuild.inputs.sources import Manifest
+from mbuild.engines import mujoco as mj
 from mbuild.stages import contacts, hindlimb, inertia, muscles, reduce, rest_stretch, wrapfit
 from mbuild.stages.conditional import fit_conditional
 
@@ -60,7 +61,14 @@ def finish(model: Model, doc: dict, log=print, progress=None) -> Finished:
     log(f"inertia: {doc['inertia']['method']} at {doc['inertia'].get('density', 1000.0)} kg/m^3")
     summary = inertia.compute(model, doc["inertia"], progress=progress)
     contacts.place(model)
+    prepare_writers(model)
     return Finished(summary, wrapfit.plan_for(model))
+
+
+def prepare_writers(model: Model) -> Model:
+    """What the writers read and no source gives, computed by an engine: MuJoCo's muscle fpmax."""
+    model.mujoco_fpmax = mj.fitted_fpmax()
+    return model
 
 
 def read_osim(path: Path, warn=print, choices: Choices = DEFAULT):
@@ -82,5 +90,7 @@ def read_osim(path: Path, warn=print, choices: Choices = DEFAULT):
 
 
 def finish_conversion(model: Model) -> Plan:
-    """The conversion's late pass: the MuJoCo wrap plan of its wrapped muscles."""
+    """The conversion's late passes: the writers' engine-derived values and the MuJoCo wrap plan of
+    its wrapped muscles."""
+    prepare_writers(model)
     return wrapfit.plan_for(model)

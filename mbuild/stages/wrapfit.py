@@ -231,6 +231,8 @@ def sides(w: WrapObject, s: Shape, observed: np.ndarray | None) -> list[tuple[np
 def _base(model: Model, tmp: Path):
     """The model's MJCF with polyline tendons, stripped to what path evaluation needs."""
     path = tmp / "base.xml"
+    if model.mujoco_fpmax is None:  # what the MJCF writer needs (the pipeline's late passes set it too)
+        model.mujoco_fpmax = mj.fitted_fpmax()
     mjcf.export(model, path, wrap_plan=Plan())
     root = etree.parse(str(path)).getroot()
     for tag in ("asset", "tendon", "actuator", "keyframe", "contact"):

@@ -11,7 +11,7 @@ from mbuild.core.kinematics import Kinematics
 from mbuild.core.model import Model
 from mbuild.engines.opensim import quiet_opensim
 from mbuild.backends.urdf import cut, parent_links
-from mbuild.backends.urdf import link_frames
+from mbuild.core.links import link_frames
 
 
 def _relative(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

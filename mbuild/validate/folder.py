@@ -23,7 +23,7 @@ import numpy as np
 from mbuild.core.errors import MbuildError, engine_message
 from mbuild.core.stamp import STAMP, require as read_stamp  # noqa: F401 (read_stamp: the checks' name)
 from mbuild.core.model import Model
-from mbuild.backends.urdf import link_frames
+from mbuild.core.links import link_frames
 from mbuild.core.files import file_sha256
 from mbuild.engines.opensim import quiet_opensim
 
