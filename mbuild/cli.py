@@ -299,9 +299,9 @@ def _hindlimb_report(recipe, data):
     from mbuild.stages import pipeline
 
     model, _, _ = pipeline.load(Path(recipe), data, log=_log)
-    if "hindlimb" not in model.stage_reports:
+    if model.reports.hindlimb is None:
         raise MbuildError("the recipe has no hindlimb section", file=recipe, key="hindlimb")
-    return model, model.stage_reports["hindlimb"]
+    return model, model.reports.hindlimb
 
 
 @cli.command("register")

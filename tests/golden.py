@@ -18,11 +18,11 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 GOLDEN = REPO / "tests" / "data" / "outputs.sha256.json"
 RECIPES = ("mouse", "mouse-pybullet", "mouse-wrapping")
-SKIP = {".mbuild-stamp"}  # holds the hash of mbuild's code
+SKIP = {".mbuild-stamp", "conversion.json"}  # the hash of mbuild's code; the conversion's paths and timings
 
 
 def digest(folder: Path) -> dict[str, str]:
-    """{relative POSIX path: sha256} of every file under `folder`, the stamp aside."""
+    """{relative POSIX path: sha256} of every file under `folder`, those in SKIP aside."""
     out = {}
     for p in sorted(folder.rglob("*")):
         if p.is_file() and p.name not in SKIP:

@@ -147,7 +147,7 @@ def test_welded_joint_frames_equal_unwelded_kinematics(tmp_path):
     red_path = tiny_recipe(tmp_path / "red", poses={"rest": rest},
                            reduce={"weld": ["Hip_rot*", "Hip_adduction", "Knee_flexion"]})
     red, _, _ = pipeline.load(red_path, str(tmp_path / "red" / "data"))
-    rep = red.stage_reports["reduce"]
+    rep = red.reports.reduce
     assert red.dof_names() == ["Hip_flexion"] and rep["kept_dofs"] == ["Hip_flexion"]
     assert set(rep["welded_dofs"]) == {"Hip_rotation", "Hip_adduction", "Knee_flexion"}
     assert red.joints["Lower"].fixed and red.poses["rest"] == {}

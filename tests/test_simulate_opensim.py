@@ -56,6 +56,7 @@ def test_osim_contacts_and_defaults_on_arm(tmp_path):
     from mbuild.stages import inertia
 
     inertia.compute(model, {"method": "convex_hull", "density": 1000.0})
+    pipeline.prepare_writers(model)  # the contact spheres the .osim carries
     out = tmp_path / "arm.osim"
     osim.export(model, out)
     opensim.Logger.setLevelString("error")

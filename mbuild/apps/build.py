@@ -86,6 +86,10 @@ def _dump(obj) -> str:
 
 
 def export_all(model: Model, folder: Path, wrap_plan: Plan | None = None) -> dict[str, Path]:
+    """Every file of the model into `folder`; without `wrap_plan`, the pipeline's writer passes run
+    here first (as for a model loaded and given its inertias by hand)."""
+    if wrap_plan is None:
+        wrap_plan = pipeline.writer_passes(model)
     files = output_files(model.name, folder)
     meshes = folder / "meshes"
     meshes.mkdir(parents=True, exist_ok=True)
@@ -121,8 +125,8 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
         "masses": {b.name: b.inertial.mass for b in model.bones()},
         "length": skeleton.nose_to_tail(model, rest),
     }
-    if "reduce" in model.stage_reports:
-        results["reduce"] = model.stage_reports["reduce"]
+    if model.reports.reduce is not None:
+        results["reduce"] = model.reports.reduce
     log("validate: meshes")
     results["meshes"] = skeleton.mesh_report(model)
     if files:
@@ -137,11 +141,11 @@ def validate(model: Model, files: dict[str, Path] | None, n_poses: int = 50, log
              "provisional": m.provisional}
             for m in model.muscles.values()]
         results["fibre_lengths"] = {**rest_stretch.distribution(model),
-                                    "rest_stretch": model.stage_reports.get("rest_stretch")}
-        if "l_slack" in model.stage_reports:
-            results["forelimb_l_slack"] = hl.forelimb_slack_comparison(model.stage_reports["l_slack"])
-        if "hindlimb" in model.stage_reports:
-            rep = model.stage_reports["hindlimb"]
+                                    "rest_stretch": model.reports.rest_stretch}
+        if model.reports.l_slack is not None:
+            results["forelimb_l_slack"] = hl.forelimb_slack_comparison(model.reports.l_slack)
+        if model.reports.hindlimb is not None:
+            rep = model.reports.hindlimb
             results["hindlimb"] = {k: rep[k] for k in ("registration", "via_points", "scaling", "thigh_length_m", "fig6",
                                                         "fig6_all", "attachments", "pose_map", "thigh_ratio") if k in rep}
             results["hindlimb"]["table2"] = hl.table2_comparison(model)

@@ -142,6 +142,15 @@ class WrapObject:
     # [inner_radius, outer_radius] (torus)
 
 
+@dataclass
+class StageReports:
+    """What the passes measured, for validation and the report (None: the pass did not run)."""
+    hindlimb: dict | None = None  # registration, transfer, via points, scaling, Fig. 6 (stages.hindlimb)
+    rest_stretch: dict | None = None  # the rest-stretch bound's changes (stages.rest_stretch)
+    reduce: dict | None = None  # the welded DoFs and their values (stages.reduce)
+    l_slack: list[dict] | None = None  # the forelimb's Manal & Buchanan estimates
+
+
 class ContactSphere(NamedTuple):
     """A contact sphere fixed to a body (placed by the contacts stage, written by every back end)."""
     body: str
@@ -161,7 +170,7 @@ class Model:
     muscles: dict[str, Muscle] = field(default_factory=dict)
     wrap_objects: dict[str, WrapObject] = field(default_factory=dict)
     markers: dict[str, Waypoint] = field(default_factory=dict)
-    stage_reports: dict[str, dict] = field(default_factory=dict)  # what stages measured, for the report
+    reports: StageReports = field(default_factory=lambda: StageReports())  # what the passes measured
     # the recipe's `simulation` section as written (schema-checked): each back end and simulator reads
     # its own part (`mujoco`, `opensim`, `pybullet`, `contacts`, `activation`)
     simulation: dict = field(default_factory=dict)

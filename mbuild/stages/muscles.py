@@ -132,7 +132,7 @@ def load(model: Model, settings: list[dict], manifest: Manifest, recipe_file: st
         table = tables.get(group, {})
         if entry.get("l_slack") == "manal_buchanan":
             estimates = _manal_buchanan(model, muscles, entry, manifest)
-            model.stage_reports.setdefault("l_slack", []).extend(estimates)
+            model.reports.l_slack = (model.reports.l_slack or []) + list(estimates)
         for m in muscles:
             m.group = group
             abbrev = m.name.split("_", 1)[1]

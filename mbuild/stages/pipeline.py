@@ -45,13 +45,13 @@ def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Ma
             if m.name in model.muscles:
                 raise MbuildError(f"duplicate muscle {m.name!r}", file=str(path), key="hindlimb")
             model.muscles[m.name] = m
-        model.stage_reports["hindlimb"] = report
+        model.reports.hindlimb = report
     if model.muscles and doc.get("muscle_lengths", {}).get("max_at_rest"):
-        model.stage_reports["rest_stretch"] = rest_stretch.bound(model, doc["muscle_lengths"]["max_at_rest"])
+        model.reports.rest_stretch = rest_stretch.bound(model, doc["muscle_lengths"]["max_at_rest"])
     if doc.get("reduce"):
         # welds DoFs last: the muscle stages (registration, pose maps, scaling) see the whole skeleton,
         # and muscles reference bodies only, so welding leaves them as they are
-        model.stage_reports["reduce"] = reduce.apply(model, doc["reduce"], model.poses.get("rest", {}), str(path))
+        model.reports.reduce = reduce.apply(model, doc["reduce"], model.poses.get("rest", {}), str(path))
     return model, doc, manifest
 
 
@@ -60,15 +60,22 @@ def finish(model: Model, doc: dict, log=print, progress=None) -> Finished:
     MuJoCo wrap plan (returned, for the MJCF writer)."""
     log(f"inertia: {doc['inertia']['method']} at {doc['inertia'].get('density', 1000.0)} kg/m^3")
     summary = inertia.compute(model, doc["inertia"], progress=progress)
-    contacts.place(model)
-    prepare_writers(model)
-    return Finished(summary, wrapfit.plan_for(model))
+    return Finished(summary, writer_passes(model))
 
 
 def prepare_writers(model: Model) -> Model:
-    """What the writers read and no source gives, computed by an engine: MuJoCo's muscle fpmax."""
+    """What the writers read and no source gives: a floating model's contact spheres, and MuJoCo's
+    muscle fpmax (fitted to the paper's passive curve by MuJoCo's own curve)."""
+    contacts.place(model)
     model.mujoco_fpmax = mj.fitted_fpmax()
     return model
+
+
+def writer_passes(model: Model) -> Plan:
+    """The passes every model goes through before the writers (a recipe's after inertia, a
+    conversion's after reading): `prepare_writers`, then the MuJoCo wrap plan of its wrapped muscles."""
+    prepare_writers(model)
+    return wrapfit.plan_for(model)
 
 
 def read_osim(path: Path, warn=print, choices: Choices = DEFAULT):
@@ -90,7 +97,6 @@ def read_osim(path: Path, warn=print, choices: Choices = DEFAULT):
 
 
 def finish_conversion(model: Model) -> Plan:
-    """The conversion's late passes: the writers' engine-derived values and the MuJoCo wrap plan of
-    its wrapped muscles."""
-    prepare_writers(model)
-    return wrapfit.plan_for(model)
+    """The conversion's late passes (`writer_passes`: a converted model does not float, so it gets no
+    contact spheres of mbuild's)."""
+    return writer_passes(model)
