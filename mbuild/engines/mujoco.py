@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from mbuild.core import muscle as hill
 
@@ -46,3 +47,63 @@ def fitted_fpmax() -> float:
     L = np.linspace(1.0, MUJOCO_LMAX, 121)
     shape = _mujoco_passive(L, 1.0)
     return float(shape @ hill.passive_force_length(L) / (shape @ shape))
+
+
+# ------------------------------------------------------------------------ trial models on MjSpec
+# The wrap fit compiles many trial models that differ only in their candidate tendons: one base spec
+# (the writer's MJCF, stripped to what muscle paths need) copied and extended per trial, in MjSpec.
+
+GEOM_TYPES = {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
+_UNSET_FULLINERTIA = [float("nan")] * 6
+
+
+def path_spec(mjcf_text: str):
+    """The model's MJCF as an MjSpec holding only what tendon paths need: bodies, joints, sites (no
+    assets, bone or floor geoms, tendons, actuators, keyframes or contact pairs); every inertia the
+    same valid unit inertia (paths need kinematics only), and ten_J kept dense (a MuJoCo before 3.3)."""
+    spec = mujoco.MjSpec.from_string(mjcf_text)
+    for kind in ("actuators", "tendons", "keys", "pairs", "excludes"):
+        for el in list(getattr(spec, kind)):
+            spec.delete(el)
+    for g in list(spec.geoms):
+        if g.type in (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_PLANE):
+            spec.delete(g)
+    for kind in ("meshes", "materials", "textures"):
+        for el in list(getattr(spec, kind)):
+            spec.delete(el)
+    for b in spec.bodies:
+        if b.explicitinertial:
+            b.mass, b.ipos, b.iquat = 1.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]
+            b.inertia, b.fullinertia = [1.0, 1.0, 1.0], _UNSET_FULLINERTIA
+    spec.option.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+    return spec
+
+
+def _clean(v) -> list[float]:
+    """Plain floats with -0.0 made 0.0, as the MJCF writer's numbers are (`backends.xmlfmt.num`)."""
+    return [float(x) + 0.0 for x in np.ravel(v)]
+
+
+def trial_model(base, root: str, geoms, sites, tendons, group: int):
+    """(MjModel, MjData) of `base` (a `path_spec`, left unchanged) plus wrapping geoms and sites on
+    their bodies (`root`'s on the world when it has no body of its own) and spatial tendons, each
+    a path of ("site", name) / ("geom", name, side site or None)."""
+    spec = base.copy()
+    body = {b.name: b for b in spec.bodies}
+    body.setdefault(root, spec.worldbody)
+    for g in geoms:
+        x, y, z, w = Rotation.from_matrix(g.rot).as_quat()
+        size = [g.radius, 0.0, 0.0] if g.kind == "sphere" else [g.radius, g.half_length, 0.0]
+        body[g.body].add_geom(name=g.name, type=GEOM_TYPES[g.kind], size=_clean(size), pos=_clean(g.pos),
+                              quat=_clean([w, x, y, z]), contype=0, conaffinity=0, group=group)
+    for s in sites:
+        body[s.body].add_site(name=s.name, pos=_clean(s.pos), size=[0.0002, 0.005, 0.005])
+    for name, path in tendons.items():
+        t = spec.add_tendon(name=name)
+        for item in path:
+            if item[0] == "site":
+                t.wrap_site(item[1])
+            else:
+                t.wrap_geom(item[1], item[2] or "")
+    m = spec.compile()
+    return m, mujoco.MjData(m)

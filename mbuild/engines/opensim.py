@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.model import Model, Muscle
+from mbuild.core.simtk import vec3
 
 
 def quiet_opensim():
@@ -42,7 +43,7 @@ def _engaged_segments(ref_osim, gp, state, fixed_index):
                 break
             pts.append(nxt)
             i += 1
-        loc = [np.array([p.getLocation(state).get(k) for k in range(3)]) for p in (pts[0], pts[-1])]
+        loc = [vec3(p.getLocation(state)) for p in (pts[0], pts[-1])]
         out.append((name, last, loc[0], loc[1], pts[0].getParentFrame()))
         i += 1
     return out
@@ -106,9 +107,9 @@ class Reference:
                 pname, _, _, pexit, pframe = ev[k - 1]
                 here = self.osim.Vec3(*a)
                 v = frame.findStationLocationInAnotherFrame(self.s, here, pframe)
-                entry_in_prev = np.array([v.get(j) for j in range(3)])
+                entry_in_prev = vec3(v)
                 v = pframe.findStationLocationInAnotherFrame(self.s, self.osim.Vec3(*pexit), frame)
-                exit_in_here = np.array([v.get(j) for j in range(3)])
+                exit_in_here = vec3(v)
                 item["between"] = (pname, (pexit + entry_in_prev) / 2, (exit_in_here + a) / 2)
             rec.append(item)
         return rec

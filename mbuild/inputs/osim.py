@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.errors import MbuildError
+from mbuild.core.simtk import mat33, rotation, vec3
 from mbuild.inputs.choices import DEFAULT, Choices
 from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, Waypoint, WrapObject
 
@@ -71,19 +72,10 @@ class Notes:
     live: tuple | None = field(default=None, repr=False)
 
 
-def _np3(v) -> np.ndarray:
-    return np.array([v.get(i) for i in range(3)], float)
-
-
-def _mat(R) -> np.ndarray:
-    M = R.asMat33()
-    return np.array([[M.get(i, j) for j in range(3)] for i in range(3)], float)
-
-
 def _frame(frame) -> tuple[str, np.ndarray, np.ndarray]:
     """(base body name, R, p) of an OpenSim frame in its base frame."""
     X = frame.findTransformInBaseFrame()
-    return frame.findBaseFrame().getName(), _mat(X.R()), _np3(X.p())
+    return frame.findBaseFrame().getName(), rotation(X.R()), vec3(X.p())
 
 
 def _fn(opensim, f):
@@ -171,7 +163,7 @@ def _custom_axes(opensim, joint, where: str) -> list[_Axis]:
         here = f"{where}/SpatialTransform/TransformAxis[@name='{label}']"
         names = ta.getCoordinateNamesInArray()
         names = [names.get(i) for i in range(names.size())]
-        axis = _np3(ta.getAxis())
+        axis = vec3(ta.getAxis())
         if not np.linalg.norm(axis) > 0:
             raise MbuildError(f"zero axis of {label}", key=here)
         axis = axis / np.linalg.norm(axis)
@@ -313,7 +305,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
                     and a.coord not in own:
                 own[a.coord] = (jname, id(a))
     model = Model(osim.getName(), "ground", False, bodies, joints, LimitSpring(0.0, 0.0, 0.0))
-    model.gravity = _np3(osim.getGravity())
+    model.gravity = vec3(osim.getGravity())
     model.simulation = {"mujoco": {"min_inertia": ch.min_dof_inertia}}
     clf = _limit_forces(opensim, osim, coords)
     couplings: dict[str, Coupling] = {}
@@ -364,9 +356,9 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
 
 def _body(b, notes: Notes, ch: Choices) -> Body:
     mass = float(b.getMass())
-    com = _np3(b.getMassCenter())
+    com = vec3(b.getMassCenter())
     I = b.getInertia()
-    m, p = _np3(I.getMoments()), _np3(I.getProducts())
+    m, p = vec3(I.getMoments()), vec3(I.getProducts())
     inertia = np.array([[m[0], p[0], p[1]], [p[0], m[1], p[2]], [p[1], p[2], m[2]]])
     w, V = np.linalg.eigh(inertia)
     if not mass > 0:
@@ -550,19 +542,19 @@ def _wraps(opensim, osim, model: Model) -> None:
             elif kind == "WrapSphere":
                 dims = [cast.get_radius()]
             elif kind == "WrapEllipsoid":
-                dims = list(_np3(cast.get_dimensions()))
+                dims = list(vec3(cast.get_dimensions()))
             else:
                 dims = [cast.get_inner_radius(), cast.get_outer_radius()]
-            Rw = Rotation.from_euler("XYZ", _np3(w.get_xyz_body_rotation())).as_matrix()
+            Rw = Rotation.from_euler("XYZ", vec3(w.get_xyz_body_rotation())).as_matrix()
             model.wrap_objects[w.getName()] = WrapObject(
-                w.getName(), base, kind, p + R @ _np3(w.get_translation()), R @ Rw, str(w.get_quadrant()),
+                w.getName(), base, kind, p + R @ vec3(w.get_translation()), R @ Rw, str(w.get_quadrant()),
                 np.array(dims, float))
 
 
 def _markers(osim, model: Model) -> None:
     for mk in osim.getMarkerSet():
         base, R, p = _frame(mk.getParentFrame())
-        model.markers[mk.getName()] = Waypoint(base, p + R @ _np3(mk.get_location()))
+        model.markers[mk.getName()] = Waypoint(base, p + R @ vec3(mk.get_location()))
 
 
 def mp_f_max(pp) -> float:
@@ -647,8 +639,8 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
                 pts.append(_moving_point(opensim, pp, name, base, R, p, model, ctx, notes, here))
                 continue
             else:
-                loc = _np3(opensim.PathPoint.safeDownCast(pp).get_location()) if kind == "PathPoint" else \
-                    _np3(opensim.ConditionalPathPoint.safeDownCast(pp).get_location())
+                loc = vec3(opensim.PathPoint.safeDownCast(pp).get_location()) if kind == "PathPoint" else \
+                    vec3(opensim.ConditionalPathPoint.safeDownCast(pp).get_location())
                 if kind == "ConditionalPathPoint":
                     cp = opensim.ConditionalPathPoint.safeDownCast(pp)
                     coord = cp.getCoordinate().getName() if cp.hasCoordinate() else None
@@ -707,4 +699,4 @@ def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
                      f"{', '.join(str(d) for d in search)}); the body gets no geometry")
                 continue
             notes.meshes.setdefault(base, []).append(
-                {"file": str(found), "R": R, "p": p, "scale": _np3(g.get_scale_factors())})
+                {"file": str(found), "R": R, "p": p, "scale": vec3(g.get_scale_factors())})

@@ -46,20 +46,17 @@ A model whose muscles have no wraps gets Plan() and exports byte-identically to 
 
 from __future__ import annotations
 
-import copy
 import math
 import tempfile
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from lxml import etree
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 from mbuild.backends import mjcf, osim
-from mbuild.backends.mjcf import geom_xml, site_name
-from mbuild.backends.xmlfmt import num, sub, vec
+from mbuild.backends.mjcf import site_name
 from mbuild.core.errors import MbuildError
 from mbuild.core.kinematics import BAR_FLOOR, BAR_FRACTION, sample_poses, span, zero_pose_frames
 from mbuild.core.model import Model, Muscle, PathWrap, WrapObject
@@ -229,30 +226,13 @@ def sides(w: WrapObject, s: Shape, observed: np.ndarray | None) -> list[tuple[np
 
 
 def _base(model: Model, tmp: Path):
-    """The model's MJCF with polyline tendons, stripped to what path evaluation needs."""
+    """The model's MJCF with polyline tendons, as an MjSpec stripped to what path evaluation needs
+    (`engines.mujoco.path_spec`)."""
     path = tmp / "base.xml"
     if model.mujoco_fpmax is None:  # what the MJCF writer needs (the pipeline's late passes set it too)
         model.mujoco_fpmax = mj.fitted_fpmax()
     mjcf.export(model, path, wrap_plan=Plan())
-    root = etree.parse(str(path)).getroot()
-    for tag in ("asset", "tendon", "actuator", "keyframe", "contact"):
-        for el in root.findall(tag):
-            root.remove(el)
-    for g in list(root.iter("geom")):
-        if g.get("type") in ("mesh", "plane"):
-            g.getparent().remove(g)
-    # paths need kinematics only: any valid inertia and limit settings will do
-    for el in root.iter("inertial"):
-        el.attrib.clear()
-        el.attrib.update({"pos": "0 0 0", "mass": "1", "diaginertia": "1 1 1"})
-    for el in root.iter("joint"):
-        for k in ("solreflimit", "solimplimit"):
-            el.attrib.pop(k, None)
-    opt = root.find("option")
-    if opt is None:
-        opt = etree.SubElement(root, "option")
-    opt.set("jacobian", "dense")  # a MuJoCo before 3.3 then keeps ten_J dense (newer ones: see `run`)
-    return root
+    return mj.path_spec(path.read_text())
 
 
 class Trial:
@@ -265,22 +245,8 @@ class Trial:
         self.tendons: dict[str, list] = {}
 
     def compile(self):
-        root = copy.deepcopy(self.base)
-        bodies = {b.get("name"): b for b in root.iter("body")}
-        bodies.setdefault(self.model.root, root.find("worldbody"))  # a reference model's ground is the world
-        for g in self.geoms.values():
-            geom_xml(bodies[g.body], g)
-        for s in self.sites.values():
-            sub(bodies[s.body], "site", name=s.name, pos=vec(s.pos), size="0.0002")
-        tendons = sub(root, "tendon")
-        for name, path in self.tendons.items():
-            t = sub(tendons, "spatial", name=name)
-            for item in path:
-                if item[0] == "site":
-                    sub(t, "site", site=item[1])
-                else:
-                    sub(t, "geom", geom=item[1], **({"sidesite": item[2]} if item[2] else {}))
-        self.mj, self.data = mj.from_xml_string(etree.tostring(root, encoding="unicode"))
+        self.mj, self.data = mj.trial_model(self.base, self.model.root, self.geoms.values(), self.sites.values(),
+                                            self.tendons, int(mjcf.GEOM_GROUP))
         jid = [mj.object_id(self.mj, "joint", n) for n in self.model.dof_names()]
         self.qadr = self.mj.jnt_qposadr[jid]
         self.vadr = self.mj.jnt_dofadr[jid]

@@ -9,6 +9,7 @@ import numpy as np
 
 from mbuild.core.kinematics import Kinematics
 from mbuild.core.model import Model
+from mbuild.core.simtk import mat33, vec3
 from mbuild.engines.opensim import quiet_opensim
 from mbuild.backends.urdf import cut, parent_links
 from mbuild.core.links import link_frames
@@ -180,8 +181,8 @@ def opensim_frames(osim_path: Path, bodies: list[str], dof_names: list[str], Q: 
         for b_i, body in enumerate(bs):
             T = body.getTransformInGround(state)
             pos, rot = T.p(), T.R()
-            p[k, b_i] = [pos.get(0), pos.get(1), pos.get(2)]
-            R[k, b_i] = [[rot.get(i, j) for j in range(3)] for i in range(3)]
+            p[k, b_i] = vec3(pos)
+            R[k, b_i] = mat33(rot)
     return _relative(R, p)
 
 

@@ -16,18 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.errors import MbuildError
+from mbuild.core.simtk import mat33, rotation, vec3
 
 # OpenSim's default assembly accuracy (1e-9) would put that much error into every coordinate the
 # assembler solves for (closed loops); the frames are compared to 1e-9 m, so assemble tighter
 ASSEMBLY_ACCURACY = 1e-12
-
-
-def _mat(R) -> np.ndarray:
-    return np.array([[R.get(i, j) for j in range(3)] for i in range(3)])
-
-
-def _vec3(v) -> np.ndarray:
-    return np.array([v.get(i) for i in range(3)])
 
 
 @dataclass
@@ -182,7 +175,7 @@ class Twin:
         if name == "ground":
             return np.zeros(3), np.eye(3)
         T = self.os.getBodySet().get(name).getTransformInGround(self.state)
-        return _vec3(T.p()), _mat(T.R())
+        return vec3(T.p()), mat33(T.R())
 
     # --- the MuJoCo pose of the OpenSim one -------------------------------------------------------
     def qpos(self, values: dict[str, float] | None = None, solve_balls: bool = True) -> np.ndarray:
