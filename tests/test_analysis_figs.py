@@ -11,19 +11,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mbuild import muscle as hill
-from mbuild import recipe
+from mbuild.core import muscle as hill
+from mbuild.inputs import recipe
+from mbuild.stages import pipeline
 from mbuild.analysis import fig7, fig10, fig11, sensitivity
 from mbuild.analysis.sweeps import rest_pose
-from mbuild.kinematics import Kinematics, MusclePaths
-from mbuild.validate.crosssim import quiet_opensim
+from mbuild.core.kinematics import Kinematics, MusclePaths
+from mbuild.engines.opensim import quiet_opensim
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def model(data_root):
-    return recipe.load(REPO / "recipes" / "mouse.yaml", str(data_root))[0]
+    return pipeline.load(REPO / "recipes" / "mouse.yaml", str(data_root))[0]
 
 
 class OpenSimSweep:

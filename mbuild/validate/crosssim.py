@@ -7,8 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kinematics import Kinematics
-from ..model import Model
+from mbuild.core.kinematics import Kinematics
+from mbuild.core.model import Model
+from mbuild.core.simtk import mat33, vec3
+from mbuild.engines.opensim import quiet_opensim
+from mbuild.backends.urdf import cut, parent_links
+from mbuild.core.links import link_frames
 
 
 def _relative(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -40,8 +44,6 @@ PYBULLET_MAX_LINKS = 127
 
 def urdf_subtrees(urdf: Path, bodies: list[str], max_links: int = PYBULLET_MAX_LINKS) -> list[bytes]:
     """The URDF cut into documents of at most `max_links` non-base links that together hold `bodies`."""
-    from ..io.urdf import cut, parent_links
-
     parents = parent_links(urdf)
     roots = set(parents.values()) - set(parents)
 
@@ -72,7 +74,7 @@ def urdf_link_count(urdf: Path) -> int:
 
 def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray,
                     link_of: dict | None = None):
-    """Frames of `bodies` relative to the first, from pybullet. `link_of` (mbuild.io.urdf.link_frames)
+    """Frames of `bodies` relative to the first, from pybullet. `link_of` (mbuild.backends.urdf.link_frames)
     maps a body merged into another URDF link to (link, R, p): its frame is the link's frame times that
     fixed offset. A URDF of fewer than 128 links is queried whole, a larger one in sub-trees."""
     import tempfile
@@ -163,16 +165,6 @@ def mujoco_frames(xml: Path, bodies: list[str], dof_names: list[str], Q: np.ndar
     return _relative(R, p)
 
 
-def quiet_opensim():
-    """The opensim module, logging errors only and to no file: OpenSim changes directory to a model's
-    folder while loading it, so its default opensim.log would land among the build outputs."""
-    import opensim
-
-    opensim.Logger.setLevelString("error")
-    opensim.Logger.removeFileSink()
-    return opensim
-
-
 def opensim_frames(osim_path: Path, bodies: list[str], dof_names: list[str], Q: np.ndarray):
     opensim = quiet_opensim()
     m = opensim.Model(str(osim_path))
@@ -189,8 +181,8 @@ def opensim_frames(osim_path: Path, bodies: list[str], dof_names: list[str], Q: 
         for b_i, body in enumerate(bs):
             T = body.getTransformInGround(state)
             pos, rot = T.p(), T.R()
-            p[k, b_i] = [pos.get(0), pos.get(1), pos.get(2)]
-            R[k, b_i] = [[rot.get(i, j) for j in range(3)] for i in range(3)]
+            p[k, b_i] = vec3(pos)
+            R[k, b_i] = mat33(rot)
     return _relative(R, p)
 
 
@@ -213,8 +205,6 @@ def compare(model: Model, files: dict[str, Path], n_poses: int = 50, seed: int =
         if fmt not in files:
             continue
         if engine == "pybullet":
-            from ..io.urdf import link_frames
-
             R, p = fn(files[fmt], bodies, names, Q, link_of=link_frames(model))
         else:
             R, p = fn(files[fmt], bodies, names, Q)
