@@ -14,7 +14,7 @@ import pytest
 from mbuild.core import muscle as hill
 from mbuild.inputs import recipe
 from mbuild.stages import pipeline
-from mbuild.analysis import fig7, fig10, fig11, sensitivity
+from mbuild.analysis import directions, fig7, fig10, fig11, sensitivity
 from mbuild.analysis.sweeps import rest_pose
 from mbuild.core.kinematics import Kinematics, MusclePaths
 from mbuild.engines.opensim import quiet_opensim
@@ -81,12 +81,18 @@ def test_fig7_cells_are_opensims_maxima(model, opensim_sweep):
     assert any(not r["acts"] for r in rows)  # some grey cells among them: the check above saw both kinds
 
 
-# muscle -> the function anatomy gives it (the textbooks', not the model's); each DoF's positive
-# direction was named from some of these (fig7.POSITIVE), so a renamed or flipped DoF fails here
-ANATOMY = {"R_VL": "knee extension", "R_VM": "knee extension", "R_ST": "knee flexion", "R_SM": "knee flexion",
-           "R_ILI": "hip flexion", "R_PMA": "hip flexion", "R_QF": "hip extension", "R_AL": "hip adduction",
-           "R_TA": "ankle dorsiflexion", "R_SOL": "ankle plantarflexion", "R_BRA": "elbow flexion",
-           "R_TBM": "elbow extension", "R_TBO": "elbow extension", "R_ECRL": "wrist extension", "R_FCU": "wrist flexion"}
+# muscle -> the function anatomy gives it (the textbooks', not the model's). The direction labels are
+# measured on the bones (mbuild.analysis.directions), never fitted to these muscles, so each entry
+# is an independent check: BBS supinates, ECU deviates the wrist towards the ulna (adducts), FCR
+# towards the radius, TA dorsiflexes, the vasti extend the knee, the peronei evert, TP inverts...
+ANATOMY = {"R_VL": "knee extension", "R_VM": "knee extension", "R_VI": "knee extension", "R_ST": "knee flexion",
+           "R_SM": "knee flexion", "R_ILI": "hip flexion", "R_PMA": "hip flexion", "R_QF": "hip extension",
+           "R_AL": "hip adduction", "R_AM": "hip adduction", "R_OE": "hip external rotation",
+           "R_TA": "ankle dorsiflexion", "R_SOL": "ankle plantarflexion", "R_TP": "ankle inversion",
+           "R_PL": "ankle eversion", "R_PB": "ankle eversion", "R_BRA": "elbow flexion", "R_TBM": "elbow extension",
+           "R_TBO": "elbow extension", "R_BBS": "elbow supination", "R_PTE": "elbow pronation",
+           "R_ECRL": "wrist extension", "R_FCU": "wrist flexion", "R_ECU": "wrist adduction",
+           "R_FCR": "wrist abduction", "R_BBL": "shoulder flexion", "R_COR": "shoulder adduction"}
 
 
 def test_joint_functions_follow_the_anatomy(model):
@@ -97,6 +103,23 @@ def test_joint_functions_follow_the_anatomy(model):
         other = next(f for f in cells if f.startswith(joint) and f != function
                      and cells[f]["dof"] == cells[function]["dof"])
         assert cells[function]["max_moment_arm_m"] > cells[other]["max_moment_arm_m"], (muscle, function)
+
+
+def test_direction_labels_are_mirrored_and_measured(model):
+    """Every limb DoF's labels come from a measure on the bones; the left side mirrors the right
+    (same function towards +q for a rotation about the lateral axis, the opposite for the others);
+    a DoF left undecided is one whose axis duplicates another DoF's."""
+    labels = directions.derive(model)
+    limbs = [d for d in labels if directions.joint_of(d)[0] in fig7.FIGURE_JOINTS]
+    assert len(limbs) == 28
+    for dof in limbs:
+        lab = labels[dof]
+        assert lab["derived"] or "collinear" in lab["note"], (dof, lab)
+        if dof.startswith("R") and lab["derived"]:
+            left = labels["L" + dof[1:]]
+            sagittal = directions.joint_of(dof)[1] == "flexion"
+            assert (left["plus"] == lab["plus"]) == sagittal, (dof, lab, left)
+    assert not labels["RAnkle_adduction"]["derived"]  # the SDF's ankle adduction axis is its inversion axis
 
 
 def test_fig11_zero_crossings_are_opensims_sign_changes(model, opensim_sweep):
@@ -114,7 +137,7 @@ def test_fig11_zero_crossings_are_opensims_sign_changes(model, opensim_sweep):
             assert len(ours) == len(changes), (name, dof)
             for z, k in zip(ours, changes):
                 assert grid[k] <= z["angle_deg"] <= grid[k + 1], (name, z)
-                plus = fig7.functions(dof)[0]
+                plus = directions.derive(model)[dof]["plus"]
                 assert (z["from"] == plus) == (arm[k] > 0), (name, z)
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from mbuild.core.errors import MbuildError
 from mbuild.core.kinematics import Kinematics, MusclePaths, span
 from mbuild.core.model import Model
-from mbuild.analysis.fig7 import functions, joint_of
+from mbuild.analysis.directions import derive, joint_of
 from mbuild.core.figures import pyplot, write_csv, write_png
 from mbuild.analysis.sensitivity import crossing_segment, perturbed_arms, perturbed_moments, samples
 from mbuild.analysis.sweeps import sweep_at_rest
@@ -36,6 +36,7 @@ def compute(model: Model, muscle: str = MUSCLE, n: int = 49, n_base: int = N_SAM
     Xp = np.array(samples("parameters", n_base))
     only = {"P_WO": Xg * [1, 1, 1, 0, 0, 0], "P_WI": Xg * [0, 0, 0, 1, 1, 1]}
     alone = {p: np.where(np.arange(4) == i, Xp, 1.0) for i, p in enumerate(("f_max", "l_opt", "l_slack"))}
+    labels = derive(model)
     rows = []
     for dof in dofs:
         col = names.index(dof)
@@ -52,7 +53,7 @@ def compute(model: Model, muscle: str = MUSCLE, n: int = 49, n_base: int = N_SAM
             T = perturbed_moments(m, L[:, 0], arm, X)
             bands[p] = (T.min(0), T.max(0))
         for k in range(n):
-            row = {"muscle": muscle, "dof": dof, "angle_deg": float(np.degrees(Q[k, col])),
+            row = {"muscle": muscle, "dof": dof, "positive": labels[dof]["plus"], "angle_deg": float(np.degrees(Q[k, col])),
                    "moment_arm_m": float(arm[k]), "moment_Nm": float(moment[k])}
             for key, (lo, hi) in bands.items():
                 unit = "m" if key.startswith("P_") else "Nm"
@@ -82,7 +83,7 @@ def write(rows: list[dict], folder: Path) -> None:
             ax.plot(a, [r[key] * scale for r in rs], color="k", lw=1.2, label="model")
             ax.axhline(0, color="0.6", lw=0.7)
             ax.grid(alpha=0.3)
-            plus, minus = functions(dof)
+            plus = rs[0]["positive"]
             ax.set_title(f"({next(letters) if row == 0 else chr(ord('A') + len(dofs) + c)}) {dof}", fontsize=9)
             ax.set_xlabel(f"angle (deg); + {plus.split(' ', 1)[1]}", fontsize=8)
         axes[row, 0].set_ylabel(label)

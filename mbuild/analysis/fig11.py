@@ -12,6 +12,7 @@ from scipy.optimize import brentq
 
 from mbuild.core.kinematics import Kinematics, MusclePaths
 from mbuild.core.model import Model
+from mbuild.analysis.directions import derive
 from mbuild.analysis.fig7 import functions
 from mbuild.core.figures import pyplot, write_csv, write_png
 from mbuild.analysis.sweeps import arm_and_moment, sweep_at_rest
@@ -42,9 +43,10 @@ def crossings(kin: Kinematics, m, dof: str, Q: np.ndarray, arm: np.ndarray) -> l
 def compute(model: Model, n: int = 121, panels=PANELS) -> tuple[list[dict], list[dict]]:
     """(curves, crossings): the sweep of each muscle and every sign change of its moment arm."""
     kin = Kinematics(model)
+    labels = derive(model)
     curves, zeros = [], []
     for dof, short in panels:
-        plus, minus = functions(dof)
+        plus, minus = functions(dof, labels)
         for s in short:
             name = f"{dof[0]}_{s}"
             if name not in model.muscles:
@@ -54,7 +56,8 @@ def compute(model: Model, n: int = 121, panels=PANELS) -> tuple[list[dict], list
             arm, moment, force = arm_and_moment(kin, m, dof, Q)
             q = Q[:, kin.dof_names.index(dof)]
             curves += [{"muscle": name, "dof": dof, "angle_deg": float(np.degrees(a)), "moment_arm_m": float(r),
-                        "moment_Nm": float(t), "tendon_force_N": float(F)} for a, r, t, F in zip(q, arm, moment, force)]
+                        "moment_Nm": float(t), "tendon_force_N": float(F), "positive": plus, "negative": minus}
+                       for a, r, t, F in zip(q, arm, moment, force)]
             for z in crossings(kin, m, dof, Q, arm):
                 before = arm[np.searchsorted(q, z) - 1]
                 zeros.append({"muscle": name, "dof": dof, "angle_deg": float(np.degrees(z)),
@@ -81,7 +84,7 @@ def write(curves: list[dict], zeros: list[dict], folder: Path) -> None:
             for z in (z for z in zeros if z["muscle"] == name):
                 for ax in axes[k]:
                     ax.plot([z["angle_deg"]], [0.0], "o", mfc="none", color=style["color"], ms=7)
-        plus, minus = functions(dof)
+        plus, minus = next((c["positive"], c["negative"]) for c in curves if c["dof"] == dof)
         for ax, what in zip(axes[k], ("moment at a = 1 (mN m)", "moment arm (mm)")):
             ax.axhline(0, color="0.5", lw=0.8)
             ax.grid(alpha=0.3)

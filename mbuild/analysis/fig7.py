@@ -1,6 +1,7 @@
 """Paper Fig. 7: each muscle's maximum moment arm and maximum moment (a = 1, isometric, rigid
 tendon) for every joint function it spans, each DoF split into its two directions, over the DoF's
-range with every other DoF at the rest pose. Heat maps for the hindlimb and the forelimb, each
+range with every other DoF at the rest pose. Which sign of a DoF is which function is measured on
+the bones (mbuild.analysis.directions), not read from the DoF's name. Heat maps for the hindlimb and the forelimb, each
 column normalised by its strongest muscle as in the paper; a function of a spanned DoF that the
 muscle never acts on is grey. The CSV holds every spanned DoF (the figure shows the paper's limb
 joints), the right side's muscles (the left ones are their mirror images)."""
@@ -14,54 +15,32 @@ import numpy as np
 from mbuild.core.kinematics import Kinematics, span
 from mbuild.core.model import Model
 from mbuild.core.figures import pyplot, write_csv, write_png
+from mbuild.analysis.directions import derive, joint_of
 from mbuild.analysis.sweeps import ZERO_ARM, arm_and_moment, right_side, sweep_at_rest
 
 # The paper's Fig. 7 / Fig. 9 joints; the other spanned DoFs (lumbar, digits) are in the CSV only.
 FIGURE_JOINTS = ("Hip", "Knee", "Ankle", "Shoulder", "Elbow", "Wrist")
 
-OPPOSITE = {"flexion": "extension", "adduction": "abduction", "supination": "pronation", "inversion": "eversion"}
-# Where a DoF's positive direction is not the function its name says. Each was read off the model:
-# the knee's vasti and rectus femoris pull towards +q, the hamstrings towards -q (the SDF's knee range
-# is negative, [-145, -40] deg); the wrist's extensores carpi pull towards +q, the flexores carpi
-# towards -q; the ankle's tibialis anterior (+q) and soleus (-q); +q of the hip's rotation swings the
-# foot laterally with the knee flexed (internal rotation), +q of the shoulder's swings the hand
-# medially with the elbow flexed (internal rotation). tests/test_analysis_figs.py holds these.
-POSITIVE = {
-    "Knee_flexion": ("extension", "flexion"),
-    "Wrist_flexion": ("extension", "flexion"),
-    "Ankle_flexion": ("dorsiflexion", "plantarflexion"),
-    "Hip_rotation": ("internal rotation", "external rotation"),
-    "Shoulder_rotation": ("internal rotation", "external rotation"),
-}
 
 
-def joint_of(dof: str) -> tuple[str, str]:
-    """(joint, kind) of a DoF name without its side: 'RKnee_flexion' -> ('Knee', 'flexion')."""
-    joint, _, kind = dof.partition("_")
-    if joint[:1] in "RL" and joint[1:2].isupper():
-        joint = joint[1:]
-    return joint, kind
-
-
-def functions(dof: str) -> tuple[str, str]:
-    """Names of the DoF's two functions: (towards +q, towards -q), e.g. ('hip flexion', 'hip extension')."""
-    joint, kind = joint_of(dof)
-    plus, minus = POSITIVE.get(f"{joint}_{kind}") or (
-        (kind, OPPOSITE[kind]) if kind in OPPOSITE else (f"{kind} +", f"{kind} -"))
-    return f"{joint.lower()} {plus}", f"{joint.lower()} {minus}"
+def functions(dof: str, labels: dict) -> tuple[str, str]:
+    """Names of the DoF's two functions: (towards +q, towards -q), e.g. ('hip flexion', 'hip
+    extension'), as measured on the skeleton (`labels` = mbuild.analysis.directions.derive(model))."""
+    return labels[dof]["plus"], labels[dof]["minus"]
 
 
 def compute(model: Model, n: int = 49, curves=None, muscles=None) -> list[dict]:
     """One row per muscle, spanned DoF and direction; values are maxima over n poses across the range."""
     kin = Kinematics(model)
     kw = {} if curves is None else {"curves": curves}
+    labels = derive(model)
     rows = []
     for m in muscles if muscles is not None else right_side(model):
         for dof in span(model, m):
             Q = sweep_at_rest(model, dof, n)
             arm, moment, _ = arm_and_moment(kin, m, dof, Q, **kw)
             angle = np.degrees(Q[:, model.dof_names().index(dof)])
-            for sign, name in zip((1.0, -1.0), functions(dof)):
+            for sign, name in zip((1.0, -1.0), functions(dof, labels)):
                 a, t = sign * arm, sign * moment
                 ia, it = int(np.argmax(a)), int(np.argmax(t))
                 acts = a[ia] > ZERO_ARM
