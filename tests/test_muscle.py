@@ -47,16 +47,30 @@ def test_force_velocity(degroote):
 
 
 def test_passive_force_length(degroote):
-    """OpenSim shifts the paper's eq. 5 so that it is zero at its minimum fibre length (0.2):
-    f_os = (f_paper (e^k - 1) + 1 - s) / (e^k - s), s = exp(k (0.2 - 1) / e0). Both sides computed."""
+    """mbuild's f_PE is OpenSim's (the paper's eq. 5 shifted to vanish at l = 0.2), the one the .osim's
+    DeGrooteFregly2016Muscle computes; the paper's literal form is available as zero_at=1.0. Both are
+    clipped at zero and never push."""
+    ref = np.array([degroote.calcPassiveForceMultiplier(float(x)) for x in LM])
+    assert np.abs(muscle.passive_force_length(LM) - ref).max() < 1e-12
+    # OpenSim's shift of the literal curve, f_os = (f_paper (e^k - 1) + 1 - s) / (e^k - s), on LM >= 1
     s = math.exp(muscle.K_PE * (0.2 - 1.0) / muscle.EPS0)
     ek = math.exp(muscle.K_PE)
-    ours = (muscle.passive_force_length(LM) * (ek - 1) + 1 - s) / (ek - s)
-    ref = np.array([degroote.calcPassiveForceMultiplier(float(x)) for x in LM])
-    assert np.abs(ours - ref).max() < 1e-12
-    assert np.abs(muscle.passive_force_length(LM, zero_at=0.2) - ref).max() < 1e-12
-    assert muscle.passive_force_length(1.0) == 0.0
-    assert muscle.passive_force_length(1.0 + muscle.EPS0) == pytest.approx(1.0)
+    hi = LM >= 1.0
+    shifted = (muscle.passive_force_length(LM[hi], zero_at=1.0) * (ek - 1) + 1 - s) / (ek - s)
+    assert np.abs(shifted - ref[hi]).max() < 1e-12
+    assert muscle.passive_force_length(1.0, zero_at=1.0) == 0.0
+    assert muscle.passive_force_length(1.0 + muscle.EPS0, zero_at=1.0) == pytest.approx(1.0)
+    assert muscle.passive_force_length(0.2) == 0.0
+    assert muscle.passive_force_length(1.0) == pytest.approx(ref[np.argmin(abs(LM - 1.0))], abs=1e-12)
+
+
+def test_passive_force_never_pushes():
+    lm = np.linspace(0.0, 2.0, 2001)
+    for zero_at in (0.2, 1.0, None):
+        assert (muscle.passive_force_length(lm, zero_at) >= 0.0).all()
+    # nor the whole muscle at a = 0 (rigid tendon, isometric) anywhere short of optimal length
+    F = muscle.tendon_force(0.0, np.linspace(0.005, 0.02, 301), 0.0, 1.0, 0.01, 0.004, 0.3)
+    assert (F >= 0.0).all() and F.max() > 0.0
 
 
 def test_tendon_force_length(degroote):
@@ -80,7 +94,8 @@ def test_rigid_tendon_pennation_and_force():
     lm, cos_a = muscle.fibre_geometry(lmt, l_opt, l_slack, a0)
     assert lm == pytest.approx(l_opt, rel=1e-12) and cos_a == pytest.approx(math.cos(a0), rel=1e-12)
     F = muscle.tendon_force(1.0, lmt, 0.0, f_max, l_opt, l_slack, a0)
-    expected = f_max * muscle.active_force_length(1.0) * muscle.force_velocity(0.0) * math.cos(a0)
+    expected = f_max * (muscle.active_force_length(1.0) * muscle.force_velocity(0.0)
+                        + muscle.passive_force_length(1.0)) * math.cos(a0)
     assert F == pytest.approx(expected, rel=1e-12)
     # vectorised over muscles x time
     F2 = muscle.tendon_force(np.ones((4, 3)), np.full((4, 3), lmt), 0.0, f_max, l_opt, l_slack, a0)

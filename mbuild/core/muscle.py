@@ -6,7 +6,8 @@ Table 3 as printed is misaligned (its rows slide one line); the constants below 
 al. 2016's, which the paper cites and Table 3 lists. For f_l Table 3 rounds De Groote's constants to
 three digits; the full values (also OpenSim's) are used. For f_v, f_PE and f_t the paper's published
 constants are the defaults; OpenSim's DeGrooteFregly2016Muscle re-fits them so that f_v(0) = 1,
-f_PE(0.2) = 0 and f_t(1) = 0, and each function takes its constants as arguments so that the tests
+f_PE(0.2) = 0 and f_t(1) = 0 (mbuild's f_PE is that shifted one everywhere, clipped at zero: it never
+pushes), and each function takes its constants as arguments so that the tests
 can check the functional forms against OpenSim with OpenSim's constants. Two printed equations are
 garbled and read here as their source means: eq. 6 is exp(-0.5 ((l - b2) / (b3 + b4 l))^2), and
 eq. 16 is the inverse of eq. 10, l_t = c2 + log((f + c3) / c1) / k_T."""
@@ -43,11 +44,21 @@ def force_velocity(vm: np.ndarray, d1: float = D1, d2: float = D2, d3: float = D
     return d1 * np.log(x + np.sqrt(x * x + 1.0)) + d4
 
 
-def passive_force_length(lm: np.ndarray, zero_at: float | None = None) -> np.ndarray:
-    """f_PE of normalised fibre length (eq. 5). OpenSim shifts the curve to vanish at its minimum
-    fibre length (zero_at=0.2); the paper's eq. 5 vanishes at l = 1 (zero_at=None)."""
-    s = 1.0 if zero_at is None else np.exp(K_PE * (zero_at - 1.0) / EPS0)
-    return (np.exp(K_PE * (np.asarray(lm, float) - 1.0) / EPS0) - s) / (np.exp(K_PE) - s)
+# f_PE vanishes at this normalised fibre length: OpenSim's DeGrooteFregly2016Muscle shifts the paper's
+# eq. 5 (which vanishes at l = 1 and is negative below it: -0.018 at 0.4-1.0, a muscle pushing) so
+# that it is zero at its minimum fibre length 0.2 and positive above. mbuild takes OpenSim's form
+# everywhere (analyses, the pybullet runtime, the stages) because it is the one the .osim's
+# DeGrooteFregly2016Muscle computes: one curve in every output. Below 0.2 it is clipped at zero.
+PASSIVE_ZERO_AT = 0.2
+
+
+def passive_force_length(lm: np.ndarray, zero_at: float | None = PASSIVE_ZERO_AT) -> np.ndarray:
+    """f_PE of normalised fibre length (eq. 5), never negative: OpenSim's shifted form, zero at
+    `zero_at` (default 0.2) and clipped at zero below it. zero_at=1.0 (or None) is the paper's
+    literal eq. 5, likewise clipped: zero up to l = 1."""
+    s = np.exp(K_PE * ((1.0 if zero_at is None else zero_at) - 1.0) / EPS0)
+    f = (np.exp(K_PE * (np.asarray(lm, float) - 1.0) / EPS0) - s) / (np.exp(K_PE) - s)
+    return np.maximum(f, 0.0)
 
 
 def tendon_force_length(lt: np.ndarray, c1: float = C1, c2: float = C2, c3: float = C3, k_t: float = K_T) -> np.ndarray:
@@ -80,7 +91,9 @@ def fibre_geometry(lmt, l_opt, l_slack, alpha0):
 # OpenSim's DeGrooteFregly2016Muscle re-fits f_v so that f_v(0) = 1 and f_v(-1) = 0, and shifts
 # f_PE to vanish at l = 0.2 (DeGrooteFregly2016Muscle.h); used to compare with OpenSim like for like.
 OPENSIM_CURVES = {"d1": -0.3211346127989808, "d4": 0.8825327733249912, "passive_zero_at": 0.2}
-PAPER_CURVES = {"d1": D1, "d4": D4, "passive_zero_at": None}
+# the paper's f_v constants; f_PE is OpenSim's shifted form there too (see PASSIVE_ZERO_AT): the
+# paper's literal eq. 5 pushes below optimal length
+PAPER_CURVES = {"d1": D1, "d4": D4, "passive_zero_at": PASSIVE_ZERO_AT}
 
 
 def tendon_force(a, lmt, vmt, f_max, l_opt, l_slack, alpha0, v_max=None, curves=PAPER_CURVES):
