@@ -475,6 +475,20 @@ def fig10_cmd(recipe, build_dir, muscle, data):
     _figure(recipe, build_dir, data, "fig10", muscle=muscle)
 
 
+@analyse.command("claims")
+@click.argument("recipe", type=click.Path())
+@build_option
+@data_option
+def claims_cmd(recipe, build_dir, data):
+    """The paper's claims beside the model's values (DIR/analysis/claims.json): the default build, Table 2's
+    parameters, Appendix B's scaling and Charles's posture side by side; refreshes DIR/report/index.html.
+    Reads DIR/analysis/fig9.csv if `mbuild analyse fig9` made it. Same as `analyse all --only claims --only report`."""
+    from mbuild.apps import analyse as steps
+
+    t = steps.run(Path(recipe), Path(build_dir) if build_dir else None, data, log=_log, steps={"claims", "report"})
+    click.echo(t["claims"][0])
+
+
 @analyse.command("all")
 @click.argument("recipe", type=click.Path())
 @click.option("--build", "build_dir", type=click.Path(file_okay=False), default=None, metavar="DIR",

@@ -3,7 +3,9 @@ DIR/analysis/, the pictures into DIR/report/, and DIR/report/index.html refreshe
 
 A step is (name, function(ctx) -> one line saying what it wrote). The paper's Figs 7 to 11 are
 modules `mbuild.analysis.fig7` ... with `make(model, folder, progress) -> dict` writing
-folder/figN.png (and .csv); the page lists a figure not made (e.g. `--only` left it out)."""
+folder/figN.png (and .csv); the page lists a figure not made (e.g. `--only` left it out). `claims`
+(after the figures: it reads fig9.csv) writes analysis/claims.json, the paper's claims beside the
+model's values under the default build and the attribution variants (mbuild.analysis.claims)."""
 
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from pathlib import Path
 
 from mbuild.core.files import write_text
 from mbuild.core.errors import MbuildError
+from mbuild.analysis import claims as ledger
 from mbuild.analysis import moment_arms as ma
 from mbuild.analysis import registration as reg
 from mbuild.apps import render
@@ -92,6 +95,14 @@ def registration(ctx: Context) -> str:
     return "report/registration.png: " + ", ".join(f"{b} {v['surface_median_mm']:.2f} mm" for b, v in out.items())
 
 
+def claims(ctx: Context) -> str:
+    validation = json.loads((ctx.folder / "report" / "validation.json").read_text())
+    out = ledger.make(ctx.model, ctx.analysis, validation, progress=_every(1)(ctx.log))
+    c = out["counts"]
+    return (f"analysis/claims.json ({len(out['claims'])} claims: " + ", ".join(f"{v} {k}" for k, v in c.items() if v)
+            + "; " + "; ".join(f"{v}: {b['reproduced']} reproduced" for v, b in out["by_variant"].items()) + ")")
+
+
 def page(ctx: Context) -> str:
     path, missing = html.write(ctx.folder)
     broken = html.problems(path)
@@ -101,7 +112,8 @@ def page(ctx: Context) -> str:
 
 
 STEPS = [("moment-arms", moment_arms), *((f"fig{n}", paper_figure(n)) for n in (7, 8, 9, 10, 11)),
-         ("simulate", simulate), ("renders", renders), ("registration", registration), ("report", page)]
+         ("claims", claims), ("simulate", simulate), ("renders", renders), ("registration", registration),
+         ("report", page)]
 
 
 def check_built(folder: Path, recipe: str) -> None:

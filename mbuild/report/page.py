@@ -14,6 +14,7 @@ import yaml
 from mbuild import __version__
 from mbuild.core.files import write_text
 from mbuild.inputs.sources import REPO_ROOT
+from mbuild.report import ledger
 from mbuild.report.validation import passed, summary_lines
 
 TABLES = REPO_ROOT / "sources" / "tables"
@@ -155,7 +156,8 @@ def render_page(folder: Path) -> tuple[str, list[str]]:
          f"Validation: <span class=\"{'fail' if n_fail else 'pass'}\">{len(checks) - n_fail} of {len(checks)} checks "
          f"pass</span>. Also: <a href=\"validation.md\">validation.md</a>, <a href=\"validation.json\">validation.json</a>.</p>"]
     h.append('<p><a href="#pictures">the model</a> · <a href="#summary">validation</a> · <a href="#tables">Tables 1 '
-             'and 2</a> · <a href="#figures">Figs 6–11</a> · <a href="#simulation">simulation</a></p>')
+             'and 2</a> · <a href="#figures">Figs 6–11</a> · <a href="#claims">the paper\'s claims</a> · '
+             '<a href="#simulation">simulation</a></p>')
     h.append('<h2 id="pictures">The model</h2><div class="grid">')
     for path, caption in RENDERS:
         if (folder / path).is_file():
@@ -198,6 +200,11 @@ def render_page(folder: Path) -> tuple[str, list[str]]:
                  f"moment_arms.csv</a>; {plots}.</p>")
     else:
         missing.append(MOMENT_ARMS)
+    claims = ledger.section(folder)
+    if claims is None:
+        missing.append(ledger.CLAIMS)
+    else:
+        h.append(claims)
     h.append('<h2 id="simulation">Simulation</h2>')
     sim = simulation(folder)
     if sim is None:
