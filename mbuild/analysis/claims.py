@@ -399,8 +399,10 @@ def ledger(model: Model, validation: dict | None = None, fig9_full: list | None 
         row["detail"] = row["variants"]["default"]["detail"]
         row["verdict"] = row["variants"]["default"]["verdict"]
         if c["query"].startswith("arm:") and ch:
-            value = ch.get(c["query"][4:])
-            if value is not None:
+            value = ch["ranked"].get(c["query"][4:])
+            named = set(c["paper"] if isinstance(c["paper"], list) else [c["paper"]])
+            # his curves are each muscle's main DoF only: evidence only if they cover every muscle named
+            if value is not None and named <= ch["covered"].get(c["query"][4:], set()):
                 row["variants"]["charles"] = {"value": value[:8], "detail": "Charles's model, OpenSim, his pose (main DoF of each muscle)",
                                               "verdict": verdict(c, value)}
         flip = flipped(c, facts["default"], labels)
@@ -417,6 +419,7 @@ def ledger(model: Model, validation: dict | None = None, fig9_full: list | None 
         if "cause" in e:
             causes[e["cause"]["input"]] = causes.get(e["cause"]["input"], 0) + 1
     return {"claims": entries, "counts": counts, "by_variant": by_variant, "causes": causes,
+            "investigations": investigations(model, facts, labels),
             "rules": __doc__.split("Verdict rules")[1].split("Causes:")[0].strip(),
             "convention": directions.CONVENTION,
             "variants": {"default": "the build", "table2": "Table 2's F_max, l_opt, l_slack, pennation as printed",
@@ -425,8 +428,9 @@ def ledger(model: Model, validation: dict | None = None, fig9_full: list | None 
                          "charles": "Charles et al.'s own model in OpenSim (hindlimb moment arms)"}}
 
 
-def charles_evidence(model: Model) -> dict[str, list[str]]:
-    """function -> hindlimb muscles ranked by Charles's own maximum moment arm in that function (his
+def charles_evidence(model: Model) -> dict:
+    """{'ranked': function -> hindlimb muscles ranked by Charles's own maximum moment arm in that
+    function, 'covered': function -> the muscles his curves cover there} (his
     model in OpenSim over his sweep of each muscle's main DoF, as the hindlimb stage computed it).
     His coordinate's sign is carried onto this model's DoF by the sign of the two curves' overlap."""
     labels = directions.derive(model)
@@ -449,10 +453,72 @@ def charles_evidence(model: Model) -> dict[str, list[str]]:
             v = float(max((sign * arm).max(), 0.0))
             col = cols.setdefault(func, {})
             col[short(f"R_{name}")] = max(col.get(short(f"R_{name}"), 0.0), v)
-    out = {}
+    ranked, covered = {}, {}
     for func, col in cols.items():
         top = max(col.values(), default=0.0)
-        out[func] = [m for m, v in sorted(col.items(), key=lambda x: -x[1]) if v >= ACTS * top and v > 0]
+        ranked[func] = [m for m, v in sorted(col.items(), key=lambda x: -x[1]) if v >= ACTS * top and v > 0]
+        covered[func] = set(col)
+    return {"ranked": ranked, "covered": covered} if ranked else {}
+
+
+def investigations(model: Model, facts: dict, labels: dict) -> dict:
+    """What is mbuild's and what is the paper's, each finding computed here."""
+    out = {}
+    h = model.stage_reports.get("hindlimb", {})
+    th = h.get("thigh_length_m", {})
+    fits = {v["muscle"]: v for v in h.get("via_points", [])}
+    for name in ("RF", "OI"):
+        c = h.get("fig6_all", {}).get(f"{name}/Hip_flexion_r")
+        if c is None or not th:
+            continue
+        ch = np.abs(np.asarray(c["charles_m"])).max() / th["reference"]
+        mo = np.abs(np.asarray(c["model_m"])).max() / th["model"]
+        fit = fits.get(f"R_{name}", {})
+        out[f"{name} hip moment arm"] = {
+            "charles_peak_thigh": ch, "model_peak_thigh": mo, "ratio": mo / ch,
+            "finding": f"at Charles's poses this model's via-point path peaks at {mo:.3f} thigh lengths against Charles's "
+                       f"wrapped {ch:.3f} ({100 * mo / ch:.0f} %); the via-point fit's RMS error over its DoFs is "
+                       f"{fit.get('rms_after_m', float('nan')) * 1e3:.3f} mm with {fit.get('via_points', '?')} via points "
+                       f"(target {fit.get('target_rms_m', float('nan')) * 1e3:.3f} mm): mbuild's path, not the parameters "
+                       f"(Table 2's variant leaves moment arms unchanged)"}
+    d = facts.get("default")
+    p = facts.get("posture")
+    for name in ("AB", "QF"):
+        if d is None:
+            continue
+        both = lambda f: name in f.acting("hip flexion") and name in f.acting("hip extension")  # noqa: E731
+        arm = {k: (f.cols.get("hip flexion", {}).get(name, {}).get("arm", 0.0),
+                   f.cols.get("hip extension", {}).get(name, {}).get("arm", 0.0)) for k, f in (("rest", d), ("charles pose", p)) if f}
+        out[f"Fig. 11 {name}"] = {
+            "finding": f"{name}'s largest hip flexion / extension moment arms over the sweep: "
+                       + "; ".join(f"{k} {a[0] * 1e3:.3f} / {a[1] * 1e3:.3f} mm" for k, a in arm.items())
+                       + f"; a zero crossing at rest: {both(d)}" + (f", at Charles's pose: {both(p)}" if p else "")}
+    t2 = facts.get("table2")
+    if d is not None:
+        rng = {r["muscle"][2:]: (r["min_norm_fibre_length"], r["max_norm_fibre_length"]) for r in d.a["fig8"] if r["muscle"].startswith("R_")}
+        rng2 = {r["muscle"][2:]: (r["min_norm_fibre_length"], r["max_norm_fibre_length"]) for r in t2.a["fig8"]
+                if r["muscle"].startswith("R_")} if t2 else {}
+        names = ("BBS", "BRA", "ECRB", "ECRL", "EIP1", "EIP2", "EDL", "PT")
+        out["Fig. 8 lists"] = {"finding": "normalised fibre ranges (default | Table 2's parameters): " + "; ".join(
+            f"{n} {rng[n][0]:.2f}-{rng[n][1]:.2f}" + (f" | {rng2[n][0]:.2f}-{rng2[n][1]:.2f}" if n in rng2 else "")
+            for n in names if n in rng) + ". Of the paper's forelimb active-only muscles, active only here: default "
+            + (", ".join(n for n in names[:6] if n in rng and rng[n][1] <= 1.0) or "none") + "; with Table 2's parameters "
+            + (", ".join(n for n in names[:6] if n in rng2 and rng2[n][1] <= 1.0) or "none")
+            + ": what Table 2's parameters fix is mbuild's Appendix C l_slack; what remains is the paths'"}
+        lead = {}
+        for k, f in facts.items():
+            cnt = {}
+            for r in f.a["fig9"]:
+                w = max(("f_max", "l_opt", "l_slack"), key=lambda q: r[q])
+                cnt[w] = cnt.get(w, 0) + 1
+            lead[k] = cnt
+        out["Fig. 9 dominance"] = {"finding": "most influential parameter over the muscle-DoF pairs, per variant: " + "; ".join(
+            f"{k} {v}" for k, v in lead.items()) + ". F_max's index is high only where the moment is nearly linear in "
+            "F_max (the active plateau); muscles on the passive curve or the ascending limb are l_opt/l_slack-dominated"}
+    sol = model.muscles.get("R_SOL")
+    if sol is not None:
+        out["SOL F_max"] = {"finding": f"Table 2 prints {table2_rows()['SOL'][0]} N; the model reads {sol.f_max:.3f} N from "
+                                       "Charles et al.'s .osim, the source the note says Table 2 copies: the paper is wrong"}
     return out
 
 
