@@ -32,7 +32,9 @@ strongest (Fig. 7 prints an epsilon below that). Direction labels: mbuild.analys
 
 Causes: a claim not reproduced by default is attributed to the first variant that reproduces it
 (or improves it): 'parameters' (table2), 'parameter scaling' (modenese), 'posture', 'paths'
-(Charles's own model reproduces it, this model's paths do not); specific computed evidence is added
+(Charles's own model reproduces it, this model's paths do not); when no variant changes the verdict,
+'paths (by elimination)' (hindlimb: mbuild's via points) or 'paper's released paths (by elimination)'
+(forelimb: the paper's attachment file); specific computed evidence is added
 for the known ones (Table 2's typing of SOL, the ankle's collinear axes, the shoulder's label
 convention, the paper's own inconsistencies); otherwise 'not explained by these inputs'."""
 
@@ -577,6 +579,18 @@ def cause(c: dict, row: dict, model: Model, labels: dict) -> dict:
     if "charles" in v and RANK[v["charles"]["verdict"]] <= base:
         return {"input": "paper", "why": f"Charles's own model does not reproduce it either ({v['charles']['verdict']}: "
                                           f"{', '.join(v['charles']['value'][:5])}); default: {row['detail']}"}
+    # by elimination: neither parameter set nor Charles's posture changes the verdict, so what is left
+    # is the path geometry (a moment arm does not depend on the parameters at all)
+    tried = [k for k in ("table2", "modenese", "posture") if k in v]
+    if tried and all(RANK[v[k]["verdict"]] <= base for k in tried):
+        kind = q.split(":")[0]
+        fore = any(j in q for j in ("shoulder", "elbow", "wrist", "forelimb"))
+        if kind in ("arm", "acting", "single", "both", "crossing", "fig6", "moment", "fig8", "fig9"):
+            where = ("the forelimb paths as the paper released them (farms-mouse attachments, unchanged by mbuild)"
+                     if fore else "mbuild's hindlimb via-point paths (fitted to Charles's wrapped ones)")
+            return {"input": "paths (by elimination)" if not fore else "paper's released paths (by elimination)",
+                    "why": f"{', '.join(tried)} leave it {', '.join(v[k]['verdict'] for k in tried)}: not the parameters "
+                           f"or the posture; what remains is {where}; default: {row['detail']}"}
     return {"input": "unexplained", "why": f"no variant reproduces it; default: {row['detail']}"}
 
 
