@@ -22,7 +22,6 @@ from mbuild.analysis.sweeps import ZERO_ARM, arm_and_moment, right_side, sweep_a
 FIGURE_JOINTS = ("Hip", "Knee", "Ankle", "Shoulder", "Elbow", "Wrist")
 
 
-
 def functions(dof: str, labels: dict) -> tuple[str, str]:
     """Names of the DoF's two functions: (towards +q, towards -q), e.g. ('hip flexion', 'hip
     extension'), as measured on the skeleton (`labels` = mbuild.analysis.directions.derive(model))."""
