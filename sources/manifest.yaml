@@ -349,3 +349,6 @@ files:
     sha256: 955b057b3b82c5f71ebad1200a2fb3ee599a95c6bc81e2a5239735dfe6a18000
   farms-mouse/sdf/mouse.sdf:
     sha256: 2fa3eba207275dfdbc0b2d9431298317e8117e528604d7f3f5c4588eeeac333d
+  mocap/mouse_mocap_frames_0000-1799.h5:
+    sha256: f0bd826ae7972f84fd47d45ec0fc57a7e7a9845ea915861815de881956d6415e
+    units: mm

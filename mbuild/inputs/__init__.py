@@ -1,0 +1,1 @@
+"""Input readers: what mbuild reads from users and the data root."""
