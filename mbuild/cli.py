@@ -523,6 +523,30 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
     sys.exit(0 if res.stable else 1)
 
 
+@cli.command("track")
+@click.argument("build", type=click.Path())
+@click.argument("keypoints")
+@click.option("--out", type=click.Path(file_okay=False), required=True, help="Output folder (new, empty or an earlier track).")
+@click.option("--map", "map_path", type=click.Path(dir_okay=False), default=None,
+              help="Keypoint -> body map (default sources/mocap/mouse_keypoints.yaml).")
+@click.option("--frames", default=None, metavar="A:B", help="Only frames A to B-1 (default all).")
+@click.option("--rate", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Frames per second (default: the file's, else 100, said in track.json).")
+@click.option("--clip", type=click.IntRange(min=20), default=None,
+              help="Split into overlapping clips of this many frames fitted in parallel on Dask.")
+@click.option("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler (default: a local cluster).")
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Local Dask workers.")
+@data_option
+def track_cmd(build, keypoints, out, map_path, frames, rate, clip, scheduler, workers, data):
+    """Fit the model built in BUILD (folder or .xml) to the 3-D keypoints in KEYPOINTS (.h5, .csv,
+    .trc, or a file of the sources manifest): lab frame, marker offsets, per-frame IK. Writes
+    track.npz, residuals, an OpenSim .mot of the coordinates and the markers as .trc into --out."""
+    from .apps.track import run
+
+    run(Path(build), keypoints, Path(out), Path(map_path) if map_path else None, frames, rate, data, clip,
+        scheduler, workers, log=_log)
+
+
 @cli.command("check")
 @click.argument("recipe", type=click.Path())
 @data_option
