@@ -21,10 +21,11 @@ from threadpoolctl import threadpool_limits
 
 from .. import atomic
 from ..analysis.output import pyplot, write_csv, write_png
-from ..engines.mujoco_markers import MarkerModel
+from ..engines.mujoco_markers import MarkerModel, body_names
 from ..errors import MbuildError
 from ..inputs import keypoints as kpio
 from ..sources import REPO_ROOT, Manifest, data_root
+from . import track_dask
 from . import track_ik as ik
 
 STAMP = ".mbuild-stamp"
@@ -84,8 +85,8 @@ def prepare(build: Path, keypoints: Path, map_path: Path | None, frames: str | N
     model = find_model(build)
     kmap = kpio.read_map(map_path or DEFAULT_MAP)
     kp = kpio.read(keypoints)
+    kpio.check_against(kmap, kp, body_names(model))
     mm = MarkerModel(model, [m.body for m in kmap.markers], np.array([m.offset for m in kmap.markers]))
-    kpio.check_against(kmap, kp, mm.body_names)
     names = kmap.names()
     X = kp.xyz[:, [kp.index(n) for n in names]]
     a, b = parse_frames(frames, len(X))
@@ -126,8 +127,6 @@ def run(build: Path, keypoints: str, out: Path, map_path: Path | None = None, fr
         offsets, off_frames = tr.fit_offsets(Y, W, log=log)
         t1 = time.perf_counter()
         if clip and len(Y) > clip:
-            from . import track_dask  # noqa: PLC0415 - only long recordings need Dask
-
             Q = track_dask.track_parallel(model, [m.body for m in kmap.markers], offsets, weights,
                                           tr.trunk, tr.s, Y, W, clip, scheduler, workers, log)
         else:

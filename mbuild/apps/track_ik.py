@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..engines.mujoco_markers import MarkerModel
 
@@ -200,6 +201,10 @@ class Tracker:
     def fit_offsets(self, Y: np.ndarray, W: np.ndarray, log=None) -> tuple[np.ndarray, np.ndarray]:
         """STAC's marker-offset fit: poses of a subset of frames and the offsets (fixed in their bodies)
         by turns, each a least-squares problem given the other. Returns (offsets, frame indices)."""
+        with threadpool_limits(1):  # small matrices: BLAS threads only contend
+            return self._fit_offsets(Y, W, log)
+
+    def _fit_offsets(self, Y, W, log):
         s, mm = self.s, self.mm
         F = len(Y)
         frames = np.unique(np.linspace(0, F - 1, min(s.offset_frames, F)).round().astype(int))
@@ -230,6 +235,10 @@ class Tracker:
 
     def track(self, Y: np.ndarray, W: np.ndarray, q0: np.ndarray | None = None, log=None, every: int = 200) -> np.ndarray:
         """Per-frame IK over the clip, each frame warm-started from the previous one."""
+        with threadpool_limits(1):
+            return self._track(Y, W, q0, log, every)
+
+    def _track(self, Y, W, q0, log, every):
         s = self.s
         F = len(Y)
         Q = np.empty((F, self.mm.m.nq))

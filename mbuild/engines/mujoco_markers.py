@@ -13,15 +13,23 @@ import numpy as np
 from ..errors import MbuildError
 
 
+def load(xml: Path | str) -> mujoco.MjModel:
+    try:
+        return mujoco.MjModel.from_xml_path(str(xml))
+    except Exception as e:  # noqa: BLE001 - MuJoCo's own message names what is wrong
+        raise MbuildError(f"MuJoCo cannot load the model: {e}", file=xml) from None
+
+
+def body_names(xml: Path | str) -> list[str]:
+    m = load(xml)
+    return [m.body(i).name for i in range(m.nbody)]
+
+
 class MarkerModel:
     """K markers, marker k fixed at `offsets[k]` (m) in the frame of body `bodies[k]`."""
 
     def __init__(self, xml: Path | str, bodies: list[str], offsets: np.ndarray):
-        try:
-            self.m = mujoco.MjModel.from_xml_path(str(xml))
-        except Exception as e:  # noqa: BLE001 - MuJoCo's own message names what is wrong
-            raise MbuildError(f"MuJoCo cannot load the model: {e}", file=xml) from None
-        m = self.m
+        self.m = m = load(xml)
         self.path = str(xml)
         self.d = mujoco.MjData(m)
         self.body_names = [m.body(i).name for i in range(m.nbody)]
