@@ -488,6 +488,21 @@ def analyse_all(recipe, build_dir, only, data):
     click.echo(f"done: {len(t)} steps in {sum(dt for _, dt in t.values()):.0f} s")
 
 
+@analyse.command("motion")
+@click.argument("folder", type=click.Path(file_okay=False))
+@click.option("--rate", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Frames per second (default: the track's, which is 100 when the data does not say).")
+@click.option("--smooth", "window", type=click.IntRange(min=3), default=9, show_default=True,
+              help="Savitzky-Golay window (frames) before differentiating.")
+def analyse_motion(folder, rate, window):
+    """Along a motion fitted by `mbuild track` (FOLDER): inverse dynamics (root residual as a fraction
+    of body weight), muscle states (MTU and normalised fibre length and velocity, passive force) and
+    static optimisation of the limb muscles. Writes FOLDER/motion/."""
+    from .apps.motion import run
+
+    run(Path(folder), rate, window, log=_log)
+
+
 @cli.command()
 @click.argument("folder", type=click.Path())
 @click.option("--engine", type=click.Choice(["mujoco", "pybullet", "opensim"]), default="mujoco", show_default=True)
@@ -536,15 +551,17 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
               help="Split into overlapping clips of this many frames fitted in parallel on Dask.")
 @click.option("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler (default: a local cluster).")
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Local Dask workers.")
+@click.option("--recipe", type=click.Path(dir_okay=False), default=None,
+              help="The recipe BUILD was built from, extended by the subject recipe (default: the map's `model`).")
 @data_option
-def track_cmd(build, keypoints, out, map_path, frames, rate, clip, scheduler, workers, data):
+def track_cmd(build, keypoints, out, map_path, frames, rate, clip, scheduler, workers, recipe, data):
     """Fit the model built in BUILD (folder or .xml) to the 3-D keypoints in KEYPOINTS (.h5, .csv,
     .trc, or a file of the sources manifest): lab frame, marker offsets, per-frame IK. Writes
     track.npz, residuals, an OpenSim .mot of the coordinates and the markers as .trc into --out."""
     from .apps.track import run
 
     run(Path(build), keypoints, Path(out), Path(map_path) if map_path else None, frames, rate, data, clip,
-        scheduler, workers, log=_log)
+        scheduler, workers, Path(recipe) if recipe else None, log=_log)
 
 
 @cli.command("check")

@@ -130,6 +130,11 @@ def prepare(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest,
     manifest = Manifest(manifest_path, data_root(data), referrer=str(path))
     model = build_model(doc, path, manifest)
     f = str(path)
+    if doc.get("scale"):
+        # a subject's own segment sizes, before every stage that reads the geometry
+        from .stages import subject_scale
+
+        subject_scale.apply(model, doc["scale"], f)
     for i, m in enumerate(doc.get("muscles") or []):
         check.data_path(m["source"], manifest.root, f, f"muscles[{i}].source", "muscle source")
         manifest.resolve(m["source"], f, f"muscles[{i}].source")

@@ -27,6 +27,7 @@ from ..inputs import keypoints as kpio
 from ..sources import REPO_ROOT, Manifest, data_root
 from . import track_dask
 from . import track_ik as ik
+from . import track_scale
 
 STAMP = ".mbuild-stamp"
 STAMP_SCHEMA = "mbuild-track/1"
@@ -105,7 +106,7 @@ def prepare(build: Path, keypoints: Path, map_path: Path | None, frames: str | N
 
 def run(build: Path, keypoints: str, out: Path, map_path: Path | None = None, frames: str | None = None,
         rate: float | None = None, data: str | None = None, clip: int | None = None, scheduler: str | None = None,
-        workers: int = 2, log=print) -> dict:
+        workers: int = 2, recipe: Path | None = None, log=print) -> dict:
     out = Path(out)
     check_out(out)
     t0 = time.perf_counter()
@@ -122,6 +123,9 @@ def run(build: Path, keypoints: str, out: Path, map_path: Path | None = None, fr
     log(f"track: {len(Y)} frames ({a}:{b}) of {len(names)} keypoints ({int((weights > 0).sum())} used) "
         f"on {model.name}; floor tilted {lab['vertical_vs_rig_z_deg']:.1f} deg from the rig's z")
     tr = ik.Tracker(mm, weights, [names.index(n) for n in kmap.trunk])
+    initial = mm.offsets.copy()
+    scales = track_scale.factors(mm, initial, names, Y, W)
+    log("segment scales (data / model): " + ", ".join(f"{g} {v['factor']:.3f}" for g, v in scales.items()))
     with threadpool_limits(1):  # small matrices: BLAS threads only contend
         log(f"offset fit: {tr.s.offset_frames} frames, {tr.s.offset_rounds} rounds")
         offsets, off_frames = tr.fit_offsets(Y, W, log=log)
@@ -146,9 +150,19 @@ def run(build: Path, keypoints: str, out: Path, map_path: Path | None = None, fr
         "max_limit_excursion": beyond, "seconds": t2 - t0, "offset_fit_seconds": t1 - t0,
         "frames_per_second": fps, "offset_fit_frames": [int(f) + a for f in off_frames], "lab_frame": lab,
         "gaps": {names[k]: {"interpolated": v[0], "left_out": v[1]} for k, v in gaps.items()},
-        "settings": tr.s.__dict__,
+        "settings": tr.s.__dict__, "scale": scales,
     }
-    write_outputs(out, mm, Q, R, Y, T, names, kmap, offsets, rate, a, summary)
+    base = Path(recipe) if recipe else (REPO_ROOT / kmap.model if kmap.model else None)
+    subject = None
+    if base is not None and base.is_file():
+        subject, predicted = track_scale.subject_recipe(base, out, scales, mm)
+        summary["subject"] = {"recipe": "subject.yaml", "extends": str(base), **predicted}
+        log(f"subject recipe: subject.yaml (extends {base}): mass {predicted['mass_g']:.2f} g "
+            f"(model {predicted['model_mass_g']:.2f} g), thigh {predicted['thigh_mm']:.1f} mm "
+            f"(model {predicted['model_thigh_mm']:.1f} mm)")
+    else:
+        log("no subject recipe: the map names no recipe it was made for (--recipe)")
+    write_outputs(out, mm, Q, R, Y, T, names, kmap, offsets, rate, a, summary, subject)
     return summary
 
 
@@ -180,7 +194,7 @@ def mot_text(mm: MarkerModel, Q: np.ndarray, rate: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_outputs(out: Path, mm, Q, R, Y, T, names, kmap, offsets, rate, first, summary) -> None:
+def write_outputs(out: Path, mm, Q, R, Y, T, names, kmap, offsets, rate, first, summary, subject=None) -> None:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-{os.getpid()}-", dir=out.parent))
@@ -209,6 +223,8 @@ def write_outputs(out: Path, mm, Q, R, Y, T, names, kmap, offsets, rate, first, 
         atomic.write_text(staging / "keypoints.trc", kpio.trc_text(names, Y * 1e3, rate, "keypoints.trc"))
         P = np.stack([mm.forward(q) for q in Q])
         atomic.write_text(staging / "model_markers.trc", kpio.trc_text(names, P * 1e3, rate, "model_markers.trc"))
+        if subject:
+            atomic.write_text(staging / "subject.yaml", subject)
         atomic.write_text(staging / "track.json", json.dumps(summary, indent=1, default=float) + "\n")
         stamp = {"schema": STAMP_SCHEMA, "files": atomic.manifest(staging)}
         atomic.write_text(staging / STAMP, json.dumps(stamp, indent=1) + "\n")

@@ -217,6 +217,7 @@ class KeypointMap:
     markers: list[Marker]
     trunk: list[str] = field(default_factory=list)  # keypoints that place the root first (a rigid fit)
     floor: list[str] = field(default_factory=list)  # keypoints that touch the floor (paws): the lab frame
+    model: str | None = None  # the recipe the map was made for (relative to the repository)
 
     def names(self) -> list[str]:
         return [m.name for m in self.markers]
@@ -253,7 +254,7 @@ def read_map(path: Path) -> KeypointMap:
                               key=f"{key}.weight")
         markers.append(Marker(str(name), e["body"], np.array(off, float), float(w)))
     names = [m.name for m in markers]
-    out = KeypointMap(str(path), markers)
+    out = KeypointMap(str(path), markers, model=doc.get("model") if isinstance(doc.get("model"), str) else None)
     for lst in ("trunk", "floor"):
         val = doc.get(lst, [])
         if not isinstance(val, list) or any(v not in names for v in val):

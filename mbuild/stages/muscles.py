@@ -24,6 +24,7 @@ from ..errors import MbuildError
 from ..kinematics import Kinematics, MusclePaths, sample_poses, span, zero_pose_frames
 from ..model import Model, Muscle, Waypoint
 from ..sources import REPO_ROOT, Manifest
+from . import subject_scale
 
 MIRROR = np.array([-1.0, 1.0, 1.0])
 MODELS = {"millard_rt", "degroote", "hill_rigid"}
@@ -127,6 +128,7 @@ def load(model: Model, settings: list[dict], manifest: Manifest, recipe_file: st
         side = entry.get("side", "R")
         group = entry.get("group", "forelimb")
         muscles = read_farms(path, model, entry.get("prefix", ""), side)
+        subject_scale.scale_muscles(model, muscles)  # a subject recipe's `scale:` (no-op without)
         table = tables.get(group, {})
         if entry.get("l_slack") == "manal_buchanan":
             estimates = _manal_buchanan(model, muscles, entry, manifest)
