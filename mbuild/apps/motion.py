@@ -98,19 +98,26 @@ def _run(folder: Path, rate: float | None, window: int, log) -> dict:
     unexplained = np.zeros_like(tau)
     scale = max(float(np.median(np.abs(tau))), 1e-9)
     log(f"  static optimisation: {int(limb.sum())} limb muscles, {len(dofs)} limb DoFs ...")
+    un_active = np.zeros_like(tau)  # the same without the passive fibre forces (a diagnostic)
+    pen = np.sqrt(SO_PENALTY) * np.eye(int(limb.sum()))
+    zeros = np.zeros(int(limb.sum()))
     for f in range(len(Q)):
         R = arm[f][np.ix_(limb, dofs)].T  # DoFs x muscles
         Am = R * f_act[f, limb]
-        b = tau[f] - R @ f_pas[f, limb]
-        Aa = np.vstack([Am / scale, np.sqrt(SO_PENALTY) * np.eye(Am.shape[1])])
-        ba = np.concatenate([b / scale, np.zeros(Am.shape[1])])
-        sol = lsq_linear(Aa, ba, bounds=(0.0, 1.0), method="bvls")
-        act[f] = sol.x
-        unexplained[f] = b - Am @ sol.x
+        Aa = np.vstack([Am / scale, pen])
+        for b, store, keep in ((tau[f] - R @ f_pas[f, limb], unexplained, True), (tau[f], un_active, False)):
+            sol = lsq_linear(Aa, np.concatenate([b / scale, zeros]), bounds=(0.0, 1.0), method="bvls")
+            store[f] = b - Am @ sol.x
+            if keep:
+                act[f] = sol.x
     tau_rms = np.sqrt(np.mean(tau ** 2, axis=1))
     un_rms = np.sqrt(np.mean(unexplained ** 2, axis=1))
     frac = float(np.sum(un_rms) / max(np.sum(tau_rms), 1e-12))
-    log(f"  unexplained limb moment: {100 * frac:.1f} % of the ID moments (RMS over DoFs, summed over frames)")
+    frac_act = float(np.sum(np.sqrt(np.mean(un_active ** 2, axis=1))) / max(np.sum(tau_rms), 1e-12))
+    pas_rms = np.sqrt(np.mean(np.einsum("fmd,fm->fd", arm[:, limb][:, :, dofs], f_pas[:, limb]) ** 2, axis=1))
+    log(f"  unexplained limb moment: {100 * frac:.1f} % of the ID moments (RMS over DoFs, summed over frames); "
+        f"{100 * frac_act:.1f} % without the passive fibre forces, whose moments are "
+        f"{np.sum(pas_rms) / max(np.sum(tau_rms), 1e-12):.1f} x the ID moments")
     summary = {
         "frames": len(Q), "rate_hz": rate, "rate_source": rate_note,
         "differentiation": f"Savitzky-Golay (window {window} frames, cubic) on qpos; qvel by central differences "
@@ -123,6 +130,12 @@ def _run(folder: Path, rate: float | None, window: int, log) -> dict:
                              "floor's support (about 1 BW when standing) plus tracking noise amplified by two "
                              "differentiations",
         "static_optimisation": {"muscles": int(limb.sum()), "dofs": len(dofs), "unexplained_fraction": frac,
+                                "unexplained_fraction_without_passive": frac_act,
+                                "passive_moment_over_id_moment": float(np.sum(pas_rms) / max(np.sum(tau_rms), 1e-12)),
+                                "why": "the limbs swing free in ID (no ground reaction force), so their ID moments are "
+                                       "small (limb inertia and weight), while at the tracked crouched poses some hip "
+                                       "muscles' fibres reach 1.5 l_opt and their passive forces (up to N) give moments "
+                                       "the antagonists cannot cancel within a <= 1",
                                 "saturated_fraction": float(np.mean(act > 0.99))},
         "mujoco_warnings": res["warnings"], "seconds": time.perf_counter() - t0,
     }
