@@ -253,7 +253,17 @@ def test_real_clip(tmp_path, built_mouse, data_root, capsys):
     assert opensim.TimeSeriesTableVec3(str(out / "keypoints.trc")).getNumRows() == 120
     # a second run replaces its own earlier output
     code, _, err = _cli(capsys, "track", built_mouse, CLIP, "--frames", "300:330", "--out", out, "--data", data_root)
-    assert code == 0, err and np.load(out / "track.npz")["qpos"].shape[0] == 30
+    assert code == 0, err
+    assert np.load(out / "track.npz")["qpos"].shape[0] == 30
+    # along the motion: no ground reaction force is measured, so the root carries the weight
+    code, _, err = _cli(capsys, "analyse", "motion", out)
+    assert code == 0, err
+    mo = json.loads((out / "motion" / "motion.json").read_text())
+    assert 0.7 < mo["root_force_BW"]["median"] < 1.5 and not mo["mujoco_warnings"]
+    mz = np.load(out / "motion" / "motion.npz")
+    assert mz["so_activation"].min() >= 0 and mz["so_activation"].max() <= 1
+    assert np.isfinite(mz["qfrc_inverse"]).all() and (mz["l_m_norm"] > 0).all()
+    assert (out / "motion" / "motion.png").is_file() and (out / "motion" / "static_optimisation.csv").is_file()
 
 
 def test_stitch_blends_across_seams():
