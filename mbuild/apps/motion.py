@@ -107,9 +107,9 @@ def _run(folder: Path, rate: float | None, window: int, log) -> dict:
         Aa = np.vstack([Am / scale, pen])
         for b, store, keep in ((tau[f] - R @ f_pas[f, limb], unexplained, True), (tau[f], un_active, False)):
             sol = lsq_linear(Aa, np.concatenate([b / scale, zeros]), bounds=(0.0, 1.0), method="bvls")
-            store[f] = b - Am @ sol.x
+            store[f] = b - Am @ np.clip(sol.x, 0.0, 1.0)
             if keep:
-                act[f] = sol.x
+                act[f] = np.clip(sol.x, 0.0, 1.0)  # bvls may return -1e-17
     tau_rms = np.sqrt(np.mean(tau ** 2, axis=1))
     un_rms = np.sqrt(np.mean(unexplained ** 2, axis=1))
     frac = float(np.sum(un_rms) / max(np.sum(tau_rms), 1e-12))
