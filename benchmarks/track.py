@@ -22,7 +22,7 @@ import numpy as np
 
 from mbuild.apps import track as app
 from mbuild.apps import track_ik as ik
-from mbuild.sources import Manifest, REPO_ROOT, data_root
+from mbuild.inputs.sources import Manifest, REPO_ROOT, data_root
 
 CLIP = "mocap/mouse_mocap_frames_0000-1799.h5"
 TUNED, HELD = (0, 1500), (1500, 1800)

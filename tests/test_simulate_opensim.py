@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from mbuild import recipe
-from mbuild.io import osim
+from mbuild.inputs import recipe
+
+from mbuild.stages import pipeline
+from mbuild.backends import osim
 from mbuild.stages import contacts
 
 from conftest import REPO, tiny_recipe
@@ -21,7 +23,7 @@ def test_paw_sphere_at_distal_tip(tmp_path):
     """On the synthetic arm the Tip box hangs from its joint along -y: the sphere sits at the
     farthest corner of the box, pulled in by its radius, and touches that corner."""
     path = tiny_recipe(tmp_path, simulation={"contacts": {"spheres": [{"bodies": "^(Tip|Lower)$", "radius": 0.001}]}})
-    model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
+    model, _, _ = pipeline.load(path, data=str(tmp_path / "data"))
     spheres = contacts.paw_spheres(model)
     assert [b for b, _, _ in spheres] == ["Lower", "Tip"]
     for body, centre, r in spheres:
@@ -35,10 +37,10 @@ def test_paw_sphere_at_distal_tip(tmp_path):
 
 
 def test_sphere_pattern_must_match(tmp_path):
-    from mbuild.errors import MbuildError
+    from mbuild.core.errors import MbuildError
 
     path = tiny_recipe(tmp_path, simulation={"contacts": {"spheres": [{"bodies": "^Paw$", "radius": 0.001}]}})
-    model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
+    model, _, _ = pipeline.load(path, data=str(tmp_path / "data"))
     with pytest.raises(MbuildError, match="no body matches"):
         contacts.paw_spheres(model)
 
@@ -50,10 +52,11 @@ def test_osim_contacts_and_defaults_on_arm(tmp_path):
     sim = {"activation": 0.02, "opensim": {"min_inertia": 1e-9, "start_clearance": 0.003},
            "contacts": {"spheres": [{"bodies": "^Tip$", "radius": 0.001}]}}
     path = tiny_recipe(tmp_path, simulation=sim)
-    model, _, _ = recipe.load(path, data=str(tmp_path / "data"))
+    model, _, _ = pipeline.load(path, data=str(tmp_path / "data"))
     from mbuild.stages import inertia
 
     inertia.compute(model, {"method": "convex_hull", "density": 1000.0})
+    pipeline.prepare_writers(model)  # the contact spheres the .osim carries
     out = tmp_path / "arm.osim"
     osim.export(model, out)
     opensim.Logger.setLevelString("error")
@@ -79,10 +82,10 @@ def test_osim_contacts_and_defaults_on_arm(tmp_path):
 @pytest.mark.slow
 def test_mouse_drop_opensim(built_mouse, data_root):
     opensim = pytest.importorskip("opensim")
-    from mbuild.simulate import opensim as engine
+    from mbuild.apps.simulate import opensim as engine
 
     folder = built_mouse
-    model, doc, _ = recipe.load(REPO / "recipes" / "mouse.yaml", data=str(data_root))
+    model, doc, _ = pipeline.load(REPO / "recipes" / "mouse.yaml", data=str(data_root))
 
     # the default state is the recipe's rest pose, the muscles at the recipe's activation
     opensim.Logger.setLevelString("error")

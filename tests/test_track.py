@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 from mbuild.apps import track_dask, track_ik as ik
 from mbuild.cli import main
 from mbuild.engines.mujoco_markers import MarkerModel
-from mbuild.errors import MbuildError
+from mbuild.core.errors import MbuildError
 from mbuild.inputs import keypoints as kpio
 
 from conftest import REPO

@@ -1,1 +1,1 @@
-"""Applications: what the mbuild commands run."""
+"""The applications behind the commands: build, convert, simulate, runtime, render, analyse."""

@@ -24,11 +24,11 @@ import yaml
 from scipy.optimize import lsq_linear
 from threadpoolctl import threadpool_limits
 
-from .. import atomic
-from .. import muscle as hill
-from ..analysis.output import pyplot, write_csv, write_png
-from ..engines import mujoco_motion as eng
-from ..errors import MbuildError
+from mbuild.core import files as atomic
+from mbuild.core import muscle as hill
+from mbuild.core.figures import pyplot, write_csv, write_png
+from mbuild.engines import mujoco_motion as eng
+from mbuild.core.errors import MbuildError
 
 STAMP = ".mbuild-stamp"
 SMOOTH_WINDOW = 9  # frames (0.09 s at 100 frames/s): keeps the limbs' ~5-10 Hz stepping, drops the tracker's frame-to-frame jitter

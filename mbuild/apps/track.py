@@ -19,15 +19,15 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .. import atomic
-from ..analysis.output import pyplot, write_csv, write_png
-from ..engines.mujoco_markers import MarkerModel, body_names
-from ..errors import MbuildError
-from ..inputs import keypoints as kpio
-from ..sources import REPO_ROOT, Manifest, data_root
-from . import track_dask
-from . import track_ik as ik
-from . import track_scale
+from mbuild.core import files as atomic
+from mbuild.core.figures import pyplot, write_csv, write_png
+from mbuild.engines.mujoco_markers import MarkerModel, body_names
+from mbuild.core.errors import MbuildError
+from mbuild.inputs import keypoints as kpio
+from mbuild.inputs.sources import REPO_ROOT, Manifest, data_root
+from mbuild.apps import track_dask
+from mbuild.apps import track_ik as ik
+from mbuild.apps import track_scale
 
 STAMP = ".mbuild-stamp"
 STAMP_SCHEMA = "mbuild-track/1"

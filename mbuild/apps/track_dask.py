@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..engines.mujoco_markers import MarkerModel
-from . import track_ik as ik
+from mbuild.engines.mujoco_markers import MarkerModel
+from mbuild.apps import track_ik as ik
 
 
 def fit_clip(model: str, bodies: list[str], offsets: np.ndarray, weights: np.ndarray, trunk: list[int],

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..engines.mujoco_markers import MarkerModel
+from mbuild.engines.mujoco_markers import MarkerModel
 
 
 # ------------------------------------------------------------------------------------------ lab frame

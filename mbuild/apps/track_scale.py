@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .. import recipe as recipe_mod
-from ..engines.mujoco_markers import MarkerModel
+from mbuild.inputs import recipe as recipe_mod
+from mbuild.engines.mujoco_markers import MarkerModel
 
 # group -> keypoint chains measured in the data and on the model. Only keypoints near a joint
 # centre or a bony point that the map can place with some confidence: the ears (pinna tips), the

@@ -1,1 +1,2 @@
-"""Engine adapters: the only modules that import a simulator."""
+"""Floor 2: one adapter per simulator (OpenSim, MuJoCo, pybullet) and the worker process; the only
+modules that load an engine for the stages and checks above."""

@@ -10,7 +10,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..errors import MbuildError
+from mbuild.core.errors import MbuildError
 
 
 def load(xml: Path | str) -> mujoco.MjModel:

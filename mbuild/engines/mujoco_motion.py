@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 from scipy.signal import savgol_filter
 
-from .mujoco_markers import load
+from mbuild.engines.mujoco_markers import load
 
 
 def smooth(m: mujoco.MjModel, Q: np.ndarray, rate: float, window: int, order: int = 3):

@@ -1,1 +1,2 @@
-"""Input readers: what mbuild reads from users and the data root."""
+"""Floor 2: reading what comes in (recipes and their checks, the sources manifest and cache, the
+paper's tables, SDF and OpenSim readers, conversion choices). Imports core only; runs no stage."""

@@ -20,11 +20,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..errors import MbuildError
-from ..kinematics import Kinematics, MusclePaths, sample_poses, span, zero_pose_frames
-from ..model import Model, Muscle, Waypoint
-from ..sources import REPO_ROOT, Manifest
-from . import subject_scale
+from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import Kinematics, MusclePaths, length_ranges, sample_poses, span, zero_pose_frames  # noqa: F401 (length_ranges: re-exported)
+from mbuild.core.model import Model, Muscle, Waypoint
+from mbuild.inputs.sources import REPO_ROOT, Manifest
+from mbuild.inputs import cache
+from mbuild.stages import slack
+from mbuild.stages import subject_scale
 
 MIRROR = np.array([-1.0, 1.0, 1.0])
 MODELS = {"millard_rt", "degroote", "hill_rigid"}
@@ -132,7 +134,7 @@ def load(model: Model, settings: list[dict], manifest: Manifest, recipe_file: st
         table = tables.get(group, {})
         if entry.get("l_slack") == "manal_buchanan":
             estimates = _manal_buchanan(model, muscles, entry, manifest)
-            model.stage_reports.setdefault("l_slack", []).extend(estimates)
+            model.reports.l_slack = (model.reports.l_slack or []) + list(estimates)
         for m in muscles:
             m.group = group
             abbrev = m.name.split("_", 1)[1]
@@ -164,11 +166,8 @@ def skeleton_fingerprint(model: Model) -> list:
 
 def _manal_buchanan(model: Model, muscles: list[Muscle], entry: dict, manifest: Manifest) -> list[dict]:
     """l_slack by the paper's Appendix C for each muscle (cached by content); sets m.l_slack."""
-    from .. import cache
-    from . import slack
-
     k = cache.key(entry, manifest.get(entry["source"]).sha256, skeleton_fingerprint(model),
-                  code=("stages/slack.py", "stages/muscles.py", "muscle.py", "kinematics.py"))
+                  code=("stages/slack.py", "stages/muscles.py", "core/muscle.py", "core/kinematics.py"))
     doc = cache.load("l_slack", k)
     if doc is None:
         doc = [slack.estimate(model, m) for m in muscles]
@@ -178,13 +177,3 @@ def _manal_buchanan(model: Model, muscles: list[Muscle], entry: dict, manifest: 
         if est["identifiable_interval_m"] is None:
             m.provisional["l_slack"] = "Appendix C found no l_slack that all lengths agree on; compromise"
     return doc
-
-
-def length_ranges(model: Model) -> dict[str, tuple[float, float]]:
-    """Each muscle's min and max l_mt over its spanned DoFs' ranges (MuJoCo's `lengthrange`)."""
-    kin = Kinematics(model)
-    out = {}
-    for m in model.muscles.values():
-        L = MusclePaths(kin, [m]).lengths(sample_poses(model, span(model, m)))[:, 0]
-        out[m.name] = (float(L.min()), float(L.max()))
-    return out

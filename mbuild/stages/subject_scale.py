@@ -14,11 +14,8 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import MbuildError
-from ..model import Model, Muscle
-
-REPORT = "subject_scale"
-
+from mbuild.core.errors import MbuildError
+from mbuild.core.model import Model, Muscle
 
 def apply(model: Model, settings: dict, file: str) -> dict:
     groups = settings.get("groups", {}) or {}
@@ -39,13 +36,13 @@ def apply(model: Model, settings: dict, file: str) -> dict:
         j.position = np.asarray(j.position, float) * factor[j.parent]
         j.child_position = np.asarray(j.child_position, float) * factor[j.child]
     report = {"groups": dict(groups), "bones": dict(bones), "factor": factor, "source": settings.get("source", "")}
-    model.stage_reports[REPORT] = report
+    model.reports.subject_scale = report
     return report
 
 
 def scale_muscles(model: Model, muscles: list[Muscle]) -> None:
     """Attachment points and l_opt of muscles read from a file (no-op without `scale:`)."""
-    rep = model.stage_reports.get(REPORT)
+    rep = model.reports.subject_scale
     if not rep:
         return
     f = rep["factor"]
