@@ -561,15 +561,17 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Local Dask workers.")
 @click.option("--recipe", type=click.Path(dir_okay=False), default=None,
               help="The recipe BUILD was built from, extended by the subject recipe (default: the map's `model`).")
+@click.option("--no-pictures", is_flag=True, help="Skip the picture strip (MuJoCo offscreen rendering).")
 @data_option
-def track_cmd(build, keypoints, out, map_path, frames, rate, clip, scheduler, workers, recipe, data):
+def track_cmd(build, keypoints, out, map_path, frames, rate, clip, scheduler, workers, recipe, no_pictures, data):
     """Fit the model built in BUILD (folder or .xml) to the 3-D keypoints in KEYPOINTS (.h5, .csv,
     .trc, or a file of the sources manifest): lab frame, marker offsets, per-frame IK. Writes
     track.npz, residuals, an OpenSim .mot of the coordinates and the markers as .trc into --out."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # the picture strip renders offscreen: chosen before mujoco loads
     from mbuild.apps.track import run
 
     run(Path(build), keypoints, Path(out), Path(map_path) if map_path else None, frames, rate, data, clip,
-        scheduler, workers, Path(recipe) if recipe else None, log=_log)
+        scheduler, workers, Path(recipe) if recipe else None, not no_pictures, log=_log)
 
 
 @cli.command("check")

@@ -167,7 +167,8 @@ def _run(folder: Path, rate: float | None, window: int, log) -> dict:
                     **{n: float(act[i, k]) for k, n in enumerate(np.array(mus)[limb])}} for i in range(len(Q))],
                   staging / "static_optimisation.csv")
         _plots(staging, t, f_bw, m_bwl, res, dofs, ln, vn, mus, act, np.array(mus)[limb], tau_rms, un_rms)
-        atomic.write_text(staging / "motion.json", json.dumps(summary, indent=1) + "\n")
+        atomic.write_text(staging / "motion.json", json.dumps({k: v for k, v in summary.items() if k != "seconds"},
+                                                              indent=1) + "\n")
         atomic.write_text(staging / STAMP, json.dumps({"schema": "mbuild-motion/1",
                                                        "files": atomic.manifest(staging)}, indent=1) + "\n")
         atomic.swap_in(staging, out)

@@ -25,13 +25,14 @@ from mbuild.engines.mujoco_markers import MarkerModel, body_names
 from mbuild.core.errors import MbuildError
 from mbuild.inputs import keypoints as kpio
 from mbuild.inputs.sources import REPO_ROOT, Manifest, data_root
-from mbuild.apps import track_dask
+from mbuild.apps import track_dask, track_pictures
 from mbuild.apps import track_ik as ik
 from mbuild.apps import track_scale
 
 STAMP = ".mbuild-stamp"
 STAMP_SCHEMA = "mbuild-track/1"
 DEFAULT_MAP = REPO_ROOT / "sources" / "mocap" / "mouse_keypoints.yaml"
+TIMING = ("seconds", "offset_fit_seconds", "frames_per_second")
 DEFAULT_RATE = 100.0  # frames/s when the file does not say (the shared .h5 does not): an assumption, said in the outputs
 
 
@@ -106,7 +107,7 @@ def prepare(build: Path, keypoints: Path, map_path: Path | None, frames: str | N
 
 def run(build: Path, keypoints: str, out: Path, map_path: Path | None = None, frames: str | None = None,
         rate: float | None = None, data: str | None = None, clip: int | None = None, scheduler: str | None = None,
-        workers: int = 2, recipe: Path | None = None, log=print) -> dict:
+        workers: int = 2, recipe: Path | None = None, pictures: bool = True, log=print) -> dict:
     out = Path(out)
     check_out(out)
     t0 = time.perf_counter()
@@ -162,7 +163,7 @@ def run(build: Path, keypoints: str, out: Path, map_path: Path | None = None, fr
             f"(model {predicted['model_thigh_mm']:.1f} mm)")
     else:
         log("no subject recipe: the map names no recipe it was made for (--recipe)")
-    write_outputs(out, mm, Q, R, Y, T, names, kmap, offsets, rate, a, summary, subject)
+    write_outputs(out, mm, Q, R, Y, T, names, kmap, offsets, rate, a, summary, subject, pictures)
     return summary
 
 
@@ -194,7 +195,8 @@ def mot_text(mm: MarkerModel, Q: np.ndarray, rate: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_outputs(out: Path, mm, Q, R, Y, T, names, kmap, offsets, rate, first, summary, subject=None) -> None:
+def write_outputs(out: Path, mm, Q, R, Y, T, names, kmap, offsets, rate, first, summary, subject=None,
+                  pictures: bool = True) -> None:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-{os.getpid()}-", dir=out.parent))
@@ -223,15 +225,51 @@ def write_outputs(out: Path, mm, Q, R, Y, T, names, kmap, offsets, rate, first, 
         atomic.write_text(staging / "keypoints.trc", kpio.trc_text(names, Y * 1e3, rate, "keypoints.trc"))
         P = np.stack([mm.forward(q) for q in Q])
         atomic.write_text(staging / "model_markers.trc", kpio.trc_text(names, P * 1e3, rate, "model_markers.trc"))
+        if pictures:
+            at = sorted({int(round(x)) for x in np.linspace(0, len(Q) - 1, 4)})
+            track_pictures.strip(Path(mm.path), Q, Y, P, at, [str(first + f) for f in at], staging / "track_strip.png")
         if subject:
             atomic.write_text(staging / "subject.yaml", subject)
-        atomic.write_text(staging / "track.json", json.dumps(summary, indent=1, default=float) + "\n")
+        atomic.write_text(staging / "track.md", page(summary, names, R, pictures))
+        # timings are left out of the files: the same inputs give byte-identical outputs (the speed is
+        # the log's and benchmarks/track.py's)
+        kept = {k: v for k, v in summary.items() if k not in TIMING}
+        atomic.write_text(staging / "track.json", json.dumps(kept, indent=1, default=float) + "\n")
         stamp = {"schema": STAMP_SCHEMA, "files": atomic.manifest(staging)}
         atomic.write_text(staging / STAMP, json.dumps(stamp, indent=1) + "\n")
         check_out(out)  # again, just before replacing: nothing but an mbuild output is ever replaced
         atomic.swap_in(staging, out)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def page(s: dict, names: list[str], R: np.ndarray, pictures: bool) -> str:
+    """The track's report page (Markdown): what was fitted, how well, and the lab frame."""
+    worst = np.argsort(-np.nanmedian(R, axis=0))[:5]
+    lines = [
+        "# Tracking", "",
+        f"Model `{s['model']}` fitted to `{s['keypoints']}` frames {s['frames'][0]}:{s['frames'][1]} "
+        f"({s['rate_hz']:g} frames/s, {s['rate_source']}) with the map `{s['map']}`.", "",
+        f"- keypoints used: {s['keypoints_used']} of {s['keypoints_total']}",
+        f"- residual: median {s['median_residual_mm']:.2f} mm, p95 {s['p95_residual_mm']:.2f} mm "
+        f"(worst medians: " + ", ".join(f"{names[k]} {np.nanmedian(R[:, k]):.2f}" for k in worst) + ")",
+        f"- largest excursion beyond a joint limit: {s['max_limit_excursion']:.3g}",
+        f"- marker offsets fitted once over {len(s['offset_fit_frames'])} frames, then fixed",
+        f"- lab frame: floor normal {np.round(s['lab_frame']['floor_normal_rig'], 4).tolist()} in the rig's "
+        f"frame, {s['lab_frame']['vertical_vs_rig_z_deg']:.1f} deg from the rig's z",
+        "", "| segment group | factor (data / model) | data mm | model mm |", "|---|---|---|---|",
+        *[f"| {g} | {v['factor']:.3f} | {v['data_mm']:.1f} | {v['model_mm']:.1f} |" for g, v in s["scale"].items()],
+    ]
+    if "subject" in s:
+        sub = s["subject"]
+        lines += ["", f"Subject recipe `subject.yaml` (extends `{sub['extends']}`): mass {sub['mass_g']:.2f} g "
+                      f"(this model {sub['model_mass_g']:.2f} g), thigh {sub['thigh_mm']:.1f} mm "
+                      f"(this model {sub['model_thigh_mm']:.1f} mm)."]
+    lines += ["", "![residuals](residuals.png)"]
+    if pictures:
+        lines += ["", "The model over its keypoints (red: tracked, green: the model's markers):", "",
+                  "![strip](track_strip.png)"]
+    return "\n".join(lines) + "\n"
 
 
 def plot_residuals(R: np.ndarray, names: list[str], first: int, path: Path) -> None:
