@@ -20,9 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mbuild.apps import track as app
-from mbuild.apps import track_ik as ik
-from mbuild.inputs.sources import Manifest, REPO_ROOT, data_root
+os.environ.setdefault("MUJOCO_GL", "egl")  # the picture strip renders offscreen: chosen before mujoco loads
+
+from mbuild.apps import track as app  # noqa: E402
+from mbuild.apps import track_ik as ik  # noqa: E402
+from mbuild.inputs.sources import Manifest, REPO_ROOT, data_root  # noqa: E402
 
 CLIP = "mocap/mouse_mocap_frames_0000-1799.h5"
 TUNED, HELD = (0, 1500), (1500, 1800)

@@ -111,9 +111,42 @@ def test_bad_input_exit_2(tmp_path, built_mouse, capsys):
     (tmp_path / "mine" / "notes.txt").write_text("keep")
     code, _, err = _cli(capsys, "track", built_mouse, CLIP, "--frames", "0:30", "--out", tmp_path / "mine")
     assert code == 2 and "not written by mbuild" in err and (tmp_path / "mine" / "notes.txt").read_text() == "keep"
+    before = sorted(p.name for p in built_mouse.iterdir())
+    code, _, err = _cli(capsys, "track", built_mouse, CLIP, "--frames", "0:30", "--out", built_mouse)
+    assert code == 2 and "not an earlier track" in err and sorted(p.name for p in built_mouse.iterdir()) == before
     code, _, err = _cli(capsys, "track", built_mouse, CLIP, "--frames", "50:20", "--out", tmp_path / "o")
     assert code == 2 and "--frames" in err
+    with h5py.File(tmp_path / "flat.h5", "w") as f:  # 2-D points: a wrong shape
+        f.create_dataset("tracks", data=np.zeros((5, 1, 34, 2)))
+        f.attrs["keypoint_names"] = np.array([f"k{i}" for i in range(34)], dtype=object)
+    code, _, err = _cli(capsys, "track", built_mouse, tmp_path / "flat.h5", "--out", tmp_path / "o")
+    assert code == 2 and "flat.h5: tracks: expected frames x keypoints x 3" in err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_weights_and_gaps(tmp_path, built_mouse, data_root, capsys):
+    """A map that leaves four tail keypoints out (weight 0), and data with a short and a long gap:
+    the gaps are said, the fit holds."""
+    kp = kpio.read(data_root / CLIP)
+    xyz = kp.xyz[:40].copy()
+    xyz[10:14, kp.index("Nose")] = np.nan    # 4 frames: interpolated
+    xyz[5:30, kp.index("Elbow_L")] = np.nan  # 25 frames: left out
+    _write_csv(tmp_path / "k.csv", kp.names, xyz)
+    text = MAP.read_text()
+    for n in ("Tail_2", "Tail_3", "Tail_4", "TailTip"):
+        text = text.replace(f"  {n}: {{body:", f"  {n}: {{weight: 0, body:")
+    (tmp_path / "map.yaml").write_text(text)
+    code, log, err = _cli(capsys, "track", built_mouse, tmp_path / "k.csv", "--map", tmp_path / "map.yaml",
+                          "--out", tmp_path / "o", "--no-pictures")
+    assert code == 0, err
+    assert "keypoint Nose: 4 missing frames interpolated" in log and "keypoint Elbow_L: 0 missing frames interpolated" in log
+    s = json.loads((tmp_path / "o" / "track.json").read_text())
+    assert s["keypoints_used"] == 30 and s["gaps"]["Elbow_L"] == {"interpolated": 0, "left_out": 25}
+    assert s["median_residual_mm"] < 2.5 and abs(s["rate_hz"] - 50.0) < 1e-9  # the csv's time column: 50 /s
+    d = np.load(tmp_path / "o" / "track.npz")
+    R, names = d["residual_mm"], list(d["keypoint_names"])
+    assert np.isnan(R[5:30, names.index("Elbow_L")]).all() and np.isfinite(R[10:14, names.index("Nose")]).all()
 
 
 def test_synthetic_truth(built_mouse):

@@ -78,9 +78,17 @@ def check_out(out: Path) -> None:
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise MbuildError("the output folder is a file", file=out)
-    if out.is_dir() and any(out.iterdir()) and not (out / STAMP).is_file():
-        raise MbuildError("the output folder exists and was not written by mbuild (no .mbuild-stamp): "
-                          "name a new or empty folder", file=out)
+    if out.is_dir() and any(out.iterdir()):
+        if not (out / STAMP).is_file():
+            raise MbuildError("the output folder exists and was not written by mbuild (no .mbuild-stamp): "
+                              "name a new or empty folder", file=out)
+        try:
+            schema = json.loads((out / STAMP).read_text()).get("schema")
+        except (OSError, ValueError, AttributeError):
+            schema = None
+        if schema != STAMP_SCHEMA:  # e.g. a build folder: never replaced by a track
+            raise MbuildError(f"the output folder holds other mbuild outputs ({schema or 'unreadable stamp'}), "
+                              "not an earlier track: name a new or empty folder", file=out)
 
 
 def prepare(build: Path, keypoints: Path, map_path: Path | None, frames: str | None, log=print):
@@ -138,16 +146,17 @@ def run(build: Path, keypoints: str, out: Path, map_path: Path | None = None, fr
             Q = tr.track(Y, W, log=log)
         t2 = time.perf_counter()
         R = tr.residuals(Q, Y)
-    R[W == 0] = np.nan
+    R[W == 0] = np.nan  # frames a keypoint was left out of (long gaps)
+    Ru = R[:, weights > 0]  # the statistics are those of the keypoints fitted (weight 0: reported, not fitted)
     beyond = mm.beyond_limits(Q)
     fps = len(Y) / (t2 - t0)
     log(f"fitted in {t2 - t0:.1f} s ({fps:.0f} frames/s, offset fit {t1 - t0:.1f} s): "
-        f"median residual {np.nanmedian(R):.2f} mm, p95 {np.nanpercentile(R, 95):.2f} mm, "
+        f"median residual {np.nanmedian(Ru):.2f} mm, p95 {np.nanpercentile(Ru, 95):.2f} mm, "
         f"largest joint-limit excursion {beyond:.2g}")
     summary = {
         "model": str(model), "keypoints": str(path), "map": kmap.path, "frames": [a, b], "rate_hz": rate,
         "rate_source": rate_note, "keypoints_used": int((weights > 0).sum()), "keypoints_total": len(names),
-        "median_residual_mm": float(np.nanmedian(R)), "p95_residual_mm": float(np.nanpercentile(R, 95)),
+        "median_residual_mm": float(np.nanmedian(Ru)), "p95_residual_mm": float(np.nanpercentile(Ru, 95)),
         "max_limit_excursion": beyond, "seconds": t2 - t0, "offset_fit_seconds": t1 - t0,
         "frames_per_second": fps, "offset_fit_frames": [int(f) + a for f in off_frames], "lab_frame": lab,
         "gaps": {names[k]: {"interpolated": v[0], "left_out": v[1]} for k, v in gaps.items()},

@@ -224,8 +224,9 @@ class Tracker:
                 mm.forward(q)
                 x, R = mm.body_frames()
                 local = np.einsum("kji,kj->ki", R, Y[f] - x)  # R^T (y - x): the keypoint in its body's frame
-                num += W[f][:, None] * local
-                den += W[f]
+                wf = W[f] * (self.w > 0)  # a keypoint left out of the fit keeps its map offset
+                num += wf[:, None] * local
+                den += wf
             mm.offsets = num / den[:, None]
             if log:
                 res = np.concatenate([self.residuals([qs[f]], Y[f:f + 1])[0][W[f] > 0] for f in frames])
