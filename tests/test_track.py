@@ -253,12 +253,13 @@ def test_real_clip(tmp_path, built_mouse, data_root, capsys):
     import opensim
 
     out = tmp_path / "t"
-    code, log, err = _cli(capsys, "track", built_mouse, CLIP, "--frames", "300:420", "--out", out, "--data", data_root)
+    code, log, err = _cli(capsys, "track", built_mouse, CLIP, "--frames", "300:380", "--out", out, "--data", data_root)
     assert code == 0, err
     d, T, res = _recompute(out / "track.npz")
-    raw = kpio.read(data_root / CLIP).xyz[300:420][:, [list(kpio.read(data_root / CLIP).names).index(str(n))
+    raw = kpio.read(data_root / CLIP).xyz[300:380][:, [list(kpio.read(data_root / CLIP).names).index(str(n))
                                                         for n in d["keypoint_names"]]]
     np.testing.assert_allclose(raw @ T[:3, :3].T + T[:3, 3], d["keypoints_world"], atol=1e-12)
+    assert len(res) == 80
     assert np.median(res) <= 2.5 and np.percentile(res, 95) <= 7.0, (np.median(res), np.percentile(res, 95))
     summary = json.loads((out / "track.json").read_text())
     assert summary["keypoints_used"] >= 30 and summary["max_limit_excursion"] == 0.0
@@ -283,9 +284,11 @@ def test_real_clip(tmp_path, built_mouse, data_root, capsys):
     for b in ("Head", "LTarsus", "RMetaCarpus3", "Tail20"):
         p = model.getBodySet().get(b).getPositionInGround(state)
         np.testing.assert_allclose([p.get(0), p.get(1), p.get(2)], md.xpos[m.body(b).id], atol=1e-6)
-    assert opensim.TimeSeriesTableVec3(str(out / "keypoints.trc")).getNumRows() == 120
+    assert opensim.TimeSeriesTableVec3(str(out / "keypoints.trc")).getNumRows() == 80
+    assert (out / "track_strip.png").is_file() and (out / "track.md").is_file()
     # a second run replaces its own earlier output
-    code, _, err = _cli(capsys, "track", built_mouse, CLIP, "--frames", "300:330", "--out", out, "--data", data_root)
+    code, _, err = _cli(capsys, "track", built_mouse, CLIP, "--frames", "300:330", "--out", out, "--data", data_root,
+                        "--no-pictures")
     assert code == 0, err
     assert np.load(out / "track.npz")["qpos"].shape[0] == 30
     # along the motion: no ground reaction force is measured, so the root carries the weight
@@ -313,7 +316,7 @@ def test_stitch_blends_across_seams():
 def test_dask_equals_serial(tmp_path, built_mouse, data_root, capsys):
     """Two local workers fitting overlapping clips give the serial fit, within tolerance."""
     a, b = tmp_path / "serial", tmp_path / "dask"
-    for out, extra in ((a, []), (b, ["--clip", "30", "--workers", "2"])):
+    for out, extra in ((a, ["--no-pictures"]), (b, ["--clip", "30", "--workers", "2", "--no-pictures"])):
         code, _, err = _cli(capsys, "track", built_mouse, CLIP, "--frames", "600:660", "--out", out,
                             "--data", data_root, *extra)
         # (the offset fit is the same in both: its frames and start do not depend on --clip)

@@ -128,7 +128,9 @@ def _run(folder: Path, rate: float | None, window: int, log) -> dict:
         "root_moment_BW_x_length": {"median": float(np.median(m_bwl)), "p95": float(np.percentile(m_bwl, 95))},
         "root_residual_why": "no ground reaction force is measured: the residual at the root stands for the "
                              "floor's support (about 1 BW when standing) plus tracking noise amplified by two "
-                             "differentiations",
+                             "differentiations; its moment is about the root body's origin (the pelvis), where "
+                             "the weight, acting at the centre of mass well ahead of the pelvis, has a lever arm "
+                             "of about 0.4 body lengths",
         "static_optimisation": {"muscles": int(limb.sum()), "dofs": len(dofs), "unexplained_fraction": frac,
                                 "unexplained_fraction_without_passive": frac_act,
                                 "passive_moment_over_id_moment": float(np.sum(pas_rms) / max(np.sum(tau_rms), 1e-12)),
