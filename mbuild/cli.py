@@ -510,6 +510,21 @@ def analyse_all(recipe, build_dir, only, data):
     click.echo(f"done: {len(t)} steps in {sum(dt for _, dt in t.values()):.0f} s")
 
 
+@analyse.command("motion")
+@click.argument("folder", type=click.Path(file_okay=False))
+@click.option("--rate", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Frames per second (default: the track's, which is 100 when the data does not say).")
+@click.option("--smooth", "window", type=click.IntRange(min=3), default=9, show_default=True,
+              help="Savitzky-Golay window (frames) before differentiating.")
+def analyse_motion(folder, rate, window):
+    """Along a motion fitted by `mbuild track` (FOLDER): inverse dynamics (root residual as a fraction
+    of body weight), muscle states (MTU and normalised fibre length and velocity, passive force) and
+    static optimisation of the limb muscles. Writes FOLDER/motion/."""
+    from mbuild.apps.motion import run
+
+    run(Path(folder), rate, window, log=_log)
+
+
 @cli.command()
 @click.argument("folder", type=click.Path())
 @click.option("--engine", type=click.Choice(["mujoco", "pybullet", "opensim"]), default="mujoco", show_default=True)
@@ -543,6 +558,34 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
 
         write_text(Path(as_json), json.dumps(res.as_dict(), indent=1) + "\n")
     sys.exit(0 if res.stable else 1)
+
+
+@cli.command("track")
+@click.argument("build", type=click.Path())
+@click.argument("keypoints")
+@click.option("--out", type=click.Path(file_okay=False), required=True, help="Output folder (new, empty or an earlier track).")
+@click.option("--map", "map_path", type=click.Path(dir_okay=False), default=None,
+              help="Keypoint -> body map (default sources/mocap/mouse_keypoints.yaml).")
+@click.option("--frames", default=None, metavar="A:B", help="Only frames A to B-1 (default all).")
+@click.option("--rate", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Frames per second (default: the file's, else 100, said in track.json).")
+@click.option("--clip", type=click.IntRange(min=20), default=None,
+              help="Split into overlapping clips of this many frames fitted in parallel on Dask.")
+@click.option("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler (default: a local cluster).")
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Local Dask workers.")
+@click.option("--recipe", type=click.Path(dir_okay=False), default=None,
+              help="The recipe BUILD was built from, extended by the subject recipe (default: the map's `model`).")
+@click.option("--no-pictures", is_flag=True, help="Skip the picture strip (MuJoCo offscreen rendering).")
+@data_option
+def track_cmd(build, keypoints, out, map_path, frames, rate, clip, scheduler, workers, recipe, no_pictures, data):
+    """Fit the model built in BUILD (folder or .xml) to the 3-D keypoints in KEYPOINTS (.h5, .csv,
+    .trc, or a file of the sources manifest): lab frame, marker offsets, per-frame IK. Writes
+    track.npz, residuals, an OpenSim .mot of the coordinates and the markers as .trc into --out."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # the picture strip renders offscreen: chosen before mujoco loads
+    from mbuild.apps.track import run
+
+    run(Path(build), keypoints, Path(out), Path(map_path) if map_path else None, frames, rate, data, clip,
+        scheduler, workers, Path(recipe) if recipe else None, not no_pictures, log=_log)
 
 
 @cli.command("check")

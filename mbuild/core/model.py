@@ -149,6 +149,7 @@ class StageReports:
     rest_stretch: dict | None = None  # the rest-stretch bound's changes (stages.rest_stretch)
     reduce: dict | None = None  # the welded DoFs and their values (stages.reduce)
     l_slack: list[dict] | None = None  # the forelimb's Manal & Buchanan estimates
+    subject_scale: dict | None = None  # a subject recipe's `scale:` factors per body (stages.subject_scale)
 
 
 class ContactSphere(NamedTuple):

@@ -22,7 +22,7 @@ from mbuild.inputs import recipe as recipe_mod
 from mbuild.inputs.choices import DEFAULT, Choices
 from mbuild.inputs.sources import Manifest
 from mbuild.engines import mujoco as mj
-from mbuild.stages import contacts, hindlimb, inertia, muscles, reduce, rest_stretch, wrapfit
+from mbuild.stages import contacts, hindlimb, inertia, muscles, reduce, rest_stretch, subject_scale, wrapfit
 from mbuild.stages.conditional import fit_conditional
 
 
@@ -37,6 +37,9 @@ def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Ma
     """Recipe file -> (IR after the muscle passes, raw recipe, manifest with the data root)."""
     path = Path(path)
     model, doc, manifest, _ = recipe_mod.prepare(path, data)
+    if doc.get("scale"):
+        # a subject's own segment sizes, before every pass that reads the geometry
+        subject_scale.apply(model, doc["scale"], str(path))
     if doc.get("muscles"):
         muscles.load(model, doc["muscles"], manifest, str(path))
     if doc.get("hindlimb"):
