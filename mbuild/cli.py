@@ -39,6 +39,40 @@ def cli():
     pass
 
 
+class Number(click.ParamType):
+    """A finite number in [lo, hi] (open at lo if lo_open): click's FloatRange lets nan and inf through."""
+
+    name = "number"
+
+    def __init__(self, lo=None, hi=None, lo_open=False, integer=False):
+        self.lo, self.hi, self.lo_open, self.integer = lo, hi, lo_open, integer
+
+    def convert(self, value, param, ctx):
+        import math
+
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            v = value
+        else:
+            try:
+                v = int(str(value), 10) if self.integer else float(str(value))
+            except ValueError:
+                self.fail(f"{str(value)[:60]!r} is not a {'whole number' if self.integer else 'number'}", param, ctx)
+        if not math.isfinite(v):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        lo = "" if self.lo is None else (f"> {self.lo:g}" if self.lo_open else f">= {self.lo:g}")
+        hi = "" if self.hi is None else f"<= {self.hi:g}"
+        if (self.lo is not None and (v < self.lo or (self.lo_open and v == self.lo))) or \
+                (self.hi is not None and v > self.hi):
+            self.fail(f"{value!r} is out of range: expected a number {' and '.join(x for x in (lo, hi) if x)}",
+                      param, ctx)
+        return v
+
+
+force_into_option = click.option(
+    "--force-into", is_flag=True,
+    help="Write into a folder that is not empty and was not written by mbuild: its files are kept (a "
+         "name clash with an output is refused, nothing of yours is replaced).")
+
 data_option = click.option("--data", type=click.Path(file_okay=False), default=None,
                            help="Data root (default: $MBUILD_DATA, else ../shared/data beside the repository).")
 
@@ -60,7 +94,8 @@ def _log(msg: str) -> None:
                    "itself). By default a failed build is discarded and the previous outputs stay.")
 @click.option("--no-validate", is_flag=True,
               help="A conversion recipe only: skip the comparison with OpenSim (report/).")
-def build(recipe, out, data, fixed_root, poses, force, keep_failed, no_validate):
+@force_into_option
+def build(recipe, out, data, fixed_root, poses, force, keep_failed, no_validate, force_into):
     """Run every stage on RECIPE and write the URDF, MJCF, .osim, meshes and validation report.
 
     The output folder is replaced as a whole, only by a build that passed validation; files in it
@@ -83,7 +118,7 @@ def build(recipe, out, data, fixed_root, poses, force, keep_failed, no_validate)
                               "mouse's); the converted model keeps its own root, and its validation "
                               "samples each coordinate's range", file=recipe)
         summary = convert_recipe(Path(recipe), Path(out) if out else None, data, validate=not no_validate,
-                                 warn=lambda s: click.echo(s, err=True))
+                                 warn=lambda s: click.echo(s, err=True), force_into=force_into)
         _converted(summary, out)
         sys.exit(0)
     if no_validate:
@@ -92,7 +127,7 @@ def build(recipe, out, data, fixed_root, poses, force, keep_failed, no_validate)
     from mbuild.apps.build import build as run
 
     code, _ = run(Path(recipe), Path(out) if out else None, data, fixed_root, poses, force, log=_log,
-                  keep_failed=Path(keep_failed) if keep_failed else None)
+                  keep_failed=Path(keep_failed) if keep_failed else None, force_into=force_into)
     sys.exit(code)
 
 
@@ -122,12 +157,13 @@ def import_osim(osim, out):
 @click.option("--out", "out", type=click.Path(file_okay=False), required=True,
               help="Output folder (replaced as a whole): <stem>.xml, .urdf, .osim, recipe.yaml, meshes/, report/.")
 @click.option("--no-validate", is_flag=True, help="Skip the comparison with OpenSim (report/).")
-def convert_cmd(osim, to, out, no_validate):
+@force_into_option
+def convert_cmd(osim, to, out, no_validate, force_into):
     """Convert an OpenSim model (.osim, read by OpenSim itself) into MJCF, URDF, .osim and a recipe."""
     from mbuild.apps.convert import convert
 
     summary = convert(Path(osim), Path(out), to=to, progress=lambda s: None, validate=not no_validate,
-                      warn=lambda s: click.echo(s, err=True))
+                      warn=lambda s: click.echo(s, err=True), force_into=force_into)
     _converted(summary, out)
 
 
@@ -152,13 +188,16 @@ def _converted(summary: dict, out=None) -> None:
 @data_option
 def import_sdf(sdf, out, name, pose, sources, data):
     """Write a recipe from an SDF skeleton (links + revolute/fixed joints, multi-DoF chains merged)."""
+    from mbuild.core import outfolder
     from mbuild.core.files import write_text
     from mbuild.inputs import sdf as sdf_mod
     from mbuild.inputs.recipe import dump
     from mbuild.inputs.sources import data_root
 
     root = data_root(data)
-    skel = sdf_mod.read_sdf(Path(sdf), root)
+    outfolder.claim_file(out, "--out", ours=lambda p: outfolder.head(p).startswith("# Generated by `mbuild import sdf"),
+                         inputs=[sdf, pose], protect=[root])
+    skel = sdf_mod.read_sdf(outfolder.regular_input(Path(sdf), "SDF skeleton"), root)
     doc = {
         "schema": "mbuild-recipe/1",
         "name": name,
@@ -213,11 +252,15 @@ def sources_check(manifest, data):
 @data_option
 def sources_lock(recipes, extra, manifest, data):
     """Pin the meshes of RECIPES and the --extra files into the manifest (sha256, units m)."""
+    from mbuild.core import outfolder
     from mbuild.inputs.check import data_path
     from mbuild.inputs.recipe import read
-    from mbuild.inputs.sources import REPO_ROOT, data_root, write_manifest
+    from mbuild.inputs.sources import MANIFEST_HEADER, REPO_ROOT, data_root, write_manifest
 
     root = data_root(data)
+    path = Path(manifest) if manifest else REPO_ROOT / "sources" / "manifest.yaml"
+    outfolder.claim_file(path, "--manifest", ours=lambda p: outfolder.head(p).startswith(MANIFEST_HEADER[:40]),
+                         inputs=list(recipes), protect=[root])
     keys = set(extra)
     for r in recipes:
         doc = read(Path(r))  # the same safe reading and schema as a build: a bad recipe is a clean error
@@ -227,7 +270,6 @@ def sources_lock(recipes, extra, manifest, data):
                 keys.add(b["mesh"])
     units = {k: "m" for k in keys if Path(k).suffix.lower() in (".stl", ".obj", ".ply", ".vtp")}
     units.update({k: "cm" for k in keys if k.endswith(".xyz")})
-    path = Path(manifest) if manifest else REPO_ROOT / "sources" / "manifest.yaml"
     write_manifest(path, root, sorted(keys), units)
     click.echo(f"pinned {len(keys)} files in {path}")
 
@@ -366,8 +408,9 @@ def moment_arms(recipe, out, poses, data):
     if not model.muscles:
         raise MbuildError("the recipe has no muscles", file=recipe, key="muscles")
     folder = Path(out) if out else Path("build") / model.name / "analysis" / "moment_arms"
-    rows = ma.compute(model, poses)
-    files = ma.write(rows, folder, progress=lambda i, n, name: click.echo(f"plots: {i}/{n} {name}") if i % 6 == 0 or i == n else None)
+    with _writing_part(folder, recipe, "analyse moment-arms"):
+        rows = ma.compute(model, poses)
+        files = ma.write(rows, folder, progress=lambda i, n, name: click.echo(f"plots: {i}/{n} {name}") if i % 6 == 0 or i == n else None)
     click.echo(f"wrote {len(files) - 1} plots and {files[0]} ({len(rows)} rows)")
 
 
@@ -385,8 +428,9 @@ def fibre_lengths(recipe, out, data):
     if not model.muscles:
         raise MbuildError("the recipe has no muscles", file=recipe, key="muscles")
     folder = Path(out) if out else Path("build") / model.name / "analysis" / "fibre_lengths"
-    rows = fl.compute(model)
-    fl.write(rows, folder)
+    with _writing_part(folder, recipe, "analyse fibre-lengths"):
+        rows = fl.compute(model)
+        fl.write(rows, folder)
     counts = {}
     for r in rows:
         counts[r["region"]] = counts.get(r["region"], 0) + 1
@@ -400,7 +444,7 @@ def fibre_lengths(recipe, out, data):
 @click.option("--samples", type=click.IntRange(min=1), default=None,
               help="Sobol base samples N (N (k + 2) evaluations), fixed; default: from 1024 up until every "
                    "first-order index's 95 % interval is narrower than --ci-width.")
-@click.option("--ci-width", type=click.FloatRange(min=0.0, min_open=True), default=0.05, show_default=True,
+@click.option("--ci-width", type=Number(0.0, 1.0, lo_open=True), default=0.05, show_default=True,
               help="Target width of every first-order index's 95 % interval (ignored with --samples).")
 @data_option
 def sensitivity(recipe, out, muscles, samples, ci_width, data):
@@ -416,13 +460,33 @@ def sensitivity(recipe, out, muscles, samples, ci_width, data):
         raise MbuildError(f"unknown muscle {unknown[0]!r}", key="--muscle")
     folder = Path(out) if out else Path("build") / model.name / "analysis" / "sensitivity"
     kw = {"n_base": samples, "ci_width": None} if samples else {"ci_width": ci_width}
-    rows = sa.analyse(model, muscles=chosen, **kw,
-                      progress=lambda i, n, what: click.echo(f"sensitivity: {i}/{n} {what}") if i % 25 == 0 or i == n else None)
-    sa.write(rows, folder)
+    with _writing_part(folder, recipe, "analyse sensitivity"):
+        rows = sa.analyse(model, muscles=chosen, **kw,
+                          progress=lambda i, n, what: click.echo(f"sensitivity: {i}/{n} {what}") if i % 25 == 0 or i == n else None)
+        sa.write(rows, folder)
     widest = max(r["max_ci_width"] for r in rows)
     n = sorted({r[k] for r in rows for k in ("n_geometry", "n_parameters")})
     click.echo(f"wrote {folder}/sensitivity.csv and .png ({len(rows)} muscle-DoF pairs, N {n[0]}-{n[-1]}, "
                f"widest 95 % interval {widest:.3f})")
+
+
+class _writing_part:
+    """An analysis writing into FOLDER: refused unless FOLDER lies in an mbuild folder or is absent or
+    empty (checked before the work, with the folder's writability); what it wrote is recorded."""
+
+    def __init__(self, folder, recipe, by):
+        from mbuild.core import outfolder
+
+        self.outfolder, self.by = outfolder, by
+        self.owner = outfolder.claim_part(folder, "--out", inputs=[recipe])
+        outfolder.probe_writable(folder, "--out")
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.owner[0].is_dir():
+            self.outfolder.finish_part(*self.owner, self.by)
 
 
 build_option = click.option("--build", "build_dir", type=click.Path(file_okay=False), default=None, metavar="DIR",
@@ -441,8 +505,9 @@ def _figure(recipe, build_dir, data, name, **kw):
     if not model.muscles:
         raise MbuildError("the recipe has no muscles", file=recipe, key="muscles")
     folder = (Path(build_dir) if build_dir else Path("build") / model.name) / "analysis"
-    summary = importlib.import_module(f".analysis.{name}", __package__).make(
-        model, folder, progress=lambda i, n, what: click.echo(f"{name}: {i}/{n} {what}") if i % 25 == 0 or i == n else None, **kw)
+    with _writing_part(folder, recipe, f"analyse {name}"):
+        summary = importlib.import_module(f".analysis.{name}", __package__).make(
+            model, folder, progress=lambda i, n, what: click.echo(f"{name}: {i}/{n} {what}") if i % 25 == 0 or i == n else None, **kw)
     click.echo(json.dumps(summary, indent=1))
 
 
@@ -482,7 +547,10 @@ def fig10_cmd(recipe, build_dir, muscle, data):
 @click.option("--only", "only", multiple=True, metavar="STEP",
               help="Run only these steps (repeatable; the report is refreshed only if 'report' is one).")
 @data_option
-def analyse_all(recipe, build_dir, only, data):
+@click.option("--trust-edits", is_flag=True,
+              help="Analyse the folder even if its files changed since the build, the build failed or was "
+                   "made from another recipe.")
+def analyse_all(recipe, build_dir, only, data, trust_edits):
     """Every analysis of the model built from RECIPE: figures into DIR/analysis/ (fig7.png ... fig11.png,
     the moment-arm plots, the MuJoCo drop), the renders and the registration sheet into DIR/report/,
     and DIR/report/index.html refreshed last. DIR must be a folder written by `mbuild build`."""
@@ -492,36 +560,61 @@ def analyse_all(recipe, build_dir, only, data):
     unknown = [s for s in only if s not in names]
     if unknown:
         raise MbuildError(f"unknown step {unknown[0]!r}; the steps are: {', '.join(names)}", key="--only")
-    t = steps.run(Path(recipe), Path(build_dir) if build_dir else None, data, log=_log, steps=set(only) or None)
+    t = steps.run(Path(recipe), Path(build_dir) if build_dir else None, data, log=_log, steps=set(only) or None,
+                  trust_edits=trust_edits)
     click.echo(f"done: {len(t)} steps in {sum(dt for _, dt in t.values()):.0f} s")
+
+
+trust_edits_option = click.option(
+    "--trust-edits", is_flag=True,
+    help="Use the folder even if its files changed since mbuild wrote them, its build failed validation "
+         "or it has no stamp (the results then describe your edits, not a build).")
 
 
 @cli.command()
 @click.argument("folder", type=click.Path())
 @click.option("--engine", type=click.Choice(["mujoco", "pybullet", "opensim"]), default="mujoco", show_default=True)
-@click.option("--seconds", type=click.FloatRange(min=0.0, min_open=True), default=2.0, show_default=True,
-              help="Simulated time.")
+@click.option("--seconds", type=Number(0.0, 3600.0, lo_open=True), default=2.0, show_default=True,
+              help="Simulated time, s (at most 3600; progress is printed every tenth).")
 @click.option("--excite", default=None, metavar="SPEC",
               help="Muscle excitations: random:HI:PERIOD (uniform in [0, HI], resampled every PERIOD s), "
                    "or NAME=VALUE,... (the others at the default activation). Default: all at the default.")
-@click.option("--drop", type=click.FloatRange(min=0.0), default=0.02, show_default=True,
+@click.option("--drop", type=Number(0.0, 10.0), default=0.02, show_default=True,
               help="Height of the lowest bone (or paw) point above the floor at the start, m.")
-@click.option("--seed", default=0, show_default=True, help="Seed of random excitations.")
+@click.option("--seed", type=Number(0, 2**63 - 1, integer=True), default=0, show_default=True,
+              help="Seed of random excitations (a whole number >= 0).")
 @click.option("--frames", type=click.Path(file_okay=False), default=None,
               help="MuJoCo only: write PNG frames (every 0.1 s) into this folder (offscreen EGL rendering).")
 @click.option("--json", "as_json", type=click.Path(dir_okay=False), default=None, help="Also write the results as JSON.")
-def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
+@trust_edits_option
+def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json, trust_edits):
     """Drop the model built in FOLDER (e.g. build/mouse) from its rest pose onto a floor and report
     what to check before trusting a run: engine warnings, NaN, the worst excursion beyond a joint
-    range, contacts, kinetic energy at the end, realtime factor. Exit code 1 if it was unstable."""
-    from mbuild.apps.simulate import run
+    range, contacts, kinetic energy at the end, realtime factor. Exit code 1 if it was unstable.
+    FOLDER must be as `mbuild build` (or convert) wrote it, unless --trust-edits."""
+    from mbuild.apps.simulate import Excitation, check_trusted, run
+    from mbuild.core import outfolder
 
+    Excitation.check(excite)
     options = {"drop": drop, "seed": seed}
+    inputs = [p for p in sorted(Path(folder).iterdir()) if p.is_file()] if Path(folder).is_dir() else [folder]
+    if as_json:  # refused before the run: an input, a file not ours, a read-only folder
+        outfolder.claim_file(as_json, "--json", ours=lambda p: outfolder.json_with(p, "engine", "model", "stable"),
+                             inputs=inputs)
+    frames_owner = None
     if frames:
         if engine != "mujoco":
             raise MbuildError("--frames: only the MuJoCo engine renders offscreen", key="--frames")
+        frames_owner = outfolder.claim_part(frames, "--frames", inputs=inputs)
+        outfolder.probe_writable(frames, "--frames")
         options["frames"] = Path(frames)
-    res = run(Path(folder), engine, seconds, excite, log=_log, **options)
+    if Path(folder).is_dir() and not trust_edits:
+        check_trusted(Path(folder))
+    try:
+        res = run(Path(folder), engine, seconds, excite, log=_log, trust_edits=True, **options)
+    finally:
+        if frames_owner is not None and Path(frames).is_dir():
+            outfolder.finish_part(*frames_owner, "simulate --frames")
     for line in res.lines():
         click.echo(line)
     if as_json:
@@ -559,26 +652,114 @@ def error_log_path() -> Path:
     return Path(base) / "mbuild" / "last-error.log"
 
 
+def _write_log(path: Path, text: str) -> None:
+    """Replace `path` by a new file (written beside it, then renamed over it: a symlink at `path` is
+    replaced, never followed)."""
+    from mbuild.core.files import write_text
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text(path, text)
+    os.chmod(path, 0o600)
+
+
+def _write_private_log(text: str) -> Path:
+    """The fallback: a new file (O_EXCL | O_NOFOLLOW, one per run) in a private 0700 folder of the
+    temporary directory that this user owns; a planted link or someone else's folder is refused."""
+    import stat
+    import tempfile
+    import time
+
+    folder = Path(tempfile.gettempdir()) / f"mbuild-{os.getuid()}"
+    try:
+        os.mkdir(folder, 0o700)
+    except FileExistsError:
+        pass
+    st = os.lstat(folder)
+    if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o077:
+        raise OSError(f"{folder} is not a private folder of this user")
+    path = folder / f"last-error-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.log"
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    return path
+
+
 def _internal_error(e: BaseException) -> None:
     """The last guard: one line on the terminal, the traceback in a log file, exit code 3."""
-    import tempfile
     import traceback
 
     text = f"mbuild {__version__}: {' '.join(map(str, sys.argv))}\n" + "".join(
         traceback.format_exception(type(e), e, e.__traceback__))
     where = None
-    for path in (error_log_path(), Path(tempfile.gettempdir()) / f"mbuild-last-error-{os.getuid()}.log"):
+    try:
+        _write_log(error_log_path(), text)
+        where = error_log_path()
+    except OSError:
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text)
-            where = path
-            break
+            where = _write_private_log(text)
         except OSError:
-            continue
+            pass
     msg = " ".join(str(e).split()) or "(no message)"
     tail = f"the traceback is in {where}" if where else "the traceback could not be saved"
     click.echo(f"error: internal error: {type(e).__name__}: {msg} \u2014 please report it; {tail}", err=True)
     sys.exit(3)
+
+
+def _os_error(e: OSError) -> str:
+    """An OSError as mbuild's one-line answer: what failed, on which path, what to do."""
+    from mbuild.core.outfolder import advice
+
+    where = e.filename if e.filename is not None else None
+    if e.filename2 is not None:
+        where = f"{e.filename} -> {e.filename2}"
+    what = e.strerror or type(e).__name__
+    return f"{where}: {what}; {advice(e)}" if where else f"{what}; {advice(e)}"
+
+
+def _memory_error() -> str:
+    return ("out of memory (a memory limit such as ulimit -v, or the machine's RAM); close other programs, "
+            "raise the limit or use a smaller model")
+
+
+def main(argv=None) -> None:
+    try:
+        if os.environ.get("MBUILD_TEST_INTERNAL_ERROR") == "cli":  # test hook only
+            raise RuntimeError("test hook: unforeseen failure")
+        cli.main(args=argv, prog_name="mbuild", standalone_mode=False)
+    except MbuildError as e:
+        click.echo(f"error: {e.format()}", err=True)
+        sys.exit(2)
+    except click.ClickException as e:
+        e.show()
+        sys.exit(e.exit_code)
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        click.echo("aborted", err=True)
+        _exit_now(130)
+    except click.exceptions.Exit as e:
+        sys.exit(e.exit_code)
+    except OSError as e:  # a fault of the machine (disk full, limits, permissions): named, exit 2
+        click.echo(f"error: {_os_error(e)}", err=True)
+        sys.exit(2)
+    except MemoryError:
+        click.echo(f"error: {_memory_error()}", err=True)
+        sys.exit(2)
+    except Exception as e:  # noqa: BLE001 - the last guard: nothing unforeseen prints a traceback
+        if "bad_alloc" in str(e):  # an engine's C++ allocation failure, passed on by its bindings
+            click.echo(f"error: {_memory_error()}", err=True)
+            sys.exit(2)
+        _internal_error(e)
+    sys.exit(0)
+
+
+def _exit_now(code: int) -> None:
+    """Leave at once after Ctrl-C: every cleanup (staging folders, the worker) has run while the
+    interrupt unwound the stack; what is left are pool threads computing for nobody, which a
+    normal exit would wait for."""
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    finally:
+        os._exit(code)
 
 
 def main(argv=None) -> None:

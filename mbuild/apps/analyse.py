@@ -14,12 +14,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from mbuild.core import outfolder
 from mbuild.core.files import write_text
+from mbuild.core.stamp import recipe_digest
 from mbuild.core.errors import MbuildError
 from mbuild.analysis import moment_arms as ma
 from mbuild.analysis import registration as reg
 from mbuild.apps import render
-from mbuild.apps.simulate import run
+from mbuild.apps.simulate import check_trusted, run
 from mbuild.core.figures import write_csv
 from mbuild.inputs import recipe as recipe_mod
 from mbuild.stages import pipeline
@@ -74,7 +76,7 @@ def _short(v) -> bool:
 
 
 def simulate(ctx: Context) -> str:
-    res = run(ctx.folder, "mujoco", ctx.seconds, None, log=lambda s: None)
+    res = run(ctx.folder, "mujoco", ctx.seconds, None, log=lambda s: None, trust_edits=True)  # checked at the start
     write_text(ctx.analysis / "simulate_mujoco.json", json.dumps(res.as_dict(), indent=1) + "\n")
     return (f"analysis/simulate_mujoco.json: {ctx.seconds:g} s drop, {'stable' if res.stable else 'UNSTABLE'}, "
             f"{res.contacts} contacts at the end")
@@ -104,35 +106,88 @@ STEPS = [("moment-arms", moment_arms), *((f"fig{n}", paper_figure(n)) for n in (
          ("simulate", simulate), ("renders", renders), ("registration", registration), ("report", page)]
 
 
-def check_built(folder: Path, recipe: str) -> None:
-    """MbuildError unless `folder` holds a model built by `mbuild build` (stamp and report)."""
+# what each step writes (relative to DIR): a file of these names that no mbuild command wrote is
+# the user's, and is never overwritten
+OUTPUTS = {"moment-arms": ["analysis/moment_arms/moment_arms.csv"],
+           **{f"fig{n}": [f"analysis/fig{n}.{x}" for x in ("png", "csv", "json")] for n in (7, 8, 9, 10, 11)},
+           "simulate": ["analysis/simulate_mujoco.json"], "registration": ["report/registration.png"],
+           "report": ["report/index.html"]}
+
+
+def check_built(folder: Path, recipe: str, trust_edits: bool = False) -> None:
+    """MbuildError unless `folder` holds a model built by `mbuild build` (stamp and report) that
+    passed and is unchanged since (unless trust_edits)."""
     folder_check.read_stamp(folder, recipe)
-    if not (folder / "report" / "validation.json").is_file():
+    report = folder / "report" / "validation.json"
+    if not report.is_file():
         raise MbuildError(f"no report/validation.json: not a built model's folder; rebuild it: "
-                          f"mbuild build {recipe} --out {folder} --force", file=folder / "report" / "validation.json")
+                          f"mbuild build {recipe} --out {folder} --force", file=report)
+    try:
+        ok = isinstance(json.loads(report.read_text()), dict)
+    except (OSError, UnicodeDecodeError, ValueError):
+        ok = False
+    if not ok:
+        raise MbuildError(f"not a validation report (not a JSON object); rebuild it: mbuild build {recipe} "
+                          f"--out {folder} --force", file=report)
+    if not trust_edits:
+        check_trusted(folder)
+
+
+def _recipe_matches(folder: Path, doc: dict, recipe: Path, trust_edits: bool) -> None:
+    stamp = outfolder.stamp_doc(folder) or {}
+    want = stamp.get("recipe")
+    if want and not trust_edits and want != recipe_digest(doc):
+        raise MbuildError(f"the folder was built from another recipe (or this one changed since); rebuild it: "
+                          f"mbuild build {recipe} --out {folder}, or pass --trust-edits", file=folder)
+
+
+def _snapshot(folder: Path) -> dict[str, tuple]:
+    out = {}
+    for sub in ("analysis", "report"):
+        for p in (folder / sub).rglob("*") if (folder / sub).is_dir() else ():
+            if p.is_file():
+                st = p.stat()
+                out[p.relative_to(folder).as_posix()] = (st.st_size, st.st_mtime_ns, st.st_ino)
+    return out
 
 
 def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=print,
-        steps=None) -> dict[str, tuple[str, float]]:
+        steps=None, trust_edits: bool = False) -> dict[str, tuple[str, float]]:
     """Run the steps (default all); returns step -> (result line, seconds)."""
     # before anything imports mujoco: it picks its OpenGL platform once, at import
     os.environ.setdefault("MUJOCO_GL", "egl")
-    recipe = Path(recipe)
+    recipe = outfolder.regular_input(Path(recipe), "recipe")
+    chosen = [s for s in STEPS if steps is None or s[0] in steps]
+
+    def before_work(folder: Path) -> None:  # cheap refusals, before the recipe's stages run
+        check_built(folder, str(recipe), trust_edits)
+        theirs = outfolder.unregistered(folder, [r for name, _ in chosen for r in OUTPUTS.get(name, [])])
+        if theirs:
+            raise MbuildError(f"{theirs[0]} was not written by mbuild and this analysis would replace it; move it "
+                              "away first", file=folder / theirs[0])
+        for sub in ("analysis", "report"):
+            outfolder.probe_writable(folder / sub, "--build")
+
     if folder is not None:
-        check_built(Path(folder), str(recipe))  # before the recipe's stages run
+        before_work(Path(folder))
     log(f"loading {recipe} (the stages' cache makes this quick unless the code or data changed)")
-    model, _, _ = pipeline.load(recipe, data, log=log)
+    model, doc, _ = pipeline.load(recipe, data, log=log)
     folder = Path(folder) if folder is not None else Path("build") / model.name
-    check_built(folder, str(recipe))
+    before_work(folder)
+    _recipe_matches(folder, doc, recipe, trust_edits)
     if not model.muscles:
         raise MbuildError("the recipe has no muscles: there is nothing to analyse", file=str(recipe), key="muscles")
     ctx = Context(recipe, folder, data, model, log=log)
-    chosen = [s for s in STEPS if steps is None or s[0] in steps]
     times = {}
     for i, (name, fn) in enumerate(chosen):
         log(f"[{i + 1}/{len(chosen)}] {name} ...")
         t0 = time.perf_counter()
-        line = fn(ctx)
+        seen = _snapshot(folder)
+        try:
+            line = fn(ctx)
+        finally:  # what the step wrote is mbuild's, even if a later step fails
+            now = _snapshot(folder)
+            outfolder.register(folder, sorted(r for r, v in now.items() if seen.get(r) != v), f"analyse {name}")
         dt = time.perf_counter() - t0
         times[name] = (line, dt)
         log(f"[{i + 1}/{len(chosen)}] {name}: {line} ({dt:.1f} s)")

@@ -19,12 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core import files as atomic
+from mbuild.core import outfolder
 from mbuild.core.files import write_text
 from mbuild.engines.worker import Background
 from mbuild.core.errors import MbuildError
 from mbuild.backends import mjcf, osim, sidecar, urdf
 from mbuild.core.model import Model
-from mbuild.core.stamp import STAMP, STAMP_SCHEMA, read_stamp
+from mbuild.core.stamp import STAMP, STAMP_SCHEMA, read_stamp, recipe_digest
 from mbuild.core.kinematics import length_ranges, span
 from mbuild.core.wrapplan import Plan
 from mbuild.stages import pipeline, rest_stretch
@@ -178,18 +179,12 @@ def up_to_date(out: Path, inputs: str) -> bool:
                 and atomic.matches(out, doc["files"]))
 
 
-def _extras(old: Path, new: Path, model_name: str) -> list[str]:
-    """Top-level entries of the old output folder that no build wrote and the new build does not
-    write either: they are the user's (analysis/, notes) and are carried over."""
-    if not old.is_dir():
-        return []
-    doc = read_stamp(old)
-    if doc:
-        built = {rel.split("/", 1)[0] for rel in doc["files"]}
-    else:  # a folder stamped by an older mbuild: recognise its outputs by name
-        built = {p.name for p in old.iterdir() if p.name in _BUILT_DIRS or p.name.startswith(f"{model_name}.")}
-    built |= {STAMP}
-    return sorted(p.name for p in old.iterdir() if p.name not in built and not (new / p.name).exists())
+def _legacy_built(claim: outfolder.Claim, model_name: str) -> tuple[str, ...]:
+    """What a build of an older mbuild wrote, recognised by name (its stamp lists no files); for a
+    folder with a current stamp, or none, nothing is recognised by name."""
+    if claim.stamp is None or isinstance(claim.stamp.get("files"), dict) or not claim.path.is_dir():
+        return ()
+    return tuple(p.name for p in claim.path.iterdir() if p.name in _BUILT_DIRS or p.name.startswith(f"{model_name}."))
 
 
 def _check_writable(out: Path) -> None:
@@ -200,6 +195,7 @@ def _check_writable(out: Path) -> None:
         raise MbuildError("cannot write the outputs: this is a file, not a folder", file=existing)
     if not os.access(existing, os.W_OK | os.X_OK):
         raise MbuildError("cannot write the outputs: the folder is read-only", file=existing)
+    outfolder.probe_writable(existing)  # a read-only file system or a full disk, found before the work
     if out.exists() and not out.is_dir():
         raise MbuildError("cannot write the outputs: the output folder is a file", file=out)
     if out.is_dir() and not os.access(out, os.W_OK | os.X_OK):
@@ -211,40 +207,71 @@ def _check_writable(out: Path) -> None:
 
 
 def build(recipe_path: Path, out: Path | None = None, data: str | None = None, fix_root: bool = False,
-          n_poses: int = 50, force: bool = False, log=print, keep_failed: Path | None = None) -> tuple[int, Path]:
+          n_poses: int = 50, force: bool = False, log=print, keep_failed: Path | None = None,
+          force_into: bool = False) -> tuple[int, Path]:
     """Run every stage; return (exit code, output folder). Raises MbuildError on bad input.
 
     The outputs replace the folder `out` as one set, and only if validation passed (else they are
     discarded, or written to `keep_failed` if given)."""
-    recipe_path = Path(recipe_path)
-    if out is not None:
+    recipe_path = outfolder.regular_input(Path(recipe_path), "recipe")
+    if out is not None:  # before the stages run
+        outfolder.claim_folder(out, inputs=[recipe_path, data], protect=[data], force_into=force_into)
         _check_writable(Path(out))
     model, doc, manifest = pipeline.load(recipe_path, data, log=log)
     if fix_root:
         model.floating = False
     out = Path(out) if out else Path("build") / model.name
+    inputs_used = [recipe_path, manifest.path, manifest.root]
+    doc_digest = recipe_digest(doc)  # as read, before the passes (analyse compares it with its own reading)
+    outfolder.claim_folder(out, inputs=inputs_used, protect=[manifest.root], force_into=force_into)
     _check_writable(out)
     if keep_failed is not None:
         keep_failed = Path(keep_failed)
+        if _real(keep_failed) != _real(out):
+            outfolder.claim_folder(keep_failed, "--keep-failed", inputs=inputs_used, protect=[manifest.root])
         _check_writable(keep_failed)
     inputs = _stamp(recipe_path, doc, manifest.path, {"fix_root": fix_root, "poses": n_poses, "data": str(manifest.root)})
     with atomic.locked(out, log=log):
         atomic.clean_litter(out, log=log)
+        # again, with the lock held: the folder may have changed while this build waited
+        claim = outfolder.claim_folder(out, inputs=inputs_used, protect=[manifest.root], force_into=force_into)
         if not force and up_to_date(out, inputs):
-            log(f"{out}: up to date")
-            for line in report.summary_lines(json.loads((out / "report" / "validation.json").read_text())):
-                log("  " + line)
-            return 0, out
-        return _build_into(model, doc, out, inputs, n_poses, log, keep_failed)
+            try:
+                lines = report.summary_lines(json.loads((out / "report" / "validation.json").read_text()))
+            except (OSError, ValueError, KeyError, TypeError, AttributeError):
+                lines = None  # a damaged report: build again
+            if lines is not None:
+                log(f"{out}: up to date")
+                for line in lines:
+                    log("  " + line)
+                return 0, out
+        return _build_into(model, doc, claim, (inputs, doc_digest), n_poses, log, keep_failed)
 
 
-def _build_into(model: Model, doc: dict, out: Path, inputs: str, n_poses: int, log, keep_failed) -> tuple[int, Path]:
+def _real(p: Path) -> Path:
+    return Path(os.path.realpath(p))
+
+
+def _build_into(model: Model, doc: dict, claim: outfolder.Claim, inputs: tuple[str, str], n_poses: int, log,
+                keep_failed) -> tuple[int, Path]:
     with Background() as bg:  # started now, its worker imports the engines while inertia and export run
-        return _build_staged(model, doc, out, inputs, n_poses, log, keep_failed, bg)
+        return _build_staged(model, doc, claim, inputs, n_poses, log, keep_failed, bg)
 
 
-def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int, log, keep_failed,
-                  bg: Background) -> tuple[int, Path]:
+def _carry(claim: outfolder.Claim, staging: Path, stamp: dict, model_name: str) -> None:
+    """Carry over into `staging` what the old folder held that the old build did not write (others'
+    files, marked stale if the model changed); rewrite the stamp with them."""
+    changed = outfolder.model_changed(claim.stamp, stamp["files"])
+    kept = outfolder.carry_over(claim, staging, changed, _legacy_built(claim, model_name))
+    stamp.update(kept)
+    write_text(staging / STAMP, json.dumps(stamp, indent=1) + "\n")
+    outfolder.write_stale_note(staging, kept["stale"], "mbuild analyse all")
+
+
+def _build_staged(model: Model, doc: dict, claim: outfolder.Claim, inputs: tuple[str, str], n_poses: int, log,
+                  keep_failed, bg: Background) -> tuple[int, Path]:
+    out = claim.path
+    inputs, doc_digest = inputs
     finished = pipeline.finish(model, doc, log=log, progress=_progress(log, "inertia"))
     summary = finished.inertia
     try:
@@ -270,7 +297,8 @@ def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int,
         report.write(results, staging / "report", pngs)
         ok = all(report.passed(results).values())
         # the stamp lists every file the build wrote; "up to date" needs them all, unchanged
-        stamp = {"schema": STAMP_SCHEMA, "inputs": inputs, "passed": ok, "files": atomic.manifest(staging)}
+        stamp = {"schema": STAMP_SCHEMA, "inputs": inputs, "passed": ok, "recipe": doc_digest,
+                 "files": atomic.manifest(staging)}
         write_text(staging / STAMP, json.dumps(stamp, indent=1) + "\n")
         if not ok and keep_failed is None:
             log(f"validation failed: the new outputs are discarded (they would have gone to {out}/); "
@@ -281,14 +309,17 @@ def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int,
             return 1, out
         dest = out if ok or keep_failed.resolve() == out.resolve() else keep_failed
         if dest != out:
-            _place_elsewhere(staging, dest)
+            _place_elsewhere(staging, dest, stamp, model.name)
         else:
             _test_hook("before-carry-over")
-            atomic.carry_over(out, staging, _extras(out, staging, model.name))
+            _carry(claim, staging, stamp, model.name)
             try:
                 atomic.swap_in(staging, out)
             except OSError as e:
                 raise MbuildError(f"cannot replace the output folder: {e.strerror}", file=e.filename or out) from e
+    except OSError as e:  # the staging folder's name means nothing to the user: name the output folder
+        raise MbuildError(f"cannot write the outputs ({e.strerror}); {outfolder.advice(e)}; the previous "
+                          "outputs are unchanged", file=out) from e
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     if ok:
@@ -300,16 +331,17 @@ def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int,
     return (0 if ok else 1), dest
 
 
-def _place_elsewhere(staging: Path, dest: Path) -> None:
-    """--keep-failed DIR: put the failed build at DIR, replacing only an earlier build or an empty folder."""
-    if dest.exists() and any(dest.iterdir()) and not (dest / STAMP).is_file():
-        raise MbuildError("--keep-failed: the folder exists and is not an mbuild output folder; "
-                          "name a new or empty folder", file=dest)
+def _place_elsewhere(staging: Path, dest: Path, stamp: dict, model_name: str) -> None:
+    """--keep-failed DIR: put the failed build at DIR, replacing only an earlier build or an empty
+    folder (what other commands wrote there is carried over)."""
+    claim = outfolder.claim_folder(dest, "--keep-failed")
     try:
         dest.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.staging-{os.getpid()}-", dir=dest.parent))
         try:
             shutil.copytree(staging, tmp, dirs_exist_ok=True)
+            os.chmod(tmp, 0o755)
+            _carry(claim, tmp, dict(stamp), model_name)
             if dest.exists() and not any(dest.iterdir()):
                 dest.rmdir()
             atomic.swap_in(tmp, dest)

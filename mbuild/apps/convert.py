@@ -14,6 +14,8 @@ import numpy as np
 import yaml
 
 from mbuild.core import files as atomic
+from mbuild.core import outfolder
+from mbuild.core.stamp import STAMP, STAMP_SCHEMA
 from mbuild.core.errors import MbuildError
 from mbuild.backends import mjcf, osim, urdf
 from mbuild.backends.geometry import write_meshes
@@ -97,7 +99,7 @@ def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, pr
 
 def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True, warn=None,
             choices: Choices = DEFAULT, name: str | None = None, gravity=None, source_root: str | None = None,
-            data: str | None = None) -> dict:
+            data: str | None = None, force_into: bool = False, recipe_path=None) -> dict:
     """Converts `osim_path` into `out_dir` (replaced as a whole) with `choices` (and, from a recipe,
     its model name and gravity); returns the summary with timings. The recipe written names the
     source under the data root (`data`) or relative to `out_dir` (see recipe.py); `source_root`
@@ -111,9 +113,14 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
         warnings.append(msg)
         (warn or log)(msg)
 
-    osim_path = Path(osim_path).resolve()
-    out = Path(out_dir).resolve()
+    osim_path = outfolder.regular_input(Path(osim_path), ".osim model").resolve()
+    out_given = Path(out_dir)
+    # the model, its folder's meshes (Geometry/) and a rebuilt recipe are this command's inputs
+    inputs = [osim_path, osim_path.parent / "Geometry", recipe_path, data]
+    outfolder.claim_folder(out_given, inputs=inputs, protect=[data], force_into=force_into)
+    out = out_given.resolve()
     to = _targets(to)
+    outfolder.probe_writable(out.parent)
     timings = {}
     t = time.perf_counter()
     model, notes = _read(osim_path, warn_, choices, name, gravity)
@@ -123,6 +130,7 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic.locked(out):
         atomic.clean_litter(out)
+        claim = outfolder.claim_folder(out, inputs=inputs, protect=[data], force_into=force_into)
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-{os.getpid()}-", dir=out.parent))
         try:
             os.chmod(staging, 0o755)
@@ -174,7 +182,18 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                 "validation": validation,
             })
             atomic.write_text(staging / "report" / "conversion.json", json.dumps(summary, indent=1))
+            # the stamp: what this conversion wrote (simulate and a rebuild check it), then what
+            # other commands and the user had put into the folder, carried over
+            stamp = {"schema": STAMP_SCHEMA, "command": "convert", "inputs": atomic.sha256(osim_path),
+                     "passed": True, "validated": validation is not None, "files": atomic.manifest(staging)}
+            stamp.update(outfolder.carry_over(claim, staging, outfolder.model_changed(claim.stamp, stamp["files"])))
+            atomic.write_text(staging / STAMP, json.dumps(stamp, indent=1) + "\n")
+            outfolder.write_stale_note(staging, stamp["stale"], "the command that wrote them")
             atomic.swap_in(staging, out)
+        except OSError as e:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise MbuildError(f"cannot write the outputs ({e.strerror}); {outfolder.advice(e)}; the previous "
+                              "outputs are unchanged", file=out) from e
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise
@@ -184,19 +203,26 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
 def import_recipe(osim_path, out_path, warn=print) -> dict:
     """`mbuild import osim`: the conversion recipe alone (its source relative to the recipe's folder
     unless under the data root)."""
-    osim_path = Path(osim_path).resolve()
-    out_path = Path(out_path)
+    osim_path = outfolder.regular_input(Path(osim_path), ".osim model").resolve()
+    out_path = outfolder.claim_file(Path(out_path), "--out", ours=_is_recipe,
+                                    inputs=[osim_path, osim_path.parent / "Geometry"])
     model, notes = pipeline.read_osim(osim_path, warn=warn)
     text = recipe_text(model, notes, recipe_file.source_entry(osim_path, out_path.parent), DEFAULT)
     atomic.write_text(out_path, text)
     return yaml.safe_load(text)
 
 
+def _is_recipe(path: Path) -> bool:
+    """A conversion recipe mbuild wrote (its header), which `import osim` may replace."""
+    return outfolder.head(path).startswith(recipe_file.HEADER[:60])
+
+
 def build(recipe_path, out_dir=None, data: str | None = None, validate: bool = True, progress=None,
-          warn=None) -> dict:
+          warn=None, force_into: bool = False) -> dict:
     """`mbuild build` of a conversion recipe: its source model converted again with its choices, the
     same outputs as `mbuild convert` (default folder: build/convert/<name> beside the repository)."""
     rec = recipe_file.load(Path(recipe_path), data)
     out = Path(out_dir) if out_dir else REPO_ROOT / "build" / "convert" / rec.name
     return convert(rec.osim, out, progress=progress, validate=validate, warn=warn, choices=rec.choices,
-                   name=rec.name, gravity=rec.gravity, source_root=rec.source_root, data=data)
+                   name=rec.name, gravity=rec.gravity, source_root=rec.source_root, data=data,
+                   force_into=force_into, recipe_path=Path(recipe_path))

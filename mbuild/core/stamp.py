@@ -13,6 +13,13 @@ STAMP = ".mbuild-stamp"
 STAMP_SCHEMA = "mbuild-stamp/2"
 
 
+def recipe_digest(doc: dict) -> str:
+    """The stamp's `recipe`: sha256 of the recipe as read (so `analyse` can tell a build of another recipe)."""
+    import hashlib
+
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
+
+
 def read_stamp(out: Path) -> dict | None:
     """The stamp of the build in `out` (None if missing, unreadable or of an older format)."""
     try:

@@ -121,6 +121,10 @@ class Manifest:
         return path
 
 
+MANIFEST_HEADER = ("# External inputs of mbuild, as paths under the data root (../shared/data by default,\n"
+                   "# --data or $MBUILD_DATA to override) with their sha256. See ../shared/data/README.md.\n")
+
+
 def write_manifest(path: Path, root: Path, keys: list[str], units: dict[str, str]) -> None:
     """Pin the given files under the data root (used once, by `mbuild sources lock`)."""
     files = {}
@@ -130,8 +134,7 @@ def write_manifest(path: Path, root: Path, keys: list[str], units: dict[str, str
             entry["units"] = units[key]
         files[key] = entry
     text = (
-        "# External inputs of mbuild, as paths under the data root (../shared/data by default,\n"
-        "# --data or $MBUILD_DATA to override) with their sha256. See ../shared/data/README.md.\n"
+        MANIFEST_HEADER
         + yaml.safe_dump({"files": files}, sort_keys=True)
     )
 

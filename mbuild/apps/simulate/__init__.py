@@ -8,6 +8,7 @@ Each engine lives in its own module (`mujoco`, `pybullet`, `opensim`) with one f
 from __future__ import annotations
 
 import importlib
+import math
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -15,6 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.errors import MbuildError
+from mbuild.core.files import matches
+from mbuild.core.outfolder import stamp_doc
+
+MAX_SECONDS = 3600.0  # simulated time; longer runs are split by the caller (each reports progress)
 
 ENGINES = ("mujoco", "pybullet", "opensim")
 
@@ -78,11 +83,10 @@ class Excitation:
         self.kind, self.hi, self.period, self.fixed = "off", 0.0, 0.0, {}
         if spec in (None, "", "off"):
             return
-        m = re.fullmatch(r"random:([0-9.eE+-]+):([0-9.eE+-]+)", spec)
-        if m:
-            self.kind, self.hi, self.period = "random", float(m.group(1)), float(m.group(2))
-            if not (0 <= self.hi <= 1) or self.period <= 0:
-                raise MbuildError(f"--excite {spec!r}: expected random:HI:PERIOD with 0 <= HI <= 1, PERIOD > 0 s")
+        self.check(spec)
+        if spec.startswith("random:"):
+            _, hi, period = spec.split(":")
+            self.kind, self.hi, self.period = "random", float(hi), float(period)
             self._rng_cache: dict[int, np.ndarray] = {}
             return
         self.kind = "fixed"
@@ -98,6 +102,31 @@ class Excitation:
             if not 0 <= v <= 1:
                 raise MbuildError(f"--excite {part!r}: VALUE must lie in [0, 1]")
             self.fixed[name] = v
+
+    @staticmethod
+    def check(spec: str | None) -> None:
+        """MbuildError unless `spec` is well formed (the muscle names are checked against the model later)."""
+        if spec in (None, "", "off"):
+            return
+        if spec.startswith("random:") or spec == "random":
+            parts = spec.split(":")
+            try:
+                hi, period = (float(x) for x in parts[1:]) if len(parts) == 3 else (None, None)
+            except ValueError:
+                hi = period = None
+            if hi is None or not (0 <= hi <= 1) or not math.isfinite(period) or not 0 < period <= MAX_SECONDS:
+                raise MbuildError(f"--excite {spec[:80]!r}: expected random:HI:PERIOD with numbers 0 <= HI <= 1 and "
+                                  f"0 < PERIOD <= {MAX_SECONDS:g} s, e.g. random:0.3:0.05")
+            return
+        for part in spec.split(","):
+            name, eq, value = part.partition("=")
+            try:
+                v = float(value)
+            except ValueError:
+                v = None
+            if not eq or not name or v is None or not 0 <= v <= 1:
+                raise MbuildError(f"--excite {part[:80]!r}: expected NAME=VALUE with VALUE a number in [0, 1] "
+                                  "(or random:HI:PERIOD)")
 
     def at(self, t: float) -> np.ndarray:
         """Excitation of every muscle (in `muscles` order) at time t."""
@@ -123,11 +152,35 @@ def model_file(folder: Path, suffix: str, kind: str) -> Path:
     return named[0] if named else files[0]
 
 
-def run(folder: Path, engine: str, seconds: float, excite: str | None = None, log=print, **options) -> Result:
+def check_trusted(folder: Path) -> dict:
+    """The folder's stamp, if the folder is as an mbuild command wrote it and that run passed;
+    else MbuildError saying what is wrong (a hand-edited model, a failed build, no stamp)."""
+    doc = stamp_doc(folder)
+    hint = "rebuild it, or pass --trust-edits to use the folder as it is"
+    if doc is None or not isinstance(doc.get("files"), dict):
+        raise MbuildError(f"no mbuild stamp (.mbuild-stamp): not a folder written by `mbuild build` or `mbuild "
+                          f"convert`; {hint}", file=folder)
+    if doc.get("passed") is not True:
+        raise MbuildError(f"the stamp says this build failed validation (kept with --keep-failed); {hint}",
+                          file=folder)
+    changed = [rel for rel, entry in sorted(doc["files"].items()) if not matches(folder, {rel: entry})]
+    if changed:
+        more = f" (and {len(changed) - 1} more)" if len(changed) > 1 else ""
+        raise MbuildError(f"{changed[0]}{more} changed since mbuild wrote it (or is missing); {hint}", file=folder)
+    return doc
+
+
+def run(folder: Path, engine: str, seconds: float, excite: str | None = None, log=print,
+        trust_edits: bool = False, **options) -> Result:
     if engine not in ENGINES:
         raise MbuildError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
     folder = Path(folder)
     if not folder.is_dir():
         raise MbuildError("not a built model folder (run `mbuild build` first)", file=folder)
+    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and 0 < seconds <= MAX_SECONDS):
+        raise MbuildError(f"--seconds {seconds!r}: expected a number in (0, {MAX_SECONDS:g}] s")
+    Excitation.check(excite)
+    if not trust_edits:
+        check_trusted(folder)
     mod = importlib.import_module(f".{engine}", __name__)
     return mod.simulate(folder, seconds, excite, log=log, **options)

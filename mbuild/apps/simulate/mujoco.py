@@ -78,7 +78,27 @@ def load(folder: Path):
         m = mujoco.MjModel.from_xml_path(str(path))
     except Exception as e:
         raise MbuildError(f"MuJoCo refuses the model: {e}", file=path) from None
+    sane(m, path)
     return path, m
+
+
+MAX_TIMESTEP = 0.01  # s: a muscle model's activation dynamics (~10 ms) need several steps per time constant
+
+
+def sane(m, path: Path) -> None:
+    """MbuildError for a model MuJoCo loads but no run of it means anything: a number that is not
+    finite (an edited file), or a timestep outside (0, MAX_TIMESTEP]."""
+    if not (0 < m.opt.timestep <= MAX_TIMESTEP):
+        raise MbuildError(f"timestep {m.opt.timestep:g} s: expected 0 < timestep <= {MAX_TIMESTEP:g} s", file=path,
+                          key="option/@timestep")
+    for what in ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "qpos0", "jnt_range", "geom_size",
+                 "geom_pos", "dof_damping", "jnt_stiffness", "actuator_gainprm", "actuator_biasprm",
+                 "tendon_lengthspring", "key_qpos"):
+        a = getattr(m, what, None)
+        if a is not None and np.size(a) and not np.isfinite(a).all():
+            raise MbuildError(f"{what}: a number that is not finite (NaN or inf) in the model", file=path)
+    if not np.isfinite(m.opt.gravity).all():
+        raise MbuildError("gravity is not finite", file=path, key="option/@gravity")
 
 
 def start(m, drop: float = 0.02, key: str = "rest"):

@@ -153,6 +153,8 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
                     worst, worst_joint, worst_t = float(excess[i]), names[i], t + dt
                 if trace is not None:
                     trace.append((t + dt, float(excess[i]), names[i]))
+            if (k + 1) % max(1, steps // 10) == 0:  # long runs show progress
+                log(f"pybullet: {t + dt:.2f}/{seconds:g} s, {time.perf_counter() - t0:.1f} s wall")
         done = (k + 1) if steps else 0
         end_excess = float(np.max(np.maximum(q - upper, lower - q))) if steps and finite else float("nan")
 
