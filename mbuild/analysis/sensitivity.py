@@ -203,7 +203,8 @@ def analyse(model: Model, n_nodes: int = 8, n_base: int = N_BASE, seed: int = 0,
     todo = pairs(model, muscles, joints)
     workers = workers or min(2, os.cpu_count() or 1)
     rows = []
-    with ThreadPoolExecutor(max_workers=workers) as pool:
+    pool = ThreadPoolExecutor(max_workers=workers)
+    try:
         futures = [pool.submit(analyse_pair, model, kin, m, dof, n_nodes, n_base, seed, ci_width, n_max)
                    for m, dof in todo]
         for k, ((m, dof), future) in enumerate(zip(todo, futures)):
@@ -212,6 +213,12 @@ def analyse(model: Model, n_nodes: int = 8, n_base: int = N_BASE, seed: int = 0,
                 rows.append(row)
             if progress:
                 progress(k + 1, len(todo), f"{m.name} / {dof}")
+    except BaseException:
+        # Ctrl-C (or an error): the queued pairs are dropped at once, not computed first; the pairs
+        # running finish in their threads while the command exits
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
     return rows
 
 

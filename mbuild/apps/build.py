@@ -215,7 +215,8 @@ def build(recipe_path: Path, out: Path | None = None, data: str | None = None, f
     discarded, or written to `keep_failed` if given)."""
     recipe_path = outfolder.regular_input(Path(recipe_path), "recipe")
     if out is not None:  # before the stages run
-        outfolder.claim_folder(out, inputs=[recipe_path, data], protect=[data], force_into=force_into)
+        outfolder.claim_folder(out, inputs=[recipe_path, data], protect=[data], force_into=force_into,
+                               command="build")
         _check_writable(Path(out))
     model, doc, manifest = pipeline.load(recipe_path, data, log=log)
     if fix_root:
@@ -223,18 +224,20 @@ def build(recipe_path: Path, out: Path | None = None, data: str | None = None, f
     out = Path(out) if out else Path("build") / model.name
     inputs_used = [recipe_path, manifest.path, manifest.root]
     doc_digest = recipe_digest(doc)  # as read, before the passes (analyse compares it with its own reading)
-    outfolder.claim_folder(out, inputs=inputs_used, protect=[manifest.root], force_into=force_into)
+    outfolder.claim_folder(out, inputs=inputs_used, protect=[manifest.root], force_into=force_into, command="build")
     _check_writable(out)
     if keep_failed is not None:
         keep_failed = Path(keep_failed)
         if _real(keep_failed) != _real(out):
-            outfolder.claim_folder(keep_failed, "--keep-failed", inputs=inputs_used, protect=[manifest.root])
+            outfolder.claim_folder(keep_failed, "--keep-failed", inputs=inputs_used, protect=[manifest.root],
+                                   command="build")
         _check_writable(keep_failed)
     inputs = _stamp(recipe_path, doc, manifest.path, {"fix_root": fix_root, "poses": n_poses, "data": str(manifest.root)})
     with atomic.locked(out, log=log):
         atomic.clean_litter(out, log=log)
         # again, with the lock held: the folder may have changed while this build waited
-        claim = outfolder.claim_folder(out, inputs=inputs_used, protect=[manifest.root], force_into=force_into)
+        claim = outfolder.claim_folder(out, inputs=inputs_used, protect=[manifest.root], force_into=force_into,
+                                       command="build")
         if not force and up_to_date(out, inputs):
             try:
                 lines = report.summary_lines(json.loads((out / "report" / "validation.json").read_text()))
@@ -297,7 +300,7 @@ def _build_staged(model: Model, doc: dict, claim: outfolder.Claim, inputs: tuple
         report.write(results, staging / "report", pngs)
         ok = all(report.passed(results).values())
         # the stamp lists every file the build wrote; "up to date" needs them all, unchanged
-        stamp = {"schema": STAMP_SCHEMA, "inputs": inputs, "passed": ok, "recipe": doc_digest,
+        stamp = {"schema": STAMP_SCHEMA, "command": "build", "inputs": inputs, "passed": ok, "recipe": doc_digest,
                  "files": atomic.manifest(staging)}
         write_text(staging / STAMP, json.dumps(stamp, indent=1) + "\n")
         if not ok and keep_failed is None:
@@ -334,7 +337,7 @@ def _build_staged(model: Model, doc: dict, claim: outfolder.Claim, inputs: tuple
 def _place_elsewhere(staging: Path, dest: Path, stamp: dict, model_name: str) -> None:
     """--keep-failed DIR: put the failed build at DIR, replacing only an earlier build or an empty
     folder (what other commands wrote there is carried over)."""
-    claim = outfolder.claim_folder(dest, "--keep-failed")
+    claim = outfolder.claim_folder(dest, "--keep-failed", command="build")
     try:
         dest.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.staging-{os.getpid()}-", dir=dest.parent))

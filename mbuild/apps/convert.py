@@ -117,7 +117,7 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
     out_given = Path(out_dir)
     # the model, its folder's meshes (Geometry/) and a rebuilt recipe are this command's inputs
     inputs = [osim_path, osim_path.parent / "Geometry", recipe_path, data]
-    outfolder.claim_folder(out_given, inputs=inputs, protect=[data], force_into=force_into)
+    outfolder.claim_folder(out_given, inputs=inputs, protect=[data], force_into=force_into, command="convert")
     out = out_given.resolve()
     to = _targets(to)
     outfolder.probe_writable(out.parent)
@@ -130,7 +130,8 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic.locked(out):
         atomic.clean_litter(out)
-        claim = outfolder.claim_folder(out, inputs=inputs, protect=[data], force_into=force_into)
+        claim = outfolder.claim_folder(out, inputs=inputs, protect=[data], force_into=force_into,
+                                       command="convert")
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-{os.getpid()}-", dir=out.parent))
         try:
             os.chmod(staging, 0o755)

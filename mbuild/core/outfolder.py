@@ -126,8 +126,11 @@ class Claim:
     forced: bool
 
 
-def claim_folder(out, option: str = "--out", inputs=(), protect=(), force_into: bool = False) -> Claim:
-    """The folder `out` if this command may write into it, else MbuildError (exit 2) naming it."""
+def claim_folder(out, option: str = "--out", inputs=(), protect=(), force_into: bool = False,
+                 command: str | None = None) -> Claim:
+    """The folder `out` if this command may write into it, else MbuildError (exit 2) naming it. A
+    folder that another kind of command made (a conversion's for a build) is refused too: its files
+    are not this command's to replace."""
     out = Path(out)
     _check_place(out, option, inputs, protect)
     if out.exists() and not out.is_dir():
@@ -141,6 +144,10 @@ def claim_folder(out, option: str = "--out", inputs=(), protect=(), force_into: 
                           file=out) from None
     doc = stamp_doc(out)
     if doc is not None:
+        maker = str(doc.get("command") or "build")
+        if command is not None and maker != command:
+            raise MbuildError(f"{option}: the folder holds the outputs of `mbuild {maker}`, not of `mbuild {command}`; "
+                              "choose another folder", file=out)
         return Claim(out, doc, False)
     if entries and not force_into:
         raise MbuildError(NOT_OURS, file=out)

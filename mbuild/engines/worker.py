@@ -128,7 +128,18 @@ class Background:
     def __enter__(self) -> Background:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is not None and self._proc is not None:
+            # an error or Ctrl-C in the build: its answers are not wanted, do not wait for them
+            self._proc.kill()
+            self._proc.wait()
+            for f in (self._jobs, self._answers):
+                try:
+                    f.close()
+                except OSError:
+                    pass
+            self._proc = None
+            return
         self.close()
 
 

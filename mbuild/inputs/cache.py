@@ -2,8 +2,8 @@
 output is reused when nothing it depends on (its settings, the sources' checksums, the skeleton,
 its code) changed. Deleting the folder is always safe.
 
-The cache heals: an entry that is empty, truncated, corrupt (it carries the sha256 of its content)
-or unreadable is reported once on stderr, ignored and recomputed. Entries are written atomically.
+The cache heals: an entry that is empty, truncated, corrupt (it carries the sha256 of its content),
+without schema and checksum or unreadable is reported once on stderr, ignored and recomputed. Entries are written atomically.
 A cache folder that cannot be used is an MbuildError naming it (`check`, run by the first
 look-up, before a stage's expensive work)."""
 
@@ -99,8 +99,9 @@ def load(stage: str, k: str):
             _warn(path, "is corrupt (its checksum does not match)")
             return None
         return doc["doc"]
-    if isinstance(doc, (list, dict)) and doc:  # written by an older mbuild, without a checksum
-        return doc
+    if isinstance(doc, (list, dict)) and doc:  # an older mbuild's, or edited by hand: nothing vouches for it
+        _warn(path, "has no schema or checksum (an older mbuild's, or edited)")
+        return None
     _warn(path, "is not a cache entry")
     return None
 

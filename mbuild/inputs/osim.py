@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mbuild.core.outfolder import regular_input
+from mbuild.inputs.osim_check import check_numbers
 from mbuild.core.errors import MbuildError
 from mbuild.inputs.choices import DEFAULT, Choices
 from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, Waypoint, WrapObject
@@ -245,6 +247,7 @@ def _check_document(path: Path):
         raise MbuildError("file not found", file=f)
     if path.is_dir():
         raise MbuildError("is a directory, not an .osim file", file=f)
+    regular_input(path, ".osim model")  # a FIFO would block the parser
     try:
         root = etree.parse(f, etree.XMLParser(huge_tree=True)).getroot()
     except (OSError, etree.XMLSyntaxError) as e:
@@ -276,6 +279,7 @@ def _check_document(path: Path):
                 and len(values) == 2 and values[0] > values[1]:
             raise MbuildError(f"range {el.text.strip()}: the minimum exceeds the maximum; expected "
                               "'min max'", file=f, key=_xpath(el))
+    check_numbers(root, f, _xpath)  # arity, finiteness and range of every number mbuild uses
     return root
 
 
@@ -380,7 +384,7 @@ def _body(b, notes: Notes, ch: Choices) -> Body:
         if mass == float(b.getMass()):
             notes.unphysical_inertia.append(b.getName())
         w = np.maximum(w, ch.min_inertia)
-        if w[0] + w[1] < w[2]:
+        if w[0] + w[1] < w[2] * (1 + 1e-6):  # the margin also for a floored moment left on the boundary
             w[:2] *= (1 + 1e-6) * w[2] / (w[0] + w[1])
         inertia = (V * w) @ V.T
     return Body(b.getName(), "osim", None, Inertial(mass, com, inertia))

@@ -229,15 +229,19 @@ def build_model(doc: dict, path: Path, manifest: Manifest) -> Model:
             raise MbuildError(
                 f"unknown parent {joints[name].parent!r} of body {name!r}", file=f, key=f"bodies[{i}].parent"
             )
-    # a body that cannot reach the root by following parents sits on a cycle
+    # a body that cannot reach the root by following parents sits on a cycle; each body is walked
+    # once (the bodies known to reach the root stop a walk), so this is linear in the bodies
+    reaches = {root}
     for name in bodies:
-        seen, cur = [name], name
-        while cur != root:
-            cur = joints[cur].parent
-            if cur in seen:
-                cycle = " -> ".join(seen[seen.index(cur):] + [cur])
+        path, on_path, cur = [], set(), name
+        while cur not in reaches:
+            if cur in on_path:
+                cycle = " -> ".join(path[path.index(cur):] + [cur])
                 raise MbuildError(f"parent cycle: {cycle}", file=f, key="bodies")
-            seen.append(cur)
+            on_path.add(cur)
+            path.append(cur)
+            cur = joints[cur].parent
+        reaches.update(path)
 
     lim = {**DEFAULT_LIMITS, **doc.get("limits", {})}
     model = Model(

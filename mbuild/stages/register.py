@@ -269,13 +269,17 @@ def register(mouse: Model, charles: Model, manifest: Manifest, config: dict | No
     # the residuals only report (no step uses them), and their exact closest points take as long as
     # the fit: one thread works them out while the fit goes on
     with ThreadPoolExecutor(1) as pool:
-        for bone, spec in cfg["bones"].items():
-            out[bone] = _register_bone(mouse, charles, manifest, cfg, bone, spec, mf, cf, refine, warp, pool)
-        for reg in out.values():
-            reg.stages = [s.result() for s in reg.stages]
-            last = reg.stages[-1]
-            reg.rms_residual = last["rms_landmark_residual_m"]
-            reg.surface_distance = last["surface_distance"]
+        try:
+            for bone, spec in cfg["bones"].items():
+                out[bone] = _register_bone(mouse, charles, manifest, cfg, bone, spec, mf, cf, refine, warp, pool)
+            for reg in out.values():
+                reg.stages = [s.result() for s in reg.stages]
+                last = reg.stages[-1]
+                reg.rms_residual = last["rms_landmark_residual_m"]
+                reg.surface_distance = last["surface_distance"]
+        except BaseException:  # Ctrl-C: drop the queued residuals instead of computing them first
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
     return out
 
 
