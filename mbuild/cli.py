@@ -762,26 +762,5 @@ def _exit_now(code: int) -> None:
         os._exit(code)
 
 
-def main(argv=None) -> None:
-    try:
-        if os.environ.get("MBUILD_TEST_INTERNAL_ERROR") == "cli":  # test hook only
-            raise RuntimeError("test hook: unforeseen failure")
-        cli.main(args=argv, prog_name="mbuild", standalone_mode=False)
-    except MbuildError as e:
-        click.echo(f"error: {e.format()}", err=True)
-        sys.exit(2)
-    except click.ClickException as e:
-        e.show()
-        sys.exit(e.exit_code)
-    except (click.exceptions.Abort, KeyboardInterrupt):
-        click.echo("aborted", err=True)
-        sys.exit(130)
-    except click.exceptions.Exit as e:
-        sys.exit(e.exit_code)
-    except Exception as e:  # noqa: BLE001 - the last guard: nothing unforeseen prints a traceback
-        _internal_error(e)
-    sys.exit(0)
-
-
 if __name__ == "__main__":
     main()

@@ -115,8 +115,13 @@ def test_changed_output_means_rebuild(arm, arm_data, tmp_path, change):
         victim.unlink()
     elif change == "modify":
         victim.write_bytes(victim.read_bytes()[:-1] + b"\x01")
-    else:
+    else:  # a damaged stamp: mbuild cannot tell its files from the user's, so it writes nothing (issue 21)
         (out / ".mbuild-stamp").write_text("not a stamp\n")
+        before = snapshot(out)
+        res = build(arm, out, arm_data)
+        assert res.returncode == 2 and "not an mbuild output folder" in res.stderr and "damaged" in res.stderr
+        assert snapshot(out) == before
+        return
     res = build(arm, out, arm_data)
     assert res.returncode == 0 and "up to date" not in res.stdout and f"built {out}/" in res.stdout
     assert complete(out)

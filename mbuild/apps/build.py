@@ -224,7 +224,13 @@ def build(recipe_path: Path, out: Path | None = None, data: str | None = None, f
     out = Path(out) if out else Path("build") / model.name
     inputs_used = [recipe_path, manifest.path, manifest.root]
     doc_digest = recipe_digest(doc)  # as read, before the passes (analyse compares it with its own reading)
-    outfolder.claim_folder(out, inputs=inputs_used, protect=[manifest.root], force_into=force_into, command="build")
+    claim = outfolder.claim_folder(out, inputs=inputs_used, protect=[manifest.root], force_into=force_into,
+                                   command="build")
+    if claim.forced:  # --force-into: what the build writes must not be there already (found before the work)
+        for name in [*(f"{model.name}{s}" for s in (*SUFFIX.values(), ".muscles.yaml")), *_BUILT_DIRS]:
+            if (out / name).exists() or (out / name).is_symlink():
+                raise MbuildError(f"--force-into: {name} is in the folder and was not written by mbuild; the build "
+                                  "would replace it: move it away first", file=out / name)
     _check_writable(out)
     if keep_failed is not None:
         keep_failed = Path(keep_failed)

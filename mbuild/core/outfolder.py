@@ -150,6 +150,10 @@ def claim_folder(out, option: str = "--out", inputs=(), protect=(), force_into: 
                               "choose another folder", file=out)
         return Claim(out, doc, False)
     if entries and not force_into:
+        if (out / STAMP).exists() or (out / STAMP).is_symlink():
+            raise MbuildError(f"{NOT_OURS} (its {STAMP} is damaged or not mbuild's, so mbuild cannot tell its own "
+                              "files from yours; if the folder holds only mbuild's outputs, remove it and run again)",
+                              file=out)
         raise MbuildError(NOT_OURS, file=out)
     return Claim(out, None, bool(entries))
 

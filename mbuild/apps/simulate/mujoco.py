@@ -91,11 +91,11 @@ def sane(m, path: Path) -> None:
     if not (0 < m.opt.timestep <= MAX_TIMESTEP):
         raise MbuildError(f"timestep {m.opt.timestep:g} s: expected 0 < timestep <= {MAX_TIMESTEP:g} s", file=path,
                           key="option/@timestep")
-    for what in ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "qpos0", "jnt_range", "geom_size",
-                 "geom_pos", "dof_damping", "jnt_stiffness", "actuator_gainprm", "actuator_biasprm",
-                 "tendon_lengthspring", "key_qpos"):
+    for what in dir(m):  # every real-valued array of the compiled model
+        if what.startswith("_"):
+            continue
         a = getattr(m, what, None)
-        if a is not None and np.size(a) and not np.isfinite(a).all():
+        if isinstance(a, np.ndarray) and a.dtype.kind == "f" and a.size and not np.isfinite(a).all():
             raise MbuildError(f"{what}: a number that is not finite (NaN or inf) in the model", file=path)
     if not np.isfinite(m.opt.gravity).all():
         raise MbuildError("gravity is not finite", file=path, key="option/@gravity")
