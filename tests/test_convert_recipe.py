@@ -17,9 +17,10 @@ from test_convert import _cli, osim_file
 
 
 def _files(folder: Path) -> dict[str, bytes]:
-    """Every output but the report (its timings differ from run to run)."""
+    """Every output but the report (its timings differ from run to run) and the stamp (which lists
+    the report's sha256)."""
     return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file() and p.relative_to(folder).parts[0] != "report"}
+            if p.is_file() and p.relative_to(folder).parts[0] not in ("report", ".mbuild-stamp")}
 
 
 def _same_as_convert(capsys, src: Path, tmp_path: Path) -> None:

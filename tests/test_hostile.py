@@ -1179,3 +1179,63 @@ def test_cycles_named(cycle):
     with pytest.raises(MbuildError, match="parent cycle") as e:
         build_model(_chain_doc(5000, cycle), Path("chain.yaml"), None)
     assert time.process_time() - t < 2.0 and len(str(e.value)) <= MbuildError.MAX_LEN + 200
+
+
+# --- 9. meshes and inertias a broken model carries ------------------------------------------------
+
+def _vtp(points: str, conn: str, offs: str, ptype: str = "Float32") -> bytes:
+    return (f'<VTKFile type="PolyData" version="0.1"><PolyData><Piece NumberOfPoints="3" NumberOfPolys="1">'
+            f'<Points><DataArray type="{ptype}" NumberOfComponents="3" format="ascii">{points}</DataArray></Points>'
+            f'<Polys><DataArray type="Int32" Name="connectivity" format="ascii">{conn}</DataArray>'
+            f'<DataArray type="Int32" Name="offsets" format="ascii">{offs}</DataArray></Polys>'
+            f'</Piece></PolyData></VTKFile>').encode()
+
+
+BAD_VTP = {
+    "faces-past-points": _vtp("0 0 0 1 0 0 0 1 0", "0 1 7", "3"),
+    "negative-index": _vtp("0 0 0 1 0 0 0 1 0", "0 -1 2", "3"),
+    "offsets-past-connectivity": _vtp("0 0 0 1 0 0 0 1 0", "0 1 2", "9"),
+    "offsets-decreasing": _vtp("0 0 0 1 0 0 0 1 0", "0 1 2", "3 1"),
+    "unknown-type": _vtp("0 0 0 1 0 0 0 1 0", "0 1 2", "3", ptype="Float99"),
+    "nan-point": _vtp("0 0 0 nan 0 0 0 1 0", "0 1 2", "3"),
+    "not-numbers": _vtp("a b c d e f g h i", "0 1 2", "3"),
+    "not-polydata": b'<VTKFile type="UnstructuredGrid"/>',
+    "no-polys": b'<VTKFile type="PolyData"><PolyData><Piece><Points><DataArray format="ascii">0 0 0'
+                b'</DataArray></Points></Piece></PolyData></VTKFile>',
+    "bad-base64": b'<VTKFile type="PolyData"><PolyData><Piece><Points><DataArray format="binary">!!!'
+                  b'</DataArray></Points></Piece></PolyData></VTKFile>',
+    "empty": b"",
+}
+
+
+@pytest.mark.parametrize("kind", list(BAD_VTP))
+def test_broken_vtp_is_a_clean_error(tmp_path, kind):
+    from mbuild.core.meshes import read_vtp
+
+    f = tmp_path / "bone.vtp"
+    f.write_bytes(BAD_VTP[kind])
+    with pytest.raises(MbuildError) as e:
+        read_vtp(f)
+    assert str(f) in str(e.value)
+
+
+def test_good_vtp_reads(tmp_path):
+    from mbuild.core.meshes import read_vtp
+
+    path = tmp_path / "ok.vtp"
+    path.write_bytes(_vtp("0 0 0 1 0 0 0 1 0", "0 1 2", "3"))
+    pts, faces = read_vtp(path)
+    assert pts.shape == (3, 3) and faces.tolist() == [[0, 1, 2]]
+
+
+@pytest.mark.parametrize("inertia", ["0.01 0.01 -0.001 0 0 0", "0.01 0.002 0.01 0.009 0 0", "0.01 0.01 0 0 0 0",
+                                     "1 1e-9 1e-12 0 0 0", "-1 -1 -1 0 0 0"])
+def test_repaired_inertia_loads_in_mujoco(tmp_path, synth, inertia):
+    """An unphysical inertia is repaired with a margin MuJoCo accepts, even without validation."""
+    import mujoco
+
+    bad = _mutate(synth["ball"], tmp_path / "m.osim", "inertia", inertia)
+    mb("convert", bad, "--out", tmp_path / "out", "--no-validate").clean(0)
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "m.xml"))
+    w = sorted(m.body_inertia[1])
+    assert w[0] > 0 and w[0] + w[1] >= w[2] * (1 + 1e-7)

@@ -116,6 +116,8 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
     osim_path = outfolder.regular_input(Path(osim_path), ".osim model").resolve()
     out_given = Path(out_dir)
     # the model, its folder's meshes (Geometry/) and a rebuilt recipe are this command's inputs
+    if recipe_path is not None and _own_recipe(Path(recipe_path), out_given):
+        recipe_path = None  # the folder's own recipe.yaml: rewritten by design ("edit a choice and rebuild")
     inputs = [osim_path, osim_path.parent / "Geometry", recipe_path, data]
     outfolder.claim_folder(out_given, inputs=inputs, protect=[data], force_into=force_into, command="convert")
     out = out_given.resolve()
@@ -211,6 +213,13 @@ def import_recipe(osim_path, out_path, warn=print) -> dict:
     text = recipe_text(model, notes, recipe_file.source_entry(osim_path, out_path.parent), DEFAULT)
     atomic.write_text(out_path, text)
     return yaml.safe_load(text)
+
+
+def _own_recipe(recipe: Path, out: Path) -> bool:
+    """Whether `recipe` is the recipe.yaml a conversion wrote into `out` (which holds that conversion)."""
+    doc = outfolder.stamp_doc(out)
+    return (recipe.name == "recipe.yaml" and os.path.realpath(recipe.parent) == os.path.realpath(out)
+            and doc is not None and doc.get("command") == "convert" and "recipe.yaml" in (doc.get("files") or {}))
 
 
 def _is_recipe(path: Path) -> bool:

@@ -117,8 +117,17 @@ def read_vtp(path: Path) -> tuple[np.ndarray, np.ndarray]:
         arrays = {da.get("Name"): da for da in polys.findall("DataArray")}
         conn = _vtp_array(arrays["connectivity"], appended, header_type, compressed).astype(np.int64)
         offs = _vtp_array(arrays["offsets"], appended, header_type, compressed).astype(np.int64)
-    except (OSError, etree.XMLSyntaxError, ValueError, AttributeError, KeyError, struct.error, zlib.error) as e:
+    except (OSError, etree.XMLSyntaxError, ValueError, TypeError, AttributeError, KeyError, IndexError,
+            struct.error, zlib.error) as e:  # TypeError: a DataArray type numpy does not know
         raise MbuildError(f"not a readable VTK .vtp mesh: {e}", file=path) from None
+    # what a broken file says, refused here rather than crashing a writer or an engine later
+    if not np.isfinite(pts).all():
+        raise MbuildError("not a usable mesh: a point that is not finite (NaN or inf)", file=path)
+    if len(offs) and (np.any(np.diff(offs) < 0) or offs[0] < 0 or offs[-1] > len(conn)):
+        raise MbuildError("not a usable mesh: the polygon offsets do not fit the connectivity", file=path)
+    if len(conn) and (conn.min() < 0 or conn.max() >= len(pts)):
+        raise MbuildError(f"not a usable mesh: a polygon indexes point {int(conn.max())} but there are "
+                          f"{len(pts)} points", file=path)
     faces, start = [], 0
     for end in offs:
         poly = conn[start:end]

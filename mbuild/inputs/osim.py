@@ -384,8 +384,15 @@ def _body(b, notes: Notes, ch: Choices) -> Body:
         if mass == float(b.getMass()):
             notes.unphysical_inertia.append(b.getName())
         w = np.maximum(w, ch.min_inertia)
-        if w[0] + w[1] < w[2] * (1 + 1e-6):  # the margin also for a floored moment left on the boundary
-            w[:2] *= (1 + 1e-6) * w[2] / (w[0] + w[1])
+        eps = 1e-6
+        if w[0] + w[1] < w[2] * (1 + eps):  # the margin also for a floored moment left on the boundary
+            f = (1 + eps) * w[2] / (w[0] + w[1])
+            if w[1] * f <= w[2]:
+                w[:2] *= f
+            elif w[1] >= eps * w[2]:  # raising both would lift the middle one above the largest
+                w[0] = (1 + eps) * w[2] - w[1]
+            else:  # the two smaller are both negligible: half the largest each, plus the margin
+                w[:2] = (1 + eps) * w[2] / 2
         inertia = (V * w) @ V.T
     return Body(b.getName(), "osim", None, Inertial(mass, com, inertia))
 
