@@ -1239,3 +1239,48 @@ def test_repaired_inertia_loads_in_mujoco(tmp_path, synth, inertia):
     m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "m.xml"))
     w = sorted(m.body_inertia[1])
     assert w[0] > 0 and w[0] + w[1] >= w[2] * (1 + 1e-7)
+
+
+# --- 10. analyses writing into a part of a build's folder ------------------------------------------
+
+def test_analysis_part_of_a_build_is_recorded_in_its_stamp(tmp_path, built):
+    b = copy_built(built, tmp_path / "b")
+    owner, snap = outfolder.claim_part(b / "analysis" / "moment_arms", "--out")
+    assert owner == b
+    (b / "analysis" / "moment_arms").mkdir(parents=True)
+    (b / "analysis" / "moment_arms" / "moment_arms.csv").write_text("a,b\n")
+    outfolder.finish_part(owner, snap, "analyse moment-arms")
+    doc = json.loads((b / STAMP).read_text())
+    assert doc["others"]["analysis/moment_arms/moment_arms.csv"][2] == "analyse moment-arms"
+    mb("simulate", b, "--seconds", "0.01").clean(0)  # the build's own files are untouched: still trusted
+
+
+@pytest.mark.parametrize("case", ["foreign", "file", "link"])
+def test_analysis_part_elsewhere_follows_the_contract(tmp_path, case):
+    target = tmp_path / "t"
+    if case == "foreign":
+        _docs(target)
+    elif case == "file":
+        target.write_text("x")
+    else:
+        (tmp_path / "real").mkdir()
+        target.symlink_to(tmp_path / "real")
+    with pytest.raises(MbuildError):
+        outfolder.claim_part(target, "--out")
+
+
+def test_ctrl_c_during_a_build_keeps_the_previous_outputs(tmp_path, arm_dir, built):
+    out = copy_built(built, tmp_path / "out")
+    before = tree(out)
+    doc = yaml.safe_load((arm_dir / "arm.yaml").read_text())
+    doc["bodies"][1]["joint"]["centre"][1] -= 0.001
+    recipe = arm_dir / "arm-moved.yaml"
+    recipe.write_text(yaml.safe_dump(doc, sort_keys=False))
+    p = _popen(["build", recipe, "--data", arm_dir / "data", "--out", out, "--poses", "1"],
+               {"MBUILD_TEST_PAUSE": "before-swap=60", "MBUILD_CACHE": str(arm_dir / "cache")})
+    _wait_for(p, "test-pause: before-swap", limit=120)
+    t = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    p.wait(timeout=10)
+    assert time.monotonic() - t < 2.0 and p.returncode == 130
+    assert tree(out) == before and not [q for q in tmp_path.iterdir() if ".staging-" in q.name]

@@ -350,7 +350,7 @@ def regular_input(path, what: str = "input", referrer=None, key=None) -> Path:
     try:
         s = os.stat(path)
     except FileNotFoundError:
-        raise MbuildError(f"{what} not found", file=referrer or path, key=key if referrer else None) from None
+        raise MbuildError(f"file not found (the {what})", file=referrer or path, key=key if referrer else None) from None
     except OSError as e:
         raise MbuildError(f"{what} cannot be read ({e.strerror}); {advice(e)}", file=path) from None
     if st.S_ISDIR(s.st_mode):
