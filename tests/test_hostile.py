@@ -1284,3 +1284,50 @@ def test_ctrl_c_during_a_build_keeps_the_previous_outputs(tmp_path, arm_dir, bui
     p.wait(timeout=10)
     assert time.monotonic() - t < 2.0 and p.returncode == 130
     assert tree(out) == before and not [q for q in tmp_path.iterdir() if ".staging-" in q.name]
+
+
+# --- 11. a full disk (a small tmpfs, where mounting is allowed) -----------------------------------
+
+@pytest.fixture
+def small_disk(tmp_path):
+    d = tmp_path / "disk"
+    d.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(d)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
+    yield d
+    subprocess.run(["umount", "-l", str(d)], capture_output=True)
+
+
+def _fill(disk: Path, leave: int = 0) -> None:
+    """Fill the disk, then give `leave` bytes back."""
+    filler = disk / "filler"
+    with open(filler, "wb", buffering=0) as f:
+        try:
+            while True:
+                f.write(b"\0" * 1024)
+        except OSError:
+            pass
+    os.truncate(filler, max(0, filler.stat().st_size - leave))
+
+
+def test_full_disk_keeps_the_previous_output(small_disk, synth):
+    out = small_disk / "conv"
+    mb("convert", synth["ball"], "--out", out, "--no-validate").clean(0)
+    _fill(small_disk, leave=8192)
+    before = tree(out)
+    res = mb("convert", synth["wrap_cylinder"], "--out", out, "--no-validate")
+    res.clean(2, "No space left on device", "free some space", out)
+    assert tree(out) == before and not [p for p in small_disk.iterdir() if ".staging-" in p.name]
+
+
+@pytest.mark.parametrize("command", ["import-osim", "sources-lock"])
+def test_full_disk_single_file(small_disk, synth, built, command):
+    _fill(small_disk)
+    target = small_disk / "out.yaml"
+    if command == "import-osim":
+        res = mb("import", "osim", synth["ball"], "--out", target)
+    else:
+        res = mb("sources", "lock", "--manifest", target, "--data", built.parent / "data")
+    res.clean(2, "No space left on device")
+    assert not target.exists() and sorted(p.name for p in small_disk.iterdir()) == ["filler"]
