@@ -1331,3 +1331,16 @@ def test_full_disk_single_file(small_disk, synth, built, command):
         res = mb("sources", "lock", "--manifest", target, "--data", built.parent / "data")
     res.clean(2, "No space left on device")
     assert not target.exists() and sorted(p.name for p in small_disk.iterdir()) == ["filler"]
+
+
+def test_long_chain_recipe_checks_in_seconds(tmp_path):
+    """`mbuild check` on a 2000-body chain: YAML, schema, numbers and graph, all linear."""
+    recipe = tiny_recipe(tmp_path)
+    doc = yaml.safe_load(recipe.read_text())
+    chain = _chain_doc(2000)
+    chain["bodies"][0].update(mesh="meshes/Base.stl")
+    doc["bodies"], doc["root"] = chain["bodies"], {"body": "B0", "floating": True}
+    recipe.write_text(yaml.safe_dump(doc, sort_keys=False))
+    t = time.process_time()
+    mb("check", recipe, "--data", tmp_path / "data").clean(0, "2000 bodies")
+    assert time.process_time() - t < 6.0

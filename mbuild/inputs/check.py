@@ -104,7 +104,7 @@ class _Loader(yaml.SafeLoader):
                         f"duplicate key {shorten(key, 80)!r} at line {m.line + 1}, column {m.column + 1} "
                         f"(first at line {first.line + 1}, column {first.column + 1})", None)
                 seen[key] = key_node.start_mark
-        return super().construct_mapping(node, deep)
+        return yaml.constructor.SafeConstructor.construct_mapping(self, node, deep)  # shared with _CLoader
 
 
 MAX_NODES = 200_000  # values in a document with every alias expanded
@@ -127,10 +127,53 @@ def _expanded_size(obj, memo: dict, limit: int) -> int:
     return n
 
 
+_CLoader = None
+if getattr(yaml, "__with_libyaml__", False):
+    class _CLoader(yaml.CSafeLoader):  # noqa: F811 - libyaml parses and composes, in C
+        """The same safe YAML as _Loader with libyaml's parser (a 5000-body recipe in a second, not
+        ten): the nesting and alias limits are checked first on libyaml's events, then the
+        document is composed in C and constructed refusing duplicate keys."""
+
+        construct_mapping = _Loader.construct_mapping
+
+
+def _limits(text: str) -> None:
+    """_Loader's nesting and alias limits on libyaml's event stream (before anything is composed)."""
+    try:
+        _scan_limits(text)
+    except yaml.MarkedYAMLError as e:
+        if "nesting depth" not in str(e):
+            raise
+        m = e.problem_mark  # libyaml's own limit (1000), met while scanning ahead
+        raise yaml.YAMLError(f"nested deeper than {MAX_DEPTH} levels at line {m.line + 1}, column {m.column + 1}") from None
+
+
+def _scan_limits(text: str) -> None:
+    depth = aliases = 0
+    for ev in yaml.parse(text, Loader=yaml.CSafeLoader):
+        if isinstance(ev, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
+                m = ev.start_mark
+                raise yaml.YAMLError(f"nested deeper than {MAX_DEPTH} levels at line {m.line + 1}, column {m.column + 1}")
+        elif isinstance(ev, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+        elif isinstance(ev, yaml.AliasEvent):
+            aliases += 1
+            if aliases > MAX_ALIASES:
+                m = ev.start_mark
+                raise yaml.YAMLError(f"more than {MAX_ALIASES} aliases (*name) at line {m.line + 1}, "
+                                     f"column {m.column + 1}: refused (alias expansion)")
+
+
 def parse_yaml(text: str, path: Path):
     """Parse one YAML document safely; errors name the file, with line and column."""
     try:
-        loader = _Loader(text)
+        if _CLoader is not None:
+            _limits(text)
+            loader = _CLoader(text)
+        else:
+            loader = _Loader(text)
         try:
             doc = loader.get_single_data()
         finally:
