@@ -716,6 +716,11 @@ def _os_error(e: OSError) -> str:
     return f"{where}: {what}; {advice(e)}" if where else f"{what}; {advice(e)}"
 
 
+# what an engine's bindings say when memory runs out (C++ std::bad_alloc; a shared library that
+# cannot be mapped under ulimit -v)
+OUT_OF_MEMORY = ("bad_alloc", "failed to map segment", "Cannot allocate memory", "out of memory")
+
+
 def _memory_error() -> str:
     return ("out of memory (a memory limit such as ulimit -v, or the machine's RAM); close other programs, "
             "raise the limit or use a smaller model")
@@ -744,7 +749,7 @@ def main(argv=None) -> None:
         click.echo(f"error: {_memory_error()}", err=True)
         sys.exit(2)
     except Exception as e:  # noqa: BLE001 - the last guard: nothing unforeseen prints a traceback
-        if "bad_alloc" in str(e):  # an engine's C++ allocation failure, passed on by its bindings
+        if any(w in str(e) for w in OUT_OF_MEMORY):  # an engine's allocation failure, through its bindings
             click.echo(f"error: {_memory_error()}", err=True)
             sys.exit(2)
         _internal_error(e)

@@ -775,9 +775,10 @@ def test_descriptor_limit(tmp_path, synth):
     assert "Traceback" not in res.stderr and "internal error" not in res.stderr
 
 
-def test_memory_limit(tmp_path, synth):
+@pytest.mark.parametrize("mb_limit", [300, 500, 700])
+def test_memory_limit(tmp_path, synth, mb_limit):
     res = sub("convert", synth["ball"], "--out", tmp_path / "c", "--no-validate",
-              preexec=_limit(resource.RLIMIT_AS, 700 << 20))
+              preexec=_limit(resource.RLIMIT_AS, mb_limit << 20))
     assert res.returncode in (0, 2), res.stdout + res.stderr
     assert "Traceback" not in res.stderr and "internal error" not in res.stderr and res.returncode != -6
     if res.returncode == 2:
