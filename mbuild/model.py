@@ -150,6 +150,9 @@ class Model:
     joints: dict[str, Joint]  # by child body
     limits: LimitSpring
     poses: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> dof -> rad
+    # name -> the root's [x, y, z, qw, qx, qy, qz] over a floor at z = 0 in that pose, where a stage
+    # placed it (the standing `rest`: mbuild/stages/stance.py); a pose without one stands unrotated
+    placements: dict[str, np.ndarray] = field(default_factory=dict)
     muscles: dict[str, Muscle] = field(default_factory=dict)
     wrap_objects: dict[str, WrapObject] = field(default_factory=dict)
     markers: dict[str, Waypoint] = field(default_factory=dict)

@@ -162,6 +162,12 @@ def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Ma
                 raise MbuildError(f"duplicate muscle {m.name!r}", file=str(path), key="hindlimb")
             model.muscles[m.name] = m
         model.stage_reports["hindlimb"] = report
+    if doc.get("stance"):
+        # the standing rest pose, before the rest-length bound: the muscles' lengths at rest are the
+        # standing animal's
+        from .stages import stance
+
+        model.stage_reports["stance"] = stance.solve(model, doc["stance"], file=str(path), log=log or (lambda s: None))
     if model.muscles and doc.get("muscle_lengths", {}).get("max_at_rest"):
         from .stages import rest_stretch
 

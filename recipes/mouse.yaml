@@ -313,6 +313,24 @@ poses:
     Tail21_flexion: 7.999999
     Tail22_flexion: 8.000001
     Tail23_flexion: 17.000003
+stance:
+  # The standing `rest` (mbuild/stages/stance.py): the pose above is the paper's joint posture, but
+  # with the pelvis frame level its forepaws touch the floor and its hind paws hang 13 mm above it.
+  # The limb DoFs (scapula to wrist, hip to ankle) and the trunk's pitch are solved for the pose
+  # nearest the paper's (each deviation in units of its DoF's range) with all four paws on one floor
+  # plane and every other bone above it; the spine, neck, head, tail and digits keep the paper's
+  # angles. Found: a 13.5 deg nose-up trunk, the knees 4-5 deg and the elbows 7 deg more extended.
+  dofs: "^[LR](Scapula|Shoulder|Elbow|Wrist|Hip|Knee|Ankle)_"
+  paws:
+    LF: "^L(Carpus|MetaCarpus[0-9]+|FPhalange[0-9]+)$"
+    RF: "^R(Carpus|MetaCarpus[0-9]+|FPhalange[0-9]+)$"
+    LH: "^L(Metatarsus[0-9]+|BPhalange[0-9]+)$"
+    RH: "^R(Metatarsus[0-9]+|BPhalange[0-9]+)$"
+  # 0.5 mm: the paws start just off the floor (issue 16 asks 0-1.5 mm), no contact at t = 0
+  clearance: 0.0005
+  # 2 mm: the forearm and head stay clear of the floor (the forearms lie low in the paper's posture)
+  body_clearance: 0.002
+  report_heights: [Pelvis, LFemur, RFemur, LHumerus, RHumerus, Head]
 # the mouse's body groups: per-group inertia expansion, reports, muscle sides
 groups: [pelvis, spine, head, tail, hindlimb, forelimb]
 bodies:

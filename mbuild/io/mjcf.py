@@ -89,15 +89,19 @@ def settings(model: Model) -> dict:
 
 
 def keyframes(model: Model, clearance: float) -> dict[str, np.ndarray]:
-    """qpos of the `rest` and `zero` keyframes: the free root (if any) placed so that the lowest bone
-    point is `clearance` above the floor, unrotated; then every hinge in body order."""
+    """qpos of the `rest` and `zero` keyframes: the free root (if any) where a stage placed it
+    (`model.placements`: the standing rest, paws on the floor), else unrotated with the lowest bone
+    point `clearance` above the floor; then every hinge in body order."""
     from ..placement import root_height
 
     out = {}
     for name, pose in (("rest", model.poses.get("rest", {})), ("zero", {})):
         q = model.apply_couplings(model.pose_vector(pose))
         if model.floating:
-            q = np.r_[0.0, 0.0, root_height(model, q, clearance), 1.0, 0.0, 0.0, 0.0, q]
+            placed = model.placements.get(name)  # a stage's standing placement (paws on the floor)
+            root = np.asarray(placed, float) if placed is not None else \
+                np.r_[0.0, 0.0, root_height(model, q, clearance), 1.0, 0.0, 0.0, 0.0]
+            q = np.r_[root, q]
         out[name] = q
     return out
 
