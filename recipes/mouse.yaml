@@ -119,7 +119,14 @@ muscle_lengths:
   # listed in the report); the passive forces at rest then total 7.0 N (paper curves), of which the
   # knee extensors held by the crouched knee carry most. 1.5 left 12.6 N, 1.3 would leave 3.8 N but
   # change 30 muscles' Table 2 values.
-  max_at_rest: 1.4
+  # Issue 16 asks more of a resting mouse: at the standing rest with every activation 0, the passive
+  # forces sum to at most 3 x body weight (1.0 N), none above 0.1 F_max, on average under 1.5 %. At
+  # 1.4 they summed to 5.9 N in MuJoCo (its passive curve fitted on [1, 1.4], simulation.mujoco), the
+  # knee extensors (RF, VL, VM, QF) at 0.2-0.3 F_max each. MuJoCo at the standing rest, by bound:
+  # 1.3: 3.9 N (22 tendons lengthened), 1.2: 2.0 N (30), 1.15: 1.2 N (36), 1.14: 1.0 N (38),
+  # 1.12: 0.8 N (42 of 120: 21 muscle pairs). 1.12 is the largest round bound that meets the issue's
+  # sum with a margin. Its cost is in Table 2: those 21 muscles' l_slack move (report, l_slack rows).
+  max_at_rest: 1.12
 simulation:
   # Physics choices for running the exported models; every engine reads its own part.
   # Muscles start nearly relaxed: 0.01 rather than OpenSim's default 0.5, which would pull every limb
@@ -163,6 +170,12 @@ simulation:
     floor: {size: 0.5, friction: [1.0, 0.005, 0.0001]}
     # The keyframes put the lowest bone point this far above the floor: no contact at rest.
     rest_clearance: 0.001
+    # MuJoCo's passive curve (quadratic from 1 to 1.3 l_opt, then linear) is fitted to the paper's
+    # exponential over the lengths the muscles hold at rest, up to muscle_lengths.max_at_rest, instead
+    # of over MuJoCo's whole band [1, 1.6]: the wide fit (fpmax 0.447) put 1.7-2.5 x the paper's
+    # passive force at 1.1-1.3 l_opt (the rest summed to 10.1 N in MuJoCo, 5.9 N on the paper's curve).
+    # Fitted on [1, 1.4]: fpmax 0.262, within 0.8-1.1 x the paper's curve at 1.1-1.4 l_opt.
+    fpmax_fit_range: [1.0, 1.4]
   opensim:
     # The default state: the lowest paw sphere this far above the floor (m), so nothing touches at t=0.
     start_clearance: 0.002

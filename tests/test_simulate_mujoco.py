@@ -54,17 +54,21 @@ def test_passive_muscle_forces_are_within_reason_at_rest(built_mouse):
     lr, rng = m.actuator_lengthrange, m.actuator_gainprm[:, :2]
     L0 = (lr[:, 1] - lr[:, 0]) / (rng[:, 1] - rng[:, 0])
     L = (d.actuator_length - (lr[:, 0] - rng[:, 0] * L0)) / L0
-    assert L.max() <= 1.4 + 1e-6, L.max()  # the recipe's bound; the issue asks for 1.6
+    recipe = yaml.safe_load((REPO / "recipes" / "mouse.yaml").read_text())
+    bound = recipe["muscle_lengths"]["max_at_rest"]
+    fpmax = fitted_fpmax(recipe["simulation"]["mujoco"]["fpmax_fit_range"])
+    # the recipe's bound (on the fibre; MuJoCo's length is its projection along the tendon, shorter)
+    assert L.max() <= bound + 1e-6, L.max()
     f_max = m.actuator_gainprm[:, 2]
     passive = -d.actuator_force / f_max
     # MuJoCo's passive curve with the fitted fpmax, which is what the exporter meant to write
-    assert np.allclose(passive, _mujoco_passive(L, fitted_fpmax()), atol=1e-9)
-    # no muscle carries more than half its F_max passively at rest (before: EHL 6.4 F_max)
-    assert passive.max() <= float(_mujoco_passive(np.array(1.4), fitted_fpmax())) + 1e-9 < 0.5
-    # the paper's curve, as mbuild's report gives it: no fibre beyond 1.4 l_opt, few samples outside
+    assert np.allclose(passive, _mujoco_passive(L, fpmax), atol=1e-9)
+    # no muscle carries more than a few % of its F_max passively at rest (before: EHL 6.4 F_max)
+    assert passive.max() < 0.1
+    # the paper's curve, as mbuild's report gives it: no fibre beyond the bound, few samples outside
     # MuJoCo's band over the ranges of motion
     r = json.loads((built_mouse / "report" / "validation.json").read_text())["fibre_lengths"]
-    assert max(x["rest"] for x in r["muscles"].values()) <= 1.4 + 1e-9
+    assert max(x["rest"] for x in r["muscles"].values()) <= bound + 1e-9
     assert r["outside_share"] < 0.1
 
 

@@ -85,6 +85,7 @@ def settings(model: Model) -> dict:
     cfg.setdefault("floor", {})
     cfg["floor"] = {"size": 0.5, "friction": [1.0, 0.005, 0.0001], **cfg["floor"]}
     cfg.setdefault("rest_clearance", 0.001)
+    cfg.setdefault("fpmax_fit_range", [1.0, MUJOCO_LMAX])
     return cfg
 
 
@@ -239,13 +240,15 @@ def _mujoco_passive(L: np.ndarray, fpmax: float, lmax: float = MUJOCO_LMAX) -> n
     return np.array([-mujoco.mju_muscleBias(float(x), lr, 1.0, prm) for x in np.ravel(L)]).reshape(np.shape(L))
 
 
-def fitted_fpmax() -> float:
+def fitted_fpmax(fit_range: tuple[float, float] = (1.0, MUJOCO_LMAX)) -> float:
     """MuJoCo's `fpmax` (its passive force at lmax, default 1.3 F_max) fitted by least squares to the
-    paper's De Groote passive curve over [1, lmax]: MuJoCo's default gives 1.52 F_max at 1.5 l_opt
-    where the paper's curve gives 0.50. MuJoCo's curve is linear in fpmax, so the fit is closed form."""
+    paper's passive curve over `fit_range` (normalised fibre lengths; by default [1, lmax]): MuJoCo's
+    default gives 1.52 F_max at 1.5 l_opt where the paper's curve gives 0.50. MuJoCo's curve is
+    quadratic up to (1 + lmax) / 2 and linear beyond, the paper's exponential, so the fit depends on
+    the range it is made over. MuJoCo's curve is linear in fpmax, so the fit is closed form."""
     from .. import muscle as hill
 
-    L = np.linspace(1.0, MUJOCO_LMAX, 121)
+    L = np.linspace(float(fit_range[0]), float(fit_range[1]), 121)
     shape = _mujoco_passive(L, 1.0)
     return float(shape @ hill.passive_force_length(L) / (shape @ shape))
 
@@ -270,7 +273,7 @@ def _muscles(root, model: Model, wrap_plan) -> None:
     tendons = sub(root, "tendon")
     actuators = sub(root, "actuator")
     ranges = length_ranges(model)
-    fpmax = fitted_fpmax()
+    fpmax = fitted_fpmax(settings(model)["fpmax_fit_range"])
     for m in model.muscles.values():
         t = sub(tendons, "spatial", name=m.name, width="0.0001")
         if m.name in wrap_plan.tendons:
