@@ -153,6 +153,9 @@ class Model:
     # name -> the root's [x, y, z, qw, qx, qy, qz] over a floor at z = 0 in that pose, where a stage
     # placed it (the standing `rest`: mbuild/stages/stance.py); a pose without one stands unrotated
     placements: dict[str, np.ndarray] = field(default_factory=dict)
+    # DoF -> (stiffness N m/rad, damping N m s/rad, reference angle rad): passive springs about the rest
+    # pose for DoFs no muscle spans (mbuild/stages/springs.py)
+    springs: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     muscles: dict[str, Muscle] = field(default_factory=dict)
     wrap_objects: dict[str, WrapObject] = field(default_factory=dict)
     markers: dict[str, Waypoint] = field(default_factory=dict)

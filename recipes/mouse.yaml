@@ -123,10 +123,11 @@ muscle_lengths:
   # forces sum to at most 3 x body weight (1.0 N), none above 0.1 F_max, on average under 1.5 %. At
   # 1.4 they summed to 5.9 N in MuJoCo (its passive curve fitted on [1, 1.4], simulation.mujoco), the
   # knee extensors (RF, VL, VM, QF) at 0.2-0.3 F_max each. MuJoCo at the standing rest, by bound:
-  # 1.3: 3.9 N (22 tendons lengthened), 1.2: 2.0 N (30), 1.15: 1.2 N (36), 1.14: 1.0 N (38),
-  # 1.12: 0.8 N (42 of 120: 21 muscle pairs). 1.12 is the largest round bound that meets the issue's
-  # sum with a margin. Its cost is in Table 2: those 21 muscles' l_slack move (report, l_slack rows).
-  max_at_rest: 1.12
+  # 1.3: 3.9 N (22 tendons lengthened), 1.2: 2.0 N (30), 1.15: 0.79 N (36 of 120: 18 muscle pairs;
+  # max 0.033 F_max, mean 0.8 %), 1.12: 0.46 N (42). 1.15 is the largest round bound that meets all
+  # three. Its cost is in Table 2: those 18 muscles' l_slack move (hindlimb median |rel. error| of
+  # l_slack 7.2 -> 8.0 %, of l_slack / l_opt 0.6 -> 1.1 %; the report lists each).
+  max_at_rest: 1.15
 simulation:
   # Physics choices for running the exported models; every engine reads its own part.
   # Muscles start nearly relaxed: 0.01 rather than OpenSim's default 0.5, which would pull every limb
@@ -219,6 +220,19 @@ simulation:
       # the contacts' onset (0.6 m/s x 1e-4 s = 0.06 mm, below the 0.1 mm indentation)
       min_step: 1.0e-8
       max_step: 1.0e-4
+  trunk_springs:
+    # The spine, neck, head and tail have no muscles in this model: without springs the trunk sagged
+    # onto its limits. Derived (mbuild/stages/springs.py): each joint holds the gravity load it carries
+    # at the standing rest as a cantilever within 10 deg (lumbar ~9e-3 N m -> K 0.054 N m/rad, thoracic
+    # 1-4e-3, neck 5-8e-4); a real mouse holds its back by tonic muscle and ligaments, which no data
+    # measure for this skeleton. The cantilever load over-states that of a trunk standing on its paws,
+    # so these err stiff. Critically damped on each DoF's own inertia (at least min_inertia below).
+    dofs: "^(Lumbar|Thoracic|Cervical|Head|Tail)[0-9]*_"
+    hold_deg: 10.0
+    # the tail tip and axial rotations carry almost no load: a floor of 1e-5 N m/rad (a 1e-3 N m
+    # moment, a hindlimb muscle's, then turns them 6 deg)
+    min_stiffness: 1.0e-5
+    damping_ratio: 1.0
   contacts:
     # Contact spheres (mbuild/stages/contacts.py), placed at each bone's distal tip (the mesh vertex
     # farthest from its joint centre), pulled in by the radius: the tips of the 20 digits, on which

@@ -172,6 +172,9 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
                 extra = {"armature": num(armature[d.name])} if armature[d.name] != cfg["armature"] else {}
                 if not d.limited:
                     extra["limited"] = "false"
+                if d.name in model.springs:  # a passive spring about the rest angle (stages/springs.py)
+                    K, B, ref = model.springs[d.name]
+                    extra.update(stiffness=num(K), springref=num(ref), damping=num(max(B, cfg["damping"])))
                 sub(el, "joint", name=d.name, type=d.kind, pos=vec(j.child_position),
                     axis=vec(j.child_rotation @ d.axis), range=f"{num(d.lower)} {num(d.upper)}", **extra)
         elements[name] = el
