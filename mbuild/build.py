@@ -25,7 +25,7 @@ from .background import Background
 from .errors import MbuildError
 from .io import mjcf, osim, sidecar, urdf
 from .model import Model
-from .stages import inertia, springs
+from .stages import contacts, inertia, springs
 from .validate import crosssim, report, skeleton
 from .validate import muscles as muscle_check
 
@@ -263,6 +263,8 @@ def _build_staged(model: Model, doc: dict, out: Path, inputs: str, n_poses: int,
                   bg: Background) -> tuple[int, Path]:
     log(f"inertia: {doc['inertia']['method']} at {doc['inertia'].get('density', 1000.0)} kg/m^3")
     summary = inertia.compute(model, doc["inertia"], progress=_progress(log, "inertia"))
+    if model.floating:  # the contact spheres, fitted to the meshes, for the writers
+        model.contact_spheres = contacts.paw_spheres(model)
     trunk = (doc.get("simulation") or {}).get("trunk_springs")
     if trunk:  # needs the inertias: after them
         model.stage_reports["trunk_springs"] = springs.derive(

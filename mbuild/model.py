@@ -156,6 +156,9 @@ class Model:
     # DoF -> (stiffness N m/rad, damping N m s/rad, reference angle rad): passive springs about the rest
     # pose for DoFs no muscle spans (mbuild/stages/springs.py)
     springs: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    # [(body, centre in the body frame m, radius m)]: the contact spheres fitted to the bone meshes
+    # (mbuild/stages/contacts.py), which the engines collide with the floor
+    contact_spheres: list = field(default_factory=list)
     muscles: dict[str, Muscle] = field(default_factory=dict)
     wrap_objects: dict[str, WrapObject] = field(default_factory=dict)
     markers: dict[str, Waypoint] = field(default_factory=dict)

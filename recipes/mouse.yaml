@@ -139,7 +139,9 @@ simulation:
     # and random excitations up to 1 drove the toes, shoulders and head 4.2-5.0 deg past theirs. At
     # 0.5 ms with a 1 ms limit time constant the worst is 2.2-2.3 deg in every one of these runs.
     # 2 ms made the tail's mass matrix singular.
-    timestep: 0.0005
+    # Now 1 ms (issue 16: twice the speed): with the trunk springs and the collision primitives below
+    # the limits hold within 5 deg at 1 ms (measured in the commit that made this choice).
+    timestep: 0.001
     # Semi-implicit Euler, which integrates the joint damping implicitly: as stable here as
     # implicitfast at a third of its integration cost (80 against 545 us a step), because the muscles'
     # velocity dependence (which only implicitfast would take implicitly) is not what limits the step.
@@ -161,13 +163,18 @@ simulation:
     # gives a time constant of 1.3e-4 s, below MuJoCo's two-step minimum, which MuJoCo silently
     # replaced (the limits gave way by up to 74 deg). Two steps (1 ms), critically damped, with a stiff
     # impedance (0.95 -> 0.99 over 1 mrad).
-    limit_solref: [0.001, 1.0]
+    # At 1 ms steps two steps are 2 ms.
+    limit_solref: [0.002, 1.0]
     limit_solimp: [0.95, 0.99, 0.001]
     # Collisions: every bone collides with the world (the floor), none with another bone. At the zero
     # pose 62 bone pairs already interpenetrate (vertebrae, scapulae on the ribs, metatarsals): the
     # meshes are digitised bones without their cartilage and soft tissue, so a bone-bone contact is
     # an artefact, not anatomy, and the joint limits already keep the bones where they belong.
     bone_contacts: none
+    # Only the fitted contact spheres (simulation.contacts: paws, trunk, head, tail) touch the floor;
+    # the meshes are drawn only. Mesh-floor contacts (~54 at rest, convex hulls on every bone) made
+    # collision and the constraint solver most of a step.
+    collision: primitives
     floor: {size: 0.5, friction: [1.0, 0.005, 0.0001]}
     # The keyframes put the lowest bone point this far above the floor: no contact at rest.
     rest_clearance: 0.001
@@ -256,6 +263,14 @@ simulation:
         at: centroid
       - bodies: "^Lumbar[1-6]$"
         radius: 0.002
+        at: centroid
+      # The tail, which drags on the floor behind a standing mouse: one sphere per vertebra at its
+      # hull centre, half the vertebra's width (1.4 mm at the base, 0.2-0.5 mm distally)
+      - bodies: "^Tail([1-9])$"
+        radius: 0.0012
+        at: centroid
+      - bodies: "^Tail(1[0-9]|2[0-3])$"
+        radius: 0.0004
         at: centroid
 poses:
   # The rest pose: the SDF's default_pose.yaml (the paper's standing posture), in degrees, brought

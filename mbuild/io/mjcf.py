@@ -82,6 +82,7 @@ def settings(model: Model) -> dict:
         cfg["limit_solref"] = [max(tc, MIN_TIMECONST_STEPS * cfg["timestep"]), dr]
     cfg.setdefault("limit_solimp", [0.9, 0.95, 0.001])
     cfg.setdefault("bone_contacts", "none")
+    cfg.setdefault("collision", "meshes")
     cfg.setdefault("floor", {})
     cfg["floor"] = {"size": 0.5, "friction": [1.0, 0.005, 0.0001], **cfg["floor"]}
     cfg.setdefault("rest_clearance", 0.001)
@@ -183,7 +184,16 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
             sub(el, "inertial", pos=vec(body.inertial.com), mass=num(body.inertial.mass),
                 fullinertia=vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
         if body.mesh is not None:
-            sub(el, "geom", name=f"{name}_geom", type="mesh", mesh=name)
+            if cfg["collision"] == "primitives":
+                # the mesh is drawn (group 1) and collides with nothing; the fitted spheres collide
+                sub(el, "geom", name=f"{name}_geom", type="mesh", mesh=name, contype="0", conaffinity="0", group="1")
+            else:
+                sub(el, "geom", name=f"{name}_geom", type="mesh", mesh=name)
+        if cfg["collision"] == "primitives":
+            for k, (b, centre, radius) in enumerate(s for s in model.contact_spheres if s[0] == name):
+                # spheres touch the floor only (conaffinity 0: not each other), drawn in group 3
+                sub(el, "geom", name=f"{name}_contact{k}", type="sphere", size=num(radius), pos=vec(centre),
+                    contype="1", conaffinity="0", group="3", rgba="0.9 0.4 0.3 0.5")
         for m in model.muscles.values():
             for i, w in enumerate(m.waypoints):
                 if w.body == name:
