@@ -502,13 +502,28 @@ def analyse_all(recipe, build_dir, only, data):
 @click.option("--frames", type=click.Path(file_okay=False), default=None,
               help="MuJoCo only: write PNG frames (every 0.1 s) into this folder (offscreen EGL rendering).")
 @click.option("--json", "as_json", type=click.Path(dir_okay=False), default=None, help="Also write the results as JSON.")
-def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
+@click.option("--controller", type=click.Choice(["stand"]), default=None,
+              help="Drive the muscles by a controller instead of --excite (MuJoCo): `stand` holds the rest "
+                   "posture (static optimisation plus joint-angle feedback through the moment arms), starting "
+                   "from the rest keyframe as it is (no --drop).")
+@click.option("--trajectory", type=click.Path(dir_okay=False), default=None,
+              help="Write the run's initial state and controls (qpos0, qvel0, act0, ctrl per step) as .npz, "
+                   "to replay on the MJCF (MuJoCo).")
+def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json, controller, trajectory):
     """Drop the model built in FOLDER (e.g. build/mouse) from its rest pose onto a floor and report
     what to check before trusting a run: engine warnings, NaN, the worst excursion beyond a joint
-    range, contacts, kinetic energy at the end, realtime factor. Exit code 1 if it was unstable."""
+    range, contacts, kinetic energy at the end, realtime factor. Exit code 1 if it was unstable or
+    failed: fell (the root below half its standing height, or turned over 45 deg), no contact at the
+    end, limits exceeded by over 5 deg, or a controller's criteria unmet."""
     from .simulate import run
 
     options = {"drop": drop, "seed": seed}
+    if controller or trajectory:
+        if engine != "mujoco":
+            raise MbuildError("--controller and --trajectory: MuJoCo only", key="--controller")
+        if controller and excite:
+            raise MbuildError("--controller drives the muscles: give it or --excite, not both", key="--excite")
+        options.update(controller=controller, trajectory=Path(trajectory) if trajectory else None)
     if frames:
         if engine != "mujoco":
             raise MbuildError("--frames: only the MuJoCo engine renders offscreen", key="--frames")
@@ -520,7 +535,7 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
         from .atomic import write_text
 
         write_text(Path(as_json), json.dumps(res.as_dict(), indent=1) + "\n")
-    sys.exit(0 if res.stable else 1)
+    sys.exit(0 if res.passed else 1)
 
 
 @cli.command("check")

@@ -234,8 +234,12 @@ simulation:
     # 1-4e-3, neck 5-8e-4); a real mouse holds its back by tonic muscle and ligaments, which no data
     # measure for this skeleton. The cantilever load over-states that of a trunk standing on its paws,
     # so these err stiff. Critically damped on each DoF's own inertia (at least min_inertia below).
-    dofs: "^(Lumbar|Thoracic|Cervical|Head|Tail)[0-9]*_"
-    hold_deg: 10.0
+    # The scapulae too: no muscle of the model spans them (a mouse's serratus, trapezius and
+    # rhomboids are not in it), and without a spring they fell to their limits under the forelimbs.
+    # 2 deg: at 10 deg per joint the neck's 8 joints sagged 6-7 deg each (50 deg in all) and the
+    # standing controller could not hold the pelvis above 55 % of its height; at 2 deg it holds 78 %.
+    dofs: "^(Lumbar|Thoracic|Cervical|Head|Tail)[0-9]*_|^[LR]Scapula_"
+    hold_deg: 2.0
     # the tail tip and axial rotations carry almost no load: a floor of 1e-5 N m/rad (a 1e-3 N m
     # moment, a hindlimb muscle's, then turns them 6 deg)
     min_stiffness: 1.0e-5

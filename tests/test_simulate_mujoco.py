@@ -102,7 +102,9 @@ def test_drop_under_random_excitation_is_stable(built_mouse):
 
 @pytest.mark.slow
 def test_simulate_command_reports_and_writes_json(built_mouse, tmp_path):
-    res = mbuild("simulate", built_mouse, "--engine", "mujoco", "--seconds", "0.05", "--json", tmp_path / "r.json")
+    # from the floor (--drop 0), long enough to touch it: a run that never touches it fails (`no contact`)
+    res = mbuild("simulate", built_mouse, "--engine", "mujoco", "--seconds", "0.1", "--drop", "0",
+                 "--json", tmp_path / "r.json")
     assert res.returncode == 0, res.stdout + res.stderr
     for word in ("realtime factor", "warnings", "limit excess", "kinetic energy", "verdict          STABLE"):
         assert word in res.stdout

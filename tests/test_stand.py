@@ -73,3 +73,47 @@ def test_passive_muscle_forces_at_rest_are_a_mouse_s(built_mouse):
     assert passive.sum() <= 3 * BODY_WEIGHT_N, passive.sum()
     assert (passive / f_max).max() <= 0.1, (passive / f_max).max()
     assert (passive / f_max).mean() < 0.015
+
+
+@pytest.mark.slow
+def test_stand_controller_stands_and_its_trajectory_replays(built_mouse, tmp_path):
+    """A short standing run through the CLI, then anyone's replay of its ctrl rows on the MJCF from
+    its initial state: the same end state, and the standing criteria measured on the replay."""
+    import subprocess
+    import sys
+
+    from mbuild.simulate import mujoco as sm
+    from mbuild.simulate.stand import replay
+
+    T = tmp_path / "T.npz"
+    res = subprocess.run([sys.executable, "-m", "mbuild.cli", "simulate", str(built_mouse), "--engine", "mujoco",
+                          "--controller", "stand", "--seconds", "1.5", "--trajectory", str(T)],
+                         capture_output=True, text=True, cwd=REPO)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "verdict          STABLE" in res.stdout
+    z = np.load(T)
+    m = mujoco.MjModel.from_xml_path(str(built_mouse / "mouse.xml"))
+    assert z["ctrl"].shape == (int(round(1.5 / m.opt.timestep)), m.nu)
+    assert np.all((z["ctrl"] >= 0) & (z["ctrl"] <= 1))
+    rest = sm.start(m, drop=None)
+    z_stand, R_stand = float(rest.qpos[2]), rest.xmat[1].reshape(3, 3).copy()
+    watch = sm._Standing(m, z_stand, R_stand)
+    d = replay(m, z["qpos0"], z["qvel0"], z["act0"], z["ctrl"], observe=watch.observe)
+    assert np.array_equal(d.qpos, z["qpos_end"])  # the run, reproduced
+    assert not any(d.warning[i].number for i in range(int(mujoco.mjtWarning.mjNWARNING)))
+    # issue 16's criteria, on the replay: pelvis above 70 % of its standing height, tilt < 20 deg,
+    # each paw on the floor in >= 80 % of the steps after 1 s
+    assert watch.z_min > 0.7 * z_stand, (watch.z_min, z_stand)
+    assert watch.tilt_max < 20.0
+    for paw, share in watch.paw_share(int(round(1.0 / m.opt.timestep)), len(z["ctrl"])).items():
+        assert share >= 0.8, (paw, share)
+
+
+@pytest.mark.slow
+def test_a_mouse_left_to_itself_is_reported_fallen(built_mouse):
+    """The honest verdict: without a controller the passive mouse collapses, and simulate says so."""
+    from mbuild.simulate import run
+
+    r = run(built_mouse, "mujoco", 1.0, log=lambda s: None)
+    assert r.stable and not r.passed
+    assert any(f.startswith("fell") for f in r.failures), r.lines()

@@ -17,6 +17,9 @@ import numpy as np
 from ..errors import MbuildError
 
 ENGINES = ("mujoco", "pybullet", "opensim")
+LIMIT_SLACK_DEG = 5.0  # a run whose joints went further than this beyond their ranges failed
+FELL_HEIGHT = 0.5  # of the standing root height: below it at the end, the animal fell
+FELL_TILT_DEG = 45.0  # the root turned further than this from its standing orientation: it fell
 
 
 @dataclass
@@ -34,6 +37,9 @@ class Result:
     contacts: int = 0  # at the end
     kinetic_energy_J: float = float("nan")  # at the end
     mean_link_speed_m_s: float = float("nan")  # at the end
+    # what makes a finite, warning-free run a failure all the same (`fell`, `no contact`, `limits
+    # exceeded`, a controller's unmet criteria), each with its numbers
+    failures: list[str] = field(default_factory=list)
     extra: dict = field(default_factory=dict)  # further lines to print, label -> text
     data: dict = field(default_factory=dict)  # further measurements as numbers, for tests and scripts
 
@@ -44,6 +50,10 @@ class Result:
     @property
     def stable(self) -> bool:
         return self.finite and not self.warnings
+
+    @property
+    def passed(self) -> bool:
+        return self.stable and not self.failures
 
     def lines(self) -> list[str]:
         out = [
@@ -60,11 +70,16 @@ class Result:
             f"mean link speed  {self.mean_link_speed_m_s:.3g} m/s at the end",
         ]
         out += [f"{k:<16s} {v}" for k, v in self.extra.items()]
-        out.append(f"verdict          {'STABLE' if self.stable else 'UNSTABLE'}")
+        if not self.stable:
+            out.append("verdict          UNSTABLE")
+        elif self.failures:
+            out.append(f"verdict          FAILED: {'; '.join(self.failures)}")
+        else:
+            out.append("verdict          STABLE")
         return out
 
     def as_dict(self) -> dict:
-        return {**asdict(self), "realtime_factor": self.realtime_factor, "stable": self.stable}
+        return {**asdict(self), "realtime_factor": self.realtime_factor, "stable": self.stable, "passed": self.passed}
 
 
 class Excitation:
