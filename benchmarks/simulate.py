@@ -5,7 +5,13 @@ at their resting activation, and the same under random excitation.
     .venv/bin/python benchmarks/simulate.py [--mujoco build/mouse] [--pybullet build/mouse-pybullet]
                                             [--opensim build/mouse] [--json out.json]
 
-The goal for MuJoCo is a realtime factor of at least 1 on this 2-core machine."""
+The goal for MuJoCo is a realtime factor of at least 1 on this 2-core machine, and at least 0.13 of
+dm_control's rodent's in the same run (issue 16). The peers (dm_control's rodent, MyoSuite's myoLegs)
+are measured beside the mouse from one process on one MuJoCo build, each resting on a floor, with
+MuJoCo's per-stage timers; a peer that is not installed (or, MyoSuite, whose myo_sim assets its wheel
+does not ship) is listed as skipped with the reason.
+
+    .venv/bin/python benchmarks/simulate.py --table docs/simulate_table.md"""
 
 from __future__ import annotations
 
@@ -24,6 +30,97 @@ RUNS = {  # engine -> (seconds, excitation) pairs; OpenSim's variable step makes
     "pybullet": [(2.0, None), (0.5, "random:0.3:0.05")],
     "opensim": [(0.05, None)],
 }
+
+
+PEER_STEPS = 2000  # stepped after a warm-up of WARMUP steps, each model resting on a floor
+WARMUP = 500
+STAGES = ("step", "position", "velocity", "actuation", "constraint", "advance", "pos_kinematics",
+          "pos_inertia", "pos_collision", "pos_make")
+
+
+def step_profile(m, d, steps: int = PEER_STEPS, warmup: int = WARMUP, ctrl=None) -> dict:
+    """Realtime factor and MuJoCo's own per-stage timers (us per step) of `steps` steps from d."""
+    import mujoco
+
+    for _ in range(warmup):
+        if ctrl is not None:
+            d.ctrl[:] = ctrl(d)
+        mujoco.mj_step(m, d)
+    for i in range(int(mujoco.mjtTimer.mjNTIMER)):
+        d.timer[i].duration, d.timer[i].number = 0.0, 0
+    wall = 0.0
+    for _ in range(steps):
+        if ctrl is not None:
+            d.ctrl[:] = ctrl(d)
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d)
+        wall += time.perf_counter() - t0
+    timers = {mujoco.mjtTimer(i).name.replace("mjTIMER_", "").lower(): d.timer[i].duration / max(d.timer[i].number, 1) * 1e6
+              for i in range(int(mujoco.mjtTimer.mjNTIMER)) if d.timer[i].number}
+    warned = [mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number]
+    return {"nv": int(m.nv), "nu": int(m.nu), "dt_ms": float(m.opt.timestep * 1e3),
+            "realtime_factor": steps * m.opt.timestep / wall, "us_per_step": wall / steps * 1e6,
+            "us_per_step_per_dof": wall / steps * 1e6 / m.nv, "ncon": int(d.ncon), "nM": int(m.nM),
+            "per_step_us": {k: timers[k] for k in STAGES if k in timers}, "warnings": warned}
+
+
+def rodent():
+    """dm_control's rodent walker (the model mice are usually simulated with) on a plane."""
+    import mujoco
+    from dm_control import mjcf
+    from dm_control.locomotion.walkers import rodent as dm_rodent
+
+    arena = mjcf.RootElement()
+    arena.worldbody.add("geom", type="plane", size=[1, 1, 0.1])
+    frame = arena.attach(dm_rodent.Rat().mjcf_model)
+    frame.add("freejoint")
+    m = mujoco.MjModel.from_xml_string(arena.to_xml_string(), arena.get_assets())
+    d = mujoco.MjData(m)
+    d.qpos[2] = 0.05
+    return m, d
+
+
+def myolegs():
+    """MyoSuite's myoLegs (80 muscles, two legs on a rigid torso) on its plane."""
+    import mujoco
+    import myosuite
+
+    path = Path(myosuite.__file__).parent / "envs" / "myo" / "assets" / "leg" / "myolegs_with_torso_plane.xml"
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    if m.nkey:
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+    return m, d
+
+
+def peers() -> dict:
+    """The peers in this run, or why one is missing."""
+    out = {}
+    for name, make in (("dm_control rodent", rodent), ("MyoSuite myoLegs", myolegs)):
+        try:
+            m, d = make()
+        except Exception as e:  # not installed, or its assets not shipped (MyoSuite fetches myo_sim)
+            out[name] = {"skipped": f"{type(e).__name__}: {str(e).splitlines()[0][:160]}"}
+            continue
+        out[name] = step_profile(m, d)
+    return out
+
+
+def mouse_profile(folder: Path, controller: bool = False) -> dict:
+    """The built mouse as the peers are measured: from its rest keyframe on the floor, muscles at
+    their resting control (or the stand controller's)."""
+    import mujoco
+
+    from mbuild.simulate import mujoco as sm
+    from mbuild.simulate.stand import Stand
+
+    _, m = sm.load(folder)
+    d = sm.start(m, drop=None)
+    ctl = Stand(m, d, sm.paw_bodies(m)).ctrl if controller and sm.paw_bodies(m) else None
+    d2 = mujoco.MjData(m)
+    d2.qpos[:], d2.act[:] = d.qpos, d.act
+    d2.ctrl[:] = d.ctrl
+    return step_profile(m, d2, ctrl=ctl)
 
 
 def mujoco_profile(folder: Path, steps: int = 400) -> dict:
@@ -47,7 +144,9 @@ def main() -> None:
     ap.add_argument("--mujoco", default="build/mouse")
     ap.add_argument("--pybullet", default="build/mouse-pybullet")
     ap.add_argument("--opensim", default="build/mouse")
+    ap.add_argument("--locomotion", default="build/mouse-locomotion")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--table", default=None, help="also write the MuJoCo comparison as a Markdown table")
     args = ap.parse_args()
     folders = {"mujoco": Path(args.mujoco), "pybullet": Path(args.pybullet), "opensim": Path(args.opensim)}
     out = {"machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
@@ -86,6 +185,39 @@ def main() -> None:
                                                    if k in ("step", "position", "constraint", "velocity", "actuation", "advance")))
         best = max(r["realtime_factor"] for r in out["runs"] if r["engine"] == "mujoco")
         print(f"MuJoCo realtime factor goal >= 1: {'met' if best >= 1 else 'not met'} (best {best:.2f})")
+    # the mouse beside its peers, one process, one MuJoCo build, each model resting on a floor
+    rows = {}
+    for label, folder, ctl in (("mouse.xml (stand controller)", folders["mujoco"], True),
+                               ("mouse.xml (muscles at rest)", folders["mujoco"], False),
+                               ("mouse-locomotion.xml (stand controller)", Path(args.locomotion), True)):
+        if folder.is_dir():
+            rows[label] = mouse_profile(folder, controller=ctl)
+    rows.update(peers())
+    out["peers"] = rows
+    print(f"{'model':40s} {'nv':>4s} {'dt ms':>6s} {'RTF':>6s} {'us/step/DoF':>11s}  per step (us): "
+          + ", ".join(STAGES[1:6]))
+    for name, r in rows.items():
+        if "skipped" in r:
+            print(f"{name:40s} skipped ({r['skipped']})")
+            continue
+        print(f"{name:40s} {r['nv']:4d} {r['dt_ms']:6.3g} {r['realtime_factor']:6.2f} {r['us_per_step_per_dof']:11.1f}  "
+              + ", ".join(f"{r['per_step_us'].get(k, 0):.0f}" for k in STAGES[1:6]))
+    ref = rows.get("dm_control rodent", {}).get("realtime_factor")
+    mine = rows.get("mouse.xml (stand controller)", {}).get("realtime_factor")
+    if ref and mine:
+        print(f"mouse.xml / rodent realtime factor: {mine / ref:.2f} (issue 16 asks >= 0.13, and >= 1 absolute)")
+    if args.table:
+        lines = ["| model | nv | dt (ms) | RTF | µs per step per DoF | position | constraint | advance (µs/step) |",
+                 "|---|---|---|---|---|---|---|---|"]
+        for name, r in rows.items():
+            if "skipped" in r:
+                lines.append(f"| {name} | — | — | — | — | skipped: {r['skipped'][:60]} | | |")
+                continue
+            t = r["per_step_us"]
+            lines.append(f"| {name} | {r['nv']} | {r['dt_ms']:.3g} | {r['realtime_factor']:.2f} | "
+                         f"{r['us_per_step_per_dof']:.1f} | {t.get('position', 0):.0f} | {t.get('constraint', 0):.0f} | "
+                         f"{t.get('advance', 0):.0f} |")
+        Path(args.table).write_text("\n".join(lines) + "\n")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=float) + "\n")
 
