@@ -82,8 +82,8 @@ def test_stand_controller_stands_and_its_trajectory_replays(built_mouse, tmp_pat
     import subprocess
     import sys
 
-    from mbuild.simulate import mujoco as sm
-    from mbuild.simulate.stand import replay
+    from mbuild.apps.simulate import mujoco as sm
+    from mbuild.apps.simulate.stand import replay
 
     T = tmp_path / "T.npz"
     res = subprocess.run([sys.executable, "-m", "mbuild.cli", "simulate", str(built_mouse), "--engine", "mujoco",
@@ -112,7 +112,7 @@ def test_stand_controller_stands_and_its_trajectory_replays(built_mouse, tmp_pat
 @pytest.mark.slow
 def test_a_mouse_left_to_itself_is_reported_fallen(built_mouse):
     """The honest verdict: without a controller the passive mouse collapses, and simulate says so."""
-    from mbuild.simulate import run
+    from mbuild.apps.simulate import run
 
     r = run(built_mouse, "mujoco", 1.0, log=lambda s: None)
     assert r.stable and not r.passed

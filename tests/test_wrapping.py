@@ -7,7 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mbuild.io import mjcf, osim, osim_read, wrapping
+from mbuild.backends import mjcf, osim
+from mbuild.inputs import osim_read
+from mbuild.stages import pipeline
+from mbuild.stages import wrapfit as wrapping
 
 N = 21  # poses across the elbow's range
 
@@ -15,7 +18,7 @@ N = 21  # poses across the elbow's range
 def _synthetic(path, variant="exact"):
     """`exact`: the cylinder and the sphere; `approximated`: the sphere as a round WrapEllipsoid, and
     a third muscle threading a WrapTorus."""
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     o = quiet_opensim()
     m = o.Model()
@@ -70,7 +73,7 @@ def _synthetic(path, variant="exact"):
 
 
 def _opensim(path, Q):
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     o = quiet_opensim()
     m = o.Model(str(path))
@@ -198,6 +201,7 @@ def test_no_wraps_no_change(exported, tmp_path):
         m.wraps, m.path_wraps = [], {}
     model.wrap_objects = {}
     assert not wrapping.plan_for(model).tendons
+    pipeline.prepare_writers(model)
     mjcf.export(model, tmp_path / "a.xml")
     mjcf.export(model, tmp_path / "b.xml", wrap_plan=wrapping.Plan())
     osim.export(model, tmp_path / "a.osim")
@@ -212,7 +216,7 @@ def approximated(tmp_path_factory):
 
 
 def test_exported_osim_writes_ellipsoids_and_tori_as_the_source(approximated):
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     tmp, _, _ = approximated
     o = quiet_opensim()
@@ -244,7 +248,7 @@ def test_ellipsoid_and_torus_approximated_within_the_bar(approximated):
     threader = root.find("tendon/spatial[@name='threader']")
     assert [e.tag for e in threader] == ["site", "site", "site"]
     Q = np.linspace(-1.5, 0.6, N)
-    from mbuild.validate.crosssim import quiet_opensim
+    from mbuild.engines.opensim import quiet_opensim
 
     o = quiet_opensim()
     m = o.Model(str(tmp / "source.osim"))
@@ -279,7 +283,7 @@ def test_mirrored_wrap_object_reflects_the_surface():
     original's; twice mirrored is the original."""
     from scipy.spatial.transform import Rotation
 
-    from mbuild.model import WrapObject
+    from mbuild.core.model import WrapObject
 
     R = Rotation.from_euler("XYZ", [0.3, -0.5, 1.1]).as_matrix()
     w = WrapObject("c", "RThigh", "WrapCylinder", np.array([0.01, -0.02, 0.003]), R, "+x", np.array([0.002, 0.01]))

@@ -32,9 +32,9 @@ import re
 
 import numpy as np
 
-from ..errors import MbuildError
-from ..kinematics import Kinematics, axis_inertias
-from ..model import Model
+from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import Kinematics, axis_inertias
+from mbuild.core.model import Model
 
 G = 9.81
 

@@ -34,10 +34,10 @@ from scipy.optimize import minimize
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
-from ..errors import MbuildError
-from ..kinematics import Kinematics
-from ..model import Model
-from ..placement import _hull
+from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import Kinematics
+from mbuild.core.model import Model
+from mbuild.core.placement import _hull
 
 MAX_PITCH = np.radians(45.0)  # the trunk's pitch is searched within this (a standing animal, not a rearing one)
 STARTS = np.radians([0.0])  # trunk pitches the search starts from (0, 10 and 20 deg all reached cost 0.0293)
