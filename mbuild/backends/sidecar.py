@@ -63,6 +63,11 @@ def export(model: Model, path: Path) -> None:
               for b, (link, R, p) in frames.items() if link != b}
     doc = {"limits": limits, "simulation": simulation,
            "rest": {k: float(v) for k, v in model.poses.get("rest", {}).items()}}  # DoF -> rad
+    if model.springs:  # the trunk springs (stages.springs): tau = -K (q - ref) - B qdot per DoF
+        doc["joint_springs"] = {n: {"stiffness": float(K), "damping": float(B), "ref_rad": float(ref)}
+                                for n, (K, B, ref) in model.springs.items()}
+    if model.placements.get("rest") is not None:  # the standing root over the floor: x y z qw qx qy qz
+        doc["rest_root"] = [float(x) for x in model.placements["rest"]]
     if merged:
         doc["merged_bodies"] = merged
     doc["muscles"] = muscles
