@@ -99,7 +99,13 @@ def peers() -> dict:
     for name, make in (("dm_control rodent", rodent), ("MyoSuite myoLegs", myolegs)):
         try:
             m, d = make()
-        except Exception as e:  # not installed, or its assets not shipped (MyoSuite fetches myo_sim)
+        except ModuleNotFoundError as e:
+            why = {"myosuite": "MyoSuite is not installed (and its wheel does not ship the myo_sim models "
+                               "myoLegs needs: it fetches them at run time)",
+                   "dm_control": "dm_control is not installed (pip install '.[bench]')"}
+            out[name] = {"skipped": why.get(e.name, f"{e.name} is not installed")}
+            continue
+        except Exception as e:  # installed, but its models are not there
             out[name] = {"skipped": f"{type(e).__name__}: {str(e).splitlines()[0][:160]}"}
             continue
         out[name] = step_profile(m, d)
