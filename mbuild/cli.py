@@ -594,6 +594,17 @@ def analyse_motion(folder, rate, window):
     run(Path(folder), rate, window, log=_log)
 
 
+def _is_trajectory(p: Path) -> bool:
+    """A .npz `simulate --trajectory` wrote: its arrays are the replay's."""
+    import numpy as np
+
+    try:
+        with np.load(p) as z:
+            return {"qpos0", "qvel0", "ctrl"} <= set(z.files)
+    except Exception:
+        return False
+
+
 trust_edits_option = click.option(
     "--trust-edits", is_flag=True,
     help="Use the folder even if its files changed since mbuild wrote them, its build failed validation "
@@ -615,11 +626,20 @@ trust_edits_option = click.option(
 @click.option("--frames", type=click.Path(file_okay=False), default=None,
               help="MuJoCo only: write PNG frames (every 0.1 s) into this folder (offscreen EGL rendering).")
 @click.option("--json", "as_json", type=click.Path(dir_okay=False), default=None, help="Also write the results as JSON.")
+@click.option("--controller", type=click.Choice(["stand"]), default=None,
+              help="Drive the muscles by a controller instead of --excite (MuJoCo): `stand` holds the rest "
+                   "posture (static optimisation plus joint-angle feedback through the moment arms), starting "
+                   "from the rest keyframe as it is (no --drop).")
+@click.option("--trajectory", type=click.Path(dir_okay=False), default=None,
+              help="Write the run's initial state and controls (qpos0, qvel0, act0, ctrl per step) as .npz, "
+                   "to replay on the MJCF (MuJoCo).")
 @trust_edits_option
-def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json, trust_edits):
+def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json, controller, trajectory, trust_edits):
     """Drop the model built in FOLDER (e.g. build/mouse) from its rest pose onto a floor and report
     what to check before trusting a run: engine warnings, NaN, the worst excursion beyond a joint
-    range, contacts, kinetic energy at the end, realtime factor. Exit code 1 if it was unstable.
+    range, contacts, kinetic energy at the end, realtime factor. Exit code 1 if it was unstable or
+    failed: fell (the root below half its standing height, or turned over 45 deg), no contact at the
+    end, limits exceeded by over 5 deg, or a controller's criteria unmet.
     FOLDER must be as `mbuild build` (or convert) wrote it, unless --trust-edits."""
     from mbuild.apps.simulate import Excitation, check_trusted, run
     from mbuild.core import outfolder
@@ -630,6 +650,14 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json, trust
     if as_json:  # refused before the run: an input, a file not ours, a read-only folder
         outfolder.claim_file(as_json, "--json", ours=lambda p: outfolder.json_with(p, "engine", "model", "stable"),
                              inputs=inputs)
+    if controller or trajectory:
+        if engine != "mujoco":
+            raise MbuildError("--controller and --trajectory: MuJoCo only", key="--controller")
+        if controller and excite:
+            raise MbuildError("--controller drives the muscles: give it or --excite, not both", key="--excite")
+        if trajectory:  # the same contract as --json: never onto an input or a file mbuild did not write
+            outfolder.claim_file(trajectory, "--trajectory", ours=_is_trajectory, inputs=inputs)
+        options.update(controller=controller, trajectory=Path(trajectory) if trajectory else None)
     frames_owner = None
     if frames:
         if engine != "mujoco":
@@ -650,7 +678,7 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json, trust
         from mbuild.core.files import write_text
 
         write_text(Path(as_json), json.dumps(res.as_dict(), indent=1) + "\n")
-    sys.exit(0 if res.stable else 1)
+    sys.exit(0 if res.passed else 1)
 
 
 @cli.command("track")

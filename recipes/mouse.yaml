@@ -119,7 +119,15 @@ muscle_lengths:
   # listed in the report); the passive forces at rest then total 7.0 N (paper curves), of which the
   # knee extensors held by the crouched knee carry most. 1.5 left 12.6 N, 1.3 would leave 3.8 N but
   # change 30 muscles' Table 2 values.
-  max_at_rest: 1.4
+  # Issue 16 asks more of a resting mouse: at the standing rest with every activation 0, the passive
+  # forces sum to at most 3 x body weight (1.0 N), none above 0.1 F_max, on average under 1.5 %. At
+  # 1.4 they summed to 5.9 N in MuJoCo (its passive curve fitted on [1, 1.4], simulation.mujoco), the
+  # knee extensors (RF, VL, VM, QF) at 0.2-0.3 F_max each. MuJoCo at the standing rest, by bound:
+  # 1.3: 3.9 N (22 tendons lengthened), 1.2: 2.0 N (30), 1.15: 0.79 N (36 of 120: 18 muscle pairs;
+  # max 0.033 F_max, mean 0.8 %), 1.12: 0.46 N (42). 1.15 is the largest round bound that meets all
+  # three. Its cost is in Table 2: those 18 muscles' l_slack move (hindlimb median |rel. error| of
+  # l_slack 7.2 -> 8.0 %, of l_slack / l_opt 0.6 -> 1.1 %; the report lists each).
+  max_at_rest: 1.15
 simulation:
   # Physics choices for running the exported models; every engine reads its own part.
   # Muscles start nearly relaxed: 0.01 rather than OpenSim's default 0.5, which would pull every limb
@@ -131,7 +139,9 @@ simulation:
     # and random excitations up to 1 drove the toes, shoulders and head 4.2-5.0 deg past theirs. At
     # 0.5 ms with a 1 ms limit time constant the worst is 2.2-2.3 deg in every one of these runs.
     # 2 ms made the tail's mass matrix singular.
-    timestep: 0.0005
+    # Now 1 ms (issue 16: twice the speed): with the trunk springs and the collision primitives below
+    # the limits hold within 5 deg at 1 ms (measured in the commit that made this choice).
+    timestep: 0.001
     # Semi-implicit Euler, which integrates the joint damping implicitly: as stable here as
     # implicitfast at a third of its integration cost (80 against 545 us a step), because the muscles'
     # velocity dependence (which only implicitfast would take implicitly) is not what limits the step.
@@ -153,16 +163,27 @@ simulation:
     # gives a time constant of 1.3e-4 s, below MuJoCo's two-step minimum, which MuJoCo silently
     # replaced (the limits gave way by up to 74 deg). Two steps (1 ms), critically damped, with a stiff
     # impedance (0.95 -> 0.99 over 1 mrad).
-    limit_solref: [0.001, 1.0]
+    # At 1 ms steps two steps are 2 ms.
+    limit_solref: [0.002, 1.0]
     limit_solimp: [0.95, 0.99, 0.001]
     # Collisions: every bone collides with the world (the floor), none with another bone. At the zero
     # pose 62 bone pairs already interpenetrate (vertebrae, scapulae on the ribs, metatarsals): the
     # meshes are digitised bones without their cartilage and soft tissue, so a bone-bone contact is
     # an artefact, not anatomy, and the joint limits already keep the bones where they belong.
     bone_contacts: none
+    # Only the fitted contact spheres (simulation.contacts: paws, trunk, head, tail) touch the floor;
+    # the meshes are drawn only. Mesh-floor contacts (~54 at rest, convex hulls on every bone) made
+    # collision and the constraint solver most of a step.
+    collision: primitives
     floor: {size: 0.5, friction: [1.0, 0.005, 0.0001]}
     # The keyframes put the lowest bone point this far above the floor: no contact at rest.
     rest_clearance: 0.001
+    # MuJoCo's passive curve (quadratic from 1 to 1.3 l_opt, then linear) is fitted to the paper's
+    # exponential over the lengths the muscles hold at rest, up to muscle_lengths.max_at_rest, instead
+    # of over MuJoCo's whole band [1, 1.6]: the wide fit (fpmax 0.447) put 1.7-2.5 x the paper's
+    # passive force at 1.1-1.3 l_opt (the rest summed to 10.1 N in MuJoCo, 5.9 N on the paper's curve).
+    # Fitted on [1, 1.4]: fpmax 0.262, within 0.8-1.1 x the paper's curve at 1.1-1.4 l_opt.
+    fpmax_fit_range: [1.0, 1.4]
   opensim:
     # The default state: the lowest paw sphere this far above the floor (m), so nothing touches at t=0.
     start_clearance: 0.002
@@ -206,6 +227,23 @@ simulation:
       # the contacts' onset (0.6 m/s x 1e-4 s = 0.06 mm, below the 0.1 mm indentation)
       min_step: 1.0e-8
       max_step: 1.0e-4
+  trunk_springs:
+    # The spine, neck, head and tail have no muscles in this model: without springs the trunk sagged
+    # onto its limits. Derived (mbuild/stages/springs.py): each joint holds the gravity load it carries
+    # at the standing rest as a cantilever within 10 deg (lumbar ~9e-3 N m -> K 0.054 N m/rad, thoracic
+    # 1-4e-3, neck 5-8e-4); a real mouse holds its back by tonic muscle and ligaments, which no data
+    # measure for this skeleton. The cantilever load over-states that of a trunk standing on its paws,
+    # so these err stiff. Critically damped on each DoF's own inertia (at least min_inertia below).
+    # The scapulae too: no muscle of the model spans them (a mouse's serratus, trapezius and
+    # rhomboids are not in it), and without a spring they fell to their limits under the forelimbs.
+    # 2 deg: at 10 deg per joint the neck's 8 joints sagged 6-7 deg each (50 deg in all) and the
+    # standing controller could not hold the pelvis above 55 % of its height; at 2 deg it holds 78 %.
+    dofs: "^(Lumbar|Thoracic|Cervical|Head|Tail)[0-9]*_|^[LR]Scapula_"
+    hold_deg: 2.0
+    # the tail tip and axial rotations carry almost no load: a floor of 1e-5 N m/rad (a 1e-3 N m
+    # moment, a hindlimb muscle's, then turns them 6 deg)
+    min_stiffness: 1.0e-5
+    damping_ratio: 1.0
   contacts:
     # Contact spheres (mbuild/stages/contacts.py), placed at each bone's distal tip (the mesh vertex
     # farthest from its joint centre), pulled in by the radius: the tips of the 20 digits, on which
@@ -229,6 +267,14 @@ simulation:
         at: centroid
       - bodies: "^Lumbar[1-6]$"
         radius: 0.002
+        at: centroid
+      # The tail, which drags on the floor behind a standing mouse: one sphere per vertebra at its
+      # hull centre, half the vertebra's width (1.4 mm at the base, 0.2-0.5 mm distally)
+      - bodies: "^Tail([1-9])$"
+        radius: 0.0012
+        at: centroid
+      - bodies: "^Tail(1[0-9]|2[0-3])$"
+        radius: 0.0004
         at: centroid
 poses:
   # The rest pose: the SDF's default_pose.yaml (the paper's standing posture), in degrees, brought
@@ -313,6 +359,24 @@ poses:
     Tail21_flexion: 7.999999
     Tail22_flexion: 8.000001
     Tail23_flexion: 17.000003
+stance:
+  # The standing `rest` (mbuild/stages/stance.py): the pose above is the paper's joint posture, but
+  # with the pelvis frame level its forepaws touch the floor and its hind paws hang 13 mm above it.
+  # The limb DoFs (scapula to wrist, hip to ankle) and the trunk's pitch are solved for the pose
+  # nearest the paper's (each deviation in units of its DoF's range) with all four paws on one floor
+  # plane and every other bone above it; the spine, neck, head, tail and digits keep the paper's
+  # angles. Found: a 13.5 deg nose-up trunk, the knees 4-5 deg and the elbows 7 deg more extended.
+  dofs: "^[LR](Scapula|Shoulder|Elbow|Wrist|Hip|Knee|Ankle)_"
+  paws:
+    LF: "^L(Carpus|MetaCarpus[0-9]+|FPhalange[0-9]+)$"
+    RF: "^R(Carpus|MetaCarpus[0-9]+|FPhalange[0-9]+)$"
+    LH: "^L(Metatarsus[0-9]+|BPhalange[0-9]+)$"
+    RH: "^R(Metatarsus[0-9]+|BPhalange[0-9]+)$"
+  # 0.5 mm: the paws start just off the floor (issue 16 asks 0-1.5 mm), no contact at t = 0
+  clearance: 0.0005
+  # 2 mm: the forearm and head stay clear of the floor (the forearms lie low in the paper's posture)
+  body_clearance: 0.002
+  report_heights: [Pelvis, LFemur, RFemur, LHumerus, RHumerus, Head]
 # the mouse's body groups: per-group inertia expansion, reports, muscle sides
 groups: [pelvis, spine, head, tail, hindlimb, forelimb]
 bodies:

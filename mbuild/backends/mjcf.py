@@ -88,20 +88,26 @@ def settings(model: Model) -> dict:
         cfg["limit_solref"] = [max(tc, MIN_TIMECONST_STEPS * cfg["timestep"]), dr]
     cfg.setdefault("limit_solimp", [0.9, 0.95, 0.001])
     cfg.setdefault("bone_contacts", "none")
+    cfg.setdefault("collision", "meshes")
     cfg.setdefault("floor", {})
     cfg["floor"] = {"size": 0.5, "friction": [1.0, 0.005, 0.0001], **cfg["floor"]}
     cfg.setdefault("rest_clearance", 0.001)
+    cfg.setdefault("fpmax_fit_range", [1.0, 1.6])  # MuJoCo's whole band [1, lmax]
     return cfg
 
 
 def keyframes(model: Model, clearance: float) -> dict[str, np.ndarray]:
-    """qpos of the `rest` and `zero` keyframes: the free root (if any) placed so that the lowest bone
-    point is `clearance` above the floor, unrotated; then every hinge in body order."""
+    """qpos of the `rest` and `zero` keyframes: the free root (if any) where a stage placed it
+    (`model.placements`: the standing rest, paws on the floor), else unrotated with the lowest bone
+    point `clearance` above the floor; then every hinge in body order."""
     out = {}
     for name, pose in (("rest", model.poses.get("rest", {})), ("zero", {})):
         q = model.apply_couplings(model.pose_vector(pose))
         if model.floating:
-            q = np.r_[0.0, 0.0, root_height(model, q, clearance), 1.0, 0.0, 0.0, 0.0, q]
+            placed = model.placements.get(name)  # a stage's standing placement (paws on the floor)
+            root = np.asarray(placed, float) if placed is not None else \
+                np.r_[0.0, 0.0, root_height(model, q, clearance), 1.0, 0.0, 0.0, 0.0]
+            q = np.r_[root, q]
         out[name] = q
     return out
 
@@ -167,6 +173,9 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
                 extra = {"armature": num(armature[d.name])} if armature[d.name] != cfg["armature"] else {}
                 if not d.limited:
                     extra["limited"] = "false"
+                if d.name in model.springs:  # a passive spring about the rest angle (stages/springs.py)
+                    K, B, ref = model.springs[d.name]
+                    extra.update(stiffness=num(K), springref=num(ref), damping=num(max(B, cfg["damping"])))
                 sub(el, "joint", name=d.name, type=d.kind, pos=vec(j.child_position),
                     axis=vec(j.child_rotation @ d.axis), range=f"{num(d.lower)} {num(d.upper)}", **extra)
         elements[name] = el
@@ -175,7 +184,16 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
             sub(el, "inertial", pos=vec(body.inertial.com), mass=num(body.inertial.mass),
                 fullinertia=vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
         if body.mesh is not None:
-            sub(el, "geom", name=f"{name}_geom", type="mesh", mesh=name)
+            if cfg["collision"] == "primitives":
+                # the mesh is drawn (group 1) and collides with nothing; the fitted spheres collide
+                sub(el, "geom", name=f"{name}_geom", type="mesh", mesh=name, contype="0", conaffinity="0", group="1")
+            else:
+                sub(el, "geom", name=f"{name}_geom", type="mesh", mesh=name)
+        if cfg["collision"] == "primitives":
+            for k, (b, centre, radius) in enumerate(c for c in model.contacts if c.body == name):
+                # spheres touch the floor only (conaffinity 0: not each other), drawn in group 3
+                sub(el, "geom", name=f"{name}_contact{k}", type="sphere", size=num(radius), pos=vec(centre),
+                    contype="1", conaffinity="0", group="3", rgba="0.9 0.4 0.3 0.5")
         for m in model.muscles.values():
             for i, w in enumerate(m.waypoints):
                 if w.body == name:

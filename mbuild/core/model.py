@@ -150,6 +150,8 @@ class StageReports:
     reduce: dict | None = None  # the welded DoFs and their values (stages.reduce)
     l_slack: list[dict] | None = None  # the forelimb's Manal & Buchanan estimates
     subject_scale: dict | None = None  # a subject recipe's `scale:` factors per body (stages.subject_scale)
+    stance: dict | None = None  # the standing rest pose solved from the paper's posture (stages.stance)
+    trunk_springs: dict | None = None  # the derived trunk springs (stages.springs)
 
 
 class ContactSphere(NamedTuple):
@@ -168,6 +170,12 @@ class Model:
     joints: dict[str, Joint]  # by child body
     limits: LimitSpring
     poses: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> dof -> rad
+    # name -> the root's [x, y, z, qw, qx, qy, qz] over a floor at z = 0 in that pose, where a stage
+    # placed it (the standing `rest`: mbuild/stages/stance.py); a pose without one stands unrotated
+    placements: dict[str, np.ndarray] = field(default_factory=dict)
+    # DoF -> (stiffness N m/rad, damping N m s/rad, reference angle rad): passive springs about the rest
+    # pose for DoFs no muscle spans (mbuild/stages/springs.py)
+    springs: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     muscles: dict[str, Muscle] = field(default_factory=dict)
     wrap_objects: dict[str, WrapObject] = field(default_factory=dict)
     markers: dict[str, Waypoint] = field(default_factory=dict)

@@ -40,11 +40,15 @@ def _mujoco_passive(L: np.ndarray, fpmax: float, lmax: float = MUJOCO_LMAX) -> n
     return np.array([-mujoco.mju_muscleBias(float(x), lr, 1.0, prm) for x in np.ravel(L)]).reshape(np.shape(L))
 
 
-def fitted_fpmax() -> float:
+def fitted_fpmax(fit_range: tuple[float, float] | None = None) -> float:
     """MuJoCo's `fpmax` (its passive force at lmax, default 1.3 F_max) fitted by least squares to the
-    paper's De Groote passive curve over [1, lmax]: MuJoCo's default gives 1.52 F_max at 1.5 l_opt
-    where the paper's curve gives 0.50. MuJoCo's curve is linear in fpmax, so the fit is closed form."""
-    L = np.linspace(1.0, MUJOCO_LMAX, 121)
+    paper's passive curve over `fit_range` (normalised fibre lengths; by default [1, lmax]): MuJoCo's
+    default gives 1.52 F_max at 1.5 l_opt where the paper's curve gives 0.50. MuJoCo's curve is
+    quadratic up to (1 + lmax) / 2 and linear beyond, the paper's exponential, so the fit depends on
+    the range it is made over (the recipe's simulation.mujoco.fpmax_fit_range). MuJoCo's curve is
+    linear in fpmax, so the fit is closed form."""
+    lo, hi = (1.0, MUJOCO_LMAX) if fit_range is None else fit_range
+    L = np.linspace(float(lo), float(hi), 121)
     shape = _mujoco_passive(L, 1.0)
     return float(shape @ hill.passive_force_length(L) / (shape @ shape))
 

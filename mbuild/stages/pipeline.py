@@ -4,8 +4,8 @@ when, for a recipe (`load`, then `finish`) and for a third-party OpenSim model (
 where it measures something; the writers then only write.
 
 Recipe:  read + checks (inputs.recipe.prepare) -> forelimb muscles -> hindlimb (register, transfer,
-         via points, scale) -> rest stretch bound -> reduce (weld DoFs)          [load]
-         -> inertia -> contact spheres -> MuJoCo wrap plan                       [finish]
+         via points, scale) -> standing rest pose -> rest stretch bound -> reduce (weld DoFs)  [load]
+         -> inertia -> trunk springs -> contact spheres -> MuJoCo wrap plan      [finish]
 OpenSim: read through OpenSim's API (inputs.osim) -> conditional path points fit [read_osim]
          -> MuJoCo wrap plan                                                     [finish_conversion]"""
 
@@ -22,7 +22,7 @@ from mbuild.inputs import recipe as recipe_mod
 from mbuild.inputs.choices import DEFAULT, Choices
 from mbuild.inputs.sources import Manifest
 from mbuild.engines import mujoco as mj
-from mbuild.stages import contacts, hindlimb, inertia, muscles, reduce, rest_stretch, subject_scale, wrapfit
+from mbuild.stages import contacts, hindlimb, inertia, muscles, reduce, rest_stretch, springs, stance, subject_scale, wrapfit
 from mbuild.stages.conditional import fit_conditional
 
 
@@ -49,6 +49,10 @@ def load(path: Path, data: str | None = None, log=None) -> tuple[Model, dict, Ma
                 raise MbuildError(f"duplicate muscle {m.name!r}", file=str(path), key="hindlimb")
             model.muscles[m.name] = m
         model.reports.hindlimb = report
+    if doc.get("stance"):
+        # the standing rest pose, before the rest-length bound: the muscles' lengths at rest are the
+        # standing animal's
+        model.reports.stance = stance.solve(model, doc["stance"], file=str(path), log=log or (lambda s: None))
     if model.muscles and doc.get("muscle_lengths", {}).get("max_at_rest"):
         model.reports.rest_stretch = rest_stretch.bound(model, doc["muscle_lengths"]["max_at_rest"])
     if doc.get("reduce"):
@@ -63,6 +67,10 @@ def finish(model: Model, doc: dict, log=print, progress=None) -> Finished:
     MuJoCo wrap plan (returned, for the MJCF writer)."""
     log(f"inertia: {doc['inertia']['method']} at {doc['inertia'].get('density', 1000.0)} kg/m^3")
     summary = inertia.compute(model, doc["inertia"], progress=progress)
+    trunk = (doc.get("simulation") or {}).get("trunk_springs")
+    if trunk:  # the springs' loads and damping need the inertias
+        model.reports.trunk_springs = springs.derive(
+            model, trunk, float(doc["simulation"].get("mujoco", {}).get("min_inertia", 0.0)))
     return Finished(summary, writer_passes(model))
 
 
@@ -70,7 +78,7 @@ def prepare_writers(model: Model) -> Model:
     """What the writers read and no source gives: a floating model's contact spheres, and MuJoCo's
     muscle fpmax (fitted to the paper's passive curve by MuJoCo's own curve)."""
     contacts.place(model)
-    model.mujoco_fpmax = mj.fitted_fpmax()
+    model.mujoco_fpmax = mj.fitted_fpmax(((model.simulation or {}).get("mujoco") or {}).get("fpmax_fit_range"))
     return model
 
 
