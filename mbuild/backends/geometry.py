@@ -45,4 +45,7 @@ def write_meshes(model: Model, parts: dict[str, list[dict]], mesh_dir: Path, war
         write_bytes(path, trimesh.exchange.stl.export_stl(mesh))
         model.bodies[body].mesh = MeshRef(f"meshes/{body}.stl", path, 1.0)
         report[body] = {"files": [Path(p["file"]).name for p in good], "faces": int(len(mesh.faces))}
+    for g in model.contact_geoms.values():  # contact meshes, as MuJoCo reads them (its collider: their hull)
+        if g.kind == "mesh" and g.mesh is not None:
+            write_bytes(mesh_dir / f"contact_{g.name}.stl", trimesh.exchange.stl.export_stl(meshes.load(g.mesh)))
     return report

@@ -150,6 +150,82 @@ class ContactSphere(NamedTuple):
 
 
 @dataclass
+class ContactGeom:
+    """A reference model's contact geometry fixed to a body (OpenSim's ContactGeometrySet), for the
+    engines' collision detection: `kind` sphere (size: radius), ellipsoid (semi-axes), halfspace
+    (the solid side is -z of `rotation`, its boundary through `position`; no size) or mesh (`mesh`:
+    the mesh file, read by the back end's geometry writer, `size`: its scale factors)."""
+
+    name: str
+    body: str
+    kind: str
+    position: np.ndarray  # body frame, m
+    rotation: np.ndarray  # body frame
+    size: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    mesh: Path | None = None
+    source: str = ""  # element path in the source document
+
+
+@dataclass
+class ContactPair:
+    """Two contact geometries that touch through a contact force, with the engine parameters derived
+    from the force's law (`how` says how): MuJoCo's solref (stiffness, damping as negative values:
+    direct mode), solimp and the 5 friction coefficients (slide, slide, spin, roll, roll)."""
+
+    geom1: str
+    geom2: str
+    solref: tuple[float, float]
+    solimp: tuple[float, float, float, float, float]
+    friction: tuple[float, float, float, float, float]
+    source: str = ""  # the force's element path
+    how: dict = field(default_factory=dict)
+
+
+@dataclass
+class Motor:
+    """A linear actuator: `dof` (a joint DoF: force/torque = gear * control) or, with `site` set, a
+    force or torque at a point of `body` (gear: 6 numbers, force then torque, in the frame of
+    `ref_body`, or of `body` when None). Controls within `ctrlrange` (None: unlimited)."""
+
+    name: str
+    gear: np.ndarray
+    ctrlrange: tuple[float, float] | None
+    dof: str | None = None
+    body: str | None = None
+    point: np.ndarray | None = None  # in `body`'s frame
+    ref_body: str | None = None
+    source: str = ""
+
+
+@dataclass
+class DofSpring:
+    """A linear passive generalized force on one DoF: -stiffness (q - springref) - damping qdot."""
+
+    stiffness: float
+    damping: float
+    springref: float
+    source: str = ""
+
+
+@dataclass
+class Equality:
+    """A holonomic constraint between two bodies, as the engines state them: `weld` (frame2 on
+    body2 held on frame1 on body1: `frame1` / `frame2` are (R, p) in their bodies), `connect`
+    (point1 on body1 held on point2 on body2), `distance` (point1 and point2 held `length` apart)."""
+
+    name: str
+    kind: str
+    body1: str
+    body2: str
+    point1: np.ndarray
+    point2: np.ndarray
+    rotation1: np.ndarray = field(default_factory=lambda: np.eye(3))
+    rotation2: np.ndarray = field(default_factory=lambda: np.eye(3))
+    length: float = 0.0
+    source: str = ""
+
+
+@dataclass
 class Model:
     name: str
     root: str
@@ -171,6 +247,13 @@ class Model:
     gravity: np.ndarray | None = None  # m/s^2 in the root frame; None: -9.81 along z (the mouse's)
     # the contacts stage's spheres (empty until it runs, and for a model that does not float)
     contacts: list[ContactSphere] = field(default_factory=list)
+    # a reference model's contact geometry, the pairs its contact forces declare, its non-muscle
+    # actuators, linear passive forces on DoFs and body-body constraints (empty for a recipe)
+    contact_geoms: dict[str, ContactGeom] = field(default_factory=dict)
+    contact_pairs: list[ContactPair] = field(default_factory=list)
+    motors: list[Motor] = field(default_factory=list)
+    dof_springs: dict[str, DofSpring] = field(default_factory=dict)
+    equalities: list[Equality] = field(default_factory=list)
     # MuJoCo's muscle `fpmax`, fitted to the paper's passive curve by the pipeline's late passes
     mujoco_fpmax: float | None = None
     # order()'s last answer and the tree it was for: the kinematics ask for it thousands of times a build

@@ -38,6 +38,10 @@ CHOICES = {
                                       "the fit's error"),
     "locked": ("equality", "equality (the only way): a locked coordinate is held at its default value "
                            "by a MuJoCo joint equality"),
+    "contact_impact_speed": (1.0, "m/s, the impact speed at which each contact force's nonlinear law "
+                                  "(Hunt-Crossley, elastic foundation) is matched by MuJoCo's linear "
+                                  "contact spring: the same peak force and restitution there "
+                                  "(mbuild/inputs/osim_forces.py); 1 m/s is a 5 cm drop, a landing's order"),
 }
 # the values each may take: mbuild/schema/conversion.schema.json
 
@@ -53,6 +57,7 @@ class Choices:
     conditional_path_points: str = CHOICES["conditional_path_points"][0]
     moving_path_points: str = CHOICES["moving_path_points"][0]
     locked: str = CHOICES["locked"][0]
+    contact_impact_speed: float = CHOICES["contact_impact_speed"][0]
 
     def as_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}

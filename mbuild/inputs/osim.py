@@ -22,6 +22,7 @@ dependent coordinate are composed with its coupling, so every driver is an indep
 from __future__ import annotations
 
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.errors import MbuildError
+from mbuild.inputs import osim_forces as forces
 from mbuild.inputs.choices import DEFAULT, Choices
+from mbuild.inputs.osim_forces import element
 from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, Waypoint, WrapObject
 
 # the physics choices (min_mass, min_inertia, coupling_degree, limits, ...) are data: choices.py
@@ -41,16 +44,6 @@ WRAP_TYPES = ("WrapCylinder", "WrapSphere", "WrapEllipsoid", "WrapTorus")
 PATH_POINT_TYPES = ("PathPoint", "ConditionalPathPoint", "MovingPathPoint")
 
 
-def element(kind: str, name: str, *rest: str) -> str:
-    """The path of a model element in the .osim document, for error messages."""
-    sets = {"Joint": "JointSet", "Body": "BodySet", "Force": "ForceSet", "Constraint": "ConstraintSet"}
-    group = next((v for k, v in sets.items() if kind.endswith(k) or kind == k), None)
-    if kind.endswith("Muscle") or kind.endswith("Actuator"):
-        group = "ForceSet"
-    base = f"/OpenSimDocument/Model/{group or kind}/objects/{kind}[@name='{name}']"
-    return "/".join([base, *rest])
-
-
 @dataclass
 class Notes:
     """What the reader approximated or left out, for the report."""
@@ -59,7 +52,7 @@ class Notes:
     unphysical_inertia: list[str] = field(default_factory=list)
     conditional_points: list[dict] = field(default_factory=list)
     moving_points: list[dict] = field(default_factory=list)
-    skipped_forces: list[str] = field(default_factory=list)
+    skipped_forces: list[str] = field(default_factory=list)  # element path: why it is not converted
     meshes: dict[str, list[dict]] = field(default_factory=dict)  # body -> [{file, R, p, scale}]
     missing_meshes: list[str] = field(default_factory=list)
     dependent: dict[str, str] = field(default_factory=dict)  # coordinate -> how it is represented
@@ -71,19 +64,7 @@ class Notes:
     live: tuple | None = field(default=None, repr=False)
 
 
-def _np3(v) -> np.ndarray:
-    return np.array([v.get(i) for i in range(3)], float)
-
-
-def _mat(R) -> np.ndarray:
-    M = R.asMat33()
-    return np.array([[M.get(i, j) for j in range(3)] for i in range(3)], float)
-
-
-def _frame(frame) -> tuple[str, np.ndarray, np.ndarray]:
-    """(base body name, R, p) of an OpenSim frame in its base frame."""
-    X = frame.findTransformInBaseFrame()
-    return frame.findBaseFrame().getName(), _mat(X.R()), _np3(X.p())
+_np3, _mat, _frame = forces.np3, forces.mat, forces.frame
 
 
 def _fn(opensim, f):
@@ -207,8 +188,9 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
         opensim.Logger.setLevelString("error")
     except Exception:  # older bindings
         pass
+    copy = _utf8_copy(path, root)
     try:
-        osim = opensim.Model(f)
+        osim = opensim.Model(str(copy or path))
         state = osim.initSystem()
     except Exception as e:  # OpenSim raises RuntimeError (sometimes others) with its own message
         unknown = re.search(r"object type '\{?(\w+)\}?' is not a registered Object", str(e))
@@ -218,6 +200,9 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
                               "that is not loaded): OpenSim would ignore the element", file=f,
                               key=_xpath(el)) from None
         raise MbuildError(f"OpenSim cannot load the model: {str(e).strip()[:600]}", file=f) from None
+    finally:
+        if copy is not None:
+            copy.unlink()
     notes = Notes()
     try:
         return _read(opensim, osim, state, path, notes, warn, choices), notes
@@ -245,10 +230,7 @@ def _check_document(path: Path):
         raise MbuildError("file not found", file=f)
     if path.is_dir():
         raise MbuildError("is a directory, not an .osim file", file=f)
-    try:
-        root = etree.parse(f, etree.XMLParser(huge_tree=True)).getroot()
-    except (OSError, etree.XMLSyntaxError) as e:
-        raise MbuildError(f"not an XML document ({e}); expected an OpenSim .osim model", file=f) from None
+    root = _parse(path).getroot()
     if root.tag != "OpenSimDocument" or root.find("Model") is None:
         raise MbuildError(f"root element <{root.tag}> is not an OpenSim document: expected "
                           "<OpenSimDocument><Model>", file=f, key=f"/{root.tag}")
@@ -277,6 +259,46 @@ def _check_document(path: Path):
             raise MbuildError(f"range {el.text.strip()}: the minimum exceeds the maximum; expected "
                               "'min max'", file=f, key=_xpath(el))
     return root
+
+
+def _parse(path: Path):
+    """The document as lxml reads it, accepting what OpenSim writes and reads: element names with
+    `::` (OpenSim 4.6 writes `HuntCrossleyForce::ContactParametersSet` itself; XML namespaces make
+    that a QName error, which is the only error forgiven) and any encoding the declaration states
+    (UTF-16, ISO-8859-1: lxml decodes them; `read` hands OpenSim a UTF-8 copy). Anything else that
+    is not well-formed XML is refused."""
+    from lxml import etree
+
+    f = str(path)
+    parser = etree.XMLParser(huge_tree=True, recover=True)
+    try:
+        doc = etree.parse(f, parser)
+    except (OSError, etree.XMLSyntaxError) as e:
+        raise MbuildError(f"not an XML document ({e}); expected an OpenSim .osim model", file=f) from None
+    errors = [e for e in parser.error_log if e.level >= etree.ErrorLevels.ERROR
+              and not (e.domain == etree.ErrorDomains.NAMESPACE and e.type_name == "NS_ERR_QNAME")]
+    if errors or doc.getroot() is None:
+        e = errors[0] if errors else None
+        why = f"{e.message.strip()}, line {e.line}" if e is not None else "no root element"
+        raise MbuildError(f"not an XML document ({why}); expected an OpenSim .osim model", file=f)
+    return doc
+
+
+def _utf8_copy(path: Path, root):
+    """A temporary UTF-8 copy of a document in another encoding (Simbody's XML reader takes UTF-8
+    and single-byte text only: a UTF-16 file fails inside OpenSim, and an ISO-8859-1 name would
+    reach the IR as raw bytes), or None when the file is UTF-8 (or ASCII) already."""
+    import tempfile
+
+    from lxml import etree
+
+    encoding = (root.getroottree().docinfo.encoding or "UTF-8").upper().replace("_", "-")
+    if encoding in ("UTF-8", "UTF8", "ASCII", "US-ASCII"):
+        return None
+    fd, name = tempfile.mkstemp(suffix=".osim", prefix=f".{path.stem}-utf8-")
+    with os.fdopen(fd, "wb") as out:
+        out.write(etree.tostring(root.getroottree(), encoding="UTF-8", xml_declaration=True))
+    return Path(name)
 
 
 def _xpath(el) -> str:
@@ -357,6 +379,14 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     _wraps(opensim, osim, model)
     _markers(osim, model)
     _muscles(opensim, osim, state, model, notes, warn, (couplers, own, coords, ch))
+    notes.skipped_forces += forces.contact_geometry(opensim, osim, model, [path.parent, path.parent / "Geometry"])
+    notes.skipped_forces += forces.contact_forces(opensim, osim, model, ch.contact_impact_speed)
+    notes.skipped_forces += forces.actuators(opensim, osim, model)
+    notes.skipped_forces += forces.passive(opensim, osim, state, model)
+    notes.skipped_forces += forces.constraints(opensim, osim, model, ch)
+    notes.skipped_forces += _unconverted(osim)
+    for item in notes.skipped_forces:
+        warn(f"warning: {path}: not converted: {item}")
     check_order(model)
     _geometry(opensim, osim, path, notes, warn)
     return model
@@ -396,9 +426,11 @@ def _couplers(opensim, osim) -> dict:
     for c in osim.getConstraintSet():
         kind = c.getConcreteClassName()
         where = element(kind, c.getName())
+        if kind in forces.CONSTRAINTS:
+            continue  # body constraints: osim_forces.constraints
         if kind != "CoordinateCouplerConstraint":
-            raise MbuildError(f"constraint type {kind} is not supported; supported: CoordinateCouplerConstraint",
-                              key=where)
+            raise MbuildError(f"constraint type {kind} is not supported; supported: CoordinateCouplerConstraint, "
+                              f"{', '.join(forces.CONSTRAINTS)}", key=where)
         if not c.get_isEnforced():
             continue
         cc = opensim.CoordinateCouplerConstraint.safeDownCast(c)
@@ -622,10 +654,6 @@ def coords_of(model, coord, ctx):
 
 def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> None:
     muscles = osim.getMuscles()
-    names = {muscles.get(i).getName() for i in range(muscles.getSize())}
-    for f in osim.getForceSet():
-        if f.getName() not in names and f.getConcreteClassName() != "CoordinateLimitForce":
-            notes.skipped_forces.append(f"{f.getConcreteClassName()} {f.getName()}")
     osim.realizePosition(state)
     pending = []  # conditional points to fit (paths.fit_conditional)
     for i in range(muscles.getSize()):
@@ -684,6 +712,32 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
     if pending:
         notes.pending_conditional = pending
         notes.live = (opensim, osim, state, ctx[3])
+
+
+CONVERTED_FORCES = (*forces.CONTACT_FORCES, *forces.ACTUATORS, *forces.PASSIVE, "CoordinateLimitForce")
+
+
+def _unconverted(osim) -> list[str]:
+    """Forces of no converted kind, controllers, probes and free components, by element path."""
+    muscles = osim.getMuscles()
+    names = {muscles.get(i).getName() for i in range(muscles.getSize())}
+    out = []
+    for f in osim.getForceSet():
+        kind = f.getConcreteClassName()
+        if f.getName() not in names and kind not in CONVERTED_FORCES:
+            out.append(f"{element(kind, f.getName())}: force type {kind} is not converted (converted: muscles, "
+                       f"{', '.join(CONVERTED_FORCES)})")
+    for group, items in (("ControllerSet", osim.getControllerSet()), ("ProbeSet", osim.getProbeSet())):
+        for i in range(items.getSize()):
+            c = items.get(i)
+            out.append(f"/OpenSimDocument/Model/{group}/objects/{c.getConcreteClassName()}[@name='{c.getName()}']: "
+                       "not converted (MuJoCo takes controls from its user)")
+    comps = osim.getPropertyByName("components")
+    for i in range(comps.size()):
+        c = comps.getValueAsObject(i)
+        out.append(f"/OpenSimDocument/Model/components/{c.getConcreteClassName()}[@name='{c.getName()}']: "
+                   "not converted")
+    return out
 
 
 def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:

@@ -1,0 +1,122 @@
+"""Small OpenSim models, built with OpenSim's API, for what `mbuild convert` makes of contact,
+actuators, passive forces, body constraints and spline-only coordinates (the joint and path
+features: osim_synth.py). `build(name, folder)` writes `folder/<name>.osim` and returns its path."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import opensim as osim
+
+import osim_synth as base
+
+V = osim.Vec3
+
+# the drop: a 2 kg ball of radius 5 cm on a vertical slider, its centre DROP_HEIGHT above the floor
+BALL_MASS, BALL_RADIUS, DROP_HEIGHT = 2.0, 0.05, 0.1
+
+
+def contact_drop(folder, law: str = "HuntCrossleyForce") -> Path:
+    m = base._model(f"drop_{law}")
+    ball = osim.Body("ball", BALL_MASS, V(0, 0, 0), osim.Inertia(0.002, 0.002, 0.002))
+    m.addBody(ball)
+    j = osim.SliderJoint("drop", m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), ball, V(0, 0, 0),
+                         V(0, 0, math.pi / 2))
+    m.addJoint(j)
+    c = j.upd_coordinates(0)
+    c.setName("height")
+    base._range(c, -1.0, 2.0, DROP_HEIGHT + BALL_RADIUS)
+    floor = osim.ContactHalfSpace(V(0, 0, 0), V(0, 0, -math.pi / 2), m.getGround(), "floor")
+    sphere = osim.ContactSphere(BALL_RADIUS, V(0, 0, 0), ball, "ball_sphere")
+    m.addContactGeometry(floor)
+    m.addContactGeometry(sphere)
+    if law == "HuntCrossleyForce":
+        f = osim.HuntCrossleyForce()
+        f.setName("ball_contact")
+        f.addGeometry("floor")
+        f.addGeometry("ball_sphere")
+        f.setStiffness(1e6)
+        f.setDissipation(0.5)
+        f.setStaticFriction(0.8)
+        f.setDynamicFriction(0.6)
+        f.setViscousFriction(0.0)
+    else:
+        f = osim.SmoothSphereHalfSpaceForce("ball_contact", sphere, floor)
+        f.set_stiffness(1e6)
+        f.set_dissipation(0.5)
+        f.set_static_friction(0.8)
+        f.set_dynamic_friction(0.6)
+        f.set_viscous_friction(0.0)
+    m.addForce(f)
+    return base._write(m, folder)
+
+
+def actuated(folder) -> Path:
+    """A pin arm driven by a CoordinateActuator, a TorqueActuator between ground and the arm and a
+    PointActuator at its tip, with a linear SpringGeneralizedForce, a linear and a nonlinear
+    ExpressionBasedCoordinateForce."""
+    m = base._model("actuated")
+    g = m.getGround()
+    upper, lower = base._pin_arm(m, g)
+    ca = osim.CoordinateActuator("elbow_flex")
+    ca.setName("elbow_motor")
+    ca.setOptimalForce(40.0)
+    ca.setMinControl(-1.0)
+    ca.setMaxControl(0.5)
+    m.addForce(ca)
+    ta = osim.TorqueActuator(upper, lower, V(0, 0, 1), False)
+    ta.setName("elbow_torque")
+    ta.setOptimalForce(10.0)
+    m.addForce(ta)
+    pa = osim.PointActuator("lower")
+    pa.setName("tip_push")
+    pa.set_point(V(0, -0.25, 0))
+    pa.set_direction(V(1, 0, 0))
+    pa.setOptimalForce(5.0)
+    m.addForce(pa)
+    sp = osim.SpringGeneralizedForce("elbow_flex")
+    sp.setName("elbow_spring")
+    sp.setStiffness(3.0)
+    sp.setRestLength(0.4)
+    sp.setViscosity(0.2)
+    m.addForce(sp)
+    e = osim.ExpressionBasedCoordinateForce("elbow_flex", "-2*(q-0.1)-0.05*qdot")
+    e.setName("elbow_linear")
+    m.addForce(e)
+    e2 = osim.ExpressionBasedCoordinateForce("elbow_flex", "-2*q^3")
+    e2.setName("elbow_cubic")
+    m.addForce(e2)
+    return base._write(m, folder)
+
+
+def constrained(folder) -> Path:
+    """Free bodies held by a WeldConstraint, a PointConstraint, a ConstantDistanceConstraint and a
+    PointOnLineConstraint (each body on its own FreeJoint, away from where the constraint holds it
+    so that only the constraint can bring it there)."""
+    m = base._model("constrained")
+    g = m.getGround()
+    bodies = {}
+    for k, name in enumerate(("welded", "pointed", "tethered", "railed")):
+        b = osim.Body(name, 0.5, V(0, 0, 0), osim.Inertia(0.001, 0.001, 0.001))
+        m.addBody(b)
+        j = osim.FreeJoint(f"{name}_free", g, V(0.3 * k, 1.0, 0), V(0, 0, 0), b, V(0, 0, 0), V(0, 0, 0))
+        m.addJoint(j)
+        bodies[name] = b
+    m.addConstraint(osim.WeldConstraint("weld", g, osim.Transform(V(0.0, 1.0, 0.0)), bodies["welded"],
+                                        osim.Transform(V(0, 0, 0))))
+    m.addConstraint(osim.PointConstraint(g, V(0.3, 1.0, 0.0), bodies["pointed"], V(0.0, 0.1, 0.0)))
+    cd = osim.ConstantDistanceConstraint(g, V(0.6, 1.2, 0.0), bodies["tethered"], V(0, 0, 0), 0.2)
+    m.addConstraint(cd)
+    pl = osim.PointOnLineConstraint(g, V(0, 1, 0), V(0.9, 0, 0), bodies["railed"], V(0, 0, 0))
+    m.addConstraint(pl)
+    for i in range(m.getConstraintSet().getSize()):
+        m.getConstraintSet().get(i).setName(["weld", "point", "tether", "rail"][i])
+    return base._write(m, folder)
+
+
+MODELS = {"contact_drop": contact_drop, "actuated": actuated, "constrained": constrained}
+
+
+def build(name: str, folder) -> Path:
+    return MODELS[name](folder)
