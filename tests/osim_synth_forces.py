@@ -52,11 +52,11 @@ def contact_drop(folder, law: str = "HuntCrossleyForce") -> Path:
     return base._write(m, folder)
 
 
-def actuated(folder) -> Path:
-    """A pin arm driven by a CoordinateActuator, a TorqueActuator between ground and the arm and a
-    PointActuator at its tip, with a linear SpringGeneralizedForce, a linear and a nonlinear
-    ExpressionBasedCoordinateForce."""
-    m = base._model("actuated")
+def actuated(folder, cubic: bool = True) -> Path:
+    """A pin arm driven by a CoordinateActuator, a TorqueActuator between its two bodies and a
+    PointActuator at its tip, with a linear SpringGeneralizedForce, a linear and (with `cubic`) a
+    nonlinear ExpressionBasedCoordinateForce."""
+    m = base._model("actuated" if cubic else "actuated_linear")
     g = m.getGround()
     upper, lower = base._pin_arm(m, g)
     ca = osim.CoordinateActuator("elbow_flex")
@@ -84,9 +84,10 @@ def actuated(folder) -> Path:
     e = osim.ExpressionBasedCoordinateForce("elbow_flex", "-2*(q-0.1)-0.05*qdot")
     e.setName("elbow_linear")
     m.addForce(e)
-    e2 = osim.ExpressionBasedCoordinateForce("elbow_flex", "-2*q^3")
-    e2.setName("elbow_cubic")
-    m.addForce(e2)
+    if cubic:
+        e2 = osim.ExpressionBasedCoordinateForce("elbow_flex", "-2*q^3")
+        e2.setName("elbow_cubic")
+        m.addForce(e2)
     return base._write(m, folder)
 
 

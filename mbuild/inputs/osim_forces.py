@@ -30,7 +30,8 @@ MuJoCo counterpart (named in the pair's `how`).
 
 Actuators: CoordinateActuator -> a motor on the coordinate's DoF (gear = optimal force, control
 range min/max control); TorqueActuator -> a torque between its two bodies about its axis (in
-body A's frame, or ground's when bodyA is ground); PointActuator -> a force at its point (in the
+body A's frame, or ground's when bodyA is ground; OpenSim applies +T to body A and -T to body B, so
+the torque on body B's site, relative to body A's, is -T); PointActuator -> a force at its point (in the
 body's frame, or ground's), unless the point is stated in ground (it would slide over the body).
 Passive: SpringGeneralizedForce -> the DoF's stiffness, springref and damping;
 ExpressionBasedCoordinateForce -> the same where OpenSim's own evaluation of the expression is
@@ -328,7 +329,7 @@ def actuators(opensim, osim, model: Model) -> list[str]:
             if a.get_torque_is_global() and body_a != model.root:
                 left.append(f"{where}: a torque axis fixed in ground between two moving bodies")
                 continue
-            model.motors.append(Motor(f.getName(), np.r_[0.0, 0.0, 0.0, axis * a.get_optimal_force()], _ctrl(a),
+            model.motors.append(Motor(f.getName(), np.r_[0.0, 0.0, 0.0, -axis * a.get_optimal_force()], _ctrl(a),
                                       body=body_b, point=np.zeros(3), ref_body=body_a, source=where))
         else:
             a = opensim.PointActuator.safeDownCast(f)
