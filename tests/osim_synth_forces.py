@@ -104,11 +104,18 @@ def constrained(folder) -> Path:
         j = osim.FreeJoint(f"{name}_free", g, V(0.3 * k, 1.0, 0), V(0, 0, 0), b, V(0, 0, 0), V(0, 0, 0))
         m.addJoint(j)
         bodies[name] = b
+        for i in range(6):
+            j.upd_coordinates(i).setRangeMin(-10.0)
+            j.upd_coordinates(i).setRangeMax(10.0)
+    # swinging starts: OpenSim's assembly moves each body onto its constraint nearest these
+    m.getJointSet().get("pointed_free").upd_coordinates(2).setDefaultValue(0.6)
+    m.getJointSet().get("tethered_free").upd_coordinates(3).setDefaultValue(0.15)
     m.addConstraint(osim.WeldConstraint("weld", g, osim.Transform(V(0.0, 1.0, 0.0)), bodies["welded"],
                                         osim.Transform(V(0, 0, 0))))
     m.addConstraint(osim.PointConstraint(g, V(0.3, 1.0, 0.0), bodies["pointed"], V(0.0, 0.1, 0.0)))
     cd = osim.ConstantDistanceConstraint(g, V(0.6, 1.2, 0.0), bodies["tethered"], V(0, 0, 0), 0.2)
     m.addConstraint(cd)
+    # (line body, direction, point on the line, follower, follower point): railed falls along x = 0.9
     pl = osim.PointOnLineConstraint(g, V(0, 1, 0), V(0.9, 0, 0), bodies["railed"], V(0, 0, 0))
     m.addConstraint(pl)
     for i in range(m.getConstraintSet().getSize()):
