@@ -282,8 +282,10 @@ class Trial:
                     sub(t, "geom", geom=item[1], **({"sidesite": item[2]} if item[2] else {}))
         self.mj, self.data = mj.from_xml_string(etree.tostring(root, encoding="unicode"))
         jid = [mj.object_id(self.mj, "joint", n) for n in self.model.dof_names()]
-        self.qadr = self.mj.jnt_qposadr[jid]
-        self.vadr = self.mj.jnt_dofadr[jid]
+        # a DoF the writer made no joint of (every DoF of its joint held: the body is fixed) stays put
+        self.present = np.array([j >= 0 for j in jid], bool)
+        self.qadr = self.mj.jnt_qposadr[[j for j in jid if j >= 0]]
+        self.vadr = [int(self.mj.jnt_dofadr[j]) if j >= 0 else -1 for j in jid]
         return self
 
     def id(self, kind: str, name: str) -> int:
@@ -299,7 +301,7 @@ class Trial:
         chain = _coupling_weights(self.model, Q, tags) if tags is not None else None
         d.qpos[:] = m.qpos0
         for r, q in enumerate(Q):
-            d.qpos[self.qadr] = q
+            d.qpos[self.qadr] = q[self.present]
             # what tendon lengths and Jacobians need, and no more (no collisions, no mass matrix)
             mj.tendon_kinematics(m, d)
             L[r] = d.ten_length[tid]

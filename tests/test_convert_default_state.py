@@ -1,0 +1,76 @@
+"""A converted model's default state is consistent: MuJoCo's qpos0 (the model loaded without a
+keyframe) is OpenSim's default state, every joint equality holds there, and stepping 1 s from it
+with zero control raises no warning and moves no joint faster than stepping from the `rest`
+keyframe. Before, qpos0 = 0 put Gait2354's knee translation 0.40 m off its coupling and its joints
+whipped at up to 1e6 rad/s."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+import osim_synth
+from mbuild.apps.convert import convert
+from mbuild.inputs.sources import data_root
+
+
+def equality_violation(m, d) -> float:
+    """The largest |q1 - q1_0 - P(q2 - q2_0)| over the joint equalities (MuJoCo's own definition)."""
+    worst = 0.0
+    for e in range(m.neq):
+        if m.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT:
+            continue
+        j1, j2 = m.eq_obj1id[e], m.eq_obj2id[e]
+        y = d.qpos[m.jnt_qposadr[j1]] - m.qpos0[m.jnt_qposadr[j1]]
+        x = d.qpos[m.jnt_qposadr[j2]] - m.qpos0[m.jnt_qposadr[j2]] if j2 >= 0 else 0.0
+        worst = max(worst, abs(y - np.polynomial.polynomial.polyval(x, m.eq_data[e, :5])))
+    return worst
+
+
+def step(m, key=None, seconds=1.0):
+    d = mujoco.MjData(m)
+    if key is None:
+        mujoco.mj_resetData(m, d)
+    else:
+        mujoco.mj_resetDataKeyframe(m, d, key)
+    d.ctrl[:] = 0.0
+    if m.na:
+        d.act[:] = 0.0
+    mujoco.mj_forward(m, d)
+    start = equality_violation(m, d)
+    fastest = 0.0
+    for _ in range(int(round(seconds / m.opt.timestep))):
+        mujoco.mj_step(m, d)
+        fastest = max(fastest, float(np.abs(d.qvel).max()) if m.nv else 0.0)
+    return start, fastest, [w.number for w in d.warning]
+
+
+def _check(mjcf):
+    m = mujoco.MjModel.from_xml_path(str(mjcf))
+    rest = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "rest")
+    assert np.allclose(m.qpos0, m.key_qpos[rest], atol=1e-12, rtol=0)  # qpos0 is the default state
+    start, fastest, warnings = step(m)
+    _, fastest_key, _ = step(m, rest)
+    assert start <= 1e-9, start
+    assert not any(warnings), warnings
+    assert fastest <= fastest_key * (1 + 1e-9) + 1e-12, (fastest, fastest_key)
+    return m
+
+
+@pytest.mark.parametrize("name", ["coupler", "locked", "custom_simmspline"])
+def test_synthetic_default_state(tmp_path, name):
+    src = osim_synth.build(name, tmp_path)
+    convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
+    _check(tmp_path / "out" / f"{src.stem}.xml")
+
+
+def test_gait2354_default_state(tmp_path):
+    src = data_root() / "opensim-models" / "Gait2354_Simbody" / "gait2354_simbody.osim"
+    if not src.is_file():
+        pytest.skip("Gait2354 is not in the data root")
+    convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
+    m = _check(tmp_path / "out" / "gait2354_simbody.xml")
+    # the knee's coupled translation sits at OpenSim's default value, not 0
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "knee_r_translation2")
+    assert abs(m.qpos0[m.jnt_qposadr[j]]) > 0.3
