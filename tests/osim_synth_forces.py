@@ -123,7 +123,25 @@ def constrained(folder) -> Path:
     return base._write(m, folder)
 
 
-MODELS = {"contact_drop": contact_drop, "actuated": actuated, "constrained": constrained}
+def spline_only(folder, identity: bool = False) -> Path:
+    """osim_synth's two-rotation knee with its flexion axis a SimmSpline of the coordinate (and the
+    translation a spline of it too): a nonlinear monotone one (Neck6D-like: the coordinate has no
+    identity axis, so it needs a joint of its own), or, with `identity`, the spline x = y
+    (MoBL-ARMS's wrist)."""
+    sp = osim.SimmSpline()
+    for q in [0.0, 0.4, 0.8, 1.2, 1.6, 2.0]:
+        sp.addPoint(q, q if identity else 0.7 * q + 0.12 * math.sin(1.5 * q))
+    tr = osim.SimmSpline()
+    for q in [0.0, 0.4, 0.8, 1.2, 1.6, 2.0]:
+        tr.addPoint(q, 0.005 * math.sin(1.3 * q) - 0.002 * q)
+    m = base._custom("spline_identity" if identity else "spline_only", tr)
+    cj = osim.CustomJoint.safeDownCast(m.getJointSet().get("knee"))
+    cj.getSpatialTransform().updTransformAxis(0).set_function(sp)
+    return base._write(m, folder)
+
+
+MODELS = {"contact_drop": contact_drop, "actuated": actuated, "constrained": constrained,
+          "spline_only": spline_only, "spline_identity": lambda f: spline_only(f, identity=True)}
 
 
 def build(name: str, folder) -> Path:

@@ -334,6 +334,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
             if a.coord is not None and a.linear and abs(a.linear[0]) == 1.0 and a.linear[1] == 0.0 \
                     and a.coord not in own:
                 own[a.coord] = (jname, id(a))
+    hidden = _spline_only(specs, own, coords, couplers)
     model = Model(osim.getName(), "ground", False, bodies, joints, LimitSpring(0.0, 0.0, 0.0))
     model.gravity = _np3(osim.getGravity())
     model.simulation = {"mujoco": {"min_inertia": ch.min_dof_inertia}}
@@ -348,6 +349,8 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
         if joints_child.child == "ground":
             raise MbuildError("a joint whose child is ground (a reversed joint) is not supported", key=where)
         joints[joints_child.child] = joints_child
+    for coord, (parent, R, p, kind) in hidden.items():
+        _hidden_joint(model, coords[coord], parent, R, p, kind, ch, notes)
     for name in bodies:
         if name != "ground" and name not in joints:
             raise MbuildError(f"body {name} has no joint", key=element("Body", name))
@@ -390,6 +393,57 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     check_order(model)
     _geometry(opensim, osim, path, notes, warn)
     return model
+
+
+IDENTITY_TOL = 1e-9  # rad or m: an axis function this close to q over the range is the identity
+
+
+def _spline_only(specs, own, coords, couplers) -> dict:
+    """Coordinates that drive transform axes but none as LinearFunction 1 0 (Neck6D, MoBL-ARMS):
+    an axis whose function is the identity over the range all the same (MoBL-ARMS's wrist spline
+    x = y) becomes the coordinate's own; any other gets a hidden joint (returned: coordinate ->
+    (parent body, joint frame R, p, kind)) that every axis follows by a fitted polynomial."""
+    hidden = {}
+    for jname, (j, _, axes, _) in specs.items():
+        for a in axes:
+            c = a.coord
+            if c is None or c in own or c in couplers or c not in coords:
+                continue
+            lo, hi = _range(coords[c])
+            x = np.linspace(lo, hi, 201) if hi > lo else np.array([lo])
+            y = a.func(x)
+            for sign in (1.0, -1.0):
+                if np.abs(y - sign * x).max() <= IDENTITY_TOL:
+                    a.linear = (sign, 0.0)
+                    own[c] = (jname, id(a))
+                    break
+    for jname, (j, _, axes, _) in specs.items():
+        for a in axes:
+            c = a.coord
+            if c is None or c in own or c in couplers or c not in coords or c in hidden:
+                continue
+            parent, R, p = _frame(j.getParentFrame())
+            kind = "hinge" if coords[c].getMotionType() == 1 else "slide"  # Coordinate.Rotational = 1
+            hidden[c] = (parent, R, p, kind)
+    for c in hidden:
+        own[c] = ("__hidden__", None)
+    return hidden
+
+
+def _hidden_joint(model: Model, c, parent, R, p, kind, ch: Choices, notes: Notes) -> None:
+    """A massless carrier body on the coordinate's joint frame with one DoF named after it: MuJoCo's
+    joint for a coordinate that only drives spline axes (they follow it by equalities)."""
+    name = c.getName()
+    carrier = f"{name}_coordinate"
+    lo, hi = _range(c)
+    model.bodies[carrier] = Body(carrier, "coordinate_carrier", None,
+                                 Inertial(ch.min_mass, np.zeros(3), np.eye(3) * ch.min_inertia))
+    model.joints[carrier] = Joint(f"{carrier}_joint", parent, carrier, p, R,
+                                  [Dof(name, np.array([0.0, 0.0, 1.0]), lo, hi, locked=bool(c.get_locked()),
+                                       kind=kind, limited=bool(c.get_clamped()))])
+    model.simulation.setdefault("mujoco", {}).setdefault("dof_armature", {})[name] = ch.min_dof_inertia
+    notes.dependent[name] = ("a hidden joint on a massless carrier body: the coordinate drives only "
+                             "spline-shaped axes, which follow it by fitted polynomials")
 
 
 def _body(b, notes: Notes, ch: Choices) -> Body:
