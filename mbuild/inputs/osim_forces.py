@@ -315,6 +315,9 @@ def actuators(opensim, osim, model: Model) -> list[str]:
             if coord not in dofs:
                 left.append(f"{where}: coordinate {coord} has no MuJoCo joint of its own")
                 continue
+            if model.independent(coord) is None:
+                left.append(f"{where}: coordinate {coord} is held (locked): the motor would push on the lock")
+                continue
             model.motors.append(Motor(f.getName(), np.array([a.get_optimal_force()]), _ctrl(a), dof=coord,
                                       source=where))
         elif kind == "TorqueActuator":

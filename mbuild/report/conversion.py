@@ -69,6 +69,7 @@ def markdown(result: dict) -> str:
         f"| muscle x coordinate pairs | {n} |",
         f"| within RMS <= max({s['bar_relative'] * 100:g} % of peak, {s['bar_absolute_m'] * 1e3:g} mm) | "
         f"{c['pairs_within_bar']} ({pct(c['pairs_within_bar'])}) |",
+        *combined_row(result),
         f"| MyoConverter's check (every sample within 1 mm or 5 %) | {c['pairs_myoconverter_pass']} "
         f"({pct(c['pairs_myoconverter_pass'])}) |",
         f"| gravity (OpenSim / MuJoCo) | {_v(result['gravity']['opensim'])} / {_v(result['gravity']['mujoco'])} |",
@@ -128,9 +129,21 @@ def markdown(result: dict) -> str:
                   "| coordinate | error |", "|---|---|"]
         lines += [f"| {k} | {v:.3g} |" for k, v in fr["coupling_error"].items()]
         lines.append("")
-    lines += ["Every pair: `pairs.csv`; every sample: `curves.csv`; per body: `frames.csv`; all of it: "
+    lines += ["Every pair: `pairs.csv` (at the combined poses: `pairs_combined.csv`); every sample: `curves.csv`; per body: `frames.csv`; all of it: "
               "`validation.json`.", ""]
     return "\n".join(lines)
+
+
+def combined_row(result: dict) -> list[str]:
+    """The pairs within the bar at random combined poses (every free coordinate at once), against
+    OpenSim's own -dL/dq by central differences."""
+    cb = result.get("combined")
+    if not cb:
+        return []
+    n, k = len(cb["pairs"]), cb["pairs_within_bar"]
+    pct = f"{100.0 * k / n:.1f} %" if n else "n/a"
+    return [f"| the same at {cb['n_poses']} random combined poses (seed {cb['seed']}), against OpenSim's "
+            f"-dL/dq by central differences | {k} of {n} ({pct}) |"]
 
 
 def dLdq_row(result: dict) -> list[str]:
@@ -233,6 +246,9 @@ def write(result: dict, curves: dict, folder: Path) -> list[Path]:
                              "moment_arm_mujoco_m": float(cv["r_mj"][k])})
         write_csv(rows, folder / "curves.csv", digits=9)
         out += [folder / "pairs.csv", folder / "curves.csv"]
+    if result.get("combined", {}).get("pairs"):
+        write_csv(result["combined"]["pairs"], folder / "pairs_combined.csv", digits=9)
+        out.append(folder / "pairs_combined.csv")
     if result["frames"]["bodies"]:
         write_csv(result["frames"]["bodies"], folder / "frames.csv", digits=6)
         write_png(frames_figure(result["frames"]["bodies"]), folder / "frames.png", dpi=90)

@@ -34,13 +34,17 @@ STEP = 1e-6  # rad or m: central differences of the MuJoCo pose mapping (polynom
 
 def compare(osim_path, mjcf_path, n_poses: int = 20, n_sweep: int = 21, seed: int = 0,
             conversion_time: float | None = None, notes: dict[str, str] | None = None,
-            progress=None) -> tuple[dict, dict]:
+            progress=None, n_combined: int = 8) -> tuple[dict, dict]:
     """Compare `mjcf_path` with OpenSim's `osim_path`: (summary and tables as a dict, the same content
     as validation.json; the swept curves for the report's figures). `report.conversion` writes them."""
     twin = Twin(osim_path, mjcf_path)
     frames = compare_frames(twin, n_poses, seed)
     muscles = compare_muscles(twin, n_sweep, notes or {}, progress, frames["coupling"])
     result = summarise(twin, frames, muscles, conversion_time, n_poses, n_sweep, seed)
+    combined = compare_combined(twin, muscles["pairs"], n_combined, seed)
+    result["combined"] = combined
+    result["counts"]["pairs_combined"] = len(combined["pairs"])
+    result["counts"]["pairs_within_bar_combined"] = combined["pairs_within_bar"]
     return result, muscles["curves"]
 
 
@@ -358,3 +362,64 @@ def summarise(twin: Twin, frames: dict, muscles: dict, conversion_time, n_poses,
         "pairs": pairs,
         "spurious_pairs": muscles["spurious"],
     }
+
+
+# --- random combined poses -----------------------------------------------------------------------
+# Moment arms at random combined poses: every free coordinate drawn in its range at once (the
+# sweeps of `validate.conversion` move one coordinate with the others at their defaults), OpenSim's
+# oracle its own -dL/dq by central differences of its path lengths (its `computeMomentArm` is not
+# -dL/dq on wrapped paths), MuJoCo's -ten_J . dqvel/dq as in the sweeps. The bar is the sweeps':
+# RMS over the poses <= max(5 % of the pair's peak |r| over the poses, 0.1 mm).
+STEP_FRACTION = 1e-5  # of the coordinate's range: OpenSim's central difference step (as the sweeps')
+
+
+def compare_combined(twin: Twin, pairs: list[dict], n_poses: int, seed: int, progress=None) -> dict:
+    """The sweeps' muscle x coordinate `pairs` at `n_poses` random combined poses."""
+    ms = twin.os.getMuscles()
+    muscles = {ms.get(i).getName(): ms.get(i) for i in range(ms.getSize())}
+    tid = {p["muscle"]: twin.tendon_id(p["muscle"]) for p in pairs}
+    coords = sorted({p["coordinate"] for p in pairs})
+    by_coord = {c: sorted({p["muscle"] for p in pairs if p["coordinate"] == c}) for c in coords}
+    # the first of sample_poses is the default pose: the random ones only
+    poses = sample_poses(twin, n_poses + 1, seed + 1)[1:]
+    r_os = {(p["muscle"], p["coordinate"]): np.full(len(poses), np.nan) for p in pairs}
+    r_mj = {k: np.full(len(poses), np.nan) for k in r_os}
+    for k, values in enumerate(poses):
+        twin.pose(values)
+        vals = twin.values()
+        q = twin.qpos()
+        twin.mj_pose(q)
+        J = twin.tendon_jacobian()
+        for c in coords:
+            dqdc = _pose_derivative(twin, c, vals, q)
+            if dqdc is None:
+                continue
+            for n in by_coord[c]:
+                if tid[n] >= 0:
+                    r_mj[(n, c)][k] = -float(J[tid[n]] @ dqdc)
+        free = {n: v for n, v in vals.items() if not twin.coords[n].dependent}
+        for c in coords:
+            co = twin.coords[c]
+            h = STEP_FRACTION * (co.upper - co.lower)
+            a, b = max(vals[c] - h, co.lower), min(vals[c] + h, co.upper)
+            L = []
+            for x in (a, b):
+                twin.pose({**free, c: float(x)})
+                L.append({n: muscles[n].getLength(twin.state) for n in by_coord[c]})
+            for n in by_coord[c]:
+                r_os[(n, c)][k] = -(L[1][n] - L[0][n]) / (b - a)
+        if progress:
+            progress(k + 1, len(poses))
+    out = []
+    for (n, c), ro in r_os.items():
+        rm = r_mj[(n, c)]
+        d = rm - ro
+        peak = float(np.max(np.abs(ro))) if len(ro) else 0.0
+        rms = float(np.sqrt(np.mean(d ** 2))) if np.all(np.isfinite(d)) else float("inf")
+        bar = max(BAR_RELATIVE * peak, BAR_ABSOLUTE)
+        out.append({"muscle": n, "coordinate": c, "peak_m": peak, "rms_m": rms, "bar_m": bar,
+                    "within_bar": rms <= bar, "max_dr_m": float(np.max(np.abs(d))) if np.all(np.isfinite(d))
+                    else float("inf")})
+    out.sort(key=lambda p: (p["muscle"], p["coordinate"]))
+    return {"n_poses": len(poses), "seed": seed + 1, "pairs": out,
+            "pairs_within_bar": sum(p["within_bar"] for p in out)}
