@@ -126,7 +126,11 @@ def convert_cmd(osim, to, out, no_validate):
     """Convert an OpenSim model (.osim, read by OpenSim itself) into MJCF, URDF, .osim and a recipe."""
     from mbuild.apps.convert import convert
 
-    summary = convert(Path(osim), Path(out), to=to, progress=lambda s: None, validate=not no_validate,
+    import time
+
+    t0 = time.perf_counter()
+    summary = convert(Path(osim), Path(out), to=to, validate=not no_validate,
+                      progress=lambda s: click.echo(f"[{time.perf_counter() - t0:6.1f} s] {s}", err=True),
                       warn=lambda s: click.echo(s, err=True))
     _converted(summary, out)
 

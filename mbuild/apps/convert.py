@@ -87,7 +87,8 @@ def _validate(osim_path, mjcf_path, report_dir, elapsed, notes: reader.Notes, pr
     for p in notes.moving_points:
         why.setdefault(p["muscle"], f"MovingPathPoint on a carrier body (fit error {p['fit_max_m']:.2g} m)")
     result = val.validate(osim_path, mjcf_path, report_dir, conversion_time=elapsed, notes=why,
-                          progress=lambda i, n, coord: progress(f"validate: coordinate {i}/{n} {coord}"))
+                          progress=lambda i, n, coord: progress(f"validate: coordinate {i}/{n} {coord}"),
+                          progress_combined=lambda i, n: progress(f"validate: combined pose {i}/{n}"))
     return {"counts": result["counts"], "max_dp_m": result["frames"]["max_dp_m"],
             "max_dR_rad": result["frames"]["max_dR_rad"], "missing_bodies": result["frames"]["missing_bodies"],
             "missing_tendons": result["missing_tendons"], "unmapped_mujoco_joints": result["unmapped_mujoco_joints"],
@@ -116,7 +117,10 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
     to = _targets(to)
     timings = {}
     t = time.perf_counter()
+    log(f"read: {osim_path.name} through OpenSim")
     model, notes = _read(osim_path, warn_, choices, name, gravity)
+    log(f"read: {len(model.bodies)} bodies, {len(model.dof_names())} DoFs, {len(model.muscles)} muscles, "
+        f"{len(model.contact_pairs)} contact pairs, {len(model.motors)} motors")
     source = recipe_file.source_entry(osim_path, out, data, source_root)
     timings["read"] = time.perf_counter() - t
     stem = osim_path.stem
@@ -140,7 +144,10 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                     log(fmt)
                     files[fmt] = staging / f"{stem}{suffix}"
                     if fmt == "mjcf":
-                        mjcf.export(model, files[fmt], wrap_plan=pipeline.finish_conversion(model))
+                        log("mjcf: MuJoCo wrap plan of the wrapped muscles")
+                        plan = pipeline.finish_conversion(model)
+                        log("mjcf: writing")
+                        mjcf.export(model, files[fmt], wrap_plan=plan)
                     else:
                         WRITERS[fmt].export(model, files[fmt])
                     timings[fmt] = time.perf_counter() - t

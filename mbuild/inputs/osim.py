@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.errors import MbuildError
+from mbuild.inputs import check
 from mbuild.inputs import osim_forces as forces
 from mbuild.inputs.choices import DEFAULT, Choices
 from mbuild.inputs.osim_forces import element
@@ -270,6 +271,8 @@ def _parse(path: Path):
     from lxml import etree
 
     f = str(path)
+    if not path.is_file():  # stat only: opening a FIFO would block until a writer comes
+        raise MbuildError("not a regular file (a FIFO, socket or device); expected an .osim file", file=f)
     parser = etree.XMLParser(huge_tree=True, recover=True)
     try:
         doc = etree.parse(f, parser)
@@ -809,6 +812,11 @@ def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
                 continue
             fname = mesh.get_mesh_file()
             found = next((d / fname for d in search if (d / fname).is_file()), None)
+            if found is not None and found.stat().st_size > check.MAX_BYTES:
+                notes.missing_meshes.append(f"{base}: {fname} (larger than {check.MAX_BYTES} bytes)")
+                warn(f"warning: {found}: mesh file larger than {check.MAX_BYTES} bytes (the bound `build` "
+                     f"puts on its inputs); body {base} is drawn without it")
+                continue
             if found is None:
                 notes.missing_meshes.append(f"{base}: {fname}")
                 warn(f"warning: {path}: body {base}: mesh file {fname} not found (looked in "

@@ -52,6 +52,7 @@ from scipy.spatial.transform import Rotation
 
 from mbuild.core import meshes
 from mbuild.core.errors import MbuildError
+from mbuild.inputs import check
 from mbuild.core.model import (Body, ContactGeom, ContactPair, Dof, DofSpring, Equality, Inertial, Joint, Model,
                                Motor)
 
@@ -63,7 +64,8 @@ PASSIVE = ("SpringGeneralizedForce", "ExpressionBasedCoordinateForce", "BushingF
 CONSTRAINTS = ("WeldConstraint", "PointConstraint", "PointOnLineConstraint", "ConstantDistanceConstraint")
 # the impedance MuJoCo holds the contact at: constant (dmin = dmax) keeps the spring linear
 CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
-TORSION, ROLL = 0.005, 0.0001  # MuJoCo's own defaults (condim 3 uses neither)
+TORSION, ROLL = 0.005, 0.0001
+MAX_MESH_BYTES = check.MAX_BYTES  # the bound `build` puts on its inputs  # MuJoCo's own defaults (condim 3 uses neither)
 
 
 def element(kind: str, name: str, *rest: str) -> str:
@@ -133,6 +135,9 @@ def contact_geometry(opensim, osim, model: Model, search: list[Path]) -> list[st
             if mesh is None:
                 left.append(f"{where}: mesh file {cast.getFilename()} not found (looked in "
                             f"{', '.join(str(d) for d in search)})")
+                continue
+            if mesh.stat().st_size > MAX_MESH_BYTES:
+                left.append(f"{where}: mesh file {mesh} is larger than {MAX_MESH_BYTES >> 20} MB")
                 continue
             v = np.asarray(meshes.load(mesh).vertices, float)
             size = 0.5 * (v.max(axis=0) - v.min(axis=0))

@@ -34,14 +34,14 @@ STEP = 1e-6  # rad or m: central differences of the MuJoCo pose mapping (polynom
 
 def compare(osim_path, mjcf_path, n_poses: int = 20, n_sweep: int = 21, seed: int = 0,
             conversion_time: float | None = None, notes: dict[str, str] | None = None,
-            progress=None, n_combined: int = 8) -> tuple[dict, dict]:
+            progress=None, n_combined: int = 8, progress_combined=None) -> tuple[dict, dict]:
     """Compare `mjcf_path` with OpenSim's `osim_path`: (summary and tables as a dict, the same content
     as validation.json; the swept curves for the report's figures). `report.conversion` writes them."""
     twin = Twin(osim_path, mjcf_path)
     frames = compare_frames(twin, n_poses, seed)
     muscles = compare_muscles(twin, n_sweep, notes or {}, progress, frames["coupling"])
     result = summarise(twin, frames, muscles, conversion_time, n_poses, n_sweep, seed)
-    combined = compare_combined(twin, muscles["pairs"], n_combined, seed)
+    combined = compare_combined(twin, muscles["pairs"], n_combined, seed, progress_combined)
     result["combined"] = combined
     result["counts"]["pairs_combined"] = len(combined["pairs"])
     result["counts"]["pairs_within_bar_combined"] = combined["pairs_within_bar"]
