@@ -1,4 +1,5 @@
-"""`mbuild convert` on the seven OpenSim distribution models, timed beside OpenSim's own load of the
+"""`mbuild convert` on the shared OpenSim models (the seven of OpenSim's distribution and ToyLanding, a
+contact model), timed beside OpenSim's own load of the
 same file, with the validation's counts over all of them.
 
     .venv/bin/python benchmarks/convert.py [--out build/convert] [--data DATA_ROOT] [--repeat 3]
@@ -17,7 +18,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 MODELS = ["Arm26/arm26.osim", "Gait2354_Simbody/gait2354_simbody.osim",
           "Gait2392_Simbody/gait2392_thelen2003muscle.osim", "Rajagopal/Rajagopal2016.osim",
-          "Leg6Dof9Musc/leg6dof9musc.osim", "WristModel/wrist.osim", "Tug_of_War/Tug_of_War_Millard.osim"]
+          "Leg6Dof9Musc/leg6dof9musc.osim", "WristModel/wrist.osim", "Tug_of_War/Tug_of_War_Millard.osim",
+          "ToyLanding/ToyLandingModel.osim"]
+GOAL_S = 60.0  # each conversion (the validation apart) within this, on this machine
 
 
 def opensim_load_time(path: Path, repeat: int) -> float:
@@ -57,7 +60,10 @@ def totals(results: dict[str, dict]) -> dict:
     n = sum(r["counts"]["pairs"] for r in ok)
     within = sum(r["counts"]["pairs_within_bar"] for r in ok)
     myo = sum(r["counts"]["pairs_myoconverter_pass"] for r in ok)
-    return {"models": len(results), "converted": len(ok), "pairs": n, "within_bar": within,
+    nc = sum(r["counts"].get("pairs_combined", 0) for r in ok)
+    wc = sum(r["counts"].get("pairs_within_bar_combined", 0) for r in ok)
+    return {"pairs_combined": nc, "within_bar_combined": wc,
+            "within_bar_combined_pct": 100.0 * wc / nc if nc else 0.0,"models": len(results), "converted": len(ok), "pairs": n, "within_bar": within,
             "myoconverter_pass": myo, "within_bar_pct": 100.0 * within / n if n else 0.0,
             "myoconverter_pct": 100.0 * myo / n if n else 0.0}
 
@@ -73,7 +79,7 @@ def main(argv=None) -> int:
     root = Path(args.data or DEFAULT_DATA_ROOT) / "opensim-models"
     results, loads = {}, {}
     print(f"{'model':34s} {'OpenSim load':>12s} {'convert':>9s} {'ratio':>7s} {'pairs in bar':>14s} "
-          f"{'MyoConverter':>13s} {'frames (m)':>11s} {'uncoupled':>10s} {'validation':>10s} {'both':>7s}")
+          f"{'MyoConverter':>13s} {'combined poses':>15s} {'frames (m)':>11s} {'uncoupled':>10s} {'validation':>10s} {'both':>7s}")
     for rel in MODELS:
         path = root / rel
         loads[path.stem] = opensim_load_time(path, args.repeat)
@@ -90,7 +96,11 @@ def main(argv=None) -> int:
     s = totals(results)
     print(f"\n{s['converted']}/{s['models']} models converted; {s['within_bar']}/{s['pairs']} pairs "
           f"({s['within_bar_pct']:.1f} %) within RMS <= max(5 % of peak, 0.1 mm); MyoConverter's check "
-          f"(every sample within 1 mm or 5 %): {s['myoconverter_pass']}/{s['pairs']} ({s['myoconverter_pct']:.1f} %)")
+          f"(every sample within 1 mm or 5 %): {s['myoconverter_pass']}/{s['pairs']} ({s['myoconverter_pct']:.1f} %); "
+          f"at random combined poses against OpenSim's -dL/dq: {s['within_bar_combined']}/{s['pairs_combined']} "
+          f"({s['within_bar_combined_pct']:.1f} %)")
+    over = [k for k, r in results.items() if r["conversion_time_s"] > GOAL_S]
+    print(f"conversions over {GOAL_S:.0f} s: " + (", ".join(over) if over else "none"))
     slow = [k for k, r in results.items()
             if r["conversion_time_s"] + r.get("validation_time_s", 0.0) > 60.0]
     if slow:

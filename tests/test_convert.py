@@ -122,7 +122,9 @@ def test_converts_loads_and_agrees_with_opensim(converted, folder):
         q = model.apply_couplings(q)
         _set_pose(osim, state, model, q)
         for name, k in index.items():
-            md.qpos[mj.jnt_qposadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, name)]] = q[k]
+            j = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if j >= 0:  # a joint whose DoFs are all held (locked) is written fixed: no joint
+                md.qpos[mj.jnt_qposadr[j]] = q[k]
         mujoco.mj_kinematics(mj, md)
         for b in exact:
             X = osim.getBodySet().get(b).getTransformInGround(state)

@@ -109,7 +109,7 @@ def test_broken_mjcf_is_caught(arm26_mjcf, data_root, tmp_path):
     # up to 6 mm and its elbow moment arm leaves the bar; no other muscle changes
     last = etree.parse(str(arm26_mjcf)).getroot().xpath("//tendon/spatial[@name='BICshort']/site")[-1].get("site")
     site = _edit(arm26_mjcf, tmp_path / "site.xml", f"//site[@name='{last}']", "pos", [0.006, 0.0, 0.0])
-    base = {(p["muscle"], p["coordinate"]): p for p in validate(arm26(data_root), arm26_mjcf, None, 4, 11)["pairs"]}
+    base = {(p["muscle"], p["coordinate"]): p for p in validate(arm26(data_root), arm26_mjcf, None, n_poses=4, n_sweep=11)["pairs"]}
     assert base[("BICshort", "r_elbow_flex")]["within_bar"]
     r = validate(arm26(data_root), site, None, n_poses=4, n_sweep=11)
     bic = next(p for p in r["pairs"] if (p["muscle"], p["coordinate"]) == ("BICshort", "r_elbow_flex"))
@@ -180,7 +180,7 @@ def test_missing_coupling_is_caught(tmp_path):
     eqs[0].getparent().remove(eqs[0])
     doc.write(str(tmp_path / "uncoupled.xml"))
     good = {(p["muscle"], p["coordinate"]): p for p in validate(osim_path, tmp_path / "out" / "coupler.xml",
-                                                                None, 3, 9)["pairs"]}
+                                                                None, n_poses=3, n_sweep=9)["pairs"]}
     r = validate(osim_path, tmp_path / "uncoupled.xml", None, n_poses=3, n_sweep=9)
     assert r["loose_coordinates"] == {"wrist_flex": "coupled in OpenSim, free in MuJoCo"}
     pairs = {(p["muscle"], p["coordinate"]): p for p in r["pairs"]}
