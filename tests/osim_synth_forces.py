@@ -54,8 +54,8 @@ def contact_drop(folder, law: str = "HuntCrossleyForce") -> Path:
 
 def actuated(folder, cubic: bool = True) -> Path:
     """A pin arm driven by a CoordinateActuator, a TorqueActuator between its two bodies and a
-    PointActuator at its tip, with a linear SpringGeneralizedForce, a linear and (with `cubic`) a
-    nonlinear ExpressionBasedCoordinateForce."""
+    PointActuator at its tip, with a linear SpringGeneralizedForce, a BushingForce across the elbow,
+    a linear and (with `cubic`) a nonlinear ExpressionBasedCoordinateForce."""
     m = base._model("actuated" if cubic else "actuated_linear")
     g = m.getGround()
     upper, lower = base._pin_arm(m, g)
@@ -84,6 +84,14 @@ def actuated(folder, cubic: bool = True) -> Path:
     e = osim.ExpressionBasedCoordinateForce("elbow_flex", "-2*(q-0.1)-0.05*qdot")
     e.setName("elbow_linear")
     m.addForce(e)
+    # a bushing across the elbow whose frames coincide at elbow_flex = 0.3 (its spring's rest)
+    z = osim.Vec3(0, 0, 0)
+    bush = osim.BushingForce("elbow_bushing", upper, osim.Transform(osim.Rotation(0.3, osim.CoordinateAxis(2)),
+                                                                      V(0, -0.3, 0)),
+                             lower, osim.Transform(V(0, 0, 0)), z, z, z, z)
+    bush.set_rotational_stiffness(V(1.0, 2.0, 4.0))
+    bush.set_rotational_damping(V(0.1, 0.2, 0.3))
+    m.addForce(bush)
     if cubic:
         e2 = osim.ExpressionBasedCoordinateForce("elbow_flex", "-2*q^3")
         e2.setName("elbow_cubic")

@@ -1,7 +1,7 @@
 """Actuators and linear passive forces converted from OpenSim, OpenSim the oracle: with gravity off,
 the generalized force MuJoCo applies (qfrc_actuator + qfrc_passive) at random states and controls is
 OpenSim's M udot, for a CoordinateActuator, a TorqueActuator, a PointActuator, a
-SpringGeneralizedForce and a linear ExpressionBasedCoordinateForce together; a nonlinear expression
+SpringGeneralizedForce, a BushingForce and a linear ExpressionBasedCoordinateForce together; a nonlinear expression
 is named as not converted."""
 
 from __future__ import annotations
