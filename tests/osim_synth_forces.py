@@ -31,7 +31,24 @@ def contact_drop(folder, law: str = "HuntCrossleyForce") -> Path:
     sphere = osim.ContactSphere(BALL_RADIUS, V(0, 0, 0), ball, "ball_sphere")
     m.addContactGeometry(floor)
     m.addContactGeometry(sphere)
-    if law == "HuntCrossleyForce":
+    if law == "ElasticFoundationForce":  # a mesh ball (Simbody's elastic foundation needs a mesh)
+        import trimesh
+
+        mesh = Path(folder) / "ball.obj"
+        mesh.write_text(trimesh.exchange.obj.export_obj(trimesh.creation.icosphere(3, BALL_RADIUS)))
+        m.updContactGeometrySet().remove(m.getContactGeometrySet().getIndex("ball_sphere"))
+        ball_mesh = osim.ContactMesh(str(mesh), V(0, 0, 0), V(0, 0, 0), ball, "ball_mesh")
+        m.addContactGeometry(ball_mesh)
+        f = osim.ElasticFoundationForce()
+        f.setName("ball_contact")
+        f.addGeometry("floor")
+        f.addGeometry("ball_mesh")
+        f.setStiffness(2e7)
+        f.setDissipation(0.5)
+        f.setStaticFriction(0.8)
+        f.setDynamicFriction(0.6)
+        f.setViscousFriction(0.0)
+    elif law == "HuntCrossleyForce":
         f = osim.HuntCrossleyForce()
         f.setName("ball_contact")
         f.addGeometry("floor")

@@ -1,7 +1,8 @@
 """Contact converted from OpenSim, OpenSim the oracle: a ball dropped on a floor in both engines
 (tests/osim_synth_forces.contact_drop) touches down at the same time (within 5 %) and brakes with
 the same peak vertical force (within 20 %); ToyLanding, a contact model with muscles, converts with
-its feet's contact spheres paired with the platform as its HuntCrossleyForces declare."""
+its feet's contact spheres paired with the platform as its HuntCrossleyForces declare. The elastic
+foundation drop is a mesh ball (ContactMesh), a MuJoCo mesh geom."""
 
 from __future__ import annotations
 
@@ -56,7 +57,7 @@ def _impact(t, F):
     return float(t[np.argmax(F > 0.01 * F.max())])
 
 
-@pytest.mark.parametrize("law", ["HuntCrossleyForce", "SmoothSphereHalfSpaceForce"])
+@pytest.mark.parametrize("law", ["HuntCrossleyForce", "SmoothSphereHalfSpaceForce", "ElasticFoundationForce"])
 def test_drop_matches_opensim(tmp_path, law):
     src = synth.contact_drop(tmp_path, law)
     convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)

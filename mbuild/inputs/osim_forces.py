@@ -12,8 +12,9 @@ that touch something unmoving (a floor; all pairs if none does):
     force F = (4/3) k^(3/2) sqrt(R) d^(3/2) (1 + 1.5 c v), with k = s1 k1^(2/3) (s1 = k2^(2/3) /
     (k1^(2/3) + k2^(2/3)), the two materials' stiffnesses), c = s1 c1 + s2 c2 (dissipation, s/m),
     R the effective radius (R1 R2 / (R1 + R2); a half-space has none), d the depth, v its rate.
-  Elastic foundation (ElasticFoundationForce): pressure k d per unit area, which over a sphere's
-    contact disc gives F = pi k R d^2 (1 + 1.5 c v), k = k1 k2 / (k1 + k2) (springs in series).
+  Elastic foundation (ElasticFoundationForce): pressure k d per unit area of the mesh's layer (the
+    other surface rigid: k, c the mesh's), which over a round mesh's contact disc gives
+    F = pi k R d^2 (1 + 1.5 c v), R the mesh's mean half extent.
 
 MuJoCo's contact is a linear spring-damper in acceleration units (solref in direct mode:
 -stiffness, -damping, with the impedance held at solimp's dmin = dmax = 0.99, so the spring is
@@ -283,9 +284,10 @@ def contact_forces(opensim, osim, model: Model, speed: float) -> list[str]:
                 # the parameters stated in the Hertz form (4/3) k^(3/2) sqrt(R) d^(3/2)
                 k = k ** (2 / 3)
             else:
-                k = k1 * k2 / (k1 + k2)
-                s1 = k2 / (k1 + k2)
-                c = s1 * c1 + (1 - s1) * c2
+                # Simbody's elastic foundation is the mesh's layer pressed by a rigid other surface:
+                # the mesh's parameters alone (measured: halving them as springs in series put the
+                # drop's peak force 30 % low)
+                k, c = (k1, c1) if ga.kind == "mesh" else (k2, c2)
             R = effective_radius(ga, gb)
             if math.isinf(R):
                 left.append(f"{where}: pair {a}-{b}: no curvature to take a contact radius from")
