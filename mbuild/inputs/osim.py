@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.errors import MbuildError
+from mbuild.core.simtk import vec3
 from mbuild.inputs import check
 from mbuild.inputs import osim_forces as forces
 from mbuild.inputs.choices import DEFAULT, Choices
@@ -65,7 +66,7 @@ class Notes:
     live: tuple | None = field(default=None, repr=False)
 
 
-_np3, _mat, _frame = forces.np3, forces.mat, forces.frame
+_frame = forces.frame  # (base body, R, p) of a frame: one definition, with the other readers'
 
 
 def _fn(opensim, f):
@@ -153,7 +154,7 @@ def _custom_axes(opensim, joint, where: str) -> list[_Axis]:
         here = f"{where}/SpatialTransform/TransformAxis[@name='{label}']"
         names = ta.getCoordinateNamesInArray()
         names = [names.get(i) for i in range(names.size())]
-        axis = _np3(ta.getAxis())
+        axis = vec3(ta.getAxis())
         if not np.linalg.norm(axis) > 0:
             raise MbuildError(f"zero axis of {label}", key=here)
         axis = axis / np.linalg.norm(axis)
@@ -224,8 +225,6 @@ def _check_document(path: Path):
     """A clear refusal before OpenSim sees the file: missing, not XML, not an OpenSim document, a
     number that is NaN (or infinite where a length, angle or mass is), a range whose minimum
     exceeds its maximum. Returns the document's root element."""
-    from lxml import etree
-
     f = str(path)
     if not path.exists():
         raise MbuildError("file not found", file=f)
@@ -339,7 +338,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
                 own[a.coord] = (jname, id(a))
     hidden = _spline_only(specs, own, coords, couplers)
     model = Model(osim.getName(), "ground", False, bodies, joints, LimitSpring(0.0, 0.0, 0.0))
-    model.gravity = _np3(osim.getGravity())
+    model.gravity = vec3(osim.getGravity())
     model.simulation = {"mujoco": {"min_inertia": ch.min_dof_inertia}}
     clf = _limit_forces(opensim, osim, coords)
     couplings: dict[str, Coupling] = {}
@@ -451,9 +450,9 @@ def _hidden_joint(model: Model, c, parent, R, p, kind, ch: Choices, notes: Notes
 
 def _body(b, notes: Notes, ch: Choices) -> Body:
     mass = float(b.getMass())
-    com = _np3(b.getMassCenter())
+    com = vec3(b.getMassCenter())
     I = b.getInertia()
-    m, p = _np3(I.getMoments()), _np3(I.getProducts())
+    m, p = vec3(I.getMoments()), vec3(I.getProducts())
     inertia = np.array([[m[0], p[0], p[1]], [p[0], m[1], p[2]], [p[1], p[2], m[2]]])
     w, V = np.linalg.eigh(inertia)
     if not mass > 0:
@@ -639,19 +638,19 @@ def _wraps(opensim, osim, model: Model) -> None:
             elif kind == "WrapSphere":
                 dims = [cast.get_radius()]
             elif kind == "WrapEllipsoid":
-                dims = list(_np3(cast.get_dimensions()))
+                dims = list(vec3(cast.get_dimensions()))
             else:
                 dims = [cast.get_inner_radius(), cast.get_outer_radius()]
-            Rw = Rotation.from_euler("XYZ", _np3(w.get_xyz_body_rotation())).as_matrix()
+            Rw = Rotation.from_euler("XYZ", vec3(w.get_xyz_body_rotation())).as_matrix()
             model.wrap_objects[w.getName()] = WrapObject(
-                w.getName(), base, kind, p + R @ _np3(w.get_translation()), R @ Rw, str(w.get_quadrant()),
+                w.getName(), base, kind, p + R @ vec3(w.get_translation()), R @ Rw, str(w.get_quadrant()),
                 np.array(dims, float))
 
 
 def _markers(osim, model: Model) -> None:
     for mk in osim.getMarkerSet():
         base, R, p = _frame(mk.getParentFrame())
-        model.markers[mk.getName()] = Waypoint(base, p + R @ _np3(mk.get_location()))
+        model.markers[mk.getName()] = Waypoint(base, p + R @ vec3(mk.get_location()))
 
 
 def mp_f_max(pp) -> float:
@@ -732,8 +731,8 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
                 pts.append(_moving_point(opensim, pp, name, base, R, p, model, ctx, notes, here))
                 continue
             else:
-                loc = _np3(opensim.PathPoint.safeDownCast(pp).get_location()) if kind == "PathPoint" else \
-                    _np3(opensim.ConditionalPathPoint.safeDownCast(pp).get_location())
+                loc = vec3(opensim.PathPoint.safeDownCast(pp).get_location()) if kind == "PathPoint" else \
+                    vec3(opensim.ConditionalPathPoint.safeDownCast(pp).get_location())
                 if kind == "ConditionalPathPoint":
                     cp = opensim.ConditionalPathPoint.safeDownCast(pp)
                     coord = cp.getCoordinate().getName() if cp.hasCoordinate() else None
@@ -823,4 +822,4 @@ def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
                      f"{', '.join(str(d) for d in search)}); the body gets no geometry")
                 continue
             notes.meshes.setdefault(base, []).append(
-                {"file": str(found), "R": R, "p": p, "scale": _np3(g.get_scale_factors())})
+                {"file": str(found), "R": R, "p": p, "scale": vec3(g.get_scale_factors())})

@@ -53,6 +53,7 @@ from scipy.spatial.transform import Rotation
 
 from mbuild.core import meshes
 from mbuild.core.errors import MbuildError
+from mbuild.core.simtk import rotation, vec3
 from mbuild.inputs import check
 from mbuild.core.model import (Body, ContactGeom, ContactPair, Dof, DofSpring, Equality, Inertial, Joint, Model,
                                Motor)
@@ -81,19 +82,13 @@ def element(kind: str, name: str, *rest: str) -> str:
     return "/".join([base, *rest])
 
 
-def np3(v) -> np.ndarray:
-    return np.array([v.get(i) for i in range(3)], float)
-
-
-def mat(R) -> np.ndarray:
-    M = R.asMat33()
-    return np.array([[M.get(i, j) for j in range(3)] for i in range(3)], float)
+np3 = vec3  # the SimTK <-> numpy conversions: core.simtk
 
 
 def frame(f) -> tuple[str, np.ndarray, np.ndarray]:
     """(base body name, R, p) of an OpenSim frame in its base frame."""
     X = f.findTransformInBaseFrame()
-    return f.findBaseFrame().getName(), mat(X.R()), np3(X.p())
+    return f.findBaseFrame().getName(), rotation(X.R()), vec3(X.p())
 
 
 def _props(obj) -> dict[str, str]:
