@@ -271,10 +271,12 @@ def write(result: dict, curves: dict, folder: Path) -> list[Path]:
 
 
 def validate(osim_path, mjcf_path, report_dir=None, n_poses: int = 20, n_sweep: int = 21, seed: int = 0,
-             conversion_time: float | None = None, notes: dict[str, str] | None = None, progress=None) -> dict:
+             conversion_time: float | None = None, notes: dict[str, str] | None = None, progress=None,
+             n_combined: int = 8, progress_combined=None) -> dict:
     """`validate.conversion.compare` (options as there), its report written into `report_dir` if given;
     returns the summary and tables (the content of validation.json)."""
-    result, curves = compare(osim_path, mjcf_path, n_poses, n_sweep, seed, conversion_time, notes, progress)
+    result, curves = compare(osim_path, mjcf_path, n_poses, n_sweep, seed, conversion_time, notes, progress,
+                             n_combined, progress_combined)
     if report_dir is not None:
         write(result, curves, Path(report_dir))
     return result
