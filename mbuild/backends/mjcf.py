@@ -10,12 +10,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import dataclasses
+
 import numpy as np
 from lxml import etree
 from scipy.spatial.transform import Rotation
 
-from mbuild.core.kinematics import axis_inertias
-from mbuild.core.model import Model
+from mbuild.core.kinematics import axis_angle_matrices, axis_inertias
+from mbuild.core.model import ContactGeom, Model
+from mbuild.core.kinematics import Kinematics
 from mbuild.backends.xmlfmt import num, sub, vec, write
 from mbuild.core import muscle as hill
 from mbuild.core.errors import MbuildError
@@ -101,8 +104,9 @@ def keyframes(model: Model, clearance: float) -> dict[str, np.ndarray]:
     (`model.placements`: the standing rest, paws on the floor), else unrotated with the lowest bone
     point `clearance` above the floor; then every hinge in body order."""
     out = {}
+    keep = np.isin(model.dof_names(), written_dofs(model))
     for name, pose in (("rest", model.poses.get("rest", {})), ("zero", {})):
-        q = model.apply_couplings(model.pose_vector(pose))
+        q = model.apply_couplings(model.pose_vector(pose))[keep]
         if model.floating:
             placed = model.placements.get(name)  # a stage's standing placement (paws on the floor)
             root = np.asarray(placed, float) if placed is not None else \
@@ -141,6 +145,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
     sub(asset, "material", name="floor", texture="floor", texrepeat="40 40")
     for b in model.bones():
         sub(asset, "mesh", name=b.name, file=b.mesh.filename, scale=vec([b.mesh.scale] * 3))
+    _forces_assets(asset, model)
     world = sub(root, "worldbody")
     if model.floating:
         fl = cfg["floor"]
@@ -149,6 +154,8 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
         sub(world, "light", name="sun", pos="0.1 -0.1 0.5", dir="-0.2 0.2 -1", directional="true", castshadow="true")
     elements = {}
     armature = armatures(model, cfg)
+    qpos0 = default_state(model)
+    static = set()  # bodies MuJoCo welds to the world (where a half-space may be a plane)
     for name in model.order():
         body = model.bodies[name]
         if name == model.root and is_world(model):
@@ -163,21 +170,28 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
             # MuJoCo has no frame after a body's joints: the body sits at the joint frame times the
             # inverse child offset, and each joint turns about (slides along) the joint frame's axis
             # through its origin, both stated in the body frame; exact at every pose
-            Rb, pb = body_frame(j)
+            Rb, pb, axes, refs = rest_frame(j, qpos0)
+            if qpos0 is not None and held_fixed(model, j):
+                # every DoF held (a locked platform): the body is fixed where they hold it, which an
+                # equality-held joint on a light body is not under contact forces
+                j = dataclasses.replace(j, dofs=[])
             attrs = {"name": name, "pos": vec(pb)}
             if not np.allclose(Rb, np.eye(3)):
                 x, y, z, w = Rotation.from_matrix(Rb).as_quat()
                 attrs["quat"] = vec([w, x, y, z])
             el = sub(elements[j.parent], "body", **attrs)
-            for d in j.dofs:
+            for d, axis, ref in zip(j.dofs, axes, refs):
                 extra = {"armature": num(armature[d.name])} if armature[d.name] != cfg["armature"] else {}
                 if not d.limited:
                     extra["limited"] = "false"
                 if d.name in model.springs:  # a passive spring about the rest angle (stages/springs.py)
-                    K, B, ref = model.springs[d.name]
-                    extra.update(stiffness=num(K), springref=num(ref), damping=num(max(B, cfg["damping"])))
+                    K, B, rest = model.springs[d.name]
+                    extra.update(stiffness=num(K), springref=num(rest), damping=num(max(B, cfg["damping"])))
+                if ref != 0.0:
+                    extra["ref"] = num(ref)
+                extra.update(_forces_joint_attrs(model, d.name))
                 sub(el, "joint", name=d.name, type=d.kind, pos=vec(j.child_position),
-                    axis=vec(j.child_rotation @ d.axis), range=f"{num(d.lower)} {num(d.upper)}", **extra)
+                    axis=vec(axis), range=f"{num(d.lower)} {num(d.upper)}", **extra)
         elements[name] = el
         if body.inertial is not None:
             I = body.inertial.inertia
@@ -199,18 +213,115 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
                 if w.body == name:
                     sub(el, "site", name=site_name(m.name, i), pos=vec(w.point), size="0.0002")
         plan_body(el, wrap_plan, name)
+        if el is world or (name in model.joints and model.joints[name].parent in static
+                           and (qpos0 is not None and held_fixed(model, model.joints[name]))):
+            static.add(name)
+        _forces_body_items(el, model, name, world=name in static)
     if model.couplings:
-        _equalities(root, model)
+        _equalities(root, model, qpos0)
+    _forces_equalities(root, model, vec([MIN_TIMECONST_STEPS * cfg["timestep"], 1.0]), qpos0)
+    _forces_contact(root, model)
     if model.muscles:
         _muscles(root, model, wrap_plan)
+    _forces_tendons(root, model)
+    if model.motors:
+        _forces_motors(root.find("actuator") if root.find("actuator") is not None else sub(root, "actuator"),
+                           model)
     keys = sub(root, "keyframe")
     activation = float(model.simulation.get("activation", 0.0))
     for name, q in keyframes(model, cfg["rest_clearance"]).items():
         extra = {}
         if model.muscles:
-            extra = {"act": vec([activation] * len(model.muscles)), "ctrl": vec([activation] * len(model.muscles))}
+            extra = {"act": vec([activation] * len(model.muscles))}
+        motors = written_motors(model)
+        if model.muscles or motors:
+            extra["ctrl"] = vec([activation] * len(model.muscles) + [0.0] * len(motors))
         sub(keys, "key", name=name, qpos=vec(q), **extra)
     write(root, path, comment=f"generated by mbuild from recipe '{model.name}'; do not edit")
+
+
+def default_state(model: Model) -> dict[str, float] | None:
+    """MuJoCo's qpos0 of a reference model: its default state (the `rest` keyframe, every coupling
+    satisfied), so that a model loaded without a keyframe starts where OpenSim does instead of
+    snapping its coupled and locked joints there from zero; None for a recipe's model (qpos0 = 0,
+    the zero pose)."""
+    if not is_world(model):
+        return None
+    q = model.apply_couplings(model.pose_vector(model.poses.get("rest", {}))[None])[0]
+    return {n: float(v) for n, v in zip(model.dof_names(), q)}
+
+
+def rest_frame(j, qpos0: dict[str, float] | None):
+    """(R, p) of the child body in the parent with every DoF at its qpos0, the DoFs' axes in the body
+    frame and their `ref` (= qpos0) values.
+
+    MuJoCo turns a body by its joints in order, each by (qpos - ref) about its axis in the frame the
+    previous ones left, from the body frame as written. With the body written at the rest rotations
+    R_1 ... R_n (the joint frame times them, times the inverse child offset), the motion from there
+    is R_1 D_1 R_2 D_2 ... R_n D_n (D_k the rotation by qpos_k - ref_k) exactly when joint k's axis
+    is stated as (R_{k+1} ... R_n)^T a_k, and a slide's (before every rotation) as (R_1 ... R_n)^T a:
+    exact at every pose, and qpos0 = the default state."""
+    refs = [0.0 if qpos0 is None else qpos0[d.name] for d in j.dofs]
+    hinge_seen = False
+    ordered = True  # slides first, as OpenSim's SpatialTransform (a slide after a rotation: no refs)
+    for d in j.dofs:
+        hinge_seen |= d.kind == "hinge"
+        ordered &= not (hinge_seen and d.kind == "slide")
+    if not any(refs) or not ordered:
+        Rb, pb = body_frame(j)
+        return Rb, pb, [j.child_rotation @ d.axis for d in j.dofs], [0.0] * len(j.dofs)
+    t = np.zeros(3)
+    Rs = []
+    for d, r in zip(j.dofs, refs):
+        if d.kind == "slide":
+            t = t + np.asarray(d.axis, float) * r
+        else:
+            Rs.append(axis_angle_matrices(np.asarray(d.axis, float), np.array([r]))[0])
+    after = [np.eye(3)] * (len(Rs) + 1)  # after[k] = R_{k+1} ... R_n
+    for k in range(len(Rs) - 1, -1, -1):
+        after[k] = Rs[k] @ after[k + 1]
+    R_rest = after[0]
+    axes, k = [], 0
+    for d in j.dofs:
+        if d.kind == "slide":
+            axes.append(j.child_rotation @ (R_rest.T @ d.axis))
+        else:
+            axes.append(j.child_rotation @ (after[k + 1].T @ d.axis))
+            k += 1
+    R = j.rotation @ R_rest @ j.child_rotation.T
+    p = j.position + j.rotation @ t - R @ j.child_position
+    return R, p, axes, refs
+
+
+def held_fixed(model: Model, j) -> bool:
+    """Every DoF of `j` held at a constant (locked coordinates, constant axes)."""
+    return bool(j.dofs) and all(d.name in model.couplings and model.couplings[d.name].driver is None
+                                for d in j.dofs)
+
+
+def written_dofs(model: Model) -> list[str]:
+    """The DoFs the MJCF has a joint for, in qpos order (those of a held-fixed joint have none)."""
+    world = is_world(model)
+    return [d.name for j in model.ordered_joints() if not (world and held_fixed(model, j)) for d in j.dofs]
+
+
+def written_motors(model: Model) -> list:
+    """The motors the MJCF has: those on a DoF without a joint (held fixed) act on nothing."""
+    written = set(written_dofs(model))
+    return [m for m in model.motors if m.dof is None or m.dof in written]
+
+
+def shifted(coefs: np.ndarray, x0: float, y0: float) -> np.ndarray:
+    """Coefficients of P(u) = p(x0 + u) - y0: MuJoCo's joint equality is about qpos0,
+    q1 - q1_0 = P(q2 - q2_0)."""
+    c = np.zeros(5)
+    c[: len(coefs)] = coefs
+    if x0 == 0.0 and y0 == 0.0:
+        return c
+    out = np.polynomial.polynomial.Polynomial(c)(np.polynomial.polynomial.Polynomial([x0, 1.0])).coef
+    out = np.r_[out, np.zeros(5)][:5]
+    out[0] -= y0
+    return out
 
 
 def body_frame(j) -> tuple[np.ndarray, np.ndarray]:
@@ -221,17 +332,25 @@ def body_frame(j) -> tuple[np.ndarray, np.ndarray]:
     return R, j.position - R @ j.child_position
 
 
-def _equalities(root, model: Model) -> None:
-    """Each coupled DoF as MuJoCo's joint equality: q1 = sum_k c_k q2^k (both about qpos0 = 0); a held
-    DoF (no driver) as joint1 alone, which MuJoCo holds at polycoef[0]."""
+def _equalities(root, model: Model, qpos0: dict[str, float] | None = None) -> None:
+    """Each coupled DoF as MuJoCo's joint equality: q1 = sum_k c_k q2^k, stated about qpos0
+    (`shifted`); a held DoF (no driver) as joint1 alone, which MuJoCo holds at qpos0 + polycoef[0]."""
     # as stiff as MuJoCo allows (a time constant of two timesteps): a driven DoF follows its driver
     # also under muscle forces on light bodies (a patella)
     solref = vec([MIN_TIMECONST_STEPS * settings(model)["timestep"], 1.0])
     eq = sub(root, "equality")
+    written = set(written_dofs(model))
     for c in model.couplings.values():
-        coefs = np.zeros(5)
-        coefs[: len(c.coefs)] = c.coefs
-        attrs = {"joint2": c.driver} if c.driver is not None else {}
+        if c.dof not in written:
+            continue
+        driver = c.driver if c.driver in written else None
+        if driver is None and c.driver is not None:
+            # its driver is held fixed (no joint): it is held at its value there, qpos0's
+            coefs = np.zeros(5)
+        else:
+            x0 = qpos0[c.driver] if qpos0 is not None and c.driver is not None else 0.0
+            coefs = shifted(c.coefs, x0, qpos0[c.dof] if qpos0 is not None else 0.0)
+        attrs = {"joint2": driver} if driver is not None else {}
         sub(eq, "joint", name=f"{c.dof}_coupling", joint1=c.dof, polycoef=vec(coefs), solref=solref, **attrs)
 
 
@@ -308,3 +427,142 @@ def geom_xml(el, g: Geom) -> None:
     size = num(g.radius) if g.kind == "sphere" else f"{num(g.radius)} {num(g.half_length)}"
     sub(el, "geom", name=g.name, type=g.kind, size=size, pos=vec(g.pos), quat=vec([w, x, y, z]),
         contype="0", conaffinity="0", group=GEOM_GROUP, rgba=GEOM_RGBA)
+
+
+# ---------------------------------------------- contact, actuators, springs, body constraints
+# The MJCF elements of a reference model's contact, actuators, passive springs and body
+# constraints (the IR's contact_geoms, contact_pairs, motors, dof_springs, equalities), written by
+# `backends.mjcf`.
+# 
+# Contact geometry collides only through the pairs its forces declare (contype = conaffinity = 0,
+# `<contact><pair>` with the pair's solref, solimp, friction). A half-space on the world is a plane; on
+# a moving body (MuJoCo allows planes only on static bodies) a box HALFSPACE_BOX deep and wide whose top
+# face is the boundary. Constraints use site-based equalities (MuJoCo holds the two sites' frames, or
+# points, together, whatever qpos0 is); a constant distance is a spatial tendon through two sites held
+# at the distance by a tendon equality (MuJoCo's is relative to the tendon's length at qpos0, which is
+# computed here by the IR's kinematics at MuJoCo's qpos0).
+HALFSPACE_BOX = 10.0  # m, half-size of the box standing in for a half-space on a moving body
+CONTACT_RGBA = "0.1 0.8 0.8 0.5"
+SITE_SIZE = "0.002"
+
+
+def _quat(R) -> str:
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    return vec([w, x, y, z])
+
+
+def contact_mesh_name(g: ContactGeom) -> str:
+    return f"contact_{g.name}"
+
+
+def _forces_assets(asset, model: Model) -> None:
+    for g in model.contact_geoms.values():
+        if g.kind == "mesh":
+            sub(asset, "mesh", name=contact_mesh_name(g), file=f"{contact_mesh_name(g)}.stl")
+
+
+def _forces_body_items(el, model: Model, body: str, world: bool) -> None:
+    """The contact geoms, actuator sites and constraint sites fixed to `body` (MJCF element `el`)."""
+    for g in model.contact_geoms.values():
+        if g.body != body:
+            continue
+        common = {"name": g.name, "contype": "0", "conaffinity": "0", "rgba": CONTACT_RGBA, "group": "1"}
+        if g.kind == "halfspace":
+            if world:
+                sub(el, "geom", type="plane", size="0 0 1", pos=vec(g.position), quat=_quat(g.rotation), **common)
+            else:
+                centre = g.position - HALFSPACE_BOX * g.rotation[:, 2]
+                sub(el, "geom", type="box", size=vec([HALFSPACE_BOX] * 3), pos=vec(centre),
+                    quat=_quat(g.rotation), **common)
+        elif g.kind == "mesh":
+            sub(el, "geom", type="mesh", mesh=contact_mesh_name(g), pos=vec(g.position), quat=_quat(g.rotation),
+                **common)
+        else:
+            sub(el, "geom", type=g.kind, size=vec(g.size), pos=vec(g.position), quat=_quat(g.rotation), **common)
+    for m in model.motors:
+        if m.body == body:
+            sub(el, "site", name=f"{m.name}_site", pos=vec(m.point), size=SITE_SIZE, group="4")
+        if m.body is not None and (m.ref_body or None) == body:
+            sub(el, "site", name=f"{m.name}_ref", pos="0 0 0", size=SITE_SIZE, group="4")
+    for e in model.equalities:
+        for k, (b, p, R) in enumerate(((e.body1, e.point1, e.rotation1), (e.body2, e.point2, e.rotation2)), 1):
+            if b == body:
+                attrs = {} if np.allclose(R, np.eye(3)) else {"quat": _quat(R)}
+                sub(el, "site", name=f"{e.name}_site{k}", pos=vec(p), size=SITE_SIZE, group="4", **attrs)
+
+
+def _forces_joint_attrs(model: Model, dof: str) -> dict:
+    s = model.dof_springs.get(dof)
+    if s is None:
+        return {}
+    return {"stiffness": num(s.stiffness), "damping": num(s.damping), "springref": num(s.springref)}
+
+
+def _forces_contact(root, model: Model) -> None:
+    if not model.contact_pairs:
+        return
+    el = sub(root, "contact")
+    for p in model.contact_pairs:
+        sub(el, "pair", geom1=p.geom1, geom2=p.geom2, condim="3", friction=vec(p.friction),
+            solref=vec(p.solref), solimp=vec(p.solimp))
+
+
+def _forces_motors(actuators, model: Model) -> None:
+    for m in written_motors(model):
+        attrs = {"ctrllimited": "false"} if m.ctrlrange is None else \
+            {"ctrllimited": "true", "ctrlrange": vec(m.ctrlrange)}
+        if m.dof is not None:
+            sub(actuators, "motor", name=m.name, joint=m.dof, gear=vec(m.gear), **attrs)
+        else:
+            extra = {"refsite": f"{m.name}_ref"} if m.ref_body is not None else {}
+            sub(actuators, "motor", name=m.name, site=f"{m.name}_site", gear=vec(m.gear), **extra, **attrs)
+
+
+def _forces_tendons(root, model: Model):
+    """The constant-distance constraints' tendons (a `<tendon>` element, made when needed)."""
+    held = [e for e in model.equalities if e.kind == "distance"]
+    if not held:
+        return
+    el = root.find("tendon")
+    if el is None:
+        el = sub(root, "tendon")
+    for e in held:
+        t = sub(el, "spatial", name=f"{e.name}_tendon", width="0.0005")
+        sub(t, "site", site=f"{e.name}_site1")
+        sub(t, "site", site=f"{e.name}_site2")
+
+
+def _forces_equalities(root, model: Model, solref: str, qpos0: dict[str, float] | None = None) -> None:
+    if not model.equalities:
+        return
+    eq = root.find("equality")
+    if eq is None:
+        eq = sub(root, "equality")
+    lengths = _forces_lengths_at_qpos0(model, qpos0)
+    for e in model.equalities:
+        s1, s2 = f"{e.name}_site1", f"{e.name}_site2"
+        if e.kind == "weld":
+            sub(eq, "weld", name=e.name, site1=s1, site2=s2, solref=solref)
+        elif e.kind == "connect":
+            sub(eq, "connect", name=e.name, site1=s1, site2=s2, solref=solref)
+        else:
+            sub(eq, "tendon", name=e.name, tendon1=f"{e.name}_tendon",
+                polycoef=vec([e.length - lengths[e.name], 0, 0, 0, 0]), solref=solref)
+
+
+def _forces_lengths_at_qpos0(model: Model, qpos0: dict[str, float] | None) -> dict[str, float]:
+    """Each constant-distance pair's distance in MuJoCo's qpos0 (the joints at qpos0, the couplings
+    not applied: MuJoCo's tendon equality is relative to it)."""
+    held = [e for e in model.equalities if e.kind == "distance"]
+    if not held:
+        return {}
+    raw = dataclasses.replace(model, couplings={})
+    kin = Kinematics(raw)
+    q = np.array([0.0 if qpos0 is None else qpos0[n] for n in kin.dof_names])
+    R, p = kin.forward(q)
+    out = {}
+    for e in held:
+        a = R[0, kin.index[e.body1]] @ e.point1 + p[0, kin.index[e.body1]]
+        b = R[0, kin.index[e.body2]] @ e.point2 + p[0, kin.index[e.body2]]
+        out[e.name] = float(np.linalg.norm(a - b))
+    return out

@@ -22,6 +22,7 @@ dependent coordinate are composed with its coupling, so every driver is an indep
 from __future__ import annotations
 
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,8 +32,11 @@ import numpy as np
 from mbuild.core.outfolder import regular_input
 from mbuild.inputs.osim_check import check_numbers
 from mbuild.core.errors import MbuildError
-from mbuild.core.simtk import mat33, rotation, vec3
+from mbuild.core.simtk import vec3
+from mbuild.inputs import check
+from mbuild.inputs import osim_forces as forces
 from mbuild.inputs.choices import DEFAULT, Choices
+from mbuild.inputs.osim_forces import element
 from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, Waypoint, WrapObject
 
 # the physics choices (min_mass, min_inertia, coupling_degree, limits, ...) are data: choices.py
@@ -44,16 +48,6 @@ WRAP_TYPES = ("WrapCylinder", "WrapSphere", "WrapEllipsoid", "WrapTorus")
 PATH_POINT_TYPES = ("PathPoint", "ConditionalPathPoint", "MovingPathPoint")
 
 
-def element(kind: str, name: str, *rest: str) -> str:
-    """The path of a model element in the .osim document, for error messages."""
-    sets = {"Joint": "JointSet", "Body": "BodySet", "Force": "ForceSet", "Constraint": "ConstraintSet"}
-    group = next((v for k, v in sets.items() if kind.endswith(k) or kind == k), None)
-    if kind.endswith("Muscle") or kind.endswith("Actuator"):
-        group = "ForceSet"
-    base = f"/OpenSimDocument/Model/{group or kind}/objects/{kind}[@name='{name}']"
-    return "/".join([base, *rest])
-
-
 @dataclass
 class Notes:
     """What the reader approximated or left out, for the report."""
@@ -62,7 +56,7 @@ class Notes:
     unphysical_inertia: list[str] = field(default_factory=list)
     conditional_points: list[dict] = field(default_factory=list)
     moving_points: list[dict] = field(default_factory=list)
-    skipped_forces: list[str] = field(default_factory=list)
+    skipped_forces: list[str] = field(default_factory=list)  # element path: why it is not converted
     meshes: dict[str, list[dict]] = field(default_factory=dict)  # body -> [{file, R, p, scale}]
     missing_meshes: list[str] = field(default_factory=list)
     dependent: dict[str, str] = field(default_factory=dict)  # coordinate -> how it is represented
@@ -74,10 +68,7 @@ class Notes:
     live: tuple | None = field(default=None, repr=False)
 
 
-def _frame(frame) -> tuple[str, np.ndarray, np.ndarray]:
-    """(base body name, R, p) of an OpenSim frame in its base frame."""
-    X = frame.findTransformInBaseFrame()
-    return frame.findBaseFrame().getName(), rotation(X.R()), vec3(X.p())
+_frame = forces.frame  # (base body, R, p) of a frame: one definition, with the other readers'
 
 
 def _fn(opensim, f):
@@ -201,8 +192,9 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
         opensim.Logger.setLevelString("error")
     except Exception:  # older bindings
         pass
+    copy = _utf8_copy(path, root)
     try:
-        osim = opensim.Model(f)
+        osim = opensim.Model(str(copy or path))
         state = osim.initSystem()
     except Exception as e:  # OpenSim raises RuntimeError (sometimes others) with its own message
         unknown = re.search(r"object type '\{?(\w+)\}?' is not a registered Object", str(e))
@@ -212,6 +204,9 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
                               "that is not loaded): OpenSim would ignore the element", file=f,
                               key=_xpath(el)) from None
         raise MbuildError(f"OpenSim cannot load the model: {str(e).strip()[:600]}", file=f) from None
+    finally:
+        if copy is not None:
+            copy.unlink()
     notes = Notes()
     try:
         return _read(opensim, osim, state, path, notes, warn, choices), notes
@@ -232,18 +227,13 @@ def _check_document(path: Path):
     """A clear refusal before OpenSim sees the file: missing, not XML, not an OpenSim document, a
     number that is NaN (or infinite where a length, angle or mass is), a range whose minimum
     exceeds its maximum. Returns the document's root element."""
-    from lxml import etree
-
     f = str(path)
     if not path.exists():
         raise MbuildError("file not found", file=f)
     if path.is_dir():
         raise MbuildError("is a directory, not an .osim file", file=f)
     regular_input(path, ".osim model")  # a FIFO would block the parser
-    try:
-        root = etree.parse(f, etree.XMLParser(huge_tree=True)).getroot()
-    except (OSError, etree.XMLSyntaxError) as e:
-        raise MbuildError(f"not an XML document ({e}); expected an OpenSim .osim model", file=f) from None
+    root = _parse(path).getroot()
     if root.tag != "OpenSimDocument" or root.find("Model") is None:
         raise MbuildError(f"root element <{root.tag}> is not an OpenSim document: expected "
                           "<OpenSimDocument><Model>", file=f, key=f"/{root.tag}")
@@ -273,6 +263,48 @@ def _check_document(path: Path):
                               "'min max'", file=f, key=_xpath(el))
     check_numbers(root, f, _xpath)  # arity, finiteness and range of every number mbuild uses
     return root
+
+
+def _parse(path: Path):
+    """The document as lxml reads it, accepting what OpenSim writes and reads: element names with
+    `::` (OpenSim 4.6 writes `HuntCrossleyForce::ContactParametersSet` itself; XML namespaces make
+    that a QName error, which is the only error forgiven) and any encoding the declaration states
+    (UTF-16, ISO-8859-1: lxml decodes them; `read` hands OpenSim a UTF-8 copy). Anything else that
+    is not well-formed XML is refused."""
+    from lxml import etree
+
+    f = str(path)
+    if not path.is_file():  # stat only: opening a FIFO would block until a writer comes
+        raise MbuildError("not a regular file (a FIFO, socket or device); expected an .osim file", file=f)
+    parser = etree.XMLParser(huge_tree=True, recover=True)
+    try:
+        doc = etree.parse(f, parser)
+    except (OSError, etree.XMLSyntaxError) as e:
+        raise MbuildError(f"not an XML document ({e}); expected an OpenSim .osim model", file=f) from None
+    errors = [e for e in parser.error_log if e.level >= etree.ErrorLevels.ERROR
+              and not (e.domain == etree.ErrorDomains.NAMESPACE and e.type_name == "NS_ERR_QNAME")]
+    if errors or doc.getroot() is None:
+        e = errors[0] if errors else None
+        why = f"{e.message.strip()}, line {e.line}" if e is not None else "no root element"
+        raise MbuildError(f"not an XML document ({why}); expected an OpenSim .osim model", file=f)
+    return doc
+
+
+def _utf8_copy(path: Path, root):
+    """A temporary UTF-8 copy of a document in another encoding (Simbody's XML reader takes UTF-8
+    and single-byte text only: a UTF-16 file fails inside OpenSim, and an ISO-8859-1 name would
+    reach the IR as raw bytes), or None when the file is UTF-8 (or ASCII) already."""
+    import tempfile
+
+    from lxml import etree
+
+    encoding = (root.getroottree().docinfo.encoding or "UTF-8").upper().replace("_", "-")
+    if encoding in ("UTF-8", "UTF8", "ASCII", "US-ASCII"):
+        return None
+    fd, name = tempfile.mkstemp(suffix=".osim", prefix=f".{path.stem}-utf8-")
+    with os.fdopen(fd, "wb") as out:
+        out.write(etree.tostring(root.getroottree(), encoding="UTF-8", xml_declaration=True))
+    return Path(name)
 
 
 def _xpath(el) -> str:
@@ -308,6 +340,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
             if a.coord is not None and a.linear and abs(a.linear[0]) == 1.0 and a.linear[1] == 0.0 \
                     and a.coord not in own:
                 own[a.coord] = (jname, id(a))
+    hidden = _spline_only(specs, own, coords, couplers)
     model = Model(osim.getName(), "ground", False, bodies, joints, LimitSpring(0.0, 0.0, 0.0))
     model.gravity = vec3(osim.getGravity())
     model.simulation = {"mujoco": {"min_inertia": ch.min_dof_inertia}}
@@ -322,6 +355,8 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
         if joints_child.child == "ground":
             raise MbuildError("a joint whose child is ground (a reversed joint) is not supported", key=where)
         joints[joints_child.child] = joints_child
+    for coord, (parent, R, p, kind) in hidden.items():
+        _hidden_joint(model, coords[coord], parent, R, p, kind, ch, notes)
     for name in bodies:
         if name != "ground" and name not in joints:
             raise MbuildError(f"body {name} has no joint", key=element("Body", name))
@@ -353,9 +388,68 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     _wraps(opensim, osim, model)
     _markers(osim, model)
     _muscles(opensim, osim, state, model, notes, warn, (couplers, own, coords, ch))
+    notes.skipped_forces += forces.contact_geometry(opensim, osim, model, [path.parent, path.parent / "Geometry"])
+    notes.skipped_forces += forces.contact_forces(opensim, osim, model, ch.contact_impact_speed)
+    notes.skipped_forces += forces.actuators(opensim, osim, model)
+    notes.skipped_forces += forces.passive(opensim, osim, state, model)
+    notes.skipped_forces += forces.constraints(opensim, osim, model, ch)
+    notes.skipped_forces += _unconverted(osim)
+    for item in notes.skipped_forces:
+        warn(f"warning: {path}: not converted: {item}")
     check_order(model)
     _geometry(opensim, osim, path, notes, warn)
     return model
+
+
+IDENTITY_TOL = 1e-9  # rad or m: an axis function this close to q over the range is the identity
+
+
+def _spline_only(specs, own, coords, couplers) -> dict:
+    """Coordinates that drive transform axes but none as LinearFunction 1 0 (Neck6D, MoBL-ARMS):
+    an axis whose function is the identity over the range all the same (MoBL-ARMS's wrist spline
+    x = y) becomes the coordinate's own; any other gets a hidden joint (returned: coordinate ->
+    (parent body, joint frame R, p, kind)) that every axis follows by a fitted polynomial."""
+    hidden = {}
+    for jname, (j, _, axes, _) in specs.items():
+        for a in axes:
+            c = a.coord
+            if c is None or c in own or c in couplers or c not in coords:
+                continue
+            lo, hi = _range(coords[c])
+            x = np.linspace(lo, hi, 201) if hi > lo else np.array([lo])
+            y = a.func(x)
+            for sign in (1.0, -1.0):
+                if np.abs(y - sign * x).max() <= IDENTITY_TOL:
+                    a.linear = (sign, 0.0)
+                    own[c] = (jname, id(a))
+                    break
+    for jname, (j, _, axes, _) in specs.items():
+        for a in axes:
+            c = a.coord
+            if c is None or c in own or c in couplers or c not in coords or c in hidden:
+                continue
+            parent, R, p = _frame(j.getParentFrame())
+            kind = "hinge" if coords[c].getMotionType() == 1 else "slide"  # Coordinate.Rotational = 1
+            hidden[c] = (parent, R, p, kind)
+    for c in hidden:
+        own[c] = ("__hidden__", None)
+    return hidden
+
+
+def _hidden_joint(model: Model, c, parent, R, p, kind, ch: Choices, notes: Notes) -> None:
+    """A massless carrier body on the coordinate's joint frame with one DoF named after it: MuJoCo's
+    joint for a coordinate that only drives spline axes (they follow it by equalities)."""
+    name = c.getName()
+    carrier = f"{name}_coordinate"
+    lo, hi = _range(c)
+    model.bodies[carrier] = Body(carrier, "coordinate_carrier", None,
+                                 Inertial(ch.min_mass, np.zeros(3), np.eye(3) * ch.min_inertia))
+    model.joints[carrier] = Joint(f"{carrier}_joint", parent, carrier, p, R,
+                                  [Dof(name, np.array([0.0, 0.0, 1.0]), lo, hi, locked=bool(c.get_locked()),
+                                       kind=kind, limited=bool(c.get_clamped()))])
+    model.simulation.setdefault("mujoco", {}).setdefault("dof_armature", {})[name] = ch.min_dof_inertia
+    notes.dependent[name] = ("a hidden joint on a massless carrier body: the coordinate drives only "
+                             "spline-shaped axes, which follow it by fitted polynomials")
 
 
 def _body(b, notes: Notes, ch: Choices) -> Body:
@@ -399,9 +493,11 @@ def _couplers(opensim, osim) -> dict:
     for c in osim.getConstraintSet():
         kind = c.getConcreteClassName()
         where = element(kind, c.getName())
+        if kind in forces.CONSTRAINTS:
+            continue  # body constraints: osim_forces.constraints
         if kind != "CoordinateCouplerConstraint":
-            raise MbuildError(f"constraint type {kind} is not supported; supported: CoordinateCouplerConstraint",
-                              key=where)
+            raise MbuildError(f"constraint type {kind} is not supported; supported: CoordinateCouplerConstraint, "
+                              f"{', '.join(forces.CONSTRAINTS)}", key=where)
         if not c.get_isEnforced():
             continue
         cc = opensim.CoordinateCouplerConstraint.safeDownCast(c)
@@ -625,10 +721,6 @@ def coords_of(model, coord, ctx):
 
 def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> None:
     muscles = osim.getMuscles()
-    names = {muscles.get(i).getName() for i in range(muscles.getSize())}
-    for f in osim.getForceSet():
-        if f.getName() not in names and f.getConcreteClassName() != "CoordinateLimitForce":
-            notes.skipped_forces.append(f"{f.getConcreteClassName()} {f.getName()}")
     osim.realizePosition(state)
     pending = []  # conditional points to fit (paths.fit_conditional)
     for i in range(muscles.getSize()):
@@ -689,6 +781,32 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
         notes.live = (opensim, osim, state, ctx[3])
 
 
+CONVERTED_FORCES = (*forces.CONTACT_FORCES, *forces.ACTUATORS, *forces.PASSIVE, "CoordinateLimitForce")
+
+
+def _unconverted(osim) -> list[str]:
+    """Forces of no converted kind, controllers, probes and free components, by element path."""
+    muscles = osim.getMuscles()
+    names = {muscles.get(i).getName() for i in range(muscles.getSize())}
+    out = []
+    for f in osim.getForceSet():
+        kind = f.getConcreteClassName()
+        if f.getName() not in names and kind not in CONVERTED_FORCES:
+            out.append(f"{element(kind, f.getName())}: force type {kind} is not converted (converted: muscles, "
+                       f"{', '.join(CONVERTED_FORCES)})")
+    for group, items in (("ControllerSet", osim.getControllerSet()), ("ProbeSet", osim.getProbeSet())):
+        for i in range(items.getSize()):
+            c = items.get(i)
+            out.append(f"/OpenSimDocument/Model/{group}/objects/{c.getConcreteClassName()}[@name='{c.getName()}']: "
+                       "not converted (MuJoCo takes controls from its user)")
+    comps = osim.getPropertyByName("components")
+    for i in range(comps.size()):
+        c = comps.getValueAsObject(i)
+        out.append(f"/OpenSimDocument/Model/components/{c.getConcreteClassName()}[@name='{c.getName()}']: "
+                   "not converted")
+    return out
+
+
 def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
     """Mesh files attached to every frame, gathered per base body with their frame and scale."""
     search = [path.parent, path.parent / "Geometry"]
@@ -704,6 +822,11 @@ def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
                 continue
             fname = mesh.get_mesh_file()
             found = next((d / fname for d in search if (d / fname).is_file()), None)
+            if found is not None and found.stat().st_size > check.MAX_BYTES:
+                notes.missing_meshes.append(f"{base}: {fname} (larger than {check.MAX_BYTES} bytes)")
+                warn(f"warning: {found}: mesh file larger than {check.MAX_BYTES} bytes (the bound `build` "
+                     f"puts on its inputs); body {base} is drawn without it")
+                continue
             if found is None:
                 notes.missing_meshes.append(f"{base}: {fname}")
                 warn(f"warning: {path}: body {base}: mesh file {fname} not found (looked in "
