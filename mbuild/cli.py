@@ -26,8 +26,8 @@ Start here:
                                          drop the built mouse onto a floor (mujoco|pybullet|opensim)
 
 The input data (bone meshes, skeleton) is read from the data root: --data DIR, else
-$MBUILD_DATA, else ../shared/data beside this repository; every file is checked against
-sources/manifest.yaml. Bad input stops with a message naming the file and key (exit code 2).
+$MBUILD_DATA, else `data = "DIR"` in ~/.config/mbuild/config.toml, else ../shared/data beside
+the checkout; every file is checked against the sources manifest (sources/manifest.yaml). Bad input stops with a message naming the file and key (exit code 2).
 A failed validation check is exit code 1 (the previous outputs stay); an internal error is exit
 code 3, its traceback in $XDG_CACHE_HOME/mbuild/last-error.log (default ~/.cache/mbuild/).
 """
@@ -40,7 +40,8 @@ def cli():
 
 
 data_option = click.option("--data", type=click.Path(file_okay=False), default=None,
-                           help="Data root (default: $MBUILD_DATA, else ../shared/data beside the repository).")
+                           help="Data root (default: $MBUILD_DATA, else `data` in ~/.config/mbuild/config.toml, else "
+                           "../shared/data beside the checkout).")
 
 
 def _log(msg: str) -> None:
@@ -194,13 +195,13 @@ def sources():
 
 
 @sources.command("check")
-@click.option("--manifest", default=None, type=click.Path(dir_okay=False), help="Default sources/manifest.yaml.")
+@click.option("--manifest", default=None, type=click.Path(dir_okay=False), help="Default: the package's own (sources/manifest.yaml in a checkout).")
 @data_option
 def sources_check(manifest, data):
     """Verify that every file in the manifest exists under the data root and is unchanged."""
-    from mbuild.inputs.sources import REPO_ROOT, Manifest, data_root
+    from mbuild.inputs.sources import MANIFEST, Manifest, data_root
 
-    m = Manifest(Path(manifest) if manifest else REPO_ROOT / "sources" / "manifest.yaml", data_root(data))
+    m = Manifest(Path(manifest) if manifest else MANIFEST, data_root(data))
     for key in m.sources:
         m.resolve(key)
     click.echo(f"{len(m.sources)} sources verified under {m.root}")
@@ -215,7 +216,7 @@ def sources_lock(recipes, extra, manifest, data):
     """Pin the meshes of RECIPES and the --extra files into the manifest (sha256, units m)."""
     from mbuild.inputs.check import data_path
     from mbuild.inputs.recipe import read
-    from mbuild.inputs.sources import REPO_ROOT, data_root, write_manifest
+    from mbuild.inputs.sources import CHECKOUT, MANIFEST, data_root, write_manifest
 
     root = data_root(data)
     keys = set(extra)
@@ -227,7 +228,9 @@ def sources_lock(recipes, extra, manifest, data):
                 keys.add(b["mesh"])
     units = {k: "m" for k in keys if Path(k).suffix.lower() in (".stl", ".obj", ".ply", ".vtp")}
     units.update({k: "cm" for k in keys if k.endswith(".xyz")})
-    path = Path(manifest) if manifest else REPO_ROOT / "sources" / "manifest.yaml"
+    if not manifest and not CHECKOUT:
+        raise click.UsageError("this mbuild is installed, not a checkout: name the manifest to write with --manifest")
+    path = Path(manifest) if manifest else MANIFEST.resolve()  # the checkout's file (sources/ links to it)
     write_manifest(path, root, sorted(keys), units)
     click.echo(f"pinned {len(keys)} files in {path}")
 

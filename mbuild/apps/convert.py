@@ -17,7 +17,6 @@ from mbuild.core import files as atomic
 from mbuild.core.errors import MbuildError
 from mbuild.backends import mjcf, osim, urdf
 from mbuild.backends.geometry import write_meshes
-from mbuild.inputs.sources import REPO_ROOT
 from mbuild.report import conversion as val
 from mbuild.inputs import osim as reader
 from mbuild.stages import pipeline
@@ -197,6 +196,6 @@ def build(recipe_path, out_dir=None, data: str | None = None, validate: bool = T
     """`mbuild build` of a conversion recipe: its source model converted again with its choices, the
     same outputs as `mbuild convert` (default folder: build/convert/<name> beside the repository)."""
     rec = recipe_file.load(Path(recipe_path), data)
-    out = Path(out_dir) if out_dir else REPO_ROOT / "build" / "convert" / rec.name
+    out = Path(out_dir) if out_dir else Path("build") / "convert" / rec.name
     return convert(rec.osim, out, progress=progress, validate=validate, warn=warn, choices=rec.choices,
                    name=rec.name, gravity=rec.gravity, source_root=rec.source_root, data=data)

@@ -1,4 +1,5 @@
-"""Content-addressed cache of stage results (JSON under build/.cache/, or $MBUILD_CACHE): a stage's
+"""Content-addressed cache of stage results (JSON under $MBUILD_CACHE, else the
+config file's `cache`, else ~/.cache/mbuild/stages: see `sources.cache_folder`): a stage's
 output is reused when nothing it depends on (its settings, the sources' checksums, the skeleton,
 its code) changed. Deleting the folder is always safe.
 
@@ -18,7 +19,7 @@ from pathlib import Path
 
 from mbuild.core.files import write_text
 from mbuild.core.errors import MbuildError
-from mbuild.inputs.sources import REPO_ROOT
+from mbuild.inputs.sources import cache_folder
 
 PACKAGE = Path(__file__).resolve().parents[1]  # the mbuild package
 SCHEMA = "mbuild-cache/1"
@@ -36,7 +37,7 @@ def key(*parts, code: tuple[str, ...] = ()) -> str:
 
 
 def folder() -> Path:
-    return Path(os.environ.get("MBUILD_CACHE") or REPO_ROOT / "build" / ".cache")
+    return cache_folder()
 
 
 def _unusable(path: Path, why: str) -> MbuildError:

@@ -16,10 +16,8 @@ from scipy.spatial.transform import Rotation
 from mbuild.inputs import check
 from mbuild.core.errors import MbuildError
 from mbuild.core.model import Body, Dof, Joint, LimitSpring, MeshRef, Model
-from mbuild.inputs.sources import REPO_ROOT, Manifest, data_root
-
-# Charles et al.'s landmarks on this model's bones (read by the register stage; checked here)
-LANDMARKS = REPO_ROOT / "sources" / "landmarks" / "charles_to_mouse.yaml"
+from mbuild.inputs.sources import LANDMARKS, Manifest, data_root  # LANDMARKS: Charles et al.'s landmarks on
+# this model's bones (package data; read by the register stage, checked here)
 
 DEFAULT_LIMITS = {"stiffness": 0.01, "damping": 1e-4, "transition": 5.0}
 
@@ -130,7 +128,7 @@ def prepare(path: Path, data: str | None = None) -> tuple[Model, dict, Manifest,
         manifest_path = (path.parent / doc["sources"]).resolve()
     except (OSError, RuntimeError, ValueError) as e:
         raise MbuildError(f"not a usable path: {e}", file=path, key="sources") from None
-    manifest = Manifest(manifest_path, data_root(data), referrer=str(path))
+    manifest = Manifest(manifest_path, data_root(data, near=path), referrer=str(path))
     model = build_model(doc, path, manifest)
     f = str(path)
     for i, m in enumerate(doc.get("muscles") or []):

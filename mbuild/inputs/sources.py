@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import yaml
@@ -14,27 +16,95 @@ from mbuild.core.errors import MbuildError
 from mbuild.core.files import sha256, write_text
 from mbuild.inputs.check import data_path, read_yaml, shorten
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_DATA_ROOT = REPO_ROOT.parent / "shared" / "data"
+# What the package carries (importlib.resources finds it in a checkout, an editable install and a
+# wheel alike): the paper's tables, Charles et al.'s landmarks and the sources manifest
+PACKAGE_DATA = Path(str(resources.files("mbuild").joinpath("data")))
+TABLES = PACKAGE_DATA / "tables"
+LANDMARKS = PACKAGE_DATA / "landmarks" / "charles_to_mouse.yaml"
+MANIFEST = PACKAGE_DATA / "manifest.yaml"
 DATA_ENV = "MBUILD_DATA"
+CACHE_ENV = "MBUILD_CACHE"
 LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 
-def data_root(option: str | os.PathLike | None = None) -> Path:
-    """The data root: the --data option, else $MBUILD_DATA, else ../shared/data beside the repository."""
+def _checkout_of(path: Path) -> Path | None:
+    """The mbuild checkout (a folder with pyproject.toml and mbuild/__init__.py) holding `path`."""
+    for p in [path, *path.parents]:
+        if (p / "pyproject.toml").is_file() and (p / "mbuild" / "__init__.py").is_file():
+            return p
+    return None
+
+
+# the checkout this package runs from (None when installed from a wheel: then site-packages holds it)
+CHECKOUT = _checkout_of(Path(__file__).resolve().parent)
+DEFAULT_DATA_ROOT = (CHECKOUT or Path.cwd()).parent / "shared" / "data"  # beside the checkout
+
+
+def config_file() -> Path:
+    """The user's settings: $XDG_CONFIG_HOME/mbuild/config.toml (default ~/.config/mbuild/config.toml)."""
+    base = os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config"
+    return Path(base) / "mbuild" / "config.toml"
+
+
+def config() -> dict:
+    """The config file's settings (`data = "..."`, `cache = "..."`; relative paths are relative to
+    the file's folder), {} if there is none. A file that is not TOML is a clean error naming it."""
+    path = config_file()
+    if not path.is_file():
+        return {}
+    try:
+        doc = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise MbuildError(f"the config file cannot be read as TOML: {e}", file=path) from None
+    for key in ("data", "cache"):
+        if key in doc and not (isinstance(doc[key], str) and doc[key].strip()):
+            raise MbuildError("expected a folder path (a string)", file=path, key=key)
+    return {k: (path.parent / doc[k]) for k in ("data", "cache") if k in doc}
+
+
+def data_candidates(option=None, near: str | os.PathLike | None = None) -> list[tuple[Path, str]]:
+    """Where the data root may be, in order: --data, $MBUILD_DATA, the config file, ../shared/data
+    beside the checkout this package runs from, ../shared/data beside the checkout holding `near`
+    (the recipe). The first one set wins; the checkouts' folders are only tried when nothing is set."""
     if option:
-        root, how = Path(option), "--data"
-    elif os.environ.get(DATA_ENV):
-        root, how = Path(os.environ[DATA_ENV]), f"${DATA_ENV}"
-    else:
-        root, how = DEFAULT_DATA_ROOT, "the default data root"
-    if not root.is_dir():
-        raise MbuildError(
-            f"data root not found (set by {how}); point --data or ${DATA_ENV} at the folder "
-            "that holds farms-mouse/ and charles-hindlimb/",
-            file=root,
-        )
-    return root.resolve()
+        return [(Path(option), "--data")]
+    if os.environ.get(DATA_ENV):
+        return [(Path(os.environ[DATA_ENV]), f"${DATA_ENV}")]
+    if "data" in config():
+        return [(config()["data"], f"`data` in {config_file()}")]
+    out = []
+    if CHECKOUT:
+        out.append((CHECKOUT.parent / "shared" / "data", "../shared/data beside the mbuild checkout"))
+    clone = _checkout_of(Path(near).resolve().parent) if near else None
+    if clone and clone != CHECKOUT:
+        out.append((clone.parent / "shared" / "data", "../shared/data beside the recipe's checkout"))
+    return out
+
+
+def data_root(option: str | os.PathLike | None = None, near: str | os.PathLike | None = None) -> Path:
+    """The data root (see `data_candidates` for the order); MbuildError naming where it looked."""
+    tried = data_candidates(option, near)
+    for root, _ in tried:
+        if root.is_dir():
+            return root.resolve()
+    where = "; ".join(f"{root} ({how})" for root, how in tried) or "nowhere: no --data, no $MBUILD_DATA, " \
+        f"no {config_file()} and no checkout"
+    raise MbuildError(
+        f"data root not found (looked in {where}); point --data or ${DATA_ENV} at the folder that holds "
+        f"farms-mouse/ and charles-hindlimb/, or write `data = \"/path/to/data\"` into {config_file()}",
+        file=tried[0][0] if tried else config_file(),
+    )
+
+
+def cache_folder() -> Path:
+    """Where stage results are cached: $MBUILD_CACHE, else `cache` in the config file, else
+    $XDG_CACHE_HOME/mbuild/stages (default ~/.cache/mbuild/stages): never inside the package."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    if "cache" in config():
+        return config()["cache"]
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "mbuild" / "stages"
 
 
 @dataclass(frozen=True)

@@ -13,10 +13,9 @@ import yaml
 
 from mbuild import __version__
 from mbuild.core.files import write_text
-from mbuild.inputs.sources import REPO_ROOT
+from mbuild.inputs.sources import TABLES
 from mbuild.report.validation import passed, summary_lines
 
-TABLES = REPO_ROOT / "sources" / "tables"
 LEFT = re.compile(r"L[A-Z]")  # LHip_flexion, not Lumbar1_flexion: the left side mirrors the right
 
 # (file under DIR/, caption); figures of the paper in its order

@@ -23,7 +23,7 @@ import yaml
 from mbuild.core.errors import MbuildError
 from mbuild.core.kinematics import Kinematics, MusclePaths, length_ranges, sample_poses, span, zero_pose_frames  # noqa: F401 (length_ranges: re-exported)
 from mbuild.core.model import Model, Muscle, Waypoint
-from mbuild.inputs.sources import REPO_ROOT, Manifest
+from mbuild.inputs.sources import TABLES, Manifest
 from mbuild.inputs import cache
 from mbuild.stages import slack
 
@@ -32,7 +32,7 @@ MODELS = {"millard_rt", "degroote", "hill_rigid"}
 
 
 def table2() -> dict:
-    doc = yaml.safe_load((REPO_ROOT / "sources" / "tables" / "table2.yaml").read_text())
+    doc = yaml.safe_load((TABLES / "table2.yaml").read_text())
     cols = doc["columns"]
     return {part: {k: dict(zip(cols, v)) for k, v in doc[part].items()} for part in ("hindlimb", "forelimb")}
 

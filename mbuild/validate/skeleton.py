@@ -11,9 +11,8 @@ import yaml
 from mbuild.core import meshes
 from mbuild.core.kinematics import Kinematics
 from mbuild.core.model import Model
-from mbuild.inputs.sources import REPO_ROOT
+from mbuild.inputs.sources import TABLES
 
-TABLES = REPO_ROOT / "sources" / "tables"
 
 
 def paper_facts() -> dict:
