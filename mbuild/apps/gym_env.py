@@ -1,0 +1,125 @@
+"""`mbuild/Mouse-v0`: the built mouse in MuJoCo as a Gymnasium environment.
+
+    import gymnasium, mbuild
+    env = gymnasium.make("mbuild/Mouse-v0", build="build/mouse")
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+Actions are the muscles' excitations in [0, 1] (one per MuJoCo muscle actuator, in `env.unwrapped.
+muscles` order). Observations (a Dict) are qpos and qvel, the muscles' normalised fibre lengths
+(l_opt), velocities (v_max) and tendon forces (F_max), the proprioception the paper names, and the
+floor's normal force on each colliding body (N, `env.unwrapped.contact_bodies` order). The reward
+is zero until a standing task lands; an episode ends only by the time limit. render_mode
+"rgb_array" renders offscreen (MUJOCO_GL=egl or osmesa where there is no display).
+
+One step is `frame_skip` MuJoCo steps of the model's own timestep (the recipe's `simulation.mujoco`):
+20 x 0.5 ms = 10 ms by default. MuJoCo's warnings (d.warning: bad contacts, instability) are
+counted in info["mujoco_warnings"], and a state that is no longer finite ends the episode."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+# MuJoCo picks its OpenGL platform once, when first imported: with no display, offscreen EGL
+if "mujoco" not in sys.modules and not os.environ.get("DISPLAY") and not os.environ.get("MUJOCO_GL"):
+    os.environ["MUJOCO_GL"] = "egl"
+
+import gymnasium  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from gymnasium import spaces  # noqa: E402
+
+from mbuild.apps.api import load, muscle_state  # noqa: E402
+
+FRAME_SKIP = 20  # MuJoCo steps per env step: 10 ms at the built model's 0.5 ms timestep
+
+
+class MouseEnv(gymnasium.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+
+    def __init__(self, build: str = "build/mouse", frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
+                 width: int = 640, height: int = 480, camera: str | int = -1, reset_noise_scale: float = 0.0,
+                 keyframe: str = "rest"):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r}: expected one of {self.metadata['render_modes']}")
+        self.build = load(build)
+        self.model, self.data = self.build.mujoco(keyframe)
+        self.keyframe = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
+        self.frame_skip = int(frame_skip)
+        self.render_mode, self.width, self.height, self.camera = render_mode, width, height, camera
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        self._renderer = None
+        m = self.model
+        self.muscles = [m.actuator(i).name for i in range(m.nu)]
+        floor = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
+        self._floor = set(floor)
+        colliding = sorted({int(m.geom_bodyid[g]) for g in range(m.ngeom) if m.geom_contype[g] and g not in self._floor})
+        self.contact_bodies = [m.body(b).name for b in colliding]
+        self._contact_slot = {b: i for i, b in enumerate(colliding)}
+        self.action_space = spaces.Box(0.0, 1.0, (m.nu,), np.float32)
+        box = lambda n: spaces.Box(-np.inf, np.inf, (n,), np.float64)  # noqa: E731
+        self.observation_space = spaces.Dict({
+            "qpos": box(m.nq), "qvel": box(m.nv), "muscle_length": box(m.nu), "muscle_velocity": box(m.nu),
+            "muscle_force": box(m.nu), "contacts": spaces.Box(0.0, np.inf, (len(colliding),), np.float64)})
+        self._warnings = 0
+
+    @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep) * self.frame_skip
+
+    def _contacts(self) -> np.ndarray:
+        out = np.zeros(len(self.contact_bodies))
+        f = np.zeros(6)
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if (g1 in self._floor) == (g2 in self._floor):
+                continue
+            body = int(self.model.geom_bodyid[g2 if g1 in self._floor else g1])
+            if body in self._contact_slot:
+                mujoco.mj_contactForce(self.model, self.data, i, f)
+                out[self._contact_slot[body]] += max(f[0], 0.0)  # the normal force, in the contact frame
+        return out
+
+    def _obs(self) -> dict:
+        s = muscle_state(self.model, self.data)
+        return {"qpos": self.data.qpos.copy(), "qvel": self.data.qvel.copy(), "muscle_length": s.length,
+                "muscle_velocity": s.velocity, "muscle_force": s.force, "contacts": self._contacts()}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, self.keyframe)
+        if self.reset_noise_scale:
+            # joint angles jittered about the rest pose (not the free joint's position and orientation)
+            hinge = m.jnt_qposadr[m.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
+            d.qpos[hinge] += self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, len(hinge))
+        mujoco.mj_forward(m, d)
+        self._warnings = int(d.warning.number.sum())
+        return self._obs(), {"time": float(d.time)}
+
+    def step(self, action):
+        m, d = self.model, self.data
+        d.ctrl[:] = np.clip(np.asarray(action, np.float64), 0.0, 1.0)
+        for _ in range(self.frame_skip):
+            mujoco.mj_step(m, d)
+        warnings = int(d.warning.number.sum())
+        obs = self._obs()
+        finite = all(np.isfinite(v).all() for v in obs.values())
+        info = {"time": float(d.time), "mujoco_warnings": warnings - self._warnings}
+        return obs, 0.0, not finite, False, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        self._renderer.update_scene(self.data, camera=self.camera)
+        return self._renderer.render()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
