@@ -10,6 +10,7 @@ import numpy as np
 from mbuild.core.kinematics import Kinematics
 from mbuild.core.model import Model
 from mbuild.engines.opensim import quiet_opensim
+from mbuild.engines.pybullet import quiet_pybullet
 from mbuild.backends.urdf import cut, parent_links
 from mbuild.core.links import link_frames
 
@@ -78,7 +79,7 @@ def pybullet_frames(urdf: Path, bodies: list[str], dof_names: list[str], Q: np.n
     fixed offset. A URDF of fewer than 128 links is queried whole, a larger one in sub-trees."""
     import tempfile
 
-    import pybullet as pb
+    pb = quiet_pybullet()  # without its banner on stderr
 
     P, B = len(Q), len(bodies)
     R = np.empty((P, B, 3, 3))

@@ -24,6 +24,7 @@ from mbuild.core.errors import MbuildError
 from mbuild.apps.simulate import Excitation, Result, model_file
 from mbuild.apps.runtime.pybullet_limits import LimitSprings
 from mbuild.apps.runtime.pybullet_muscles import MuscleRuntime
+from mbuild.engines.pybullet import quiet_pybullet
 
 SETTLE_S = 0.05  # limit excursions are counted after this time (the drop's first impact)
 PYBULLET_MAX_LINKS = 127  # pybullet 3.2.7 answers no state query on 128 links or more
@@ -59,8 +60,9 @@ def _kinetic(pb, uid, n, client):
 
 
 def simulate(folder: Path, seconds: float, excite: str | None = None, log=print, **options) -> Result:
-    import pybullet as pb
     import yaml
+
+    pb = quiet_pybullet()  # without its banner on stderr
 
     urdf = model_file(folder, ".urdf", "URDF")
     sidecar = urdf.with_name(f"{urdf.stem}.muscles.yaml")
