@@ -534,6 +534,19 @@ def simulate(folder, engine, seconds, excite, drop, seed, frames, as_json):
     sys.exit(0 if res.stable else 1)
 
 
+@cli.command()
+@click.argument("build_dir", metavar="BUILD", type=click.Path())
+@click.option("--png", type=click.Path(dir_okay=False), default=None,
+              help="Where the picture goes when there is no display (default ./<name>-view.png).")
+@click.option("--run", is_flag=True, help="Step the physics in real time (default: hold the rest pose).")
+def view(build_dir, png, run):
+    """Open BUILD's MJCF in MuJoCo's viewer, muscles coloured by group (forelimb orange, hindlimb
+    blue). With no display, say so and render the same view to a PNG."""
+    from mbuild.apps.view import view as run_view
+
+    run_view(Path(build_dir), Path(png) if png else None, run=run, log=_log)
+
+
 @cli.command("check")
 @click.argument("recipe", type=click.Path())
 @data_option

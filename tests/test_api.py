@@ -175,3 +175,30 @@ def test_gym_env_renders_offscreen(built_mouse):
         pytest.skip(f"no offscreen OpenGL ({type(e).__name__}: {e}); `make render-deps` installs Mesa's EGL")
     assert img.shape == (120, 160, 3) and img.dtype == np.uint8 and img.std() > 5
     env.close()
+
+
+def test_view_without_a_display_renders_a_png(built_mouse, tmp_path):
+    """`mbuild view` with no display says so and writes a picture in which the muscles show in their
+    groups' colours; it never replaces a file it did not write."""
+    from PIL import Image
+
+    from mbuild.apps.render import GROUP_RGBA
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    png = tmp_path / "v.png"
+    res = subprocess.run([sys.executable, "-m", "mbuild.cli", "view", str(built_mouse), "--png", str(png)], env=env,
+                         capture_output=True, text=True, cwd=tmp_path)
+    if res.returncode == 2 and "cannot render offscreen" in res.stderr and os.environ.get("CI") != "true":
+        pytest.skip("no offscreen OpenGL (EGL) here: `make render-deps` installs it")
+    assert res.returncode == 0, res.stderr
+    assert "no display" in res.stdout and str(png) in res.stdout
+    img = np.asarray(Image.open(png).convert("RGB")).astype(float) / 255
+    for group, rgba in GROUP_RGBA.items():  # shaded, so near the colour's hue: a few hundred pixels at least
+        close = np.linalg.norm(img / np.maximum(img.max(-1, keepdims=True), 1e-6) - np.array(rgba[:3]) / max(rgba[:3]),
+                               axis=-1) < 0.15
+        assert close.sum() > 300, group
+    foreign = tmp_path / "mine.png"
+    foreign.write_bytes(b"not mbuild's")
+    res = subprocess.run([sys.executable, "-m", "mbuild.cli", "view", str(built_mouse), "--png", str(foreign)],
+                         env=env, capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 2 and "not replacing" in res.stderr and foreign.read_bytes() == b"not mbuild's"
