@@ -1,6 +1,6 @@
 """The one page a person opens: DIR/report/index.html, self-contained (inline CSS, no script, no
 network; images referenced by relative paths inside the built folder). It shows what exists, from
-report/validation.json, sources/tables, DIR/analysis/ and the renders, and lists what is missing."""
+report/validation.json, the paper's tables (mbuild/data/tables), DIR/analysis/ and the renders, and lists what is missing."""
 
 from __future__ import annotations
 
