@@ -2,7 +2,7 @@
 conversions' own validation reports (converting any model whose report is missing, or all of them
 with --fresh), so that its numbers are the code's as it is, never typed by hand.
 
-    .venv/bin/python examples/convert_figures.py [--readme README.md] [--out build/convert] [--fresh]
+    .venv/bin/python examples/convert_figures.py [--readme docs/converter.md] [--out build/convert] [--fresh]
 
 Rewrites the block between the README's `<!-- convert:begin -->` and `<!-- convert:end -->`
 markers (appends it if they are missing) and prints it."""
@@ -105,7 +105,7 @@ def main(argv=None) -> None:
     from mbuild.inputs.sources import DEFAULT_DATA_ROOT
 
     ap = argparse.ArgumentParser()
-    ap.add_argument("--readme", default=str(REPO / "README.md"))
+    ap.add_argument("--readme", default=str(REPO / "docs" / "converter.md"), help="the page holding the block")
     ap.add_argument("--out", default=str(REPO / "build" / "convert"))
     ap.add_argument("--data", default=None, help="data root (default: mbuild's)")
     ap.add_argument("--fresh", action="store_true", help="convert every model again")

@@ -1,7 +1,7 @@
 """Regenerate the README's pictures of the model and its Fig. 7 from the built model, so that what
 the README shows is what `mbuild analyse all` made, never pasted by hand.
 
-    .venv/bin/python examples/report_figures.py [--build build/mouse] [--readme README.md] [--images docs/img]
+    .venv/bin/python examples/report_figures.py [--build build/mouse] [--readme docs/report.md] [--images docs/img]
 
 Copies the renders and analysis/fig7.png of the built folder into docs/img/ and rewrites the block
 between the README's `<!-- renders:begin -->` and `<!-- renders:end -->` markers. Run
@@ -10,6 +10,7 @@ between the README's `<!-- renders:begin -->` and `<!-- renders:end -->` markers
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 from pathlib import Path
@@ -24,8 +25,8 @@ PICTURES = [("report/render_lateral.png", "render_lateral.png", "the mouse at it
 FIG7 = ("analysis/fig7.png", "fig7.png", "Fig. 7: maximum moment arm and moment per joint function")
 
 
-def block(build: Path, images: Path, have_fig7: bool) -> str:
-    rel = images.relative_to(REPO).as_posix() if images.is_relative_to(REPO) else images.as_posix()
+def block(build: Path, images: Path, have_fig7: bool, page: Path = REPO / "docs" / "report.md") -> str:
+    rel = Path(os.path.relpath(images, Path(page).resolve().parent)).as_posix()  # links from the page's folder
     where = build.relative_to(REPO).as_posix() if build.is_relative_to(REPO) else build.as_posix()
     lines = [BEGIN, "", f"Produced by `examples/report_figures.py` from `{where}/report/` and `{where}/analysis/` "
              "after `make analysis` (do not edit by hand). Rendered by MuJoCo offscreen (EGL) from the MJCF at its "
@@ -52,7 +53,7 @@ def replace(text: str, block_text: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default=str(REPO / "build" / "mouse"))
-    ap.add_argument("--readme", default=str(REPO / "README.md"))
+    ap.add_argument("--readme", default=str(REPO / "docs" / "report.md"), help="the page holding the block")
     ap.add_argument("--images", default=str(REPO / "docs" / "img"))
     args = ap.parse_args()
     build, images = Path(args.build).resolve(), Path(args.images).resolve()
@@ -67,7 +68,7 @@ def main() -> None:
     for src, name, _ in PICTURES + ([FIG7] if have_fig7 else []):
         (images / name).write_bytes((build / src).read_bytes())
     readme = Path(args.readme)
-    text = block(build, images, have_fig7)
+    text = block(build, images, have_fig7, Path(args.readme))
     readme.write_text(replace(readme.read_text(), text))
     print(text)
 

@@ -1,7 +1,7 @@
 """Regenerate the README's figures from the built models and the examples (the validation summary
 and the simulation block), so that the numbers there are the code's as it is, never typed by hand.
 
-    .venv/bin/python examples/simulation_figures.py [--readme README.md] [--images docs/img]
+    .venv/bin/python examples/simulation_figures.py [--readme docs/simulation.md] [--summary docs/report.md] [--images docs/img]
 
 It runs the whole-body drop in each engine (`mbuild.apps.simulate`), the muscle-driven elbow examples,
 renders the MuJoCo drop (offscreen, EGL), and rewrites the block between the README's
@@ -129,18 +129,21 @@ def replace(text: str, markers: tuple[str, str], block_text: str) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--readme", default=str(REPO / "README.md"))
+    ap.add_argument("--readme", default=str(REPO / "docs" / "simulation.md"), help="the simulation block's file")
+    ap.add_argument("--summary", default=str(REPO / "docs" / "report.md"), help="the validation summary's file")
     ap.add_argument("--images", default="docs/img")
     ap.add_argument("--mujoco", default=str(REPO / "build" / "mouse"))
     ap.add_argument("--pybullet", default=str(REPO / "build" / "mouse-pybullet"))
     ap.add_argument("--opensim", default=str(REPO / "build" / "mouse"))
     args = ap.parse_args()
     folders = {k: Path(getattr(args, k)) for k in ("mujoco", "pybullet", "opensim")}
-    image = render(folders["mujoco"], REPO / args.images / "mujoco_drop.png").relative_to(REPO)
-    text = block(drops(folders), elbows(folders), image)
     readme = Path(args.readme)
-    new = replace(readme.read_text(), (BEGIN, END), text)
-    readme.write_text(replace(new, SUMMARY, summary(folders["mujoco"])))
+    image = render(folders["mujoco"], REPO / args.images / "mujoco_drop.png")
+    image = Path(os.path.relpath(image, readme.resolve().parent))  # the link, from the page's folder
+    text = block(drops(folders), elbows(folders), image)
+    readme.write_text(replace(readme.read_text(), (BEGIN, END), text))
+    page = Path(args.summary)
+    page.write_text(replace(page.read_text(), SUMMARY, summary(folders["mujoco"])))
     print(text)
 
 
