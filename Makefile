@@ -1,6 +1,6 @@
 # make              environment (if needed) + build/mouse, build/mouse-paper, build/mouse-pybullet
 # make test         the test suite (what .ci/run calls)
-# make figures      the README's simulation figures, regenerated from the built models
+# make figures      the simulation figures of docs/simulation.md, regenerated from the built models
 # make render-deps  Debian's Mesa EGL, for MuJoCo's offscreen rendering (root; apt-get)
 # make report-deps  Debian's Chromium, the headless browser the report's test opens it in (root; apt-get)
 # make analysis     every analysis of build/mouse, the renders and build/mouse/report/index.html
@@ -59,7 +59,9 @@ pybullet-512: $(STAMP)
 figures: all render-deps
 	$(BIN)/python examples/simulation_figures.py
 
-test: $(STAMP) render-deps report-deps
+# no root needed: without Mesa's EGL or Chromium their tests skip, saying so; CI (CI=true) installs
+# both first, and there a missing one fails its tests
+test: $(STAMP) $(if $(filter true,$(CI)),render-deps report-deps)
 	$(BIN)/python -m pytest -n 2 -q
 
 bench: $(STAMP)

@@ -21,6 +21,21 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="session")
+def offscreen_gl() -> None:
+    """MuJoCo can render offscreen here (Mesa's EGL, `make render-deps`, root); else the test skips,
+    saying so, and under CI=true fails."""
+    try:
+        import mujoco
+
+        m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
+        mujoco.Renderer(m, 8, 8).close()
+    except Exception as e:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"CI=true but MuJoCo cannot render offscreen ({type(e).__name__}: {e}); make render-deps")
+        pytest.skip(f"MuJoCo cannot render offscreen here ({type(e).__name__}); `make render-deps` (root) installs EGL")
+
+
+@pytest.fixture(scope="session")
 def data_root() -> Path:
     root = Path(os.environ.get(DATA_ENV) or DEFAULT_DATA_ROOT)
     if not (root / "farms-mouse").is_dir():

@@ -162,22 +162,17 @@ def test_gym_env_passes_check_env(built_mouse):
     env.close()
 
 
-def test_gym_env_renders_offscreen(built_mouse):
+def test_gym_env_renders_offscreen(built_mouse, offscreen_gl):
     import gymnasium
 
     env = gymnasium.make("mbuild/Mouse-v0", build=str(built_mouse), render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
-    try:
-        img = env.render()
-    except Exception as e:  # no OpenGL (EGL) here
-        if os.environ.get("CI") == "true":
-            raise
-        pytest.skip(f"no offscreen OpenGL ({type(e).__name__}: {e}); `make render-deps` installs Mesa's EGL")
+    img = env.render()
     assert img.shape == (120, 160, 3) and img.dtype == np.uint8 and img.std() > 5
     env.close()
 
 
-def test_view_without_a_display_renders_a_png(built_mouse, tmp_path):
+def test_view_without_a_display_renders_a_png(built_mouse, tmp_path, offscreen_gl):
     """`mbuild view` with no display says so and writes a picture in which the muscles show in their
     groups' colours; it never replaces a file it did not write."""
     from PIL import Image
@@ -188,8 +183,6 @@ def test_view_without_a_display_renders_a_png(built_mouse, tmp_path):
     png = tmp_path / "v.png"
     res = subprocess.run([sys.executable, "-m", "mbuild.cli", "view", str(built_mouse), "--png", str(png)], env=env,
                          capture_output=True, text=True, cwd=tmp_path)
-    if res.returncode == 2 and "cannot render offscreen" in res.stderr and os.environ.get("CI") != "true":
-        pytest.skip("no offscreen OpenGL (EGL) here: `make render-deps` installs it")
     assert res.returncode == 0, res.stderr
     assert "no display" in res.stdout and str(png) in res.stdout
     img = np.asarray(Image.open(png).convert("RGB")).astype(float) / 255

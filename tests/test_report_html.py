@@ -29,7 +29,7 @@ PROBE = ("<script>window.addEventListener('load',function(){var b=[],im=document
 
 
 @pytest.fixture(scope="module")
-def report(built_mouse, data_root, tmp_path_factory) -> Path:
+def report(built_mouse, data_root, tmp_path_factory, offscreen_gl) -> Path:
     """A copy of the built mouse with the renders, the registration sheet, Fig. 8 (cheap; shown from
     ../analysis/) and the page; the slow analyses left out: the page must list them as not made."""
     from mbuild.apps import analyse as steps

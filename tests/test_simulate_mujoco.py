@@ -174,7 +174,7 @@ def test_simulate_without_a_build_is_a_clear_error(tmp_path):
 
 
 @pytest.mark.slow
-def test_simulate_renders_frames_offscreen(built_mouse, tmp_path):
+def test_simulate_renders_frames_offscreen(built_mouse, tmp_path, offscreen_gl):
     from PIL import Image
 
     res = mbuild("simulate", built_mouse, "--seconds", "0.15", "--frames", tmp_path / "frames")
