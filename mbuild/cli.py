@@ -432,8 +432,22 @@ build_option = click.option("--build", "build_dir", type=click.Path(file_okay=Fa
                             help="The built model's folder (default build/<name>); writes DIR/analysis/.")
 
 
-def _figure(recipe, build_dir, data, name, **kw):
-    """Run mbuild.analysis.<name>.make into DIR/analysis/ and print its summary."""
+def _summary_lines(summary: dict, width: int = 100) -> list[str]:
+    """A figure's summary for a person: one line per key, numbers rounded, long lists cut short."""
+    from mbuild.apps.simulate import plain
+
+    out = []
+    for k, v in summary.items():
+        if isinstance(v, (list, dict)) and len(v) > 6:
+            text = f"{len(v)} entries (--json for all)"
+        else:
+            text = plain(v)
+        out.append(f"{k.replace('_', ' '):<16s} {text}"[:width])
+    return out
+
+
+def _figure(recipe, build_dir, data, name, as_json=False, **kw):
+    """Run mbuild.analysis.<name>.make into DIR/analysis/ and print its summary (JSON with --json)."""
     import importlib
 
     from mbuild.inputs import recipe as recipe_mod
@@ -446,7 +460,11 @@ def _figure(recipe, build_dir, data, name, **kw):
     folder = (Path(build_dir) if build_dir else Path("build") / model.name) / "analysis"
     summary = importlib.import_module(f".analysis.{name}", __package__).make(
         model, folder, progress=lambda i, n, what: click.echo(f"{name}: {i}/{n} {what}") if i % 25 == 0 or i == n else None, **kw)
-    click.echo(json.dumps(summary, indent=1))
+    if as_json:
+        click.echo(json.dumps(summary, indent=1))
+    else:
+        for line in _summary_lines(summary):
+            click.echo(line)
 
 
 def _figure_command(name: str, doc: str):
@@ -454,8 +472,9 @@ def _figure_command(name: str, doc: str):
     @click.argument("recipe", type=click.Path())
     @build_option
     @data_option
-    def command(recipe, build_dir, data):
-        _figure(recipe, build_dir, data, name)
+    @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON (default: rounded, for reading).")
+    def command(recipe, build_dir, data, as_json):
+        _figure(recipe, build_dir, data, name, as_json=as_json)
     return command
 
 

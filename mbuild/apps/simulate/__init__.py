@@ -59,12 +59,25 @@ class Result:
             f"kinetic energy   {self.kinetic_energy_J:.3g} J at the end",
             f"mean link speed  {self.mean_link_speed_m_s:.3g} m/s at the end",
         ]
-        out += [f"{k:<16s} {v}" for k, v in self.extra.items()]
+        out += [f"{k.replace('_', ' '):<16s} {plain(v)}" for k, v in self.extra.items()]
         out.append(f"verdict          {'STABLE' if self.stable else 'UNSTABLE'}")
         return out
 
     def as_dict(self) -> dict:
         return {**asdict(self), "realtime_factor": self.realtime_factor, "stable": self.stable}
+
+
+def plain(v) -> str:
+    """A value for a person: floats to 3 significant digits, mappings as `k=v, ...`, lists joined."""
+    if isinstance(v, bool) or v is None:
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k}={plain(x)}" for k, x in v.items()) or "none"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(plain(x) for x in v) or "none"
+    return str(v)
 
 
 class Excitation:
