@@ -195,3 +195,28 @@ def test_view_without_a_display_renders_a_png(built_mouse, tmp_path, offscreen_g
     res = subprocess.run([sys.executable, "-m", "mbuild.cli", "view", str(built_mouse), "--png", str(foreign)],
                          env=env, capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 2 and "not replacing" in res.stderr and foreign.read_bytes() == b"not mbuild's"
+
+
+def test_files_follow_the_engines_conventions(built_mouse):
+    """MJCF: cameras (side, top, each limb), tendons coloured by group, path sites hidden in a group per
+    limb; .osim at OpenSim's current document version (no 'Updating Model file' on load); URDF
+    visuals carry a material. Read back through each engine."""
+    from mbuild.core.figures import MUSCLE_RGBA
+
+    b = mbuild.load(built_mouse)
+    m, _ = b.mujoco()
+    cams = {m.camera(i).name for i in range(m.ncam)}
+    assert cams == {"side", "top", "right_forelimb", "left_forelimb", "right_hindlimb", "left_hindlimb"}
+    for t in range(m.ntendon):
+        assert np.allclose(m.tendon_rgba[t], MUSCLE_RGBA[b.groups[m.tendon(t).name]], atol=1e-6)
+    muscle_sites = [s for s in range(m.nsite) if "_p" in m.site(s).name]
+    assert muscle_sites and {int(m.site_group[s]) for s in muscle_sites} == {4, 5}  # hidden by default
+    code = ("import opensim; opensim.Logger.removeFileSink(); opensim.Logger.setLevelString('info'); "
+            f"opensim.Model({str(b.osim)!r}).initSystem()")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=built_mouse.parent)
+    assert res.returncode == 0, res.stderr
+    assert "Updating Model file" not in res.stdout + res.stderr
+    import xml.etree.ElementTree as ET
+
+    visuals = ET.parse(b.urdf).getroot().iter("visual")
+    assert all(v.find("material/color") is not None for v in visuals)

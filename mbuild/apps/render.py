@@ -13,11 +13,11 @@ import numpy as np
 
 from mbuild.core.files import write_bytes
 from mbuild.core.errors import MbuildError
+from mbuild.core.figures import MUSCLE_RGBA, OTHER_MUSCLE_RGBA
 from mbuild.apps.simulate import mujoco as sm
 
-# muscle paths by group (RGBA); anything else keeps a neutral red
-GROUP_RGBA = {"forelimb": (0.95, 0.45, 0.05, 1.0), "hindlimb": (0.10, 0.40, 0.95, 1.0)}
-OTHER_RGBA = (0.85, 0.10, 0.10, 1.0)
+# muscle paths by group (RGBA; core.figures holds the one definition)
+GROUP_RGBA, OTHER_RGBA = MUSCLE_RGBA, OTHER_MUSCLE_RGBA
 LIMBS = ("forelimb", "hindlimb")
 SIDES = {"R": "right", "L": "left"}
 # tendons drawn thicker than the model's 0.1 mm so that one is a few pixels wide in a whole-body view

@@ -14,7 +14,8 @@ import numpy as np
 from lxml import etree
 from scipy.spatial.transform import Rotation
 
-from mbuild.core.kinematics import axis_inertias
+from mbuild.core.figures import MUSCLE_RGBA, OTHER_MUSCLE_RGBA
+from mbuild.core.kinematics import Kinematics, axis_inertias
 from mbuild.core.model import Model
 from mbuild.backends.xmlfmt import num, sub, vec, write
 from mbuild.core import muscle as hill
@@ -179,8 +180,11 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
         for m in model.muscles.values():
             for i, w in enumerate(m.waypoints):
                 if w.body == name:
-                    sub(el, "site", name=site_name(m.name, i), pos=vec(w.point), size="0.0002")
+                    sub(el, "site", name=site_name(m.name, i), pos=vec(w.point), size="0.0002",
+                        group=SITE_GROUP.get(m.group, SITE_GROUP[""]))
         plan_body(el, wrap_plan, name)
+    if model.floating and not is_world(model):
+        _cameras(elements[model.root], model)
     if model.couplings:
         _equalities(root, model)
     if model.muscles:
@@ -220,6 +224,37 @@ def _equalities(root, model: Model) -> None:
 MUJOCO_LMAX = 1.6  # MuJoCo's default upper end of the active force-length band (l_opt)
 
 
+# a muscle's path sites, hidden by default (MuJoCo shows groups 0-2) and toggled per limb in the
+# viewer; its tendon is what shows, coloured by group and wide enough to see in a whole-body view
+SITE_GROUP = {"forelimb": "4", "hindlimb": "5", "": "4"}
+TENDON_WIDTH = "0.0003"
+LIMB_VIEWS = ("forelimb", "hindlimb")
+SIDES = {"R": ("right", 1.0), "L": ("left", -1.0)}
+
+
+def _cameras(el, model: Model) -> None:
+    """Cameras in the root body's frame (the model's +y rostral, +x right, z up at rest), sized to the
+    skeleton's body origins at the rest pose: `side` (from the right) and `top` follow the centre of
+    mass; one per limb (`right_forelimb` ...) looks at the limb's top bone from its side."""
+    kin = Kinematics(model)
+    _, p = kin.forward(model.pose_vector(model.poses.get("rest", {})))
+    p = p[0]
+    lo, hi = p.min(0), p.max(0)
+    c, size = (lo + hi) / 2, float(np.max(hi - lo))
+    sub(el, "camera", name="side", mode="trackcom", pos=vec(c + [1.4 * size, 0.0, 0.1 * size]),
+        xyaxes="0 1 0 -0.05 0 1")
+    sub(el, "camera", name="top", mode="trackcom", pos=vec(c + [0.0, 0.0, 1.4 * size]), xyaxes="1 0 0 0 1 0")
+    for group in LIMB_VIEWS:
+        for prefix, (side, sign) in SIDES.items():
+            bones = [b for b in kin.bodies if model.bodies[b].group == group and b.startswith(prefix)]
+            if not bones:
+                continue
+            q = p[[kin.index[b] for b in bones]]
+            lc, lsize = (q.min(0) + q.max(0)) / 2, max(float(np.max(q.max(0) - q.min(0))), 0.1 * size)
+            sub(el, "camera", name=f"{side}_{group}", mode="targetbody", target=bones[0],
+                pos=vec(lc + [sign * 2.5 * lsize, 0.0, 0.3 * lsize]))
+
+
 def site_name(muscle: str, i: int) -> str:
     return f"{muscle}_p{i}"
 
@@ -242,7 +277,8 @@ def _muscles(root, model: Model, wrap_plan) -> None:
         raise MbuildError("the muscles' MuJoCo fpmax is not set: run the pipeline's late passes "
                           "(stages.pipeline.finish, or prepare_writers) before writing the MJCF")
     for m in model.muscles.values():
-        t = sub(tendons, "spatial", name=m.name, width="0.0001")
+        t = sub(tendons, "spatial", name=m.name, width=TENDON_WIDTH,
+                rgba=vec(MUSCLE_RGBA.get(m.group, OTHER_MUSCLE_RGBA)))
         if m.name in wrap_plan.tendons:
             # wrapped: its l_mt range is the wrapped path's, as MuJoCo measures it
             plan_tendon(t, wrap_plan, m.name)

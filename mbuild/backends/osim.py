@@ -204,6 +204,12 @@ def limit_damping(model: Model, min_inertia: float) -> dict[str, float]:
     return {n: min(B, 2.0 * math.sqrt(K * max(I, min_inertia))) for n, I in inertias.items()}
 
 
+# OpenSim 4.6's document version (opensim==4.6 is pinned): a file at an older version makes every
+# load print "Updating Model file from 40000 to latest format" and convert it; nothing this writer
+# writes differs between the two (the same file loads to the same model at either version)
+OSIM_VERSION = "40600"
+
+
 def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
     opts = settings(model)
     # the massless links that split a joint get the inertia floor too: at the ankle, whose inversion
@@ -211,7 +217,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
     interim_inertia = max(INTERIM_INERTIA, float(opts["min_inertia"]))
     rest = model.poses.get("rest", {})
     spheres = list(model.contacts) if model.floating else []
-    doc = etree.Element("OpenSimDocument", Version="40000")
+    doc = etree.Element("OpenSimDocument", Version=OSIM_VERSION)
     m = sub(doc, "Model", name=model.name)
     sub(m, "gravity", "0 0 -9.81" if model.gravity is None else vec(model.gravity))
     sub(m, "length_units", "meters")

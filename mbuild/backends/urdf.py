@@ -37,12 +37,17 @@ def _origin(el, xyz, R):
     sub(el, "origin", xyz=vec(xyz), rpy=vec(rpy))
 
 
+BONE_RGBA = "0.89 0.85 0.76 1"  # the MJCF's bone colour
+
+
 def _meshes(link, name, body, xyz=np.zeros(3), R=np.eye(3), mesh_dir="meshes"):
     for kind in ("visual", "collision"):
         el = sub(link, kind, name=f"{name}_{kind}")
         _origin(el, xyz, R)
         sub(sub(el, "geometry"), "mesh", filename=f"{mesh_dir}/{body.mesh.filename}",
             scale=vec([body.mesh.scale] * 3))
+        if kind == "visual":  # defined inline, so a link copied alone (`cut`) keeps its colour
+            sub(sub(el, "material", name="bone"), "color", rgba=BONE_RGBA)
 
 
 def _floor_inertia(I: np.ndarray, floor: float) -> np.ndarray:

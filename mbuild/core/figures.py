@@ -8,6 +8,11 @@ from pathlib import Path
 
 from mbuild.core.files import write_bytes, write_text
 
+# muscles by group (RGBA), one definition for the MJCF's tendons, the renders and the viewer;
+# anything else keeps a neutral red
+MUSCLE_RGBA = {"forelimb": (0.95, 0.45, 0.05, 1.0), "hindlimb": (0.10, 0.40, 0.95, 1.0)}
+OTHER_MUSCLE_RGBA = (0.85, 0.10, 0.10, 1.0)
+
 
 def pyplot():
     """matplotlib's pyplot on the file-only Agg backend (no display needed)."""
