@@ -24,7 +24,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # the picture strip renders offscreen
 
 from mbuild.apps import track as app  # noqa: E402
 from mbuild.apps import track_ik as ik  # noqa: E402
-from mbuild.inputs.sources import Manifest, REPO_ROOT, data_root  # noqa: E402
+from mbuild.inputs.sources import MANIFEST, Manifest, data_root  # noqa: E402
 
 CLIP = "mocap/mouse_mocap_frames_0000-1799.h5"
 TUNED, HELD = (0, 1500), (1500, 1800)
@@ -41,7 +41,7 @@ def main() -> None:
     ap.add_argument("--json", default=None)
     ap.add_argument("--clip", type=int, default=450, help="Dask clip length (frames)")
     args = ap.parse_args()
-    path = Manifest(REPO_ROOT / "sources" / "manifest.yaml", data_root()).resolve(CLIP)
+    path = Manifest(MANIFEST, data_root()).resolve(CLIP)
     out = {"load_before": os.getloadavg()[0], "cpus": os.cpu_count()}
     quiet = lambda s: None  # noqa: E731
     with tempfile.TemporaryDirectory(prefix="mbuild-track-") as tmp:

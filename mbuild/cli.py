@@ -26,8 +26,8 @@ Start here:
                                          drop the built mouse onto a floor (mujoco|pybullet|opensim)
 
 The input data (bone meshes, skeleton) is read from the data root: --data DIR, else
-$MBUILD_DATA, else ../shared/data beside this repository; every file is checked against
-sources/manifest.yaml. Bad input stops with a message naming the file and key (exit code 2).
+$MBUILD_DATA, else `data = "DIR"` in ~/.config/mbuild/config.toml, else ../shared/data beside
+the checkout; every file is checked against the sources manifest (sources/manifest.yaml). Bad input stops with a message naming the file and key (exit code 2).
 A failed validation check is exit code 1 (the previous outputs stay); an internal error is exit
 code 3, its traceback in $XDG_CACHE_HOME/mbuild/last-error.log (default ~/.cache/mbuild/).
 """
@@ -74,7 +74,8 @@ force_into_option = click.option(
          "name clash with an output is refused, nothing of yours is replaced).")
 
 data_option = click.option("--data", type=click.Path(file_okay=False), default=None,
-                           help="Data root (default: $MBUILD_DATA, else ../shared/data beside the repository).")
+                           help="Data root (default: $MBUILD_DATA, else `data` in ~/.config/mbuild/config.toml, else "
+                           "../shared/data beside the checkout).")
 
 
 def _log(msg: str) -> None:
@@ -237,13 +238,13 @@ def sources():
 
 
 @sources.command("check")
-@click.option("--manifest", default=None, type=click.Path(dir_okay=False), help="Default sources/manifest.yaml.")
+@click.option("--manifest", default=None, type=click.Path(dir_okay=False), help="Default: the package's own (sources/manifest.yaml in a checkout).")
 @data_option
 def sources_check(manifest, data):
     """Verify that every file in the manifest exists under the data root and is unchanged."""
-    from mbuild.inputs.sources import REPO_ROOT, Manifest, data_root
+    from mbuild.inputs.sources import MANIFEST, Manifest, data_root
 
-    m = Manifest(Path(manifest) if manifest else REPO_ROOT / "sources" / "manifest.yaml", data_root(data))
+    m = Manifest(Path(manifest) if manifest else MANIFEST, data_root(data))
     for key in m.sources:
         m.resolve(key)
     click.echo(f"{len(m.sources)} sources verified under {m.root}")
@@ -259,10 +260,12 @@ def sources_lock(recipes, extra, manifest, data):
     from mbuild.core import outfolder
     from mbuild.inputs.check import data_path
     from mbuild.inputs.recipe import read
-    from mbuild.inputs.sources import MANIFEST_HEADER, REPO_ROOT, data_root, write_manifest
+    from mbuild.inputs.sources import CHECKOUT, MANIFEST, MANIFEST_HEADER, data_root, write_manifest
 
     root = data_root(data)
-    path = Path(manifest) if manifest else REPO_ROOT / "sources" / "manifest.yaml"
+    if not manifest and not CHECKOUT:
+        raise click.UsageError("this mbuild is installed, not a checkout: name the manifest to write with --manifest")
+    path = Path(manifest) if manifest else MANIFEST.resolve()  # the checkout's file (sources/ links to it)
     outfolder.claim_file(path, "--manifest", ours=lambda p: outfolder.head(p).startswith(MANIFEST_HEADER[:40]),
                          inputs=list(recipes), protect=[root])
     keys = set(extra)
@@ -497,8 +500,22 @@ build_option = click.option("--build", "build_dir", type=click.Path(file_okay=Fa
                             help="The built model's folder (default build/<name>); writes DIR/analysis/.")
 
 
-def _figure(recipe, build_dir, data, name, **kw):
-    """Run mbuild.analysis.<name>.make into DIR/analysis/ and print its summary."""
+def _summary_lines(summary: dict, width: int = 100) -> list[str]:
+    """A figure's summary for a person: one line per key, numbers rounded, long lists cut short."""
+    from mbuild.apps.simulate import plain
+
+    out = []
+    for k, v in summary.items():
+        if isinstance(v, (list, dict)) and len(v) > 6:
+            text = f"{len(v)} entries (--json for all)"
+        else:
+            text = plain(v)
+        out.append(f"{k.replace('_', ' '):<16s} {text}"[:width])
+    return out
+
+
+def _figure(recipe, build_dir, data, name, as_json=False, **kw):
+    """Run mbuild.analysis.<name>.make into DIR/analysis/ and print its summary (JSON with --json)."""
     import importlib
 
     from mbuild.inputs import recipe as recipe_mod
@@ -512,7 +529,11 @@ def _figure(recipe, build_dir, data, name, **kw):
     with _writing_part(folder, recipe, f"analyse {name}"):
         summary = importlib.import_module(f".analysis.{name}", __package__).make(
             model, folder, progress=lambda i, n, what: click.echo(f"{name}: {i}/{n} {what}") if i % 25 == 0 or i == n else None, **kw)
-    click.echo(json.dumps(summary, indent=1))
+    if as_json:
+        click.echo(json.dumps(summary, indent=1))
+    else:
+        for line in _summary_lines(summary):
+            click.echo(line)
 
 
 def _figure_command(name: str, doc: str):
@@ -520,8 +541,9 @@ def _figure_command(name: str, doc: str):
     @click.argument("recipe", type=click.Path())
     @build_option
     @data_option
-    def command(recipe, build_dir, data):
-        _figure(recipe, build_dir, data, name)
+    @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON (default: rounded, for reading).")
+    def command(recipe, build_dir, data, as_json):
+        _figure(recipe, build_dir, data, name, as_json=as_json)
     return command
 
 
@@ -711,6 +733,19 @@ def track_cmd(build, keypoints, out, map_path, frames, rate, clip, scheduler, wo
 
     run(Path(build), keypoints, Path(out), Path(map_path) if map_path else None, frames, rate, data, clip,
         scheduler, workers, Path(recipe) if recipe else None, not no_pictures, log=_log)
+
+
+@cli.command()
+@click.argument("build_dir", metavar="BUILD", type=click.Path())
+@click.option("--png", type=click.Path(dir_okay=False), default=None,
+              help="Where the picture goes when there is no display (default ./<name>-view.png).")
+@click.option("--run", is_flag=True, help="Step the physics in real time (default: hold the rest pose).")
+def view(build_dir, png, run):
+    """Open BUILD's MJCF in MuJoCo's viewer, muscles coloured by group (forelimb orange, hindlimb
+    blue). With no display, say so and render the same view to a PNG."""
+    from mbuild.apps.view import view as run_view
+
+    run_view(Path(build_dir), Path(png) if png else None, run=run, log=_log)
 
 
 @cli.command("check")

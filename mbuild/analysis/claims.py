@@ -54,11 +54,11 @@ from mbuild.analysis.sweeps import right_side
 from mbuild.core.files import write_text
 from mbuild.core.kinematics import MusclePaths, Kinematics
 from mbuild.core.model import Model
-from mbuild.inputs.sources import REPO_ROOT
+from mbuild.inputs.sources import TABLES
 
-CLAIMS = REPO_ROOT / "sources" / "tables" / "claims.yaml"
-TABLE2 = REPO_ROOT / "sources" / "tables" / "table2.yaml"
-PAPER = REPO_ROOT / "sources" / "tables" / "paper.yaml"
+CLAIMS = TABLES / "claims.yaml"
+TABLE2 = TABLES / "table2.yaml"
+PAPER = TABLES / "paper.yaml"
 ACTS = 0.01  # a muscle acts in a column at >= 1 % of its strongest (Fig. 7's epsilon)
 RANK = {"reproduced": 2, "partly": 1, "not_reproduced": 0, "not_checked": -1}
 VARIANTS = ("default", "table2", "modenese", "posture")

@@ -25,6 +25,7 @@ from mbuild.engines.worker import Background
 from mbuild.core.errors import MbuildError
 from mbuild.backends import mjcf, osim, sidecar, urdf
 from mbuild.core.model import Model
+from mbuild.inputs.sources import LANDMARKS, TABLES
 from mbuild.core.stamp import STAMP, STAMP_SCHEMA, read_stamp, recipe_digest
 from mbuild.core.kinematics import length_ranges, span
 from mbuild.core.wrapplan import Plan
@@ -47,7 +48,7 @@ def _stamp(recipe_path: Path, doc: dict, manifest_path: Path, options: dict) -> 
     h = hashlib.sha256()
     h.update(json.dumps(doc, sort_keys=True).encode())
     h.update(Path(manifest_path).read_bytes())
-    for tables in sorted((PACKAGE.parent / "sources" / "tables").glob("*.yaml")):
+    for tables in sorted(TABLES.glob("*.yaml")):
         h.update(tables.read_bytes())
     for src in sorted(PACKAGE.rglob("*")):
         if src.suffix in (".py", ".json"):

@@ -24,14 +24,14 @@ from mbuild.core.figures import pyplot, write_csv, write_png
 from mbuild.engines.mujoco_markers import MarkerModel, body_names
 from mbuild.core.errors import MbuildError
 from mbuild.inputs import keypoints as kpio
-from mbuild.inputs.sources import REPO_ROOT, Manifest, data_root
+from mbuild.inputs.sources import CHECKOUT, MANIFEST, PACKAGE_DATA, Manifest, data_root
 from mbuild.apps import track_dask, track_pictures
 from mbuild.apps import track_ik as ik
 from mbuild.apps import track_scale
 
 STAMP = ".mbuild-stamp"
 STAMP_SCHEMA = "mbuild-track/1"
-DEFAULT_MAP = REPO_ROOT / "sources" / "mocap" / "mouse_keypoints.yaml"
+DEFAULT_MAP = PACKAGE_DATA / "mocap" / "mouse_keypoints.yaml"
 TIMING = ("seconds", "offset_fit_seconds", "frames_per_second")
 DEFAULT_RATE = 100.0  # frames/s when the file does not say (the shared .h5 does not): an assumption, said in the outputs
 
@@ -67,7 +67,7 @@ def resolve_keypoints(spec: str, data: str | None) -> Path:
     p = Path(spec)
     if p.is_file():
         return p
-    manifest = REPO_ROOT / "sources" / "manifest.yaml"
+    manifest = MANIFEST
     man = Manifest(manifest, data_root(data))
     if spec in man.sources:
         return man.resolve(spec)
@@ -162,7 +162,7 @@ def run(build: Path, keypoints: str, out: Path, map_path: Path | None = None, fr
         "gaps": {names[k]: {"interpolated": v[0], "left_out": v[1]} for k, v in gaps.items()},
         "settings": tr.s.__dict__, "scale": scales,
     }
-    base = Path(recipe) if recipe else (REPO_ROOT / kmap.model if kmap.model else None)
+    base = Path(recipe) if recipe else ((CHECKOUT or Path.cwd()) / kmap.model if kmap.model else None)  # the map names a recipe of the checkout
     subject = None
     if base is not None and base.is_file():
         subject, predicted = track_scale.subject_recipe(base, out, scales, mm)

@@ -1,6 +1,6 @@
 """The one page a person opens: DIR/report/index.html, self-contained (inline CSS, no script, no
 network; images referenced by relative paths inside the built folder). It shows what exists, from
-report/validation.json, sources/tables, DIR/analysis/ and the renders, and lists what is missing."""
+report/validation.json, the paper's tables (mbuild/data/tables), DIR/analysis/ and the renders, and lists what is missing."""
 
 from __future__ import annotations
 
@@ -13,11 +13,10 @@ import yaml
 
 from mbuild import __version__
 from mbuild.core.files import write_text
-from mbuild.inputs.sources import REPO_ROOT
+from mbuild.inputs.sources import TABLES
 from mbuild.report import ledger
 from mbuild.report.validation import passed, summary_lines
 
-TABLES = REPO_ROOT / "sources" / "tables"
 LEFT = re.compile(r"L[A-Z]")  # LHip_flexion, not Lumbar1_flexion: the left side mirrors the right
 
 # (file under DIR/, caption); figures of the paper in its order
