@@ -52,13 +52,13 @@ def force_velocity(vm: np.ndarray, d1: float = D1, d2: float = D2, d3: float = D
 PASSIVE_ZERO_AT = 0.2
 
 
-def passive_force_length(lm: np.ndarray, zero_at: float | None = PASSIVE_ZERO_AT) -> np.ndarray:
+def passive_force_length(lm: np.ndarray, zero_at: float | None = PASSIVE_ZERO_AT, clip: bool = True) -> np.ndarray:
     """f_PE of normalised fibre length (eq. 5), never negative: OpenSim's shifted form, zero at
     `zero_at` (default 0.2) and clipped at zero below it. zero_at=1.0 (or None) is the paper's
     literal eq. 5, likewise clipped: zero up to l = 1."""
     s = np.exp(K_PE * ((1.0 if zero_at is None else zero_at) - 1.0) / EPS0)
     f = (np.exp(K_PE * (np.asarray(lm, float) - 1.0) / EPS0) - s) / (np.exp(K_PE) - s)
-    return np.maximum(f, 0.0)
+    return np.maximum(f, 0.0) if clip else f
 
 
 def tendon_force_length(lt: np.ndarray, c1: float = C1, c2: float = C2, c3: float = C3, k_t: float = K_T) -> np.ndarray:
@@ -90,7 +90,9 @@ def fibre_geometry(lmt, l_opt, l_slack, alpha0):
 
 # OpenSim's DeGrooteFregly2016Muscle re-fits f_v so that f_v(0) = 1 and f_v(-1) = 0, and shifts
 # f_PE to vanish at l = 0.2 (DeGrooteFregly2016Muscle.h); used to compare with OpenSim like for like.
-OPENSIM_CURVES = {"d1": -0.3211346127989808, "d4": 0.8825327733249912, "passive_zero_at": 0.2}
+# OpenSim does not clip f_PE: below l = 0.2 (a fibre shorter than DeGroote's minimum, which a sweep to
+# a range's end can reach) its curve is slightly negative, and the comparison follows it.
+OPENSIM_CURVES = {"d1": -0.3211346127989808, "d4": 0.8825327733249912, "passive_zero_at": 0.2, "passive_clip": False}
 # the paper's f_v constants; f_PE is OpenSim's shifted form there too (see PASSIVE_ZERO_AT): the
 # paper's literal eq. 5 pushes below optimal length
 PAPER_CURVES = {"d1": D1, "d4": D4, "passive_zero_at": PASSIVE_ZERO_AT}
@@ -107,5 +109,5 @@ def tendon_force(a, lmt, vmt, f_max, l_opt, l_slack, alpha0, v_max=None, curves=
     ln = lm / l_opt
     fv = force_velocity(vm, d1=curves["d1"], d4=curves["d4"])
     F = f_max * (np.asarray(a, float) * active_force_length(ln) * fv
-                 + passive_force_length(ln, curves["passive_zero_at"]) + BETA * vm)
+                 + passive_force_length(ln, curves["passive_zero_at"], curves.get("passive_clip", True)) + BETA * vm)
     return F * cos_a
