@@ -19,7 +19,7 @@ import importlib.abc
 import importlib.util
 import sys
 
-__version__ = "0.1.0"
+from mbuild.core.version import __version__  # noqa: E402  (one place: core/version.py)
 __all__ = ["load", "muscle_state", "Build", "MuscleState", "CONVENTIONS", "ENV_ID"]
 
 ENV_ID = "mbuild/Mouse-v0"

@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from mbuild import __version__
+from mbuild.core.version import __version__
 from mbuild.core.errors import MbuildError
 
 HELP = """Compile the whole-body mouse musculoskeletal model into URDF (pybullet), MJCF (MuJoCo)

@@ -83,6 +83,11 @@ class Res:
             assert str(w) in self.text, (w, self.text)
         return self
 
+    def ran(self):
+        """A run with a verdict (exit 0 passed, 1 failed), not refused (2) or crashed."""
+        assert self.code in (0, 1) and "verdict" in self.text, (self.code, self.text)
+        return self.clean(self.code)
+
 
 def mb(*args) -> Res:
     """`mbuild ARGS` in this process, through cli.main (its error handling included)."""
@@ -501,9 +506,11 @@ def test_outputs_onto_inputs_refused(tmp_path, built, case):
 def test_simulate_json_replaces_its_own(tmp_path, built):
     b = copy_built(built, tmp_path / "b")
     out = tmp_path / "r.json"
-    mb("simulate", b, "--seconds", "0.01", "--json", out).clean(0)
+    # the tiny arm tips over in 10 ms (verdict FAILED, exit 1): a verdict, not an error; the contract
+    # checked here is the JSON file's
+    mb("simulate", b, "--seconds", "0.01", "--json", out).ran()
     assert json.loads(out.read_text())["engine"] == "mujoco"
-    mb("simulate", b, "--seconds", "0.01", "--json", out).clean(0)
+    mb("simulate", b, "--seconds", "0.01", "--json", out).ran()
 
 
 @pytest.mark.parametrize("case", ["foreign", "stamped-by-simulate", "inside-build"])
@@ -1253,7 +1260,7 @@ def test_analysis_part_of_a_build_is_recorded_in_its_stamp(tmp_path, built):
     outfolder.finish_part(owner, snap, "analyse moment-arms")
     doc = json.loads((b / STAMP).read_text())
     assert doc["others"]["analysis/moment_arms/moment_arms.csv"][2] == "analyse moment-arms"
-    mb("simulate", b, "--seconds", "0.01").clean(0)  # the build's own files are untouched: still trusted
+    mb("simulate", b, "--seconds", "0.01").ran()  # the build's own files are untouched: still trusted
 
 
 @pytest.mark.parametrize("case", ["foreign", "file", "link"])

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import yaml
 
-from mbuild import __version__
+from mbuild.core.version import __version__
 from mbuild.core.files import write_text
 from mbuild.inputs.sources import TABLES
 from mbuild.report import ledger
