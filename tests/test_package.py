@@ -2,11 +2,13 @@
 (not editable) into a fresh venv, builds the mouse from another folder, finds its own tables and
 schemas, caches to the user's cache folder, and its API and Gymnasium environment work there.
 
-Installing mbuild's dependencies into a new venv takes about two minutes on this machine (opensim,
-mujoco, scipy... from pip's cache), so the venv is kept between runs in the user's cache folder
-($XDG_CACHE_HOME/mbuild/test-package-venv; MBUILD_PACKAGE_VENV names another, `fresh` a new one in
-the test's temporary folder). The wheel is force-reinstalled into it every run, its dependencies
-resolved again by pip (a new one in pyproject.toml gets installed) and checked (`pip check`)."""
+By default the venv is new for every run and sees the test's own environment's packages through a
+`.pth` line (after its own site-packages: mbuild itself comes from the wheel alone, the editable
+checkout's finder is not loaded), so pip resolves the wheel's dependencies against them without
+downloading (`pip check` checks them): a few seconds instead of the two minutes a full dependency
+install takes. MBUILD_PACKAGE_VENV=full installs every dependency into a venv kept in the user's cache
+folder ($XDG_CACHE_HOME/mbuild/test-package-venv), as a user's `pip install` gets them; any other
+value names such a venv."""
 
 from __future__ import annotations
 
@@ -66,10 +68,16 @@ def installed(tmp_path_factory):
     t1 = time.perf_counter()
     where = os.environ.get("MBUILD_PACKAGE_VENV")
     cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mbuild" / "test-package-venv"
-    venv = tmp / "venv" if where == "fresh" else Path(where) if where else cache
+    venv = tmp / "venv" if not where else cache if where == "full" else Path(where)
     py = venv / "bin" / "python"
     if not py.exists():
         _run([sys.executable, "-m", "venv", venv])
+    if not where:  # the dependencies as this environment has them (a path line: no .pth inside is run)
+        purelib = subprocess.run([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                                 capture_output=True, text=True, check=True).stdout.strip()
+        import sysconfig
+
+        Path(purelib, "zz_test_dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     _run([py, "-m", "pip", "install", "--quiet", "--force-reinstall", "--no-deps", wheel])
     _run([py, "-m", "pip", "install", "--quiet", wheel])  # the dependencies, as a user's `pip install` gets them
     _run([py, "-m", "pip", "check"])
