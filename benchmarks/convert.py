@@ -63,7 +63,7 @@ def totals(results: dict[str, dict]) -> dict:
     nc = sum(r["counts"].get("pairs_combined", 0) for r in ok)
     wc = sum(r["counts"].get("pairs_within_bar_combined", 0) for r in ok)
     return {"pairs_combined": nc, "within_bar_combined": wc,
-            "within_bar_combined_pct": 100.0 * wc / nc if nc else 0.0,"models": len(results), "converted": len(ok), "pairs": n, "within_bar": within,
+            "within_bar_combined_pct": 100.0 * wc / nc if nc else 0.0, "models": len(results), "converted": len(ok), "pairs": n, "within_bar": within,
             "myoconverter_pass": myo, "within_bar_pct": 100.0 * within / n if n else 0.0,
             "myoconverter_pct": 100.0 * myo / n if n else 0.0}
 
@@ -92,6 +92,7 @@ def main(argv=None) -> int:
         c = r["counts"]
         print(f"{path.stem:34s} {loads[path.stem]:11.2f}s {t:8.2f}s {t / loads[path.stem]:6.1f}x "
               f"{c['pairs_within_bar']:>6d}/{c['pairs']:<7d} {c['pairs_myoconverter_pass']:>6d}/{c['pairs']:<6d} "
+              f"{c.get('pairs_within_bar_combined', 0):>7d}/{c.get('pairs_combined', 0):<7d} "
               f"{r['frames']['max_dp_m']:11.2e} {r['frames']['max_dp_uncoupled_m']:10.2e} {r['validation_time_s']:9.1f}s {t + r['validation_time_s']:6.1f}s")
     s = totals(results)
     print(f"\n{s['converted']}/{s['models']} models converted; {s['within_bar']}/{s['pairs']} pairs "

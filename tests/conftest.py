@@ -157,3 +157,33 @@ def _shared(tmp_path_factory) -> Path:
     # under xdist every worker has its own base temp inside one shared parent
     base = tmp_path_factory.getbasetemp()
     return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def _convert_once(src: Path, base: Path) -> Path:
+    """`src` converted (MJCF only, unvalidated) into `base/converted-<stem>` once per test session,
+    shared by the xdist workers as `_build_once` shares builds; returns the MJCF's path."""
+    import fcntl
+
+    from mbuild.apps.convert import convert
+
+    out = base / f"converted-{src.stem}"
+    with open(base / f"converted-{src.stem}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = base / f"converted-{src.stem}.done"
+        if not done.is_file():
+            convert(src, out, to=("mjcf",), validate=False, warn=lambda s: None)
+            done.write_text("")
+    return out / f"{src.stem}.xml"
+
+
+def opensim_models(root: Path) -> list[Path]:
+    """Every model in the data root's opensim-models/ (one folder each), sorted."""
+    return sorted((root / "opensim-models").glob("*/*.osim"))
+
+
+@pytest.fixture(scope="session")
+def converted(tmp_path_factory, data_root):
+    """`converted(src)`: the MJCF of `src` (a model under the data root), converted once for the whole
+    session (MJCF only, unvalidated) and shared by every test that asks for the same model."""
+    base = _shared(tmp_path_factory)
+    return lambda src: _convert_once(Path(src), base)

@@ -12,6 +12,7 @@ import pytest
 
 import osim_synth
 from mbuild.apps.convert import convert
+from conftest import opensim_models
 from mbuild.inputs.sources import data_root
 
 
@@ -39,22 +40,28 @@ def step(m, key=None, seconds=1.0):
         d.act[:] = 0.0
     mujoco.mj_forward(m, d)
     start = equality_violation(m, d)
-    fastest = 0.0
+    fastest, worst = 0.0, start
     for _ in range(int(round(seconds / m.opt.timestep))):
         mujoco.mj_step(m, d)
         fastest = max(fastest, float(np.abs(d.qvel).max()) if m.nv else 0.0)
-    return start, fastest, [w.number for w in d.warning]
+        worst = max(worst, equality_violation(m, d))
+    return start, fastest, [w.number for w in d.warning], worst
 
 
 def _check(mjcf):
     m = mujoco.MjModel.from_xml_path(str(mjcf))
     rest = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "rest")
     assert np.allclose(m.qpos0, m.key_qpos[rest], atol=1e-12, rtol=0)  # qpos0 is the default state
-    start, fastest, warnings = step(m)
-    _, fastest_key, _ = step(m, rest)
+    start, fastest, warnings, worst = step(m)
+    _, fastest_key, _, worst_key = step(m, rest)
+    print(f"{mjcf.name}: start {start:.3g}, worst {worst:.3g} (keyframe {worst_key:.3g}), fastest {fastest:.4g} "
+          f"(keyframe {fastest_key:.4g}) rad/s or m/s")
     assert start <= 1e-9, start
     assert not any(warnings), warnings
     assert fastest <= fastest_key * (1 + 1e-9) + 1e-12, (fastest, fastest_key)
+    # the equalities' soft drift while stepping (the knee's patella under a whipping fall) no larger
+    # than from the keyframe
+    assert worst <= worst_key * (1 + 1e-9) + 1e-12, (worst, worst_key)
     return m
 
 
@@ -74,3 +81,15 @@ def test_gait2354_default_state(tmp_path):
     # the knee's coupled translation sits at OpenSim's default value, not 0
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "knee_r_translation2")
     assert abs(m.qpos0[m.jnt_qposadr[j]]) > 0.3
+
+
+def _real(path):
+    return pytest.param(path, id=path.stem)
+
+
+@pytest.mark.parametrize("src", [_real(p) for p in opensim_models(data_root())])
+def test_every_model_default_state(converted, src):
+    """Every model in opensim-models/ (the session's conversions): 1 s from qpos0 with zero control,
+    no warning, every joint equality within 1e-9 at the start, none violated beyond the keyframe's
+    own drift, and no joint faster than from the `rest` keyframe."""
+    _check(converted(src))

@@ -6,8 +6,6 @@ coordinate pairs are within RMS <= max(5 % of peak, 0.1 mm)."""
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
 from mbuild.report.conversion import validate
@@ -21,18 +19,13 @@ WITHIN_BAR = 0.965
 
 
 @pytest.fixture(scope="module")
-def validated(tmp_path_factory, data_root) -> dict[str, dict]:
-    from mbuild.apps.convert import convert
-
+def validated(tmp_path_factory, data_root, converted) -> dict[str, dict]:
     out = {}
     for rel in MODELS:
         src = data_root / "opensim-models" / rel
-        dst = tmp_path_factory.mktemp(src.stem) / "out"
-        t0 = time.perf_counter()
-        convert(src, dst, to=("mjcf",), validate=False, warn=lambda s: None)
+        mjcf = converted(src)  # the session's conversion (conftest), shared with the default-state test
         # fewer samples than a conversion's own report, to keep the suite fast; the bar is the same
-        out[src.stem] = validate(src, dst / f"{src.stem}.xml", dst / "report", n_poses=4, n_sweep=11,
-                                 conversion_time=time.perf_counter() - t0)
+        out[src.stem] = validate(src, mjcf, tmp_path_factory.mktemp(src.stem) / "report", n_poses=4, n_sweep=11)
     return out
 
 
