@@ -45,13 +45,14 @@ def convert_one(path: Path, out: Path) -> dict:
 
     t = time.perf_counter()
     try:
-        convert(path, out, validate=False)  # validated below, timed apart from the conversion
+        summary = convert(path, out, validate=False)  # validated below, timed apart from the conversion
     except MbuildError as e:
         return {"error": e.format(), "conversion_time_s": time.perf_counter() - t}
     elapsed = time.perf_counter() - t
     t = time.perf_counter()
     result = validate(path, out / f"{path.stem}.xml", out / "report", conversion_time=elapsed)
     result["validation_time_s"] = time.perf_counter() - t
+    result["conversion_cpu_s"] = summary["timings_s"]["total_cpu"]  # this process alone (the cores are shared)
     return result
 
 
@@ -73,15 +74,19 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(REPO / "build" / "convert"))
     ap.add_argument("--data", default=None, help="data root (default: mbuild's)")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--only", default=None, help="comma-separated model stems (default: all)")
     args = ap.parse_args(argv)
     from mbuild.inputs.sources import DEFAULT_DATA_ROOT
 
     root = Path(args.data or DEFAULT_DATA_ROOT) / "opensim-models"
     results, loads = {}, {}
-    print(f"{'model':34s} {'OpenSim load':>12s} {'convert':>9s} {'ratio':>7s} {'pairs in bar':>14s} "
+    print(f"{'model':34s} {'OpenSim load':>12s} {'convert':>9s} {'CPU':>7s} {'ratio':>7s} {'pairs in bar':>14s} "
           f"{'MyoConverter':>13s} {'combined poses':>15s} {'frames (m)':>11s} {'uncoupled':>10s} {'validation':>10s} {'both':>7s}")
+    only = set(args.only.split(",")) if args.only else None
     for rel in MODELS:
         path = root / rel
+        if only is not None and path.stem not in only:
+            continue
         loads[path.stem] = opensim_load_time(path, args.repeat)
         r = convert_one(path, Path(args.out) / path.stem)
         results[path.stem] = r
@@ -90,7 +95,7 @@ def main(argv=None) -> int:
             print(f"{path.stem:34s} {loads[path.stem]:11.2f}s {t:8.2f}s {'':>7s} FAILED: {r['error'][:200]}")
             continue
         c = r["counts"]
-        print(f"{path.stem:34s} {loads[path.stem]:11.2f}s {t:8.2f}s {t / loads[path.stem]:6.1f}x "
+        print(f"{path.stem:34s} {loads[path.stem]:11.2f}s {t:8.2f}s {r['conversion_cpu_s']:6.2f}s {t / loads[path.stem]:6.1f}x "
               f"{c['pairs_within_bar']:>6d}/{c['pairs']:<7d} {c['pairs_myoconverter_pass']:>6d}/{c['pairs']:<6d} "
               f"{c.get('pairs_within_bar_combined', 0):>7d}/{c.get('pairs_combined', 0):<7d} "
               f"{r['frames']['max_dp_m']:11.2e} {r['frames']['max_dp_uncoupled_m']:10.2e} {r['validation_time_s']:9.1f}s {t + r['validation_time_s']:6.1f}s")
