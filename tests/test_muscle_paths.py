@@ -274,3 +274,34 @@ def test_path_moments_and_their_gradient_are_exact(tmp_path):
             (mp, Lp), (mn, Ln) = pm(x + step, grad=False), pm(x - step, grad=False)
             assert np.abs((mp - mn) / (2 * h) - dm[:, w, i]).max() < 1e-7 * max(1.0, np.abs(dm).max())
             assert np.abs((Lp - Ln) / (2 * h) - dL[:, w, i]).max() < 1e-7
+
+
+def test_urdf_efforts_are_the_muscles_peak_moments_in_opensim(tmp_path):
+    """Each URDF joint's effort is sum over muscles of F_max x peak |moment arm| over the DoF's
+    range (others at zero), with OpenSim's computeMomentArm on the exported .osim as the oracle."""
+    import opensim
+    from lxml import etree
+
+    model, doc, _ = pipeline.load(arm_with_muscles(tmp_path), str(tmp_path / "data"))
+    inertia.compute(model, doc["inertia"])
+    files = build.export_all(model, tmp_path / "out")
+    efforts = {j.get("name"): float(j.find("limit").get("effort"))
+               for j in etree.parse(str(files["urdf"])).getroot().findall("joint") if j.find("limit") is not None}
+    osim = opensim.Model(str(files["osim"]))
+    state = osim.initSystem()
+    coords = osim.getCoordinateSet()
+    muscles = osim.getMuscles()
+    for name, effort in efforts.items():
+        c = coords.get(name)
+        expected = 0.0
+        for k in range(muscles.getSize()):
+            m = muscles.get(k)
+            peak = 0.0
+            for x in np.linspace(c.getRangeMin(), c.getRangeMax(), 21):
+                for i in range(coords.getSize()):
+                    coords.get(i).setValue(state, 0.0, False)
+                c.setValue(state, float(x))
+                peak = max(peak, abs(m.computeMomentArm(state, c)))
+            expected += m.getMaxIsometricForce() * peak
+        assert expected > 0.0  # every DoF of the arm is crossed by a muscle
+        assert effort == pytest.approx(expected, rel=1e-5, abs=1e-12), name

@@ -18,6 +18,7 @@ import numpy as np
 from lxml import etree
 from scipy.spatial.transform import Rotation
 
+from mbuild.core.kinematics import peak_moments
 from mbuild.core.links import link_frames, merges_fixed  # noqa: F401 (link_frames: also the checks' name here)
 from mbuild.core.model import Model
 from mbuild.backends.xmlfmt import INTERIM_INERTIA, INTERIM_MASS, interim_name, num, sub, vec, write
@@ -78,15 +79,17 @@ def _coupling(j, model: Model, name: str) -> None:
         sub(j, "mimic", joint=c.driver, multiplier=num(coefs[1]), offset=num(coefs[0]))
 
 
-def _joint(robot, name, jtype, parent, child, xyz, rpy, axis=None, dof=None, damping=None):
+def _joint(robot, name, jtype, parent, child, xyz, rpy, axis=None, dof=None, damping=None, effort=0.0):
     j = sub(robot, "joint", name=name, type=jtype)
     sub(j, "origin", xyz=vec(xyz), rpy=vec(rpy))
     sub(j, "parent", link=parent)
     sub(j, "child", link=child)
     if axis is not None:
         sub(j, "axis", xyz=vec(axis))
-        # effort and velocity are required by URDF; the muscles, not motors, actuate this model
-        sub(j, "limit", lower=num(dof.lower), upper=num(dof.upper), effort="10.0", velocity="100.0")
+        # effort and velocity are required by URDF. The muscles, not motors, actuate this model: the
+        # effort is their maximal moment about the DoF (core.kinematics.peak_moments; N m, N for a
+        # slide), 0 where no muscle crosses it (an unactuated joint)
+        sub(j, "limit", lower=num(dof.lower), upper=num(dof.upper), effort=num(float(f"{effort:.6g}")), velocity="100.0")
         if damping is not None:
             sub(j, "dynamics", damping=num(damping), friction="0.0")
     return j
@@ -110,6 +113,7 @@ def export(model: Model, path: Path) -> None:
     damping = pyb.get("joint_damping")
     min_inertia = float(pyb.get("min_inertia", 0.0) or 0.0)
     frames = link_frames(model, merge)
+    efforts = peak_moments(model) if model.muscles else {}
     robot = etree.Element("robot", name=model.name)
     if not model.floating:
         sub(robot, "link", name="world")
@@ -160,7 +164,8 @@ def export(model: Model, path: Path) -> None:
                 _link(robot, child, min_inertia=min_inertia)
             first = k == 0
             el = _joint(robot, dof.name, "prismatic" if dof.kind == "slide" else "revolute", parent, child,
-                        xyz if first else np.zeros(3), rpy if first else np.zeros(3), dof.axis, dof, damping)
+                        xyz if first else np.zeros(3), rpy if first else np.zeros(3), dof.axis, dof, damping,
+                        efforts.get(dof.name, 0.0))
             if model.couplings:
                 _coupling(el, model, dof.name)
             parent = child

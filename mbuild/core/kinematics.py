@@ -308,3 +308,23 @@ def length_ranges(model: Model) -> dict[str, tuple[float, float]]:
         L = MusclePaths(kin, [m]).lengths(sample_poses(model, span(model, m)))[:, 0]
         out[m.name] = (float(L.min()), float(L.max()))
     return out
+
+
+def peak_moments(model: Model, n: int = 21) -> dict[str, float]:
+    """Each DoF's maximal muscle moment (N m): the sum over the muscles that span it of
+    F_max x the peak |moment arm| over the DoF's range (n poses, every other DoF at zero). A bound
+    on what the muscles can apply about the DoF (all fully active, each at its own best angle, no
+    force-length or pennation loss); 0 for a DoF no muscle spans. A driven (coupled) DoF's share goes
+    to its driver (MusclePaths' chain rule): the driven one follows it (URDF's mimic) and gets 0."""
+    kin = Kinematics(model)
+    names = kin.dof_names
+    out = dict.fromkeys(names, 0.0)
+    for m in model.muscles.values():
+        dofs = [d for d in span(model, m) if d in out]
+        if not dofs:
+            continue
+        Q = np.concatenate([sweep(model, d, n) for d in dofs])
+        dL = MusclePaths(kin, [m]).lengths_and_derivatives(Q)[1][:, 0]  # (P, D)
+        for k, d in enumerate(dofs):
+            out[d] += m.f_max * float(np.abs(dL[k * n:(k + 1) * n, names.index(d)]).max())
+    return out
