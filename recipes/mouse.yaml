@@ -187,6 +187,10 @@ simulation:
   opensim:
     # The default state: the lowest paw sphere this far above the floor (m), so nothing touches at t=0.
     start_clearance: 0.002
+    # Also write mouse-yup.osim: the same model in OpenSim's convention (y up, gravity -y, x rostral,
+    # z to the right), for OpenSim users whose tools and viewers assume it; mouse.osim stays z-up like
+    # the URDF and MJCF, which the checks compare it with.
+    y_up_variant: true
     # Floor on every bone's principal moments of inertia (kg m^2), same principal axes, mass and com
     # unchanged. The distal tail, metacarpals and phalanges have moments down to 2e-14: the fibre
     # damping of the digit muscles (~2e-6 N m s/rad at the joint) then decays in ~1e-7 s and the

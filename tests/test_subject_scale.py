@@ -56,7 +56,7 @@ def test_factors_of_a_uniformly_larger_animal(built_mouse):
     the joint moves, and a chain shortens as it bends; so only this pose gives the exact factor.)"""
     kmap = kpio.read_map(REPO / "sources" / "mocap" / "mouse_keypoints.yaml")
     names = kmap.names()
-    xml = next(built_mouse.glob("*.xml"))
+    xml = built_mouse / "mouse.xml"
     mm = MarkerModel(xml, [m.body for m in kmap.markers], np.array([m.offset for m in kmap.markers]))
     rng = np.random.default_rng(3)
     Y = []

@@ -158,7 +158,7 @@ def test_synthetic_truth(built_mouse):
     off0 = np.array([m.offset for m in kmap.markers])
     rng = np.random.default_rng(1)
     truth_off = off0 + rng.uniform(-0.002, 0.002, off0.shape)
-    xml = next(built_mouse.glob("*.xml"))
+    xml = built_mouse / "mouse.xml"
     gen = MarkerModel(xml, bodies, truth_off)
 
     def pose():
@@ -270,7 +270,7 @@ def test_real_clip(tmp_path, built_mouse, data_root, capsys):
     assert yw[:, names.index("Trunk"), 2].mean() > yw[:, names.index("Heel_L"), 2].mean() + 0.01
     # OpenSim reads the .mot and puts the bones where MuJoCo does
     table = opensim.TimeSeriesTable(str(out / "coordinates.mot"))
-    model = opensim.Model(str(next(built_mouse.glob("*.osim"))))
+    model = opensim.Model(str(built_mouse / "mouse.osim"))
     state = model.initSystem()
     labels, row = list(table.getColumnLabels()), table.getRowAtIndex(60)
     for i, lab in enumerate(labels):

@@ -101,7 +101,10 @@ def export_all(model: Model, folder: Path, wrap_plan: Plan | None = None) -> dic
     # the sidecar carries what URDF cannot say: the muscles and the limit springs
     sidecar.export(model, folder / f"{model.name}.muscles.yaml")
     mjcf.export(model, files["mjcf"], wrap_plan=wrap_plan)
-    osim.export(model, files["osim"])
+    # the simulation settings in an OpenSim setup file beside the .osim (osim.write_setup)
+    osim.export(model, files["osim"], setup=True)
+    if osim.settings(model)["y_up_variant"]:
+        osim.export(model, osim.y_up_file(files["osim"]), setup=True, up="y")
     return files
 
 

@@ -23,6 +23,7 @@ from mbuild.core import files as atomic
 from mbuild.core.figures import pyplot, write_csv, write_png
 from mbuild.engines.mujoco_markers import MarkerModel, body_names
 from mbuild.core.errors import MbuildError
+from mbuild.backends.osim import is_companion
 from mbuild.inputs import keypoints as kpio
 from mbuild.inputs.sources import CHECKOUT, MANIFEST, PACKAGE_DATA, Manifest, data_root
 from mbuild.apps import track_dask, track_pictures
@@ -56,7 +57,7 @@ def find_model(build: Path) -> Path:
         return build.resolve()
     if not build.is_dir():
         raise MbuildError("not a build folder (the output of `mbuild build`) nor an MJCF file", file=build)
-    xmls = sorted(p for p in build.glob("*.xml"))
+    xmls = sorted(p for p in build.glob("*.xml") if not is_companion(p))  # not the OpenSim setup file
     if len(xmls) != 1:
         raise MbuildError(f"expected one MJCF (*.xml) in the build folder, found {len(xmls)}", file=build)
     return xmls[0].resolve()

@@ -18,6 +18,7 @@ import numpy as np
 from mbuild.core.errors import MbuildError
 from mbuild.core.files import matches
 from mbuild.core.outfolder import stamp_doc
+from mbuild.backends.osim import is_companion
 
 MAX_SECONDS = 3600.0  # simulated time; longer runs are split by the caller (each reports progress)
 
@@ -171,9 +172,10 @@ class Excitation:
 
 def model_file(folder: Path, suffix: str, kind: str) -> Path:
     """The built model of one format in `folder`: `<folder name><suffix>`, else the only such file
-    (files starting with `_` are scratch copies, not models)."""
+    (files starting with `_` are scratch copies, not models; an OpenSim setup file or y-up variant
+    beside the model is no model of its own)."""
     folder = Path(folder)
-    files = sorted(f for f in folder.glob(f"*{suffix}") if not f.name.startswith("_"))
+    files = sorted(f for f in folder.glob(f"*{suffix}") if not f.name.startswith("_") and not is_companion(f))
     if not files:
         raise MbuildError(f"no {kind} ({suffix}) model in the folder (run `mbuild build` first)", file=folder)
     named = [f for f in files if f.stem == folder.name]
