@@ -1,9 +1,12 @@
-# make              environment (if needed) + build/mouse, build/mouse-paper, build/mouse-pybullet
+# make              environment (if needed) + build/mouse, build/mouse-paper, build/mouse-pybullet, and
+#                   build/mouse/report/index.html by the quick path (about 2 min; no root: the renders
+#                   are skipped, the page says so, without Mesa's EGL; Fig. 9 at one Sobol N)
 # make test         the test suite (what .ci/run calls)
 # make figures      the simulation figures of docs/simulation.md, regenerated from the built models
 # make render-deps  Debian's Mesa EGL, for MuJoCo's offscreen rendering (root; apt-get)
 # make report-deps  Debian's Chromium, the headless browser the report's test opens it in (root; apt-get)
-# make analysis     every analysis of build/mouse, the renders and build/mouse/report/index.html
+# make analysis     every analysis of build/mouse, the renders and build/mouse/report/index.html, Fig. 9
+#                   converged (minutes more)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -11,7 +14,8 @@ STAMP  := $(VENV)/.installed
 SRC    := $(shell find mbuild -name '*.py' -o -name '*.json') sources/manifest.yaml $(wildcard sources/tables/*.yaml)
 
 .PHONY: all venv test bench analysis clean figures render-deps report-deps report-figures pybullet-512
-all: build/mouse/mouse.urdf build/mouse-paper/mouse-paper.urdf build/mouse-pybullet/mouse-pybullet.urdf
+all: build/mouse/mouse.urdf build/mouse-paper/mouse-paper.urdf build/mouse-pybullet/mouse-pybullet.urdf \
+     build/mouse/report/index.html
 
 venv: $(STAMP)
 $(STAMP): pyproject.toml
@@ -23,6 +27,11 @@ $(STAMP): pyproject.toml
 build/mouse/mouse.urdf: $(STAMP) recipes/mouse.yaml $(SRC)
 	$(BIN)/mbuild build recipes/mouse.yaml --out build/mouse
 	@touch $@
+
+# the report page by `analyse all --quick` (Fig. 9 at one Sobol N; the renders only where MuJoCo can
+# render offscreen); `make analysis` redoes it in full
+build/mouse/report/index.html: build/mouse/mouse.urdf
+	$(BIN)/mbuild analyse all recipes/mouse.yaml --build build/mouse --quick
 
 build/mouse-paper/mouse-paper.urdf: $(STAMP) recipes/mouse-paper.yaml recipes/mouse.yaml $(SRC)
 	$(BIN)/mbuild build recipes/mouse-paper.yaml --out build/mouse-paper

@@ -590,7 +590,10 @@ def claims_cmd(recipe, build_dir, data):
 @click.option("--trust-edits", is_flag=True,
               help="Analyse the folder even if its files changed since the build, the build failed or was "
                    "made from another recipe.")
-def analyse_all(recipe, build_dir, only, data, trust_edits):
+@click.option("--quick", is_flag=True,
+              help="What `make` runs: Fig. 9 at one Sobol N (1024, not converged: its title and fig9.json say "
+                   "the widest interval) and the renders skipped where MuJoCo cannot render offscreen.")
+def analyse_all(recipe, build_dir, only, data, trust_edits, quick):
     """Every analysis of the model built from RECIPE: figures into DIR/analysis/ (fig7.png ... fig11.png,
     the moment-arm plots, the MuJoCo drop), the renders and the registration sheet into DIR/report/,
     and DIR/report/index.html refreshed last. DIR must be a folder written by `mbuild build`."""
@@ -601,7 +604,7 @@ def analyse_all(recipe, build_dir, only, data, trust_edits):
     if unknown:
         raise MbuildError(f"unknown step {unknown[0]!r}; the steps are: {', '.join(names)}", key="--only")
     t = steps.run(Path(recipe), Path(build_dir) if build_dir else None, data, log=_log, steps=set(only) or None,
-                  trust_edits=trust_edits)
+                  trust_edits=trust_edits, quick=quick)
     click.echo(f"done: {len(t)} steps in {sum(dt for _, dt in t.values()):.0f} s")
 
 

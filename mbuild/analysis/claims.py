@@ -94,7 +94,7 @@ def with_table2(model: Model) -> Model:
 
 def with_modenese(model: Model) -> Model:
     """The hindlimb's l_opt, l_slack from Appendix B's least squares (the hindlimb stage's)."""
-    sc = {r["muscle"]: r for r in model.stage_reports.get("hindlimb", {}).get("scaling", [])}
+    sc = {r["muscle"]: r for r in (model.reports.hindlimb or {}).get("scaling", [])}
     out = copy.copy(model)
     out.muscles = {}
     for n, m in model.muscles.items():
@@ -107,7 +107,7 @@ def with_modenese(model: Model) -> Model:
 def charles_pose(model: Model) -> dict[str, float] | None:
     """The right hindlimb's DoFs at Charles et al.'s default pose (his coordinates at zero), from the
     hindlimb stage's mapped Fig. 6 sweeps: the sample of the PECT hip sweep at Charles's 0."""
-    h = model.stage_reports.get("hindlimb", {})
+    h = (model.reports.hindlimb or {})
     poses, curves = h.get("fig6_poses", {}), h.get("fig6", {})
     key = next((k for k in poses if k.startswith("PECT/")), None)
     if key is None:
@@ -238,12 +238,12 @@ def query(q: str, f: Facts, labels: dict):
         return 1.0 - len(bad) / len(t2), (f"{len(t2) - len(bad)}/{len(t2)} rows' ratio = l_slack/l_opt to 0.01"
                                           + (f"; differ: {', '.join(bad)}" if bad else ""))
     if kind == "fig6":
-        c = m.stage_reports.get("hindlimb", {}).get("fig6", {})
+        c = (m.reports.hindlimb or {}).get("fig6", {})
         key = next((k for k in c if k.startswith(arg + "/")), None)
         if key is None:
             return None, "no Fig. 6 curve"
         ch, mo = np.asarray(c[key]["charles_m"]), np.asarray(c[key]["model_m"])
-        th = m.stage_reports["hindlimb"]["thigh_length_m"]
+        th = m.reports.hindlimb["thigh_length_m"]
         ch, mo = ch / th["reference"], mo / th["model"]
         rel = float(np.sqrt(np.mean((ch - mo) ** 2)) / np.abs(ch).max())
         return rel, f"RMS difference / Charles's peak, thigh-normalised, at Charles's poses ({key})"
@@ -439,7 +439,7 @@ def charles_evidence(model: Model) -> dict:
     kin = Kinematics(model)
     cols: dict[str, dict[str, float]] = {}
     rest = model.pose_vector(model.poses.get("rest", {}))
-    for key, c in model.stage_reports.get("hindlimb", {}).get("fig6_all", {}).items():
+    for key, c in (model.reports.hindlimb or {}).get("fig6_all", {}).items():
         name, dof = key.split("/")
         ours = "R" + dof[:-2] if dof.endswith("_r") else None
         if ours not in labels or f"R_{name}" not in model.muscles:
@@ -466,7 +466,7 @@ def charles_evidence(model: Model) -> dict:
 def investigations(model: Model, facts: dict, labels: dict) -> dict:
     """What is mbuild's and what is the paper's, each finding computed here."""
     out = {}
-    h = model.stage_reports.get("hindlimb", {})
+    h = (model.reports.hindlimb or {})
     th = h.get("thigh_length_m", {})
     fits = {v["muscle"]: v for v in h.get("via_points", [])}
     for name in ("RF", "OI"):

@@ -12,8 +12,13 @@ from mbuild.analysis import sensitivity
 from mbuild.analysis.fig7 import FIGURE_JOINTS
 
 
-def make(model: Model, folder: Path, progress=None) -> dict:
-    rows = sensitivity.analyse(model, joints=FIGURE_JOINTS, progress=progress)
+def make(model: Model, folder: Path, progress=None, n_base: int | None = None) -> dict:
+    """`n_base`: one fixed Sobol N for every pair, not converged (the quick path of `analyse all`);
+    the figure's title and fig9.json say the N and the widest interval it left."""
+    if n_base is None:
+        rows = sensitivity.analyse(model, joints=FIGURE_JOINTS, progress=progress)
+    else:
+        rows = sensitivity.analyse(model, joints=FIGURE_JOINTS, progress=progress, n_base=n_base, ci_width=None)
     sensitivity.write(rows, folder, stem="fig9")
     n = sorted({r[k] for r in rows for k in ("n_geometry", "n_parameters")})
     return {"figure": str(Path(folder) / "fig9.png"), "csv": str(Path(folder) / "fig9.csv"), "pairs": len(rows),

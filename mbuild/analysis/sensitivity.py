@@ -238,21 +238,46 @@ def convergence(model: Model, bases=(128, 256, 512, 1024, 2048), muscles=None) -
     return out
 
 
+def dof_code(dof: str) -> str:
+    """A short DoF code as the paper's Fig. 9 labels: the joint's and the motion's initials, without the
+    side ("RHip_flexion" -> "HF", "RElbow_flexion" -> "EF")."""
+    joint, _, motion = dof[1:].partition("_") if dof[:1] in "LR" and dof[1:2].isupper() else dof.partition("_")
+    return (joint[:1] + motion[:1]).upper() if motion else joint[:2].upper()
+
+
+ROWS_PER_PANEL = 48  # pairs per column of the figure: 184 pairs in 4 columns (one tall column was 2726 px)
+
+
 def write(rows: list[dict], folder: Path, stem: str = "sensitivity") -> None:
     plt = pyplot()
     folder = Path(folder)
     write_csv(rows, folder / f"{stem}.csv")
     cols = ["P_WO", "P_WI", "f_max", "l_opt", "l_slack", "pennation"]
     M = np.clip(np.array([[r[c] for c in cols] for r in rows]), 0, 1)
-    fig, ax = plt.subplots(figsize=(5.5, 0.14 * len(rows) + 1.5))
-    im = ax.imshow(M, aspect="auto", cmap="viridis", vmin=0, vmax=1)
-    ax.set_xticks(range(len(cols)), ["P_WO\n(moment arm)", "P_WI\n(moment arm)", "F_max", "l_opt", "l_slack", "α_o"], fontsize=7)
-    ax.set_yticks(range(len(rows)), [f"{r['muscle']} {r['dof']}" for r in rows], fontsize=5)
-    ax.axvline(1.5, color="w", lw=2)
-    fig.colorbar(im, ax=ax, label="first-order Sobol index")
+    codes = {r["dof"]: dof_code(r["dof"]) for r in rows}
+    if len(set(codes.values())) < len(codes):  # two DoFs share initials: their names, sides aside
+        codes = {d: d[1:] if d[:1] in "LR" and d[1:2].isupper() else d for d in codes}
+    labels = [f"{r['muscle'].removeprefix('R_')} {codes[r['dof']]}" for r in rows]
+    panels = max(1, -(-len(rows) // ROWS_PER_PANEL))
+    per = -(-len(rows) // panels)
+    fig, axes = plt.subplots(1, panels, figsize=(2.6 * panels + 1.2, 0.11 * per + 2.0), squeeze=False)
+    im = None
+    for k, ax in enumerate(axes[0]):
+        block = slice(k * per, min(len(rows), (k + 1) * per))
+        im = ax.imshow(M[block], aspect="auto", cmap="viridis", vmin=0, vmax=1)
+        ax.set_xticks(range(len(cols)), ["P_WO", "P_WI", "F_max", "l_opt", "l_slack", "α_o"], fontsize=6,
+                      rotation=90)
+        ax.set_yticks(range(block.stop - block.start), labels[block], fontsize=5.5)
+        ax.axvline(1.5, color="w", lw=2)
+    fig.subplots_adjust(left=0.07, right=0.92, bottom=0.07, top=0.88, wspace=0.9)
+    fig.colorbar(im, cax=fig.add_axes([0.945, 0.07, 0.012, 0.81]), label="first-order Sobol index")
     widest = max(r["max_ci_width"] for r in rows)
     n = [r[k] for r in rows for k in ("n_geometry", "n_parameters")]
-    ax.set_title(f"Sensitivity of moment arms (left) and moments (right)\nN = {min(n)}-{max(n)}, "
-                 f"widest 95 % interval of any index {widest:.4f}", fontsize=9)
-    fig.tight_layout()
-    write_png(fig, folder / f"{stem}.png")
+    used = ", ".join(f"{c} {d[1:] if d[:1] in 'LR' else d}" for d, c in sorted(codes.items(), key=lambda x: x[1])
+                     if c != d)
+    import textwrap
+
+    fig.suptitle(f"Sensitivity of moment arms (P_WO, P_WI) and moments (F_max ... α_o); N = {min(n)}-{max(n)}, "
+                 f"widest 95 % interval of any index {widest:.4f}"
+                 + ("\n" + "\n".join(textwrap.wrap(f"DoFs: {used}", 170)) if used else ""), fontsize=8)
+    write_png(fig, folder / f"{stem}.png", dpi=110)

@@ -9,22 +9,30 @@ model's values under the default build and the attribution variants (mbuild.anal
 
 from __future__ import annotations
 
+import functools
 import importlib
 import json
 import os
+import sys
 import time
+
+# MuJoCo picks its OpenGL platform once, when first imported (the stages below import it): the
+# renders and the drop's picture are offscreen, EGL
+if "mujoco" not in sys.modules:
+    os.environ.setdefault("MUJOCO_GL", "egl")
 from dataclasses import dataclass
 from pathlib import Path
 
 from mbuild.core import outfolder
-from mbuild.core.files import write_text
+from mbuild.core.files import write_bytes, write_text
 from mbuild.core.stamp import recipe_digest
 from mbuild.core.errors import MbuildError
 from mbuild.analysis import claims as ledger
 from mbuild.analysis import moment_arms as ma
 from mbuild.analysis import registration as reg
 from mbuild.apps import render
-from mbuild.apps.simulate import check_trusted, run
+from mbuild.apps.simulate import check_trusted
+from mbuild.apps.simulate import run as simulate_run  # this module defines its own run()
 from mbuild.core.figures import write_csv
 from mbuild.inputs import recipe as recipe_mod
 from mbuild.stages import pipeline
@@ -40,6 +48,7 @@ class Context:
     model: object
     seconds: float = 1.0  # simulated time of the MuJoCo drop
     log: object = print
+    quick: bool = False  # the quick path (QUICK_SOBOL_N; pictures skipped where MuJoCo cannot render)
 
     @property
     def analysis(self) -> Path:
@@ -62,10 +71,16 @@ def moment_arms(ctx: Context) -> str:
     return f"analysis/moment_arms/moment_arms.csv ({len(rows)} rows)"
 
 
+# the quick path's Sobol N for Fig. 9, every pair at this N (sensitivity.N_BASE, where the full run
+# starts): the widest 95 % interval is then about 0.3 instead of under 0.05 (fig9.json says it)
+QUICK_SOBOL_N = 1024
+
+
 def paper_figure(n: int):
     def step(ctx: Context) -> str:
         mod = importlib.import_module(f"mbuild.analysis.fig{n}")
-        out = {k: v for k, v in (mod.make(ctx.model, ctx.analysis, progress=_every(25)(ctx.log)) or {}).items()
+        extra = {"n_base": QUICK_SOBOL_N} if ctx.quick and n == 9 else {}
+        out = {k: v for k, v in (mod.make(ctx.model, ctx.analysis, progress=_every(25)(ctx.log), **extra) or {}).items()
                if k not in ("figure", "csv")}  # the figure's numbers, for the page; not where it was written
         write_text(ctx.analysis / f"fig{n}.json", json.dumps(out, indent=1, default=str) + "\n")
         facts = [f"{k} {v}" for k, v in out.items() if _short(v)]
@@ -78,14 +93,63 @@ def _short(v) -> bool:
     return isinstance(v, (int, float, str)) and len(str(v)) < 40
 
 
+SIMULATION_FRAMES = 5  # the drop's picture: frames at 0, 1/4 ... 4/4 of the run
+
+
+@functools.cache  # a second failed attempt can abort the process (libc++'s recursive static init)
+def can_render() -> str | None:
+    """None if MuJoCo can render offscreen here, else why not."""
+    import mujoco
+
+    try:
+        m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
+        mujoco.Renderer(m, 8, 8).close()
+    except Exception as e:  # noqa: BLE001 (any failure of the GL platform)
+        return f"{type(e).__name__}: {e}"
+    return None
+
+
 def simulate(ctx: Context) -> str:
-    res = run(ctx.folder, "mujoco", ctx.seconds, None, log=lambda s: None, trust_edits=True)  # checked at the start
-    write_text(ctx.analysis / "simulate_mujoco.json", json.dumps(res.as_dict(), indent=1) + "\n")
+    import tempfile
+
+    no_gl = can_render()
+    with tempfile.TemporaryDirectory() as tmp:
+        frames = None if no_gl else Path(tmp) / "frames"
+        res = simulate_run(ctx.folder, "mujoco", ctx.seconds, None, log=lambda s: None, trust_edits=True,  # checked at the start
+                  frames=frames, frame_every=ctx.seconds / (SIMULATION_FRAMES - 1) - 1e-9)
+        res.extra.pop("frames", None)  # a temporary folder: not part of the result
+        write_text(ctx.analysis / "simulate_mujoco.json", json.dumps(res.as_dict(), indent=1) + "\n")
+        picture = ""
+        if frames is not None:
+            write_bytes(ctx.report / "simulation.png", _strip(sorted(frames.glob("frame_*.png"))[:SIMULATION_FRAMES]))
+            picture = ", report/simulation.png"
+        else:
+            picture = f"; no picture (MuJoCo cannot render offscreen: {no_gl})"
     return (f"analysis/simulate_mujoco.json: {ctx.seconds:g} s drop, {'stable' if res.stable else 'UNSTABLE'}, "
-            f"{res.contacts} contacts at the end")
+            f"{res.contacts} contacts at the end{picture}")
+
+
+def _strip(paths: list[Path]) -> bytes:
+    """The frames side by side at half size, one PNG."""
+    import io
+
+    from PIL import Image
+
+    imgs = [Image.open(p).convert("RGB") for p in paths]
+    w, h = imgs[0].width // 2, imgs[0].height // 2
+    out = Image.new("RGB", (w * len(imgs), h), "white")
+    for k, im in enumerate(imgs):
+        out.paste(im.resize((w, h), Image.LANCZOS), (k * w, 0))
+    buf = io.BytesIO()
+    out.save(buf, format="png", optimize=True)
+    return buf.getvalue()
 
 
 def renders(ctx: Context) -> str:
+    if ctx.quick:
+        why = can_render()
+        if why:  # the quick path (`make`) needs no root: without Mesa's EGL the page says they are missing
+            return f"skipped: MuJoCo cannot render offscreen ({why}); `make render-deps` installs Mesa's EGL"
     files = render.render(ctx.folder, ctx.report, *render.groups_of(ctx.model))
     return f"report/: {', '.join(p.name for p in files)}"
 
@@ -122,7 +186,7 @@ STEPS = [("moment-arms", moment_arms), *((f"fig{n}", paper_figure(n)) for n in (
 # the user's, and is never overwritten
 OUTPUTS = {"moment-arms": ["analysis/moment_arms/moment_arms.csv"],
            **{f"fig{n}": [f"analysis/fig{n}.{x}" for x in ("png", "csv", "json")] for n in (7, 8, 9, 10, 11)},
-           "simulate": ["analysis/simulate_mujoco.json"], "registration": ["report/registration.png"],
+           "simulate": ["analysis/simulate_mujoco.json", "report/simulation.png"], "registration": ["report/registration.png"],
            "report": ["report/index.html"]}
 
 
@@ -164,8 +228,10 @@ def _snapshot(folder: Path) -> dict[str, tuple]:
 
 
 def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=print,
-        steps=None, trust_edits: bool = False) -> dict[str, tuple[str, float]]:
-    """Run the steps (default all); returns step -> (result line, seconds)."""
+        steps=None, trust_edits: bool = False, quick: bool = False) -> dict[str, tuple[str, float]]:
+    """Run the steps (default all); returns step -> (result line, seconds). `quick`: Fig. 9 at one
+    Sobol N (QUICK_SOBOL_N) instead of converged, and the renders skipped where MuJoCo cannot render
+    offscreen (what `make` runs; `make analysis` runs it all)."""
     # before anything imports mujoco: it picks its OpenGL platform once, at import
     os.environ.setdefault("MUJOCO_GL", "egl")
     recipe = outfolder.regular_input(Path(recipe), "recipe")
@@ -189,7 +255,7 @@ def run(recipe: Path, folder: Path | None = None, data: str | None = None, log=p
     _recipe_matches(folder, doc, recipe, trust_edits)
     if not model.muscles:
         raise MbuildError("the recipe has no muscles: there is nothing to analyse", file=str(recipe), key="muscles")
-    ctx = Context(recipe, folder, data, model, log=log)
+    ctx = Context(recipe, folder, data, model, log=log, quick=quick)
     times = {}
     for i, (name, fn) in enumerate(chosen):
         log(f"[{i + 1}/{len(chosen)}] {name} ...")

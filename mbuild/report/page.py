@@ -23,11 +23,15 @@ LEFT = re.compile(r"L[A-Z]")  # LHip_flexion, not Lumbar1_flexion: the left side
 FIGURES = [
     ("report/fig6.png", "Fig. 6: hindlimb moment arms, this model's against Charles et al.'s (OpenSim), "
                         "normalised by thigh length"),
+    ("report/fig6_all.png", "Fig. 6 for every hindlimb muscle: moment arm over its main coordinate, this model's "
+                            "(solid) against Charles et al.'s in OpenSim (dotted), normalised by thigh length"),
     ("analysis/fig7.png", "Fig. 7: maximum moment arm and maximum isometric moment (a = 1) of every muscle "
                           "per joint function it spans; hindlimb and forelimb"),
-    ("analysis/fig8.png", "Fig. 8: operating range of each muscle's normalised fibre length over the DoFs it spans"),
+    ("analysis/fig8.png", "Fig. 8: (A) operating range of each muscle's normalised fibre length over the DoFs it "
+                          "spans; (B) where those ranges lie on the force-length curves"),
     ("analysis/fig9.png", "Fig. 9: first-order Sobol indices of moment arms (attachment points ±0.5 mm) and "
-                          "moments (parameters ±10 %), N raised until every 95 % interval is narrower than 0.05"),
+                          "moments (parameters ±10 %); the title gives the Sobol N (raised until every 95 % interval is "
+                          "narrower than 0.05, unless made by the quick path at one fixed N)"),
     ("analysis/fig10.png", "Fig. 10: gracilis anterior's moment arms under ±0.5 mm variation of P_WO and P_WI"),
     ("analysis/fig11.png", "Fig. 11: moments and moment arms of the hip flexors and the elbow muscles, "
                            "zero crossings marked"),
@@ -43,12 +47,13 @@ RENDERS = [
 REGISTRATION = ("report/registration.png", "Charles et al.'s bones, registered, over this model's: per bone, "
                                            "two projections onto the bone's principal axes")
 SIMULATION = "analysis/simulate_mujoco.json"
+SIMULATION_PICTURE = ("report/simulation.png", "The MuJoCo drop from the rest pose: frames at even times, left to right")
 MOMENT_ARMS = "analysis/moment_arms/moment_arms.csv"
 
 CSS = """
 body{font:14px/1.45 system-ui,sans-serif;margin:0 auto;max-width:1280px;padding:0 1.2em 3em;color:#222}
 h1{font-size:1.6em;margin:.8em 0 .2em}h2{border-bottom:1px solid #ccc;margin-top:1.6em}
-pre{background:#f5f5f5;padding:.6em;overflow-x:auto;font-size:12px}
+pre{background:#f5f5f5;padding:.6em;overflow-x:auto;font-size:12px;white-space:pre-wrap;overflow-wrap:anywhere}
 table{border-collapse:collapse;font-size:12px;margin:.4em 0}td,th{border:1px solid #ddd;padding:2px 6px;text-align:right}td{white-space:nowrap}
 th{background:#eee}td:first-child,th:first-child{text-align:left}
 .pass{color:#176a17;font-weight:600}.fail{color:#b00;font-weight:700}.differs{color:#b05a00}
@@ -93,9 +98,18 @@ def table1(results: dict) -> str:
         found = by_row.get(t["dof"], [])
         model = sorted({_range(r["model"]) for r in found}) or ["not in the skeleton"]
         differs = sum(r["status"] == "differs" for r in found)
-        rows.append([f"{t['joint']} {t['motion']}", _range(t["range"]), ", ".join(model), str(len(found)),
-                     f"{differs} differ" if differs else ("match" if found else "—")])
-        classes.append("differs" if differs else "")
+        typo = sum(r["status"].startswith("Table 1 typo") for r in found)
+        matched = sum(r["status"] == "match" for r in found)
+        if differs:
+            status = f"{differs} differ"
+        elif typo:  # an empty range in the paper ([-50, -50]): nothing to match, said as such
+            status = "Table 1 typo (empty range)"
+        elif found and matched == len(found):
+            status = "match"
+        else:
+            status = "—"
+        rows.append([f"{t['joint']} {t['motion']}", _range(t["range"]), ", ".join(model), str(len(found)), status])
+        classes.append("differs" if differs or typo else "")
     return _table(["Table 1 row", "paper (deg)", "this model (deg)", "DoFs", "status"], rows, classes)
 
 
@@ -211,6 +225,10 @@ def render_page(folder: Path) -> tuple[str, list[str]]:
         h.append("<p class=\"missing\">No simulation run yet.</p>")
     else:
         h.append(sim)
+        if (folder / SIMULATION_PICTURE[0]).is_file():
+            h.append(_figure(folder, *SIMULATION_PICTURE))
+        else:
+            missing.append(SIMULATION_PICTURE[0])
     if missing:
         h += ['<h2 id="missing">Not made yet</h2>',
               "<p>Run <code>mbuild analyse all RECIPE</code> to make them:</p><ul>"

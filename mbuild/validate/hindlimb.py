@@ -223,7 +223,8 @@ def fig6_all_png(report: dict) -> bytes:
         ax.plot(ang, np.array(c["charles_m"]) / ratio_c, ":", color="C0", lw=1.8)
         ax.plot(ang, np.array(c["model_m"]) / ratio_m, "-", color="C1", lw=1.2)
         ax.axhline(0, color="0.7", lw=0.6)
-        ax.set_title(f"{name} / {dof.replace('_r', '')}\nRMS {rms[key]:.3f}", fontsize=7)
+        # the side suffix only ("Hip_rotation_r" -> "Hip rotation"; replace('_r', '') gave "Hipotation")
+        ax.set_title(f"{name} / {dof.removesuffix('_r').replace('_', ' ')}\nRMS {rms[key]:.3f}", fontsize=7)
         ax.tick_params(labelsize=6)
         ax.locator_params(nbins=4)  # fewer tick labels: drawing the 42 panels' text is most of the time
     for ax in axes.ravel()[len(items):]:
