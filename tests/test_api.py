@@ -150,10 +150,33 @@ def test_gym_env_passes_check_env(built_mouse):
     assert env.action_space.shape == (120,) and u.muscles == mbuild.load(built_mouse).muscles
     assert set(obs) == {"qpos", "qvel", "muscle_length", "muscle_velocity", "muscle_force", "contacts"}
     rng = np.random.default_rng(0)
-    actions = rng.uniform(0, 1, (20, 120)).astype(np.float32)
+    actions = rng.uniform(0, 0.03, (20, 120)).astype(np.float32)  # about the rest pose's 0.01
     trace = [env.step(a) for a in actions]
     obs, reward, terminated, truncated, info = trace[-1]
-    assert reward == 0.0 and not terminated and info["mujoco_warnings"] == 0
+    assert not terminated and info["mujoco_warnings"] == 0
+    # the standing reward: height x upright - 0.2 x effort, from the engine's state
+    import mujoco
+
+    from mbuild.apps import gym_env
+
+    z, R = u.data.xpos[1][2], u.data.xmat[1].reshape(3, 3)
+    assert info["height"] == pytest.approx(np.exp(-(((z - u.stand_height) / (0.2 * u.stand_height)) ** 2)))
+    assert info["effort"] == pytest.approx(np.mean(actions[-1].astype(np.float64) ** 2))
+    assert reward == pytest.approx(info["height"] * info["upright"] - gym_env.EFFORT_WEIGHT * info["effort"])
+    assert 0.0 < info["height"] < 1.0 and 0.9 < info["upright"] <= 1.0  # sinking (no controller), upright
+    # every muscle excited at random over [0, 1]: the legs buckle, the pelvis drops below half its
+    # standing height and the episode ends (MuJoCo says so within 0.2 s)
+    env.reset(seed=1)
+    ends = [env.step(a)[2] for a in rng.uniform(0, 1, (20, 120)).astype(np.float32)]
+    assert any(ends)
+    # at rest, before any step: full height and upright
+    env.reset(seed=1)
+    rest = u.standing()
+    assert rest["height"] == pytest.approx(1.0) and rest["upright"] == pytest.approx(1.0) and not rest["fallen"]
+    # turned onto its side (the free joint's quaternion 90 deg about the long axis): fallen, it ends
+    u.data.qpos[3:7] = [np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]
+    mujoco.mj_forward(u.model, u.data)
+    assert u.standing()["fallen"] and u.standing()["upright"] < 0.1
     assert obs["contacts"].sum() > 0  # the mouse stands on the floor
     # replayable: the same seed and actions give the same states
     env.reset(seed=1)

@@ -8,9 +8,19 @@
 Actions are the muscles' excitations in [0, 1] (one per MuJoCo muscle actuator, in `env.unwrapped.
 muscles` order). Observations (a Dict) are qpos and qvel, the muscles' normalised fibre lengths
 (l_opt), velocities (v_max) and tendon forces (F_max), the proprioception the paper names, and the
-floor's normal force on each colliding body (N, `env.unwrapped.contact_bodies` order). The reward
-is zero until a standing task lands; an episode ends only by the time limit. render_mode
-"rgb_array" renders offscreen (MUJOCO_GL=egl or osmesa where there is no display).
+floor's normal force on each colliding body (N, `env.unwrapped.contact_bodies` order).
+
+The task is standing (issue 16's rest pose, the `rest` keyframe, is a standing mouse): each step's
+reward is height x upright - EFFORT_WEIGHT x effort, each term in [0, 1] (so a mouse lying on
+its belly, upright but low, earns nothing):
+- height: exp(-((z - z_rest) / (HEIGHT_SCALE z_rest))^2), z the root (pelvis) body's height;
+- upright: the cosine of the root's tilt from its rest orientation (its up axis only, so turning
+  about the vertical costs nothing), at least 0;
+- effort: the mean squared excitation.
+info carries the three terms. An episode ends when the mouse has fallen, by `mbuild simulate`'s
+criterion (the root below half its standing height, or tilted over 45 deg; terminate_when_fallen),
+or by the time limit. A model whose root does not float (nothing to stand) gets reward 0.
+render_mode "rgb_array" renders offscreen (MUJOCO_GL=egl or osmesa where there is no display).
 
 One step is `frame_skip` MuJoCo steps of the model's own timestep (the recipe's `simulation.mujoco`):
 20 x 0.5 ms = 10 ms by default. MuJoCo's warnings (d.warning: bad contacts, instability) are
@@ -33,6 +43,14 @@ from gymnasium import spaces  # noqa: E402
 from mbuild.apps.api import load, muscle_state  # noqa: E402
 
 FRAME_SKIP = 20  # MuJoCo steps per env step: 10 ms at the built model's 0.5 ms timestep
+# the standing reward's scales: a root 20 % of its standing height off scores exp(-1) on height; the
+# effort weight makes full excitation of every muscle cost a fifth of a step's best reward (1)
+HEIGHT_SCALE = 0.2
+EFFORT_WEIGHT = 0.2
+# fallen, as `mbuild simulate` says it (apps.simulate.mujoco): below half the standing height, or
+# turned over 45 degrees
+FALLEN_HEIGHT = 0.5
+FALLEN_TILT_DEG = 45.0
 
 
 class MouseEnv(gymnasium.Env):
@@ -40,7 +58,7 @@ class MouseEnv(gymnasium.Env):
 
     def __init__(self, build: str = "build/mouse", frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
                  width: int = 640, height: int = 480, camera: str | int = -1, reset_noise_scale: float = 0.0,
-                 keyframe: str = "rest"):
+                 keyframe: str = "rest", terminate_when_fallen: bool = True):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r}: expected one of {self.metadata['render_modes']}")
         self.build = load(build)
@@ -64,6 +82,26 @@ class MouseEnv(gymnasium.Env):
             "qpos": box(m.nq), "qvel": box(m.nv), "muscle_length": box(m.nu), "muscle_velocity": box(m.nu),
             "muscle_force": box(m.nu), "contacts": spaces.Box(0.0, np.inf, (len(colliding),), np.float64)})
         self._warnings = 0
+        self.terminate_when_fallen = bool(terminate_when_fallen)
+        # the standing reference: the root body at the keyframe (a free joint: the model floats)
+        self._floating = m.njnt > 0 and m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE and m.jnt_bodyid[0] == 1
+        mujoco.mj_resetDataKeyframe(m, self.data, self.keyframe)
+        mujoco.mj_kinematics(m, self.data)
+        self.stand_height = float(self.data.xpos[1][2])
+        self._up_in_root = self.data.xmat[1].reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])  # world up, root axes
+
+    def standing(self) -> dict:
+        """The reward's terms at the current state (see the module's doc)."""
+        d = self.data
+        if not self._floating:
+            return {"height": 0.0, "upright": 0.0, "effort": 0.0, "fallen": False}
+        z = float(d.xpos[1][2])
+        up = d.xmat[1].reshape(3, 3) @ self._up_in_root  # the rest pose's up, where the root now points it
+        cos_tilt = float(np.clip(up[2], -1.0, 1.0))
+        height = float(np.exp(-(((z - self.stand_height) / (HEIGHT_SCALE * self.stand_height)) ** 2)))
+        effort = float(np.mean(d.ctrl ** 2)) if self.model.nu else 0.0
+        fallen = z < FALLEN_HEIGHT * self.stand_height or cos_tilt < np.cos(np.radians(FALLEN_TILT_DEG))
+        return {"height": height, "upright": max(cos_tilt, 0.0), "effort": effort, "fallen": bool(fallen)}
 
     @property
     def dt(self) -> float:
@@ -109,7 +147,12 @@ class MouseEnv(gymnasium.Env):
         obs = self._obs()
         finite = all(np.isfinite(v).all() for v in obs.values())
         info = {"time": float(d.time), "mujoco_warnings": warnings - self._warnings}
-        return obs, 0.0, not finite, False, info
+        if not finite:
+            return obs, 0.0, True, False, info
+        terms = self.standing()
+        info.update({k: terms[k] for k in ("height", "upright", "effort")})
+        reward = (terms["height"] * terms["upright"] - EFFORT_WEIGHT * terms["effort"]) if self._floating else 0.0
+        return obs, float(reward), bool(self.terminate_when_fallen and terms["fallen"]), False, info
 
     def render(self):
         if self.render_mode != "rgb_array":
