@@ -149,6 +149,12 @@ def test_page_tables_beside_the_paper(report):
         assert [float(r[k][0]) for k in (2, 3, 4, 5)] == paper[:4]
         assert float(r[3][1]) == pytest.approx(mine[f"R_{name}"]["l_opt_m"] * 1e3, abs=0.006)
         assert float(r[4][1]) == pytest.approx(mine[f"R_{name}"]["l_slack_m"] * 1e3, abs=0.006)
+    # Table 1's empty ranges (a typo in the paper) are said as such, not "match"
+    t1 = {tr[0].text_content(): [td.text_content() for td in tr] for tr in doc.iter("tr") if len(tr) == 5}
+    ankle = next(v for k, v in t1.items() if k.startswith("Ankle plantarflexion"))
+    assert ankle[1] == "[-50, -50]" and ankle[4] == "Table 1 typo (empty range)"
+    assert all(v[4] != "match" or v[1] == v[2] for v in t1.values() if v[0] != "Table 1 row")
+    assert 'src="fig6_all.png"' in (report / "report" / "index.html").read_text()
 
 
 def test_renders_colour_the_muscle_groups(report):
