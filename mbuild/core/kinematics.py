@@ -53,11 +53,14 @@ class Kinematics:
                     else (j.child_rotation.T, -j.child_rotation.T @ j.child_position),
                 )
             )
+        # the couplings that set this subset's DoFs (all of them when every body is computed)
+        self.couplings = None if needed is None and base is None else model.couplings_for(
+            [self.dof_names[k] for step in self._steps for k, _, _ in step[4]])
 
     def forward(self, q: np.ndarray, dof_axes: bool = False):
         """Rotations (P, B, 3, 3) and positions (P, B, 3) of each body frame in the root frame; with
         `dof_axes`, also each DoF's unit axis (P, D, 3) and a point on it (P, D, 3) in that frame."""
-        q = self.model.apply_couplings(np.atleast_2d(np.asarray(q, float)))
+        q = self.model.apply_couplings(np.atleast_2d(np.asarray(q, float)), only=self.couplings)
         P, B = q.shape[0], len(self.bodies)
         R = np.empty((P, B, 3, 3))
         p = np.empty((P, B, 3))
@@ -217,8 +220,9 @@ class MusclePaths:
         if model.couplings:
             # a driven DoF's share goes to its driver (chain rule), last couplings first
             index = {n: i for i, n in enumerate(self.kin.dof_names)}
-            Q = model.apply_couplings(np.atleast_2d(np.asarray(q, float)))
-            for c in reversed(list(model.couplings.values())):
+            only = self.kin.couplings
+            Q = model.apply_couplings(np.atleast_2d(np.asarray(q, float)), only=only)
+            for c in reversed(list(model.couplings.values()) if only is None else [model.couplings[n] for n in only]):
                 k = index[c.dof]
                 if not dL[:, :, k].any():  # a DoF that moves none of these paths passes nothing on
                     continue

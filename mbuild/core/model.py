@@ -335,16 +335,29 @@ class Model:
                 return None
         return dof
 
-    def apply_couplings(self, q: np.ndarray) -> np.ndarray:
-        """Poses (P, D) with every driven DoF set from its driver (a copy; q itself if no couplings)."""
+    def apply_couplings(self, q: np.ndarray, only: list[str] | None = None) -> np.ndarray:
+        """Poses (P, D) with every driven DoF set from its driver (a copy; q itself if no couplings);
+        with `only` (driven DoFs, in the couplings' order: `couplings_for`), those alone."""
         if not self.couplings:
             return q
         q = np.array(q, float, copy=True)
         index = {n: i for i, n in enumerate(self.dof_names())}
-        for c in self.couplings.values():
+        for c in (self.couplings.values() if only is None else (self.couplings[n] for n in only)):
             x = q[..., index[c.driver]] if c.driver is not None else np.zeros(q.shape[:-1])
             q[..., index[c.dof]] = horner(x, c.coefs)
         return q
+
+    def couplings_for(self, dofs) -> list[str]:
+        """The driven DoFs among `dofs` and the driven drivers they follow, in the couplings' order
+        (what `apply_couplings(q, only=...)` needs to set `dofs` exactly as a full pass does)."""
+        need = {d for d in dofs if d in self.couplings}
+        todo = list(need)
+        while todo:
+            c = self.couplings[todo.pop()]
+            if c.driver in self.couplings and c.driver not in need:
+                need.add(c.driver)
+                todo.append(c.driver)
+        return [n for n in self.couplings if n in need]
 
     def bones(self) -> list[Body]:
         return [self.bodies[b] for b in self.order() if self.bodies[b].is_bone]

@@ -19,6 +19,7 @@ against)."""
 from __future__ import annotations
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, Model, Waypoint
 from mbuild.core.kinematics import Kinematics, MusclePaths, moment_arm_bar
@@ -51,7 +52,8 @@ def fit_conditional(opensim, osim, state, model: Model, pending: list[dict], not
         sweeps[mname] = drivers + [d for d in spanned if d not in drivers and d not in model.couplings]
     samples = _opensim_samples(osim, state, model, sweeps, index)
     for mname, points in by_muscle.items():
-        rms0, rms = _fit_muscle(model, model.muscles[mname], points, samples[mname], index)
+        with threadpool_limits(1):  # small matrices: BLAS threads only contend (100x slower on 2 loaded cores)
+            rms0, rms = _fit_muscle(model, model.muscles[mname], points, samples[mname], index)
         for p in points:
             for n in notes.conditional_points:
                 if n["muscle"] == mname and n["point"] == p["point"]:
