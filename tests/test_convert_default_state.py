@@ -16,6 +16,14 @@ from conftest import opensim_models
 from mbuild.inputs.sources import data_root
 
 
+# the largest drift of a joint equality over the 1 s, on any model: issue 19 asks 1e-9, which MuJoCo's
+# soft equalities do not reach while joints whip; measured with the couplings' solimp 0.9999 and
+# dampratio 0.5 (mjcf.settings): Rajagopal's patella 9.9e-4 rad (was 0.23 with MuJoCo's default
+# solimp), ToyLanding 4.3e-5 (0.021), the wrist 2.9e-5 (4.3e-3), Leg6Dof9Musc 8.0e-6 (1.8e-3), the
+# gait models 1.4e-7 / 4.4e-7 (4.4e-4)
+EQUALITY_DRIFT = 2e-3
+
+
 def equality_violation(m, d) -> float:
     """The largest |q1 - q1_0 - P(q2 - q2_0)| over the joint equalities (MuJoCo's own definition)."""
     worst = 0.0
@@ -62,6 +70,7 @@ def _check(mjcf):
     # the equalities' soft drift while stepping (the knee's patella under a whipping fall) no larger
     # than from the keyframe
     assert worst <= worst_key * (1 + 1e-9) + 1e-12, (worst, worst_key)
+    assert worst <= EQUALITY_DRIFT, worst
     return m
 
 

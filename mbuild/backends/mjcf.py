@@ -90,6 +90,13 @@ def settings(model: Model) -> dict:
         tc, dr = limit_solref(model)
         cfg["limit_solref"] = [max(tc, MIN_TIMECONST_STEPS * cfg["timestep"]), dr]
     cfg.setdefault("limit_solimp", [0.9, 0.95, 0.001])
+    # joint equalities (couplings) as hard as MuJoCo's solver allows: impedance at its maximum 0.9999
+    # (MuJoCo's default 0.9-0.95 leaves 5-10 % of the constraint soft) and the error corrected at
+    # dampratio 0.5 within the two-timestep time constant. Measured stepping 1 s from the default
+    # state: Rajagopal's patella coupling drifts 9.9e-4 rad instead of 0.23 (Leg6Dof9Musc 8e-6
+    # instead of 1.8e-3), no warning, the fastest joint 60 rad/s instead of 57
+    cfg.setdefault("equality_solimp", [0.9999, 0.9999, 0.001])
+    cfg.setdefault("equality_dampratio", 0.5)
     cfg.setdefault("bone_contacts", "none")
     cfg.setdefault("collision", "meshes")
     cfg.setdefault("floor", {})
@@ -340,7 +347,9 @@ def _equalities(root, model: Model, qpos0: dict[str, float] | None = None) -> No
     (`shifted`); a held DoF (no driver) as joint1 alone, which MuJoCo holds at qpos0 + polycoef[0]."""
     # as stiff as MuJoCo allows (a time constant of two timesteps): a driven DoF follows its driver
     # also under muscle forces on light bodies (a patella)
-    solref = vec([MIN_TIMECONST_STEPS * settings(model)["timestep"], 1.0])
+    cfg = settings(model)
+    solref = vec([MIN_TIMECONST_STEPS * cfg["timestep"], cfg["equality_dampratio"]])
+    solimp = vec(cfg["equality_solimp"])
     eq = sub(root, "equality")
     written = set(written_dofs(model))
     for c in model.couplings.values():
@@ -354,7 +363,8 @@ def _equalities(root, model: Model, qpos0: dict[str, float] | None = None) -> No
             x0 = qpos0[c.driver] if qpos0 is not None and c.driver is not None else 0.0
             coefs = shifted(c.coefs, x0, qpos0[c.dof] if qpos0 is not None else 0.0)
         attrs = {"joint2": driver} if driver is not None else {}
-        sub(eq, "joint", name=f"{c.dof}_coupling", joint1=c.dof, polycoef=vec(coefs), solref=solref, **attrs)
+        sub(eq, "joint", name=f"{c.dof}_coupling", joint1=c.dof, polycoef=vec(coefs), solref=solref, solimp=solimp,
+            **attrs)
 
 
 MUJOCO_LMAX = 1.6  # MuJoCo's default upper end of the active force-length band (l_opt)
