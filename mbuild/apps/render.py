@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.files import write_bytes
-from mbuild.core.errors import MbuildError
 from mbuild.core.figures import MUSCLE_RGBA, OTHER_MUSCLE_RGBA
 from mbuild.apps.simulate import mujoco as sm
 
@@ -89,12 +88,9 @@ def render(folder: Path, out: Path, body_group: dict[str, str], muscle_group: di
     for t in range(m.ntendon):
         name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, t)
         m.tendon_rgba[t] = _rgba(muscle_group.get(name, ""))
-    m.vis.global_.offheight, m.vis.global_.offwidth = SIZE
-    try:
-        renderer = mujoco.Renderer(m, *SIZE)
-    except Exception as e:  # no EGL: say how to get it
-        raise MbuildError(f"MuJoCo cannot render offscreen ({type(e).__name__}: {e}); install Mesa's EGL "
-                          "(`make render-deps`) and set MUJOCO_GL=egl", file=str(folder)) from None
+    from mbuild.engines.mujoco import offscreen_renderer  # here: MUJOCO_GL is chosen first
+
+    renderer = offscreen_renderer(m, SIZE, folder)
     opt = mujoco.MjvOption()
     opt.flags[mujoco.mjtVisFlag.mjVIS_TENDON] = True
     cam = mujoco.MjvCamera()

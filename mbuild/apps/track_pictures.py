@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.apps.render import _aim, _geom_points
-from mbuild.core.errors import MbuildError
 from mbuild.core.files import write_bytes
 
 SIZE = (360, 480)  # height, width of each frame
@@ -25,12 +24,9 @@ def strip(xml: Path, Q: np.ndarray, Y: np.ndarray, P: np.ndarray, frames: list[i
 
     m = mujoco.MjModel.from_xml_path(str(xml))
     d = mujoco.MjData(m)
-    m.vis.global_.offheight, m.vis.global_.offwidth = SIZE
-    try:
-        renderer = mujoco.Renderer(m, *SIZE)
-    except Exception as e:  # no EGL: say how to get it
-        raise MbuildError(f"MuJoCo cannot render offscreen ({type(e).__name__}: {e}); install Mesa's EGL "
-                          "(`make render-deps`) and set MUJOCO_GL=egl", file=str(xml)) from None
+    from mbuild.engines.mujoco import offscreen_renderer  # here: MUJOCO_GL is chosen first
+
+    renderer = offscreen_renderer(m, SIZE, xml)
     cam = mujoco.MjvCamera()
     bones = set(range(1, m.nbody))
     tiles = []

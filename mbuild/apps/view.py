@@ -76,13 +76,9 @@ def view(folder: Path, png: Path | None = None, run: bool = False, log=print) ->
         "on a desktop, `mbuild view` opens the interactive viewer")
     from PIL import Image, PngImagePlugin
 
-    m.vis.global_.offheight, m.vis.global_.offwidth = SIZE
-    try:
-        renderer = mujoco.Renderer(m, *SIZE)
-    except Exception as e:  # no EGL either: say how to get it
-        raise MbuildError(f"MuJoCo cannot render offscreen either ({type(e).__name__}: {e}); install Mesa's EGL "
-                          "(`make render-deps`, or apt-get install libegl1 libegl-mesa0) and set MUJOCO_GL=egl",
-                          file=str(folder)) from None
+    from mbuild.engines.mujoco import offscreen_renderer  # here: MUJOCO_GL is chosen first
+
+    renderer = offscreen_renderer(m, SIZE, folder)
     try:
         opt = mujoco.MjvOption()
         opt.flags[mujoco.mjtVisFlag.mjVIS_TENDON] = True
