@@ -13,7 +13,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 SRC    := $(shell find mbuild -name '*.py' -o -name '*.json') sources/manifest.yaml $(wildcard sources/tables/*.yaml)
 
-.PHONY: all venv test bench analysis clean figures render-deps report-deps report-figures pybullet-512
+.PHONY: all venv test bench analysis clean figures render-deps report-deps report-figures pybullet-512 readme
 all: build/mouse/mouse.urdf build/mouse-paper/mouse-paper.urdf build/mouse-pybullet/mouse-pybullet.urdf \
      build/mouse/report/index.html
 
@@ -86,6 +86,18 @@ analysis: build/mouse/mouse.urdf render-deps
 # the README's pictures of the model and Fig. 7, from build/mouse (after `make analysis`)
 report-figures: analysis
 	$(BIN)/python examples/report_figures.py
+
+# the README's "At a glance" block, from what these runs write into build/readme/ (minutes; the benchmark
+# measures dm_control's rodent only where dm_control is installed: `pip install -e '.[bench]'`)
+readme: all
+	mkdir -p build/readme
+	$(BIN)/mbuild analyse claims recipes/mouse.yaml --build build/mouse
+	$(BIN)/mbuild simulate build/mouse --controller stand --seconds 5 --json build/readme/stand.json \
+	  --trajectory build/readme/stand.npz
+	$(BIN)/mbuild track build/mouse mocap/mouse_mocap_frames_0000-1799.h5 --out build/readme/track --no-pictures
+	$(BIN)/python benchmarks/simulate.py --json build/readme/bench.json
+	$(BIN)/python examples/readme_glance.py --build build/mouse --stand build/readme/stand.json \
+	  --track build/readme/track --bench build/readme/bench.json
 
 clean:
 	rm -rf build
