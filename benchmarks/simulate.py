@@ -11,7 +11,10 @@ are measured beside the mouse from one process on one MuJoCo build, each resting
 MuJoCo's per-stage timers; a peer that is not installed (or, MyoSuite, whose myo_sim assets its wheel
 does not ship) is listed as skipped with the reason.
 
-    .venv/bin/python benchmarks/simulate.py --table docs/simulate_table.md"""
+    .venv/bin/python benchmarks/simulate.py --table docs/simulation.md
+
+writes the comparison into docs/simulation.md's generated block (<!-- bench-simulate:begin --> ...
+<!-- bench-simulate:end -->); any other path gets the table alone."""
 
 from __future__ import annotations
 
@@ -48,18 +51,22 @@ def step_profile(m, d, steps: int = PEER_STEPS, warmup: int = WARMUP, ctrl=None)
         mujoco.mj_step(m, d)
     for i in range(int(mujoco.mjtTimer.mjNTIMER)):
         d.timer[i].duration, d.timer[i].number = 0.0, 0
-    wall = 0.0
+    wall = cpu = 0.0
     for _ in range(steps):
         if ctrl is not None:
             d.ctrl[:] = ctrl(d)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         mujoco.mj_step(m, d)
         wall += time.perf_counter() - t0
+        cpu += time.process_time() - c0
     timers = {mujoco.mjtTimer(i).name.replace("mjTIMER_", "").lower(): d.timer[i].duration / max(d.timer[i].number, 1) * 1e6
               for i in range(int(mujoco.mjtTimer.mjNTIMER)) if d.timer[i].number}
     warned = [mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number]
     return {"nv": int(m.nv), "nu": int(m.nu), "dt_ms": float(m.opt.timestep * 1e3),
             "realtime_factor": steps * m.opt.timestep / wall, "us_per_step": wall / steps * 1e6,
+            # the same on this process's CPU time: what the machine's load (other processes on its
+            # cores) takes out of the wall-clock figure
+            "realtime_factor_cpu": steps * m.opt.timestep / max(cpu, 1e-12),
             "us_per_step_per_dof": wall / steps * 1e6 / m.nv, "ncon": int(d.ncon), "nM": int(m.nM),
             "per_step_us": {k: timers[k] for k in STAGES if k in timers}, "warnings": warned}
 
@@ -145,6 +152,49 @@ def mujoco_profile(folder: Path, steps: int = 400) -> dict:
             "ncon_end": int(d.ncon), "nefc_end": int(d.nefc)}
 
 
+BLOCK = ("<!-- bench-simulate:begin -->", "<!-- bench-simulate:end -->")
+
+
+def table(rows: dict, out: dict) -> list[str]:
+    """The mouse beside its peers as Markdown lines: one run, one process, one MuJoCo build."""
+    import mujoco
+
+    lines = [f"Measured by `benchmarks/simulate.py --table` on {out['machine']} ({out['date']}, MuJoCo "
+             f"{mujoco.__version__}), every model resting on a floor and stepped {PEER_STEPS} times after "
+             f"{WARMUP}, in one process (do not edit by hand). RTF: simulated over wall-clock time; CPU RTF: "
+             "over this process's CPU time (the wall clock also counts what other processes on the shared "
+             "cores take).", "",
+             "| model | nv | dt (ms) | RTF | CPU RTF | µs per step per DoF | position | constraint | advance (µs/step) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in rows.items():
+        if "skipped" in r:
+            lines.append(f"| {name} | — | — | — | — | — | skipped: {r['skipped'][:90]} | | |")
+            continue
+        t = r["per_step_us"]
+        lines.append(f"| {name} | {r['nv']} | {r['dt_ms']:.3g} | {r['realtime_factor']:.2f} | "
+                     f"{r.get('realtime_factor_cpu', float('nan')):.2f} | {r['us_per_step_per_dof']:.1f} | "
+                     f"{t.get('position', 0):.0f} | {t.get('constraint', 0):.0f} | {t.get('advance', 0):.0f} |")
+    ref = rows.get("dm_control rodent", {}).get("realtime_factor")
+    mine = rows.get("mouse.xml (stand controller)", {}).get("realtime_factor")
+    if ref and mine:
+        lines += ["", f"mouse.xml (stand controller) at {mine / ref:.2f} of the rodent's realtime factor in this run."]
+    return lines
+
+
+def write_table(path: Path, lines: list[str]) -> None:
+    """Into the generated block of a Markdown page that has one (docs/simulation.md), else the file."""
+    block = "\n".join([BLOCK[0], "", *lines, "", BLOCK[1]])
+    text = path.read_text() if path.is_file() else ""
+    if BLOCK[0] in text and BLOCK[1] in text:
+        head, rest = text.split(BLOCK[0], 1)
+        text = head + block + rest.split(BLOCK[1], 1)[1]
+    elif path.suffix == ".md" and text:
+        raise SystemExit(f"{path} has no {BLOCK[0]} ... {BLOCK[1]} block to fill")
+    else:
+        text = block + "\n"
+    path.write_text(text)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--mujoco", default="build/mouse")
@@ -152,12 +202,14 @@ def main() -> None:
     ap.add_argument("--opensim", default="build/mouse")
     ap.add_argument("--locomotion", default="build/mouse-locomotion")
     ap.add_argument("--json", default=None)
-    ap.add_argument("--table", default=None, help="also write the MuJoCo comparison as a Markdown table")
+    ap.add_argument("--table", default=None, help="also write the MuJoCo comparison as a Markdown table (into "
+                    "the bench-simulate block of a page that has one, e.g. docs/simulation.md)")
+    ap.add_argument("--peers-only", action="store_true", help="only the mouse beside its peers (no engine runs)")
     args = ap.parse_args()
     folders = {"mujoco": Path(args.mujoco), "pybullet": Path(args.pybullet), "opensim": Path(args.opensim)}
     out = {"machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
            "date": time.strftime("%Y-%m-%d"), "runs": []}
-    for engine, runs in RUNS.items():
+    for engine, runs in ({} if args.peers_only else RUNS).items():
         if not folders[engine].is_dir():
             print(f"{engine:9s} skipped: {folders[engine]} is not built")
             continue
@@ -171,7 +223,7 @@ def main() -> None:
             print(f"{engine:9s} {seconds:5.2f} s {row['excitation']:16s} step {r.timestep * 1e3:6.3g} ms  "
                   f"wall {r.wall_s:7.2f} s  realtime factor {r.realtime_factor:6.3f}  "
                   f"{'stable' if r.stable else 'UNSTABLE'}, limits +{r.max_limit_excess_deg:.1f} deg")
-    if folders["pybullet"].is_dir():
+    if folders["pybullet"].is_dir() and not args.peers_only:
         # the same 35-DoF reduced model in MuJoCo: what the size of the model costs
         r = run(folders["pybullet"], "mujoco", 2.0, None, log=lambda s: None)
         out["mujoco_reduced"] = {"realtime_factor": r.realtime_factor, "stable": r.stable,
@@ -184,7 +236,7 @@ def main() -> None:
         if base and row["engine"] != "mujoco":
             row["vs_mujoco"] = row["realtime_factor"] / base
             print(f"{row['engine']:9s} {row['excitation']:16s} {base / row['realtime_factor']:8.1f}x slower than MuJoCo")
-    if folders["mujoco"].is_dir():
+    if folders["mujoco"].is_dir() and not args.peers_only:
         out["mujoco_profile"] = mujoco_profile(folders["mujoco"])
         prof = out["mujoco_profile"]["per_step_us"]
         print("MuJoCo per step (us): " + ", ".join(f"{k} {v:.0f}" for k, v in prof.items()
@@ -213,17 +265,7 @@ def main() -> None:
     if ref and mine:
         print(f"mouse.xml / rodent realtime factor: {mine / ref:.2f} (issue 16 asks >= 0.13, and >= 1 absolute)")
     if args.table:
-        lines = ["| model | nv | dt (ms) | RTF | µs per step per DoF | position | constraint | advance (µs/step) |",
-                 "|---|---|---|---|---|---|---|---|"]
-        for name, r in rows.items():
-            if "skipped" in r:
-                lines.append(f"| {name} | — | — | — | — | skipped: {r['skipped'][:60]} | | |")
-                continue
-            t = r["per_step_us"]
-            lines.append(f"| {name} | {r['nv']} | {r['dt_ms']:.3g} | {r['realtime_factor']:.2f} | "
-                         f"{r['us_per_step_per_dof']:.1f} | {t.get('position', 0):.0f} | {t.get('constraint', 0):.0f} | "
-                         f"{t.get('advance', 0):.0f} |")
-        Path(args.table).write_text("\n".join(lines) + "\n")
+        write_table(Path(args.table), table(rows, out))
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=float) + "\n")
 

@@ -141,7 +141,20 @@ simulation:
     # 2 ms made the tail's mass matrix singular.
     # Now 1 ms (issue 16: twice the speed): with the trunk springs and the collision primitives below
     # the limits hold within 5 deg at 1 ms (measured in the commit that made this choice).
-    timestep: 0.001
+    # Now 2 ms (issue 16: realtime): a step costs about the same at 1 and 2 ms (~450 us of CPU on this
+    # machine: the constraint solver's sparse factorisation over 229 DoFs, the deep spine and tail
+    # chains, not the 15-25 contacts; Newton's tolerance, line-search iterations, the cone, the
+    # Jacobian's storage and islands changed it by under 10 %, CG and PGS were slower), so the step
+    # is the lever. 2 ms needs the exact activation filter (activation_dynamics), the limits' damping
+    # ratio 0.3 and the 5e-8 inertia floor below; with them random excitations up to 0.3 stay within
+    # 2 deg of the ranges, up to 1 within 3.6-5.5 deg (1 ms: 3.0-3.8), and the stand controller holds
+    # the mouse over 5 s (tilt 19.2 deg at worst, 17.4 at 1 ms).
+    timestep: 0.002
+    # The paper's eq. 4 (da/dt = (u - a) / tau, tau = 1 ms, Table 3) integrated exactly: MuJoCo's own
+    # <muscle> dynamics make tau depend on the activation (0.5-2.5 ms here) and advance it by explicit
+    # Euler, which at 2 ms (h / tau up to 4) rang between 0 and 1 and blew up under random excitation
+    # within 10 steps. The force-length-velocity curves, F_max and fpmax are MuJoCo's muscle's, as before.
+    activation_dynamics: filterexact
     # Semi-implicit Euler, which integrates the joint damping implicitly: as stable here as
     # implicitfast at a third of its integration cost (80 against 545 us a step), because the muscles'
     # velocity dependence (which only implicitfast would take implicitly) is not what limits the step.
@@ -152,7 +165,12 @@ simulation:
     # the difference as armature: the digits, the wrists, the distal tail. The hip (1.8e-6), knee
     # (4.3e-7), elbow (3.1e-8) and ankle (2.6e-8) are above it and keep their own dynamics. Light
     # DoFs loaded by the floor contacts otherwise gave way through their soft limits (toes 9-23 deg).
-    min_inertia: 1.0e-8
+    # 5e-8 at 2 ms: MuJoCo's soft limit is a spring in acceleration units, so a DoF's limit holds a
+    # muscle's moment within less the more inertia the DoF has. Under random excitations up to 1, the
+    # 1e-8 floor let the ankle pass its range by 5.6 deg at 2 ms; 5e-8 held every DoF within 4.8 deg
+    # (1e-7: 4.6). It raises the ankles (own 2.6e-8) and elbows (3.1e-8) besides the digits, wrists
+    # and distal tail; the hip (1.8e-6) and knee (4.3e-7) keep their own dynamics.
+    min_inertia: 5.0e-8
     # a floor under every DoF's armature (kg m^2): keeps every pivot of the factorisation positive
     armature: 1.0e-10
     # Passive joint damping (N m s/rad), integrated implicitly. 3e-4 held every limit within 2.3 deg
@@ -164,7 +182,13 @@ simulation:
     # replaced (the limits gave way by up to 74 deg). Two steps (1 ms), critically damped, with a stiff
     # impedance (0.95 -> 0.99 over 1 mrad).
     # At 1 ms steps two steps are 2 ms.
-    limit_solref: [0.002, 1.0]
+    # At 2 ms steps two steps are 4 ms, a quarter of the stiffness; a damping ratio below 1 gives it
+    # back (MuJoCo's k = 1 / (dmax tc ratio)^2) at the damping of the 4 ms constant (b = 2 / (dmax tc)).
+    # Worst excess under random excitations up to 1 (1 s, seeds 0-4; 1 ms steps with [0.002, 1]:
+    # 3.0-3.8 deg): ratio 1: 5.4-6.9 deg (two seeds; solimp dmax 0.999 did not help), 0.5: 3.8-6.9,
+    # 0.3: 3.6-5.5 (the hip's flexion under full co-contraction, in one seed of five above 5 deg).
+    # Under the benchmark's excitations up to 0.3 every DoF stays within 2 deg.
+    limit_solref: [0.004, 0.3]
     limit_solimp: [0.95, 0.99, 0.001]
     # Collisions: every bone collides with the world (the floor), none with another bone. At the zero
     # pose 62 bone pairs already interpenetrate (vertebrae, scapulae on the ribs, metatarsals): the

@@ -96,7 +96,27 @@ def settings(model: Model) -> dict:
     cfg["floor"] = {"size": 0.5, "friction": [1.0, 0.005, 0.0001], **cfg["floor"]}
     cfg.setdefault("rest_clearance", 0.001)
     cfg.setdefault("fpmax_fit_range", [1.0, 1.6])  # MuJoCo's whole band [1, lmax]
+    cfg.setdefault("activation_dynamics", "muscle")
+    if cfg["activation_dynamics"] not in ACTIVATION_DYNAMICS:
+        raise MbuildError(f"activation_dynamics {cfg['activation_dynamics']!r}: expected one of "
+                          f"{', '.join(ACTIVATION_DYNAMICS)}", key="simulation.mujoco.activation_dynamics")
+    cfg.setdefault("solver", {})
+    if not isinstance(cfg["solver"], dict) or set(cfg["solver"]) - set(SOLVER_OPTIONS):
+        raise MbuildError(f"solver: expected a mapping of {', '.join(SOLVER_OPTIONS)}",
+                          key="simulation.mujoco.solver")
     return cfg
+
+
+# How the MJCF's muscles integrate eq. 4 (da/dt = (u - a) / tau): `muscle`, MuJoCo's <muscle> (its own
+# activation-dependent time constants, advanced by explicit Euler: stable only for steps below ~tau);
+# `filterexact`, a <general> actuator with MuJoCo's muscle gain and bias and the first-order filter
+# advanced exactly (stable at any step), the same force-length-velocity curves
+ACTIVATION_DYNAMICS = ("muscle", "filterexact")
+# MuJoCo's <muscle> defaults that a <general> muscle actuator states explicitly (scale, lmin, fvmax)
+MUJOCO_MUSCLE_SCALE, MUJOCO_MUSCLE_LMIN, MUJOCO_MUSCLE_FVMAX = 200.0, 0.5, 1.2
+# <option> attributes a recipe may set (simulation.mujoco.solver)
+SOLVER_OPTIONS = ("solver", "iterations", "tolerance", "ls_iterations", "ls_tolerance", "cone", "jacobian",
+                  "noslip_iterations", "impratio")
 
 
 def keyframes(model: Model, clearance: float) -> dict[str, np.ndarray]:
@@ -129,7 +149,9 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
     root = etree.Element("mujoco", model=model.name)
     sub(root, "compiler", angle="radian", meshdir=mesh_dir, autolimits="true", inertiafromgeom="false")
     gravity = "0 0 -9.81" if model.gravity is None else vec(model.gravity)
-    sub(root, "option", timestep=num(cfg["timestep"]), gravity=gravity, integrator=cfg["integrator"])
+    opt = {k: num(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+           for k, v in cfg["solver"].items()}
+    sub(root, "option", timestep=num(cfg["timestep"]), gravity=gravity, integrator=cfg["integrator"], **opt)
     default = sub(root, "default")
     sub(default, "joint", limited="true", solreflimit=vec(cfg["limit_solref"]),
         solimplimit=vec(cfg["limit_solimp"]), armature=num(cfg["armature"]), damping=num(cfg["damping"]))
@@ -225,7 +247,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
     _forces_equalities(root, model, vec([MIN_TIMECONST_STEPS * cfg["timestep"], 1.0]), qpos0)
     _forces_contact(root, model)
     if model.muscles:
-        _muscles(root, model, wrap_plan)
+        _muscles(root, model, wrap_plan, cfg["activation_dynamics"])
     _forces_tendons(root, model)
     if model.motors:
         _forces_motors(root.find("actuator") if root.find("actuator") is not None else sub(root, "actuator"),
@@ -395,7 +417,7 @@ def site_name(muscle: str, i: int) -> str:
     return f"{muscle}_p{i}"
 
 
-def _muscles(root, model: Model, wrap_plan) -> None:
+def _muscles(root, model: Model, wrap_plan, dynamics: str = "muscle") -> None:
     """Spatial tendons through the waypoint sites and MuJoCo muscle actuators on them.
 
     MuJoCo's muscle has no l_opt or l_slack of its own: it derives them from the tendon's
@@ -428,6 +450,14 @@ def _muscles(root, model: Model, wrap_plan) -> None:
         l0 = max(l0, m.l_slack + 0.05 * m.l_opt)
         l1 = max(l1, l0 + 0.05 * m.l_opt)
         r0, r1 = (l0 - m.l_slack) / m.l_opt, (l1 - m.l_slack) / m.l_opt
+        if dynamics == "filterexact":
+            # eq. 4 exactly (one time constant, no activation dependence), MuJoCo's muscle curves
+            prm = vec([r0, r1, m.f_max, MUJOCO_MUSCLE_SCALE, MUJOCO_MUSCLE_LMIN, MUJOCO_LMAX, m.v_max / m.l_opt,
+                       fpmax, MUJOCO_MUSCLE_FVMAX])
+            sub(actuators, "general", name=m.name, tendon=m.name, lengthrange=f"{num(l0)} {num(l1)}",
+                dyntype="filterexact", dynprm=num(hill.TAU_ACT), gaintype="muscle", gainprm=prm,
+                biastype="muscle", biasprm=prm, ctrllimited="true", ctrlrange="0 1")
+            continue
         sub(actuators, "muscle", name=m.name, tendon=m.name, force=num(m.f_max),
             lengthrange=f"{num(l0)} {num(l1)}", range=f"{num(r0)} {num(r1)}",
             vmax=num(m.v_max / m.l_opt), fpmax=num(fpmax), lmax=num(MUJOCO_LMAX),
