@@ -71,6 +71,48 @@ def step_profile(m, d, steps: int = PEER_STEPS, warmup: int = WARMUP, ctrl=None)
             "per_step_us": {k: timers[k] for k in STAGES if k in timers}, "warnings": warned}
 
 
+ROUNDS = 10  # the models take turns, PEER_STEPS / ROUNDS steps each, so the machine's load falls on all alike
+
+
+def interleaved(setups: dict, steps: int = PEER_STEPS, warmup: int = WARMUP, rounds: int = ROUNDS) -> dict:
+    """step_profile's figures for every (m, d, ctrl) in `setups`, measured in turns: on a shared machine
+    a load that comes and goes then slows every model alike instead of whichever ran at the time."""
+    import mujoco
+
+    acc = {}
+    for name, (m, d, ctrl) in setups.items():
+        for _ in range(warmup):
+            if ctrl is not None:
+                d.ctrl[:] = ctrl(d)
+            mujoco.mj_step(m, d)
+        for i in range(int(mujoco.mjtTimer.mjNTIMER)):
+            d.timer[i].duration, d.timer[i].number = 0.0, 0
+        acc[name] = [0.0, 0.0]
+    per = max(1, steps // rounds)
+    for _ in range(rounds):
+        for name, (m, d, ctrl) in setups.items():
+            for _ in range(per):
+                if ctrl is not None:
+                    d.ctrl[:] = ctrl(d)
+                t0, c0 = time.perf_counter(), time.process_time()
+                mujoco.mj_step(m, d)
+                acc[name][0] += time.perf_counter() - t0
+                acc[name][1] += time.process_time() - c0
+    out = {}
+    n = per * rounds
+    for name, (m, d, ctrl) in setups.items():
+        wall, cpu = acc[name]
+        timers = {mujoco.mjtTimer(i).name.replace("mjTIMER_", "").lower(): d.timer[i].duration / max(d.timer[i].number, 1) * 1e6
+                  for i in range(int(mujoco.mjtTimer.mjNTIMER)) if d.timer[i].number}
+        warned = [mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number]
+        out[name] = {"nv": int(m.nv), "nu": int(m.nu), "dt_ms": float(m.opt.timestep * 1e3),
+                     "realtime_factor": n * m.opt.timestep / wall, "realtime_factor_cpu": n * m.opt.timestep / max(cpu, 1e-12),
+                     "us_per_step": wall / n * 1e6, "us_per_step_per_dof": wall / n * 1e6 / m.nv, "ncon": int(d.ncon),
+                     "nM": int(m.nM), "per_step_us": {k: timers[k] for k in STAGES if k in timers}, "warnings": warned,
+                     "steps": n, "rounds": rounds}
+    return out
+
+
 def rodent():
     """dm_control's rodent walker (the model mice are usually simulated with) on a plane."""
     import mujoco
@@ -100,8 +142,9 @@ def myolegs():
     return m, d
 
 
-def peers() -> dict:
-    """The peers in this run, or why one is missing."""
+def peers(setups: dict | None = None) -> dict:
+    """The peers in this run, or why one is missing; with `setups` (name -> (m, d, ctrl)), the peers'
+    models are added to it for `interleaved` instead of being measured here."""
     out = {}
     for name, make in (("dm_control rodent", rodent), ("MyoSuite myoLegs", myolegs)):
         try:
@@ -115,8 +158,28 @@ def peers() -> dict:
         except Exception as e:  # installed, but its models are not there
             out[name] = {"skipped": f"{type(e).__name__}: {str(e).splitlines()[0][:160]}"}
             continue
-        out[name] = step_profile(m, d)
+        if setups is not None:
+            setups[name] = (m, d, None)
+        else:
+            out[name] = step_profile(m, d)
     return out
+
+
+def mouse_setup(folder: Path, controller: bool = False):
+    """(m, d, ctrl) of the built mouse as the peers are measured: from its rest keyframe on the floor,
+    muscles at their resting control (or the stand controller's)."""
+    import mujoco
+
+    from mbuild.apps.simulate import mujoco as sm
+    from mbuild.apps.simulate.stand import Stand
+
+    _, m = sm.load(folder)
+    d = sm.start(m, drop=None)
+    ctl = Stand(m, d, sm.paw_bodies(m)).ctrl if controller and sm.paw_bodies(m) else None
+    d2 = mujoco.MjData(m)
+    d2.qpos[:], d2.act[:] = d.qpos, d.act
+    d2.ctrl[:] = d.ctrl
+    return m, d2, ctl
 
 
 def mouse_profile(folder: Path, controller: bool = False) -> dict:
@@ -161,7 +224,7 @@ def table(rows: dict, out: dict) -> list[str]:
 
     lines = [f"Measured by `benchmarks/simulate.py --table` on {out['machine']} ({out['date']}, MuJoCo "
              f"{mujoco.__version__}), every model resting on a floor and stepped {PEER_STEPS} times after "
-             f"{WARMUP}, in one process (do not edit by hand). RTF: simulated over wall-clock time; CPU RTF: "
+             f"{WARMUP}, in one process, taking turns ({ROUNDS} rounds) so that the shared machine's load falls on all alike (do not edit by hand). RTF: simulated over wall-clock time; CPU RTF: "
              "over this process's CPU time (the wall clock also counts what other processes on the shared "
              "cores take).", "",
              "| model | nv | dt (ms) | RTF | CPU RTF | µs per step per DoF | position | constraint | advance (µs/step) |",
@@ -244,13 +307,15 @@ def main() -> None:
         best = max(r["realtime_factor"] for r in out["runs"] if r["engine"] == "mujoco")
         print(f"MuJoCo realtime factor goal >= 1: {'met' if best >= 1 else 'not met'} (best {best:.2f})")
     # the mouse beside its peers, one process, one MuJoCo build, each model resting on a floor
-    rows = {}
+    setups = {}
     for label, folder, ctl in (("mouse.xml (stand controller)", folders["mujoco"], True),
                                ("mouse.xml (muscles at rest)", folders["mujoco"], False),
                                ("mouse-locomotion.xml (stand controller)", Path(args.locomotion), True)):
         if folder.is_dir():
-            rows[label] = mouse_profile(folder, controller=ctl)
-    rows.update(peers())
+            setups[label] = mouse_setup(folder, controller=ctl)
+    skipped = peers(setups)
+    rows = interleaved(setups)
+    rows.update(skipped)
     out["peers"] = rows
     print(f"{'model':40s} {'nv':>4s} {'dt ms':>6s} {'RTF':>6s} {'us/step/DoF':>11s}  per step (us): "
           + ", ".join(STAGES[1:6]))
