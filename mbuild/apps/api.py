@@ -182,7 +182,9 @@ def load(folder) -> Build:
     mjcf = model_file(folder, ".xml", "MJCF")
     root = ET.parse(mjcf).getroot()
     dofs = [j.get("name") for j in root.iter("joint") if j.get("name") and j.get("type", "hinge") == "hinge"]
-    actuators = [a.get("name") for a in root.iter("muscle")]
+    # MuJoCo's <muscle>, or a <general> actuator with its muscle gain (simulation.mujoco.activation_dynamics)
+    actuators = [a.get("name") for act in root.iter("actuator") for a in act
+                 if a.tag == "muscle" or (a.tag == "general" and a.get("gaintype") == "muscle")]
     build = Build(folder=folder, name=mjcf.stem, muscles=actuators, groups={}, dofs=dofs, rest={})
     side = build.sidecar
     if side.is_file():
