@@ -216,11 +216,21 @@ simulation:
     # damping of the digit muscles (~2e-6 N m s/rad at the joint) then decays in ~1e-7 s and the
     # limit springs ring at 1e6 rad/s, so RungeKuttaMerson shrank its step to ~1e-8 s and stalled at
     # 1.1 ms. 1e-10 (as MuJoCo's armature above) brings both below ~2e4 /s.
-    min_inertia: 1.0e-9
+    # 5e-8, MuJoCo's floor (simulation.mujoco.min_inertia): after touchdown the paw spheres on the
+    # distal phalanges, at 1e-9, held RungeKuttaMerson to ~1 s of wall time per simulated ms (a 1 s
+    # landing would take ~20 min); at 5e-8 a 60 ms landing took 8.5 s instead of 39 s (accuracy 1e-3)
+    # and ended at the same root height (31.8 against 32.0 mm) and floor force (0.106 against 0.108 N).
+    min_inertia: 5.0e-8
     # Passive joint damping, N m s/rad, a SpringGeneralizedForce (zero stiffness) per coordinate:
     # OpenSim has no joint damping. 1e-6 limits a 1e-3 N m moment to 1000 rad/s, so it shapes no
     # movement, and on the 1e-10 inertia floor it decays in 1e-4 s, which the integrator resolves.
     coordinate_damping: 1.0e-6
+    # The trunk springs (trunk_springs) with MuJoCo's stiffness and rest angles, but their viscosity
+    # capped at the coordinate damping: MuJoCo integrates a joint's damping implicitly, OpenSim's
+    # explicit integrator does not, and the critical damping on a vertebra's own inertia decays in
+    # microseconds on the far smaller effective inertia it has in the chain (a 10 ms fall took 31 s of
+    # wall time with it, 30 ms took 10 s capped: no slower than without the springs)
+    spring_max_viscosity: 1.0e-6
     contact:
       # SmoothSphereHalfSpaceForce (Hertz + Hunt-Crossley). Stiffness (Pa): each 0.5 mm paw sphere
       # carries ~0.02 N standing (0.08 N per paw over its digits), indenting ~0.1 mm at 1e6.

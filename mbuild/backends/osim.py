@@ -301,8 +301,20 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes") -> None:
         sub(f, "transition", num(math.degrees(lim.transition)))
         sub(f, "compute_dissipation_energy", "false")
     damping = float(opts["coordinate_damping"])
-    if damping > 0:
-        for d in model.dofs():
+    for d in model.dofs():
+        if d.name in model.springs:
+            # a trunk spring (stages.springs): tau = -K (q - ref) - B qdot, as MuJoCo's joint
+            # stiffness / springref / damping
+            K, B, ref = model.springs[d.name]
+            # simulation.opensim.spring_max_viscosity (not among DEFAULTS: files without trunk springs
+            # record no such setting)
+            cap = ((model.simulation or {}).get("opensim") or {}).get("spring_max_viscosity")
+            f = sub(forceset, "SpringGeneralizedForce", name=f"{d.name}_spring")
+            sub(f, "coordinate", d.name)
+            sub(f, "stiffness", num(K))
+            sub(f, "rest_length", num(ref))
+            sub(f, "viscosity", num(max(B if cap is None else min(B, float(cap)), damping)))
+        elif damping > 0:
             # OpenSim has no joint damping: a spring of zero stiffness with viscosity only
             f = sub(forceset, "SpringGeneralizedForce", name=f"{d.name}_damping")
             sub(f, "coordinate", d.name)

@@ -24,7 +24,7 @@ MAX_SECONDS = 3600.0  # simulated time; longer runs are split by the caller (eac
 ENGINES = ("mujoco", "pybullet", "opensim")
 LIMIT_SLACK_DEG = 5.0  # a run whose joints went further than this beyond their ranges failed
 FELL_HEIGHT = 0.5  # of the standing root height: below it at the end, the animal fell
-FELL_TILT_DEG = 45.0  # the root turned further than this from its standing orientation: it fell
+FELL_TILT_DEG = 45.0  # the root tipped further than this from its standing orientation (heading aside): it fell
 
 
 @dataclass

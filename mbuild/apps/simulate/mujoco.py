@@ -277,8 +277,11 @@ class _Standing:
         self.touch: list[np.ndarray] = []
 
     def tilt_deg(self, d) -> float:
+        """How far the root has tipped from its standing orientation: the angle through which its
+        turn since then (R R_stand^T, in the world) carries the vertical. A turn about the vertical
+        (the mouse changing heading) is no tilt; the whole angle of the turn counted it as one."""
         R = d.xmat[1].reshape(3, 3)
-        c = float(np.trace(self.R_stand.T @ R) - 1.0) / 2.0
+        c = float((R @ self.R_stand.T)[2, 2])
         return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
     def observe(self, d) -> None:
