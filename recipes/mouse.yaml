@@ -220,6 +220,9 @@ simulation:
     # distal phalanges, at 1e-9, held RungeKuttaMerson to ~1 s of wall time per simulated ms (a 1 s
     # landing would take ~20 min); at 5e-8 a 60 ms landing took 8.5 s instead of 39 s (accuracy 1e-3)
     # and ended at the same root height (31.8 against 32.0 mm) and floor force (0.106 against 0.108 N).
+    # `mbuild simulate build/mouse --engine opensim --seconds 1` (the 20 mm drop, trunk springs on):
+    # 231 s of wall time (153 s CPU) on the shared 2-core machine, no warning, the passive mouse
+    # landed and lying on its trunk at the end (root 63.3 -> 5.9 mm, floor force 0.317 of 0.337 N).
     min_inertia: 5.0e-8
     # Passive joint damping, N m s/rad, a SpringGeneralizedForce (zero stiffness) per coordinate:
     # OpenSim has no joint damping. 1e-6 limits a 1e-3 N m moment to 1000 rad/s, so it shapes no
