@@ -231,7 +231,7 @@ def table(rows: dict, out: dict) -> list[str]:
              "|---|---|---|---|---|---|---|---|---|"]
     for name, r in rows.items():
         if "skipped" in r:
-            lines.append(f"| {name} | — | — | — | — | — | skipped: {r['skipped'][:90]} | | |")
+            lines.append(f"| {name} | — | — | — | — | — | skipped: {r['skipped'][:160]} | | |")
             continue
         t = r["per_step_us"]
         lines.append(f"| {name} | {r['nv']} | {r['dt_ms']:.3g} | {r['realtime_factor']:.2f} | "
@@ -240,7 +240,7 @@ def table(rows: dict, out: dict) -> list[str]:
     ref = rows.get("dm_control rodent", {}).get("realtime_factor")
     mine = rows.get("mouse.xml (stand controller)", {}).get("realtime_factor")
     if ref and mine:
-        lines += ["", f"mouse.xml (stand controller) at {mine / ref:.2f} of the rodent's realtime factor in this run."]
+        lines += ["", f"mouse.xml (stand controller) at {mine / ref:.3f} of the rodent's realtime factor in this run."]
     return lines
 
 
@@ -328,7 +328,7 @@ def main() -> None:
     ref = rows.get("dm_control rodent", {}).get("realtime_factor")
     mine = rows.get("mouse.xml (stand controller)", {}).get("realtime_factor")
     if ref and mine:
-        print(f"mouse.xml / rodent realtime factor: {mine / ref:.2f} (issue 16 asks >= 0.13, and >= 1 absolute)")
+        print(f"mouse.xml / rodent realtime factor: {mine / ref:.3f} (issue 16 asks >= 0.13, and >= 1 absolute)")
     if args.table:
         write_table(Path(args.table), table(rows, out))
     if args.json:

@@ -29,7 +29,8 @@ reduce:
     # no muscle on them): the chain from the free root to the head was 90 DoFs deep, and every DoF
     # on it costs the mass matrix and the constraint solver a row as long as its depth. Flexion, which
     # a gait's back and neck use most, stays at every joint, and the lumbar spine and head keep all
-    # three axes. 126 -> 84 DoFs: stand-controller RTF 4.6 -> see benchmarks/simulate.py
+    # three axes. 126 -> 84 DoFs: stand-controller RTF 4.6 -> 10.3 in benchmarks/simulate.py (the rodent
+    # 20.3 and 22.5 in the same runs; MuJoCo CPU time: 0.23 -> 0.46 of the rodent's)
     - Thoracic*_bending
     - Thoracic*_rotation
     - Cervical*_bending
