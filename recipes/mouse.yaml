@@ -146,9 +146,10 @@ simulation:
     # chains, not the 15-25 contacts; Newton's tolerance, line-search iterations, the cone, the
     # Jacobian's storage and islands changed it by under 10 %, CG and PGS were slower), so the step
     # is the lever. 2 ms needs the exact activation filter (activation_dynamics), the limits' damping
-    # ratio 0.3 and the 5e-8 inertia floor below; with them random excitations up to 0.3 stay within
-    # 2 deg of the ranges, up to 1 within 3.6-5.5 deg (1 ms: 3.0-3.8), and the stand controller holds
-    # the mouse over 5 s (tilt 19.2 deg at worst, 17.4 at 1 ms).
+    # ratio 0.2 and the 5e-8 inertia floor below; with them random excitations up to 0.3 stay within
+    # 2.2 deg of the ranges, up to 1 within 3.1-4.6 deg (seeds 0-9; 1 ms: 3.0-3.8, seeds 0-4), and the
+    # stand controller holds the mouse over 5 s (root >= 24.9 of 30.2 mm, tilt <= 19.3 deg, each paw
+    # on the floor in >= 98 % of the steps after 1 s).
     timestep: 0.002
     # The paper's eq. 4 (da/dt = (u - a) / tau, tau = 1 ms, Table 3) integrated exactly: MuJoCo's own
     # <muscle> dynamics make tau depend on the activation (0.5-2.5 ms here) and advance it by explicit
@@ -186,9 +187,10 @@ simulation:
     # back (MuJoCo's k = 1 / (dmax tc ratio)^2) at the damping of the 4 ms constant (b = 2 / (dmax tc)).
     # Worst excess under random excitations up to 1 (1 s, seeds 0-4; 1 ms steps with [0.002, 1]:
     # 3.0-3.8 deg): ratio 1: 5.4-6.9 deg (two seeds; solimp dmax 0.999 did not help), 0.5: 3.8-6.9,
-    # 0.3: 3.6-5.5 (the hip's flexion under full co-contraction, in one seed of five above 5 deg).
-    # Under the benchmark's excitations up to 0.3 every DoF stays within 2 deg.
-    limit_solref: [0.004, 0.3]
+    # 0.3: 3.6-5.5 (the hip's flexion under full co-contraction; seeds 0-9, one above 5 deg),
+    # 0.25: 3.8-4.6 (seeds 0-4), 0.2: 3.1-4.6 (seeds 0-9). Under the benchmark's excitations up to 0.3
+    # every DoF stays within 2.2 deg, in the passive drop within 1 deg; no warning in any run.
+    limit_solref: [0.004, 0.2]
     limit_solimp: [0.95, 0.99, 0.001]
     # Collisions: every bone collides with the world (the floor), none with another bone. At the zero
     # pose 62 bone pairs already interpenetrate (vertebrae, scapulae on the ribs, metatarsals): the
