@@ -141,7 +141,21 @@ simulation:
     # 2 ms made the tail's mass matrix singular.
     # Now 1 ms (issue 16: twice the speed): with the trunk springs and the collision primitives below
     # the limits hold within 5 deg at 1 ms (measured in the commit that made this choice).
-    timestep: 0.001
+    # Now 2 ms (issue 16: realtime): a step costs about the same at 1 and 2 ms (~450 us of CPU on this
+    # machine: the constraint solver's sparse factorisation over 229 DoFs, the deep spine and tail
+    # chains, not the 15-25 contacts; Newton's tolerance, line-search iterations, the cone, the
+    # Jacobian's storage and islands changed it by under 10 %, CG and PGS were slower), so the step
+    # is the lever. 2 ms needs the exact activation filter (activation_dynamics), the limits' damping
+    # ratio 0.2 and the 5e-8 inertia floor below; with them random excitations up to 0.3 stay within
+    # 2.2 deg of the ranges, up to 1 within 3.1-4.6 deg (seeds 0-9; 1 ms: 3.0-3.8, seeds 0-4), and the
+    # stand controller holds the mouse over 5 s (root >= 24.9 of 30.2 mm, tilt <= 19.3 deg, each paw
+    # on the floor in >= 98 % of the steps after 1 s).
+    timestep: 0.002
+    # The paper's eq. 4 (da/dt = (u - a) / tau, tau = 1 ms, Table 3) integrated exactly: MuJoCo's own
+    # <muscle> dynamics make tau depend on the activation (0.5-2.5 ms here) and advance it by explicit
+    # Euler, which at 2 ms (h / tau up to 4) rang between 0 and 1 and blew up under random excitation
+    # within 10 steps. The force-length-velocity curves, F_max and fpmax are MuJoCo's muscle's, as before.
+    activation_dynamics: filterexact
     # Semi-implicit Euler, which integrates the joint damping implicitly: as stable here as
     # implicitfast at a third of its integration cost (80 against 545 us a step), because the muscles'
     # velocity dependence (which only implicitfast would take implicitly) is not what limits the step.
@@ -152,7 +166,12 @@ simulation:
     # the difference as armature: the digits, the wrists, the distal tail. The hip (1.8e-6), knee
     # (4.3e-7), elbow (3.1e-8) and ankle (2.6e-8) are above it and keep their own dynamics. Light
     # DoFs loaded by the floor contacts otherwise gave way through their soft limits (toes 9-23 deg).
-    min_inertia: 1.0e-8
+    # 5e-8 at 2 ms: MuJoCo's soft limit is a spring in acceleration units, so a DoF's limit holds a
+    # muscle's moment within less the more inertia the DoF has. Under random excitations up to 1, the
+    # 1e-8 floor let the ankle pass its range by 5.6 deg at 2 ms; 5e-8 held every DoF within 4.8 deg
+    # (1e-7: 4.6). It raises the ankles (own 2.6e-8) and elbows (3.1e-8) besides the digits, wrists
+    # and distal tail; the hip (1.8e-6) and knee (4.3e-7) keep their own dynamics.
+    min_inertia: 5.0e-8
     # a floor under every DoF's armature (kg m^2): keeps every pivot of the factorisation positive
     armature: 1.0e-10
     # Passive joint damping (N m s/rad), integrated implicitly. 3e-4 held every limit within 2.3 deg
@@ -164,7 +183,14 @@ simulation:
     # replaced (the limits gave way by up to 74 deg). Two steps (1 ms), critically damped, with a stiff
     # impedance (0.95 -> 0.99 over 1 mrad).
     # At 1 ms steps two steps are 2 ms.
-    limit_solref: [0.002, 1.0]
+    # At 2 ms steps two steps are 4 ms, a quarter of the stiffness; a damping ratio below 1 gives it
+    # back (MuJoCo's k = 1 / (dmax tc ratio)^2) at the damping of the 4 ms constant (b = 2 / (dmax tc)).
+    # Worst excess under random excitations up to 1 (1 s, seeds 0-4; 1 ms steps with [0.002, 1]:
+    # 3.0-3.8 deg): ratio 1: 5.4-6.9 deg (two seeds; solimp dmax 0.999 did not help), 0.5: 3.8-6.9,
+    # 0.3: 3.6-5.5 (the hip's flexion under full co-contraction; seeds 0-9, one above 5 deg),
+    # 0.25: 3.8-4.6 (seeds 0-4), 0.2: 3.1-4.6 (seeds 0-9). Under the benchmark's excitations up to 0.3
+    # every DoF stays within 2.2 deg, in the passive drop within 1 deg; no warning in any run.
+    limit_solref: [0.004, 0.2]
     limit_solimp: [0.95, 0.99, 0.001]
     # Collisions: every bone collides with the world (the floor), none with another bone. At the zero
     # pose 62 bone pairs already interpenetrate (vertebrae, scapulae on the ribs, metatarsals): the
@@ -196,11 +222,24 @@ simulation:
     # damping of the digit muscles (~2e-6 N m s/rad at the joint) then decays in ~1e-7 s and the
     # limit springs ring at 1e6 rad/s, so RungeKuttaMerson shrank its step to ~1e-8 s and stalled at
     # 1.1 ms. 1e-10 (as MuJoCo's armature above) brings both below ~2e4 /s.
-    min_inertia: 1.0e-9
+    # 5e-8, MuJoCo's floor (simulation.mujoco.min_inertia): after touchdown the paw spheres on the
+    # distal phalanges, at 1e-9, held RungeKuttaMerson to ~1 s of wall time per simulated ms (a 1 s
+    # landing would take ~20 min); at 5e-8 a 60 ms landing took 8.5 s instead of 39 s (accuracy 1e-3)
+    # and ended at the same root height (31.8 against 32.0 mm) and floor force (0.106 against 0.108 N).
+    # `mbuild simulate build/mouse --engine opensim --seconds 1` (the 20 mm drop, trunk springs on):
+    # 231 s of wall time (153 s CPU) on the shared 2-core machine, no warning, the passive mouse
+    # landed and lying on its trunk at the end (root 63.3 -> 5.9 mm, floor force 0.317 of 0.337 N).
+    min_inertia: 5.0e-8
     # Passive joint damping, N m s/rad, a SpringGeneralizedForce (zero stiffness) per coordinate:
     # OpenSim has no joint damping. 1e-6 limits a 1e-3 N m moment to 1000 rad/s, so it shapes no
     # movement, and on the 1e-10 inertia floor it decays in 1e-4 s, which the integrator resolves.
     coordinate_damping: 1.0e-6
+    # The trunk springs (trunk_springs) with MuJoCo's stiffness and rest angles, but their viscosity
+    # capped at the coordinate damping: MuJoCo integrates a joint's damping implicitly, OpenSim's
+    # explicit integrator does not, and the critical damping on a vertebra's own inertia decays in
+    # microseconds on the far smaller effective inertia it has in the chain (a 10 ms fall took 31 s of
+    # wall time with it, 30 ms took 10 s capped: no slower than without the springs)
+    spring_max_viscosity: 1.0e-6
     contact:
       # SmoothSphereHalfSpaceForce (Hertz + Hunt-Crossley). Stiffness (Pa): each 0.5 mm paw sphere
       # carries ~0.02 N standing (0.08 N per paw over its digits), indenting ~0.1 mm at 1e6.
