@@ -91,11 +91,12 @@ report-figures: analysis
 # measures dm_control's rodent only where dm_control is installed: `pip install -e '.[bench]'`)
 readme: all
 	mkdir -p build/readme
+	$(BIN)/mbuild build recipes/mouse-locomotion.yaml --out build/mouse-locomotion
 	$(BIN)/mbuild analyse claims recipes/mouse.yaml --build build/mouse
 	$(BIN)/mbuild simulate build/mouse --controller stand --seconds 5 --json build/readme/stand.json \
 	  --trajectory build/readme/stand.npz
 	$(BIN)/mbuild track build/mouse mocap/mouse_mocap_frames_0000-1799.h5 --out build/readme/track --no-pictures
-	$(BIN)/python benchmarks/simulate.py --json build/readme/bench.json
+	$(BIN)/python benchmarks/simulate.py --json build/readme/bench.json --table docs/simulation.md --table README.md
 	$(BIN)/python examples/readme_glance.py --build build/mouse --stand build/readme/stand.json \
 	  --track build/readme/track --bench build/readme/bench.json
 

@@ -265,8 +265,8 @@ def main() -> None:
     ap.add_argument("--opensim", default="build/mouse")
     ap.add_argument("--locomotion", default="build/mouse-locomotion")
     ap.add_argument("--json", default=None)
-    ap.add_argument("--table", default=None, help="also write the MuJoCo comparison as a Markdown table (into "
-                    "the bench-simulate block of a page that has one, e.g. docs/simulation.md)")
+    ap.add_argument("--table", action="append", default=[], help="also write the MuJoCo comparison as a Markdown "
+                    "table into the bench-simulate block of this page (docs/simulation.md, README.md; repeatable)")
     ap.add_argument("--peers-only", action="store_true", help="only the mouse beside its peers (no engine runs)")
     args = ap.parse_args()
     folders = {"mujoco": Path(args.mujoco), "pybullet": Path(args.pybullet), "opensim": Path(args.opensim)}
@@ -329,8 +329,8 @@ def main() -> None:
     mine = rows.get("mouse.xml (stand controller)", {}).get("realtime_factor")
     if ref and mine:
         print(f"mouse.xml / rodent realtime factor: {mine / ref:.3f} (issue 16 asks >= 0.13, and >= 1 absolute)")
-    if args.table:
-        write_table(Path(args.table), table(rows, out))
+    for page in args.table:
+        write_table(Path(page), table(rows, out))
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=float) + "\n")
 

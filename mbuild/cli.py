@@ -286,7 +286,6 @@ def sources_lock(recipes, extra, manifest, data):
 @data_option
 def inertia(recipe, data):
     """Compute the bones' masses and inertias and print them (kg, kg m^2)."""
-    from mbuild.inputs import recipe as recipe_mod
     from mbuild.stages import pipeline
     from mbuild.stages import inertia as stage
 
@@ -312,7 +311,6 @@ def validate(recipe, out, poses, data):
     obeying the triangle inequality, the recipe's muscles with positive parameters). A file that
     differs or makes no physical sense is a FAIL line (exit code 1, the simulator comparison is
     skipped); no stamp, or a model file that cannot be loaded, is an error (exit code 2)."""
-    from mbuild.inputs import recipe as recipe_mod
     from mbuild.stages import pipeline
     from mbuild.apps.build import output_files
     from mbuild.apps.build import validate as run
@@ -344,7 +342,6 @@ def validate(recipe, out, poses, data):
 
 
 def _hindlimb_report(recipe, data):
-    from mbuild.inputs import recipe as recipe_mod
     from mbuild.stages import pipeline
 
     model, _, _ = pipeline.load(Path(recipe), data, log=_log)
@@ -407,7 +404,6 @@ def analyse():
 @data_option
 def moment_arms(recipe, out, poses, data):
     """Moment arm and isometric moment (a = 1) of every muscle over each DoF it spans."""
-    from mbuild.inputs import recipe as recipe_mod
     from mbuild.stages import pipeline
     from mbuild.analysis import moment_arms as ma
 
@@ -427,7 +423,6 @@ def moment_arms(recipe, out, poses, data):
 @data_option
 def fibre_lengths(recipe, out, data):
     """Range of each muscle's normalised fibre length over the DoFs it spans (paper Fig. 8)."""
-    from mbuild.inputs import recipe as recipe_mod
     from mbuild.stages import pipeline
     from mbuild.analysis import fibre_lengths as fl
 
@@ -456,7 +451,6 @@ def fibre_lengths(recipe, out, data):
 @data_option
 def sensitivity(recipe, out, muscles, samples, ci_width, data):
     """Sobol indices of moment arms (attachment points) and moments (parameters), as paper Fig. 9."""
-    from mbuild.inputs import recipe as recipe_mod
     from mbuild.stages import pipeline
     from mbuild.analysis import sensitivity as sa
 
@@ -518,7 +512,6 @@ def _figure(recipe, build_dir, data, name, as_json=False, **kw):
     """Run mbuild.analysis.<name>.make into DIR/analysis/ and print its summary (JSON with --json)."""
     import importlib
 
-    from mbuild.inputs import recipe as recipe_mod
 
     from mbuild.stages import pipeline
 

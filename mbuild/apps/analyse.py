@@ -34,7 +34,6 @@ from mbuild.apps import render
 from mbuild.apps.simulate import check_trusted
 from mbuild.apps.simulate import run as simulate_run  # this module defines its own run()
 from mbuild.core.figures import write_csv
-from mbuild.inputs import recipe as recipe_mod
 from mbuild.stages import pipeline
 from mbuild.report import page as html
 from mbuild.validate import folder as folder_check

@@ -25,7 +25,7 @@ from mbuild.engines.worker import Background
 from mbuild.core.errors import MbuildError
 from mbuild.backends import mjcf, osim, sidecar, urdf
 from mbuild.core.model import Model
-from mbuild.inputs.sources import LANDMARKS, TABLES
+from mbuild.inputs.sources import TABLES
 from mbuild.core.stamp import STAMP, STAMP_SCHEMA, read_stamp, recipe_digest
 from mbuild.core.kinematics import length_ranges, span
 from mbuild.core.wrapplan import Plan

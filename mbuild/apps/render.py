@@ -14,6 +14,7 @@ import numpy as np
 from mbuild.core.files import write_bytes
 from mbuild.core.figures import MUSCLE_RGBA, OTHER_MUSCLE_RGBA
 from mbuild.apps.simulate import mujoco as sm
+from mbuild.engines.mujoco_render import offscreen_renderer
 
 # muscle paths by group (RGBA; core.figures holds the one definition)
 GROUP_RGBA, OTHER_RGBA = MUSCLE_RGBA, OTHER_MUSCLE_RGBA
@@ -88,8 +89,6 @@ def render(folder: Path, out: Path, body_group: dict[str, str], muscle_group: di
     for t in range(m.ntendon):
         name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, t)
         m.tendon_rgba[t] = _rgba(muscle_group.get(name, ""))
-    from mbuild.engines.mujoco import offscreen_renderer  # here: MUJOCO_GL is chosen first
-
     renderer = offscreen_renderer(m, SIZE, folder)
     opt = mujoco.MjvOption()
     opt.flags[mujoco.mjtVisFlag.mjVIS_TENDON] = True

@@ -12,6 +12,7 @@ import numpy as np
 
 from mbuild.apps.render import _aim, _geom_points
 from mbuild.core.files import write_bytes
+from mbuild.engines.mujoco_render import offscreen_renderer
 
 SIZE = (360, 480)  # height, width of each frame
 
@@ -24,8 +25,6 @@ def strip(xml: Path, Q: np.ndarray, Y: np.ndarray, P: np.ndarray, frames: list[i
 
     m = mujoco.MjModel.from_xml_path(str(xml))
     d = mujoco.MjData(m)
-    from mbuild.engines.mujoco import offscreen_renderer  # here: MUJOCO_GL is chosen first
-
     renderer = offscreen_renderer(m, SIZE, xml)
     cam = mujoco.MjvCamera()
     bones = set(range(1, m.nbody))

@@ -14,6 +14,7 @@ from mbuild.apps.api import load
 from mbuild.apps.render import SIZE, WIDTH_WHOLE, _aim, _geom_points, _rgba
 from mbuild.core.errors import MbuildError
 from mbuild.core.files import write_bytes
+from mbuild.engines.mujoco_render import offscreen_renderer
 
 
 SOFTWARE = "mbuild view"  # in the PNG's metadata: the mark that lets a later run replace the file
@@ -75,8 +76,6 @@ def view(folder: Path, png: Path | None = None, run: bool = False, log=print) ->
     log("no display ($DISPLAY is not set): MuJoCo's viewer needs a window, so here is a picture instead; "
         "on a desktop, `mbuild view` opens the interactive viewer")
     from PIL import Image, PngImagePlugin
-
-    from mbuild.engines.mujoco import offscreen_renderer  # here: MUJOCO_GL is chosen first
 
     renderer = offscreen_renderer(m, SIZE, folder)
     try:

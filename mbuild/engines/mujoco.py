@@ -8,26 +8,12 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from mbuild.core import muscle as hill
-from mbuild.core.errors import MbuildError
 
 MUJOCO_LMAX = 1.6  # MuJoCo's default upper end of the active force-length band (l_opt)
 
 OBJECTS = {"tendon": mujoco.mjtObj.mjOBJ_TENDON, "geom": mujoco.mjtObj.mjOBJ_GEOM,
            "site": mujoco.mjtObj.mjOBJ_SITE, "joint": mujoco.mjtObj.mjOBJ_JOINT,
            "body": mujoco.mjtObj.mjOBJ_BODY, "actuator": mujoco.mjtObj.mjOBJ_ACTUATOR}
-
-
-def offscreen_renderer(m, size: tuple[int, int], file=None):
-    """mujoco.Renderer of `size` (height, width) for model m, its offscreen buffer grown to fit; a
-    platform without offscreen GL is an MbuildError that says how to get it (Mesa's EGL)."""
-    m.vis.global_.offheight = max(m.vis.global_.offheight, size[0])
-    m.vis.global_.offwidth = max(m.vis.global_.offwidth, size[1])
-    try:
-        return mujoco.Renderer(m, *size)
-    except Exception as e:  # noqa: BLE001 (any failure of the GL platform)
-        raise MbuildError(f"MuJoCo cannot render offscreen ({type(e).__name__}: {e}); install Mesa's EGL "
-                          "(`make render-deps`, or apt-get install libegl1 libegl-mesa0) and set MUJOCO_GL=egl",
-                          file=None if file is None else str(file)) from None
 
 
 def from_xml_string(xml: str):

@@ -3,7 +3,6 @@ root and pinned by its sha256, so a build never silently runs on different input
 
 from __future__ import annotations
 
-import hashlib
 import os
 import tomllib
 from dataclasses import dataclass

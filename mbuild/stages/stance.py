@@ -194,10 +194,6 @@ def solve(model: Model, cfg: dict, file: str | None = None, log=lambda s: None) 
                           "be put on one plane with the other bones above it)", file=file, key="stance")
     res, paws, other = best
     x = res.x
-    if False:
-        raise MbuildError(f"no standing pose found near the paper's posture ({res.message}; paws "
-                          f"{spread * 1e3:.2f} mm apart in height, other bones {1e3 * (other - paws.min()):.2f} mm "
-                          "above them)", file=file, key="stance")
     q = prob.pose(x)[0]
     pose = {n: float(q[i]) for i, n in enumerate(names) if q[i] != 0.0 or n in paper}
     model.poses["rest"] = pose

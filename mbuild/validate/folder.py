@@ -13,10 +13,8 @@ without a readable stamp or a model file that cannot be loaded raises MbuildErro
 
 from __future__ import annotations
 
-import json
 import math
-import re
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 import numpy as np
 

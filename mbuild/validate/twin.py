@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.errors import MbuildError
-from mbuild.core.simtk import mat33, rotation, vec3
+from mbuild.core.simtk import mat33, vec3
 
 # OpenSim's default assembly accuracy (1e-9) would put that much error into every coordinate the
 # assembler solves for (closed loops); the frames are compared to 1e-9 m, so assemble tighter

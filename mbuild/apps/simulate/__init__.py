@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import importlib
 import math
-import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 

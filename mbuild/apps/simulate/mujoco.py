@@ -17,6 +17,7 @@ from mbuild.core.errors import MbuildError
 from mbuild.core.files import write_bytes
 from mbuild.apps.simulate import FELL_HEIGHT, FELL_TILT_DEG, LIMIT_SLACK_DEG, Excitation, Result, model_file
 from mbuild.apps.simulate.stand import Stand
+from mbuild.engines.mujoco_render import offscreen_renderer
 
 SETTLE_S = 0.05  # limit excursions are counted after this time (the drop's first impact)
 
@@ -232,7 +233,7 @@ class _Frames:
 
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
-        self.renderer = mujoco.Renderer(m, *size)
+        self.renderer = offscreen_renderer(m, size, folder)
         self.cam = mujoco.MjvCamera()
         self.cam.azimuth, self.cam.elevation, self.cam.distance = 0.0, -15.0, 0.25
         self.every, self.next, self.count = every, 0.0, 0
