@@ -4,7 +4,7 @@ and the simulation block), so that the numbers there are the code's as it is, ne
     .venv/bin/python examples/simulation_figures.py [--readme docs/simulation.md] [--summary docs/report.md] [--images docs/img]
 
 It runs the whole-body drop in each engine (`mbuild.apps.simulate`), the muscle-driven elbow examples,
-renders the MuJoCo drop (offscreen, EGL), and rewrites the block between the README's
+renders the mouse standing under the stand controller in MuJoCo (offscreen, EGL), and rewrites the block between the README's
 `<!-- simulation:begin -->` and `<!-- simulation:end -->` markers."""
 
 from __future__ import annotations
@@ -65,34 +65,55 @@ def elbows(folders: dict[str, Path]) -> list[dict]:
     return rows
 
 
-def render(folder: Path, out: Path) -> Path:
-    """The MuJoCo drop at three instants, side by side: rest, landing, after 2 s."""
+def render(folder: Path, out: Path, work: Path) -> tuple[Path, dict]:
+    """The mouse standing under its muscles (`simulate --controller stand`) at three instants, side by
+    side: the rest keyframe, 1 s and 5 s. The run's initial state and controls are saved, and the
+    pictures are drawn while replaying them, so the picture is of the replayable run."""
     import mujoco
     from PIL import Image
 
     from mbuild.apps.simulate import mujoco as sm
+    from mbuild.apps.simulate import run
+    from mbuild.apps.simulate.stand import replay
+    from mbuild.engines.mujoco_render import offscreen_renderer
 
+    traj = work / "stand.npz"
+    res = run(folder, "mujoco", 5.0, None, log=lambda s: None, controller="stand", trajectory=traj)
     _, m = sm.load(folder)
-    d = sm.start(m)
-    r = mujoco.Renderer(m, 360, 480)
+    r = offscreen_renderer(m, (360, 480), folder)
     cam = mujoco.MjvCamera()
     cam.azimuth, cam.elevation, cam.distance = 20.0, -12.0, 0.22
-    frames = []
-    for t in (0.0, 0.12, 2.0):
-        while d.time < t - 1e-9:
-            mujoco.mj_step(m, d)
+    frames, todo = [], [1.0, 5.0]
+
+    def shoot(d):
         cam.lookat[:] = [d.qpos[0], d.qpos[1], 0.02]
         r.update_scene(d, cam)
         frames.append(r.render())
+
+    def observe(d):
+        if todo and d.time >= todo[0] - 1e-9:
+            todo.pop(0)
+            shoot(d)
+
+    with np.load(traj) as z:
+        d0 = mujoco.MjData(m)
+        d0.qpos[:], d0.qvel[:] = z["qpos0"], z["qvel0"]
+        mujoco.mj_forward(m, d0)
+        shoot(d0)
+        replay(m, z["qpos0"], z["qvel0"], z["act0"], z["ctrl"], observe=observe)
     out.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(np.concatenate(frames, axis=1)).save(out, optimize=True)
-    return out
+    row = {"engine": "mujoco", "file": Path(res.model).name, "seconds": 5.0, "excite": "by the stand controller",
+           "step": res.timestep, "warnings": res.warnings, "finite": res.finite, "excess": res.max_limit_excess_deg,
+           "worst": res.worst_joint, "speed": res.mean_link_speed_m_s, "contacts": res.contacts,
+           "rtf": res.realtime_factor, "stable": res.passed}
+    return out, row
 
 
 def block(drop_rows, elbow_rows, image: Path | None) -> str:
     lines = [BEGIN, "", "Produced by `examples/simulation_figures.py` from the built models (do not edit by hand).", ""]
     if image is not None:
-        lines += [f"![MuJoCo drop: rest, landing, after 2 s]({image.as_posix()})", ""]
+        lines += [f"![MuJoCo, the stand controller: the rest keyframe, 1 s and 5 s]({image.as_posix()})", ""]
     lines += ["| engine | file | run | step | verdict | warnings | worst beyond a range (after 50 ms) | mean link speed at the end | contacts at the end | realtime factor |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     for r in drop_rows:
@@ -138,9 +159,12 @@ def main() -> None:
     args = ap.parse_args()
     folders = {k: Path(getattr(args, k)) for k in ("mujoco", "pybullet", "opensim")}
     readme = Path(args.readme)
-    image = render(folders["mujoco"], REPO / args.images / "mujoco_drop.png")
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as work:
+        image, stand_row = render(folders["mujoco"], REPO / args.images / "mujoco_stand.png", Path(work))
     image = Path(os.path.relpath(image, readme.resolve().parent))  # the link, from the page's folder
-    text = block(drops(folders), elbows(folders), image)
+    text = block([stand_row, *drops(folders)], elbows(folders), image)
     readme.write_text(replace(readme.read_text(), (BEGIN, END), text))
     page = Path(args.summary)
     page.write_text(replace(page.read_text(), SUMMARY, summary(folders["mujoco"])))
