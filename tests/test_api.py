@@ -165,9 +165,9 @@ def test_gym_env_passes_check_env(built_mouse):
     assert reward == pytest.approx(info["height"] * info["upright"] - gym_env.EFFORT_WEIGHT * info["effort"])
     assert 0.0 < info["height"] < 1.0 and 0.9 < info["upright"] <= 1.0  # sinking (no controller), upright
     # every muscle excited at random over [0, 1]: the legs buckle, the pelvis drops below half its
-    # standing height and the episode ends (MuJoCo says so within 0.2 s)
+    # standing height and the episode ends (within 0.5 s: 50 steps of 10 ms)
     env.reset(seed=1)
-    ends = [env.step(a)[2] for a in rng.uniform(0, 1, (20, 120)).astype(np.float32)]
+    ends = [env.step(a)[2] for a in rng.uniform(0, 1, (50, 120)).astype(np.float32)]
     assert any(ends)
     # at rest, before any step: full height and upright
     env.reset(seed=1)

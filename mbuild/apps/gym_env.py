@@ -22,8 +22,8 @@ criterion (the root below half its standing height, or tilted over 45 deg; termi
 or by the time limit. A model whose root does not float (nothing to stand) gets reward 0.
 render_mode "rgb_array" renders offscreen (MUJOCO_GL=egl or osmesa where there is no display).
 
-One step is `frame_skip` MuJoCo steps of the model's own timestep (the recipe's `simulation.mujoco`):
-20 x 0.5 ms = 10 ms by default. MuJoCo's warnings (d.warning: bad contacts, instability) are
+One step is `frame_skip` MuJoCo steps of the model's own timestep (the recipe's `simulation.mujoco`);
+by default as many as make CONTROL_PERIOD (10 ms, whatever the timestep). MuJoCo's warnings (d.warning: bad contacts, instability) are
 counted in info["mujoco_warnings"], and a state that is no longer finite ends the episode."""
 
 from __future__ import annotations
@@ -42,7 +42,10 @@ from gymnasium import spaces  # noqa: E402
 
 from mbuild.apps.api import load, muscle_state  # noqa: E402
 
-FRAME_SKIP = 20  # MuJoCo steps per env step: 10 ms at the built model's 0.5 ms timestep
+# one env step: 10 ms of simulated time (100 decisions a second, dm_control's rodent tasks' control
+# rate order), as frame_skip = CONTROL_PERIOD / the model's timestep, so that a recipe's timestep
+# changes the env's physics, not its time scale
+CONTROL_PERIOD = 0.01
 # the standing reward's scales: a root 20 % of its standing height off scores exp(-1) on height; the
 # effort weight makes full excitation of every muscle cost a fifth of a step's best reward (1)
 HEIGHT_SCALE = 0.2
@@ -56,7 +59,7 @@ FALLEN_TILT_DEG = 45.0
 class MouseEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
-    def __init__(self, build: str = "build/mouse", frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
+    def __init__(self, build: str = "build/mouse", frame_skip: int | None = None, render_mode: str | None = None,
                  width: int = 640, height: int = 480, camera: str | int = -1, reset_noise_scale: float = 0.0,
                  keyframe: str = "rest", terminate_when_fallen: bool = True):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -64,7 +67,8 @@ class MouseEnv(gymnasium.Env):
         self.build = load(build)
         self.model, self.data = self.build.mujoco(keyframe)
         self.keyframe = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
-        self.frame_skip = int(frame_skip)
+        self.frame_skip = int(frame_skip) if frame_skip is not None else \
+            max(1, int(round(CONTROL_PERIOD / self.model.opt.timestep)))
         self.render_mode, self.width, self.height, self.camera = render_mode, width, height, camera
         self.reset_noise_scale = float(reset_noise_scale)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
