@@ -401,6 +401,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     return model
 
 
+ZERO_WIDTH = 1e-12  # rad or m: a conditional point's range this narrow is active at one value alone
 IDENTITY_TOL = 1e-9  # rad or m: an axis function this close to q over the range is the identity
 
 
@@ -751,6 +752,16 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
                     lo, hi = _range(coords_of(model, coord, ctx))
                     always = active[0] <= lo and hi <= active[1]
                     fitted = ctx[3].conditional_path_points == "fit"
+                    if (fitted and coord is not None and active[1] - active[0] <= ZERO_WIDTH < hi - lo
+                            and not gp.getWrapSet().getSize()):  # a wrap's point indices stay OpenSim's
+                        # active at one value of its coordinate alone: OpenSim drops it at every other,
+                        # so at almost every pose (all random ones); kept, it bends the path there
+                        notes.conditional_points.append({
+                            "muscle": name, "point": pp.getName(), "coordinate": coord, "range": active,
+                            "how": "left out: its range has zero width, so OpenSim drops it at every pose but "
+                                   "the coordinate at exactly that value (a single-coordinate sweep with the "
+                                   "coordinate at its default differs there)"})
+                        continue
                     if fitted and not always and not gp.getWrapSet().getSize() and coord is not None:
                         driver = _resolve(coord, lambda x: x, (1.0, 0.0), ctx[0], ctx[1], here)[0]
                         pending.append({"muscle": name, "index": len(pts), "point": pp.getName(),

@@ -30,6 +30,11 @@ DEGREE = 4
 PASSES = 2  # over a muscle's points: the first fitted, refitted once the others are
 ACTIVE_TOL = 1e-9  # a coordinate this close to a point's range counts as in it (a [0, 0] range on a coupled one)
 MAX_STEP = 0.02  # m: the largest change of one Chebyshev coefficient of a slide in one fitting step
+N_COMBINED = 160  # random poses of every free coordinate at once, fitted beside the sweeps
+COMBINED_SEED = 7  # not the validation's: the fit is checked at poses it has not seen
+COMBINED_WEIGHT = 0.5  # the combined rows of one coordinate weigh as this many of its sweeps
+N_GROUP = 1 << 20  # a combined row's group: N_GROUP + its column
+MAX_TERMS = 2  # carriers per point: its own coordinate and up to two that move its neighbours
 
 
 def fit_conditional(opensim, osim, state, model: Model, pending: list[dict], notes, min_mass, min_inertia,
@@ -41,6 +46,7 @@ def fit_conditional(opensim, osim, state, model: Model, pending: list[dict], not
     for p in pending:
         by_muscle.setdefault(p["muscle"], []).append(p)
     for mname, points in by_muscle.items():
+        _terms(model, model.muscles[mname], points)
         _add_carriers(model, model.muscles[mname], points, min_mass, min_inertia, armature_per_n)
     index = {n: i for i, n in enumerate(model.dof_names())}
     sweeps = {}
@@ -52,60 +58,104 @@ def fit_conditional(opensim, osim, state, model: Model, pending: list[dict], not
         sweeps[mname] = drivers + [d for d in spanned if d not in drivers and d not in model.couplings]
     samples = _opensim_samples(osim, state, model, sweeps, index)
     for mname, points in by_muscle.items():
-        with threadpool_limits(1):  # small matrices: BLAS threads only contend (100x slower on 2 loaded cores)
-            rms0, rms = _fit_muscle(model, model.muscles[mname], points, samples[mname], index)
+        with threadpool_limits(1):  # small matrices: BLAS threads only contend (100x slower on 2 cores)
+            rms0, rms = _choose_fit(model, model.muscles[mname], points, samples[mname], index)
         for p in points:
             for n in notes.conditional_points:
                 if n["muscle"] == mname and n["point"] == p["point"]:
                     n["how"] = ("site on a massless carrier body whose slides follow the coordinate by "
-                                "polynomials fitted to OpenSim's moment arms")
+                                "polynomials fitted to OpenSim's moment arms" if len(p["terms"]) == 1 else
+                                "site on chained massless carrier bodies whose slides follow the coordinate and "
+                                "those that move its neighbours by polynomials fitted to OpenSim's moment arms "
+                                "over sweeps and random combined poses")
+                    n["carrier_coordinates"] = [c for c, _ in p["terms"]]
                     n["moment_arm_rms_m"] = {"fixed point": rms0, "fitted": rms}
-        # the carrier's slide range: what its polynomial spans over the driver's range
+    for mname, points in by_muscle.items():
+        _drop_unused(model, model.muscles[mname], points)
+        # each carrier's slide range: what its polynomial spans over its coordinate's range
         for p in points:
-            lo, hi = _driver_range(model, p["driver"])
-            for dof in (f"{mname}_{p['point']}_{a}" for a in "xyz"):
-                v = np.polynomial.polynomial.polyval(np.linspace(lo, hi, 201), model.couplings[dof].coefs)
-                d = next(x for x in model.joints[f"{mname}_{p['point']}"].dofs if x.name == dof)
-                d.lower, d.upper = float(v.min()), float(v.max())
+            for coord, carrier in p["terms"]:
+                lo, hi = _driver_range(model, coord)
+                for dof in (f"{carrier}_{a}" for a in "xyz"):
+                    v = np.polynomial.polynomial.polyval(np.linspace(lo, hi, 201), model.couplings[dof].coefs)
+                    d = next(x for x in model.joints[carrier].dofs if x.name == dof)
+                    d.lower, d.upper = float(v.min()), float(v.max())
+
+
+def _terms(model: Model, m, points: list[dict]) -> None:
+    """Per point, the coordinates its carriers follow (`p["terms"]`: (coordinate, carrier body)): its
+    own driver, then every other free coordinate that moves the bodies between the nearest fixed
+    points either side (where OpenSim's path runs while the point is off: with the wrist's flexion
+    also its deviation), each by a carrier of its own chained on the one before, so the point's
+    displacement is a sum of one polynomial per coordinate."""
+    conditional = {p["index"] for p in points}
+    W = len(m.waypoints)
+    moved: dict[str, set] = {}  # per independent coordinate, the joints (by child body) it moves
+    for j in model.ordered_joints():
+        for x in j.dofs:
+            moved.setdefault(model.independent(x.name), set()).add(j.child)
+    for p in points:
+        j = p["index"]
+        a = max([k for k in range(j) if k not in conditional], default=0)
+        b = min([k for k in range(j + 1, W) if k not in conditional], default=W - 1)
+        bodies = [w.body for w in m.waypoints[a:b + 1]] + [p["body"]]
+        extra = [d for d in model.spanned_dofs(bodies) if d != p["driver"] and d not in model.couplings
+                 and not _locked(model, d)] if len(set(bodies)) > 1 else []
+        # first those that move a joint the driver moves (the wrist's deviation beside its flexion,
+        # the hip's adduction beside its flexion): they turn the same bones about the same centre
+        own = moved[p["driver"]]
+        extra = sorted(extra, key=lambda d: not (moved[d] & own))[:MAX_TERMS - 1]
+        p["terms"] = [(p["driver"], f"{m.name}_{p['point']}")] + [(d, f"{m.name}_{p['point']}_{d}") for d in extra]
+
+
+def _locked(model: Model, name: str) -> bool:
+    d = next(x for x in model.dofs() if x.name == name)
+    return bool(d.locked) or not d.upper > d.lower
 
 
 def _add_carriers(model: Model, m, points: list[dict], min_mass, min_inertia, armature_per_n) -> None:
     arm = model.simulation.setdefault("mujoco", {}).setdefault("dof_armature", {})
     for p in points:
-        carrier = f"{m.name}_{p['point']}"
-        dofs = []
-        for k, axis in enumerate("xyz"):
-            dof = f"{carrier}_{axis}"
-            dofs.append(Dof(dof, np.eye(3)[k], -0.05, 0.05, kind="slide", limited=False))
-            model.couplings[dof] = Coupling(dof, p["driver"], np.zeros(DEGREE + 1),
-                                            f"ConditionalPathPoint {p['point']} of {m.name} (fitted)")
-            arm[dof] = armature_per_n * m.f_max
-        model.bodies[carrier] = Body(carrier, "conditional_point", None,
-                                     Inertial(min_mass, np.zeros(3), np.eye(3) * min_inertia))
-        model.joints[carrier] = Joint(f"{carrier}_joint", p["body"], carrier, np.asarray(p["location"]),
-                                      np.eye(3), dofs)
-        m.waypoints[p["index"]] = Waypoint(carrier, np.zeros(3))
+        parent, at = p["body"], np.asarray(p["location"])
+        for coord, carrier in p["terms"]:
+            dofs = []
+            for k, axis in enumerate("xyz"):
+                dof = f"{carrier}_{axis}"
+                dofs.append(Dof(dof, np.eye(3)[k], -0.05, 0.05, kind="slide", limited=False))
+                model.couplings[dof] = Coupling(dof, coord, np.zeros(DEGREE + 1),
+                                                f"ConditionalPathPoint {p['point']} of {m.name} (fitted)")
+                arm[dof] = armature_per_n * m.f_max
+            model.bodies[carrier] = Body(carrier, "conditional_point", None,
+                                         Inertial(min_mass, np.zeros(3), np.eye(3) * min_inertia))
+            model.joints[carrier] = Joint(f"{carrier}_joint", parent, carrier, at, np.eye(3), dofs)
+            parent, at = carrier, np.zeros(3)
+        m.waypoints[p["index"]] = Waypoint(parent, np.zeros(3))
 
 
 def _opensim_samples(osim, state, model: Model, sweeps: dict[str, list[str]], index: dict) -> dict:
-    """Per muscle: poses Q (one row per sample), the swept DoF's column per row, and OpenSim's moment
-    arm and length there. Each coordinate swept over N_SWEEP points of its range, the others at their
-    defaults; OpenSim posed once per sample for all the muscles that sweep that coordinate."""
+    """Per muscle: poses Q (one row per sample), the DoF's column per row, the row's group (a sweep's
+    column, or N_GROUP + column at combined poses) and OpenSim's moment arm and length there. Each
+    coordinate swept over N_SWEEP points of its range, the others at their defaults; then N_COMBINED
+    random poses of every free coordinate at once (their own seed, not the validation's), the moment
+    arm about each coordinate the muscle spans. OpenSim posed once per pose for all the muscles."""
     cs = osim.getCoordinateSet()
     independent = [c for c in cs if not c.isDependent(state)]
     muscles = osim.getMuscles()
     base = model.pose_vector({n: v for n, v in model.poses.get("rest", {}).items() if n in index})
-    out = {m: {"Q": [], "cols": [], "r": [], "L": []} for m in sweeps}
+    out = {m: {"Q": [], "cols": [], "groups": [], "r": [], "L": []} for m in sweeps}
+
+    def pose(values: dict):
+        for other in independent:
+            other.setValue(state, values.get(other.getName(), other.getDefaultValue()), False)
+        if osim.getConstraintSet().getSize():
+            osim.assemble(state)
+        osim.realizePosition(state)
+
     for d in sorted({d for ds in sweeps.values() for d in ds}):
         users = [m for m, ds in sweeps.items() if d in ds]
         c = cs.get(d)
         for x in np.linspace(c.getRangeMin(), c.getRangeMax(), N_SWEEP):
-            for other in independent:
-                other.setValue(state, other.getDefaultValue(), False)
-            c.setValue(state, float(x), False)
-            if osim.getConstraintSet().getSize():
-                osim.assemble(state)
-            osim.realizePosition(state)
+            pose({d: float(x)})
             q = base.copy()
             q[index[d]] = x
             for mname in users:
@@ -115,18 +165,106 @@ def _opensim_samples(osim, state, model: Model, sweeps: dict[str, list[str]], in
                 o["L"].append(mu.getLength(state))
                 o["Q"].append(q)
                 o["cols"].append(index[d])
+                o["groups"].append(index[d])
+    free = [c for c in independent if c.getName() in index and not c.getLocked(state)
+            and c.getRangeMax() > c.getRangeMin()]
+    rng = np.random.default_rng(COMBINED_SEED)
+    for _ in range(N_COMBINED):
+        values = {c.getName(): float(rng.uniform(c.getRangeMin(), c.getRangeMax())) for c in free}
+        pose(values)
+        q = base.copy()
+        for n, v in values.items():
+            q[index[n]] = v
+        for mname, ds in sweeps.items():
+            mu = muscles.get(mname)
+            o = out[mname]
+            L = mu.getLength(state)
+            for d in ds:
+                if d not in values:
+                    continue
+                o["r"].append(mu.computeMomentArm(state, cs.get(d)))
+                o["L"].append(L)
+                o["Q"].append(q)
+                o["cols"].append(index[d])
+                o["groups"].append(N_GROUP + index[d])
     return {m: {k: np.array(v) for k, v in o.items()} for m, o in out.items()}
+
+
+def _choose_fit(model: Model, m, points: list[dict], sample: dict, index: dict) -> tuple[float, float]:
+    """One carrier per point (its own coordinate) fitted over the sweeps alone, and the chained
+    carriers (`_terms`) fitted over the sweeps and the combined poses; the chained fit is kept only
+    where it has more of the muscle's coordinates within the bar at the combined poses (or as many,
+    closer) and loses no sweep that the single carrier holds within it. Else the extra carriers go."""
+    every = [p["terms"] for p in points]
+    sweep_rows = sample["groups"] < N_GROUP
+    for p in points:
+        p["terms"] = p["terms"][:1]
+    rms0, rms = _fit_muscle(model, m, points, {k: v[sweep_rows] for k, v in sample.items()}, index)
+    single = ([_chebyshev(model, p) for p in points], rms0, rms)
+    if all(len(t) == 1 for t in every):
+        return rms0, rms
+    score_single = _score(model, m, sample)
+    for p, terms in zip(points, every):
+        p["terms"] = terms
+        _set_coefs(model, p, np.zeros(3 * (DEGREE + 1) * len(terms)))  # from the fixed point, as the single fit
+    _fit_muscle(model, m, points, sample, index)
+    score_multi = _score(model, m, sample)
+    lost = any(score_single[0][g] and not score_multi[0][g] for g in score_single[0] if g < N_GROUP)
+    better = (score_multi[1], -score_multi[2]) > (score_single[1], -score_single[2])
+    if better and not lost:
+        r = _score(model, m, {k: v[sweep_rows] for k, v in sample.items()})[3]
+        return rms0, r
+    for p, terms, theta in zip(points, every, single[0]):
+        _set_coefs(model, p, np.concatenate([theta, np.zeros(3 * (DEGREE + 1) * (len(terms) - 1))]))
+        p["unused"] = terms[1:]  # identities now; removed once every muscle is fitted (the DoFs' order)
+        p["terms"] = terms[:1]
+    return single[1], single[2]
+
+
+def _drop_unused(model: Model, m, points: list[dict]) -> None:
+    """The extra carriers of a point that keeps its single one: out of the model, the point back on
+    its own carrier."""
+    for p in points:
+        for _, carrier in p.pop("unused", []):
+            for a in "xyz":
+                model.couplings.pop(f"{carrier}_{a}")
+                model.simulation["mujoco"]["dof_armature"].pop(f"{carrier}_{a}", None)
+            model.bodies.pop(carrier)
+            model.joints.pop(carrier)
+            m.waypoints[p["index"]] = Waypoint(p["terms"][0][1], np.zeros(3))
+
+
+def _score(model: Model, m, sample: dict) -> tuple[dict, int, float, float]:
+    """Per group (a sweep, or a coordinate's combined rows) whether its moment arms are within the
+    bar; how many combined groups are; their error summed in bars (squared); the RMS error over all."""
+    kin = Kinematics(model, only=[w.body for w in m.waypoints])
+    L, dL = MusclePaths(kin, [m]).lengths_and_derivatives(sample["Q"])
+    r = -dL[np.arange(len(sample["Q"])), 0, sample["cols"]]
+    d = r - sample["r"]
+    within, n, err = {}, 0, 0.0
+    for g in np.unique(sample["groups"]):
+        rows = sample["groups"] == g
+        bar = moment_arm_bar(float(np.max(np.abs(sample["r"][rows]))))
+        e = float(np.sqrt(np.mean(d[rows] ** 2))) if np.all(np.isfinite(d[rows])) else np.inf
+        within[int(g)] = e <= bar
+        if g >= N_GROUP:
+            n += int(e <= bar)
+            err += (e / bar) ** 2
+    return within, n, err, float(np.sqrt(np.mean(d ** 2)))
 
 
 def _fit_muscle(model: Model, m, points: list[dict], sample: dict, index: dict) -> tuple[float, float]:
     """Fit one muscle's carriers; returns the moment arms' RMS error with the fixed points and fitted."""
-    Q, cols, target_r, target_L = sample["Q"], sample["cols"], sample["r"], sample["L"]
-    # each sweep weighed by the bar its pair is held to (5 % of its peak, at least 0.1 mm): a small
-    # moment arm about one coordinate counts as much as a large one about another
+    Q, cols, groups, target_r, target_L = sample["Q"], sample["cols"], sample["groups"], sample["r"], sample["L"]
+    # each sweep, and each coordinate's rows at combined poses, weighed by the bar its pair is held
+    # to (5 % of its peak, at least 0.1 mm): a small moment arm about one coordinate counts as much as
+    # a large one about another; the combined rows as a whole as COMBINED_WEIGHT sweeps
     weight = np.empty(len(Q))
-    for col in np.unique(cols):
-        rows = cols == col
+    for g in np.unique(groups):
+        rows = groups == g
         weight[rows] = 1.0 / moment_arm_bar(float(np.max(np.abs(target_r[rows]))))
+        if g >= N_GROUP:
+            weight[rows] *= np.sqrt(COMBINED_WEIGHT * N_SWEEP / rows.sum())
     kin = Kinematics(model, only=[w.body for w in m.waypoints])  # the muscle's bones alone
     paths = MusclePaths(kin, [m])
 
@@ -141,33 +279,31 @@ def _fit_muscle(model: Model, m, points: list[dict], sample: dict, index: dict) 
 
     r_fixed, _ = moment_arms()
     rms0 = float(np.sqrt(np.mean((r_fixed - target_r) ** 2)))
-    spans = [_driver_range(model, p["driver"]) for p in points]
-    zero = [np.zeros(3 * (DEGREE + 1)) for _ in points]
+    zero = [np.zeros(3 * (DEGREE + 1) * len(p["terms"])) for p in points]
     best = (cost(), zero)
     # starts: the fixed points, and OpenSim's path (each point where OpenSim puts it: on the straight
     # segment between its active neighbours while inactive) in two forms; the lowest cost wins (a
     # quartic cannot switch a point off, so which compromise fits best differs from muscle to muscle)
     for start in (zero, *(straight_start(model, kin, m, points, Q, index, onto) for onto in (False, True))):
-        for p, theta, span in zip(points, start, spans):
-            _set_coefs(model, m.name, p, theta, span)
+        for p, theta in zip(points, start):
+            _set_coefs(model, p, theta)
         for k in [k for _ in range(PASSES) for k in range(len(points))]:
             _fit_point(model, kin, paths, m, points[k], Q, cols, weight, target_r, target_L, index)
         c = cost()
         if c < best[0]:
-            best = (c, [_chebyshev(model, [f"{m.name}_{p['point']}_{a}" for a in "xyz"], *span)
-                        for p, span in zip(points, spans)])
-    for p, theta, span in zip(points, best[1], spans):
-        _set_coefs(model, m.name, p, theta, span)
+            best = (c, [_chebyshev(model, p) for p in points])
+    for p, theta in zip(points, best[1]):
+        _set_coefs(model, p, theta)
     r, _ = moment_arms()
     return rms0, float(np.sqrt(np.mean((r - target_r) ** 2)))
 
 
 def _fit_point(model: Model, kin, paths, m, p: dict, Q, cols, weight, target_r, target_L, index) -> None:
     """One point's slides, the others as fitted so far: the path's length and moment arm as closed
-    forms of the point's displacement (the segments to its neighbours), so the fit costs no kinematics."""
-    dofs = [f"{m.name}_{p['point']}_{a}" for a in "xyz"]
-    lo, hi = _driver_range(model, p["driver"])
-    theta0 = _chebyshev(model, dofs, lo, hi)
+    forms of the point's displacement (the segments to its neighbours), so the fit costs no kinematics.
+    The displacement is the sum of its carriers' (one polynomial in each carrier's coordinate)."""
+    dofs = [f"{carrier}_{a}" for _, carrier in p["terms"] for a in "xyz"]
+    theta0 = _chebyshev(model, p)
     for dof in dofs:
         model.couplings[dof].coefs = np.zeros(DEGREE + 1)
     j = p["index"]
@@ -191,14 +327,23 @@ def _fit_point(model: Model, kin, paths, m, p: dict, Q, cols, weight, target_r, 
     nb, nbh = neighbours(Q), neighbours(Qh)
     dnb = [(y - x) / h for x, y in zip(nb, nbh)]
     c0 = np.asarray(p["location"], float)
-    on_driver = (cols == index[p["driver"]]).astype(float)
-    x_driver = Q[:, index[p["driver"]]]
-    u = (2 * x_driver - lo - hi) / (hi - lo) if hi > lo else np.zeros_like(x_driver)
-    # the displacement and its rate over the sweep are linear in the Chebyshev coefficients
-    B = np.polynomial.chebyshev.chebvander(u, DEGREE)
-    scale = 2.0 / (hi - lo) if hi > lo else 0.0
-    D = np.stack([np.polynomial.chebyshev.chebval(u, np.polynomial.chebyshev.chebder(np.eye(DEGREE + 1)[k]))
-                  for k in range(DEGREE + 1)], axis=1) * (scale * on_driver)[:, None]
+    # the displacement and its rate are linear in the Chebyshev coefficients: per carrier a basis
+    # in its coordinate, and its rate where that coordinate is the row's
+    Bs, Ds = [], []
+    for coord, _ in p["terms"]:
+        lo, hi = _driver_range(model, coord)
+        x = Q[:, index[coord]]
+        u = (2 * x - lo - hi) / (hi - lo) if hi > lo else np.zeros_like(x)
+        scale = 2.0 / (hi - lo) if hi > lo else 0.0
+        on = (cols == index[coord]).astype(float)
+        Bs.append(np.polynomial.chebyshev.chebvander(u, DEGREE))
+        Ds.append(np.stack([np.polynomial.chebyshev.chebval(u, np.polynomial.chebyshev.chebder(np.eye(DEGREE + 1)[k]))
+                            for k in range(DEGREE + 1)], axis=1) * (scale * on)[:, None])
+    nt = len(Bs)
+
+    def displacement(theta):
+        T = theta.reshape(nt, 3, DEGREE + 1)
+        return (sum(B @ t.T for B, t in zip(Bs, T)), sum(D @ t.T for D, t in zip(Ds, T)))
 
     def local(delta, ddelta):
         Lc, dLc = 0.0, 0.0
@@ -213,8 +358,7 @@ def _fit_point(model: Model, kin, paths, m, p: dict, Q, cols, weight, target_r, 
     Lc0, dLc0 = local(zero, zero)
 
     def residuals(theta):
-        T = theta.reshape(3, DEGREE + 1).T
-        Lc, dLc = local(B @ T, D @ T)
+        Lc, dLc = local(*displacement(theta))
         L = L0 - Lc0 + Lc
         r = -(dL0 - dLc0 + dLc)
         return np.concatenate([weight * (r - target_r), LENGTH_WEIGHT * weight * (L - target_L)])
@@ -222,8 +366,7 @@ def _fit_point(model: Model, kin, paths, m, p: dict, Q, cols, weight, target_r, 
     def jacobian(theta):
         """d residuals / d theta in closed form: per neighbour, the segment's unit vector u and
         length n give dn/d(delta) = -u and d(u . w)/d(delta) = -(w - u (u . w)) / n, w its rate."""
-        T = theta.reshape(3, DEGREE + 1).T
-        delta, dd = B @ T, D @ T
+        delta, dd = displacement(theta)
         gL, gr, grd = (np.zeros((len(Q), 3)) for _ in range(3))
         for x, dx in zip(nb, dnb):
             v = x - (c0 + delta)
@@ -232,11 +375,12 @@ def _fit_point(model: Model, kin, paths, m, p: dict, Q, cols, weight, target_r, 
             gL -= u
             gr -= (w - u * np.einsum("pi,pi->p", u, w)[:, None]) / n
             grd -= u
-        JL = (gL[:, :, None] * B[:, None, :]).reshape(len(Q), -1)
-        JdL = (gr[:, :, None] * B[:, None, :] + grd[:, :, None] * D[:, None, :]).reshape(len(Q), -1)
+        JL = np.hstack([(gL[:, :, None] * B[:, None, :]).reshape(len(Q), -1) for B in Bs])
+        JdL = np.hstack([(gr[:, :, None] * B[:, None, :] + grd[:, :, None] * D[:, None, :]).reshape(len(Q), -1)
+                         for B, D in zip(Bs, Ds)])
         return np.vstack([-weight[:, None] * JdL, LENGTH_WEIGHT * weight[:, None] * JL])
 
-    _set_coefs(model, m.name, p, gauss_newton(residuals, theta0, jacobian=jacobian), (lo, hi))
+    _set_coefs(model, p, gauss_newton(residuals, theta0, jacobian=jacobian))
 
 
 def gauss_newton(residuals, theta, iterations: int = 60, step: float = 1e-7, jacobian=None) -> np.ndarray:
@@ -323,28 +467,39 @@ def straight_start(model: Model, kin, m, points: list[dict], Q: np.ndarray, inde
                     seg = Y[row, kb] - Y[row, ka]
                     t = np.clip(float(-Y[row, ka] @ seg) / max(float(seg @ seg), 1e-300), 0.0, 1.0)
                     target[row] = Y[row, ka] + t * seg
-        lo, hi = _driver_range(model, p["driver"])
-        x = Q[:, index[p["driver"]]]
-        u = (2 * x - lo - hi) / (hi - lo) if hi > lo else np.zeros_like(x)
-        out.append(np.concatenate([np.polynomial.chebyshev.chebfit(u, target[:, k], DEGREE) for k in range(3)]))
+        Bs = []
+        for coord, _ in p["terms"]:
+            lo, hi = _driver_range(model, coord)
+            x = Q[:, index[coord]]
+            u = (2 * x - lo - hi) / (hi - lo) if hi > lo else np.zeros_like(x)
+            Bs.append(np.polynomial.chebyshev.chebvander(u, DEGREE))
+        # least squares over every carrier's basis at once (minimum norm: their constants are one)
+        C = np.linalg.lstsq(np.hstack(Bs), target, rcond=None)[0]  # (terms x (DEGREE + 1), 3)
+        out.append(C.reshape(len(Bs), DEGREE + 1, 3).transpose(0, 2, 1).reshape(-1))
     return out
 
 
-def _set_coefs(model: Model, mname: str, p: dict, theta: np.ndarray, span: tuple[float, float]) -> None:
-    """The point's three slide polynomials (in the driver's value) from Chebyshev coefficients."""
-    for k, a in enumerate("xyz"):
-        cheb = np.polynomial.Chebyshev(theta[k * (DEGREE + 1):(k + 1) * (DEGREE + 1)], domain=span)
-        coefs = cheb.convert(kind=np.polynomial.Polynomial).coef
-        model.couplings[f"{mname}_{p['point']}_{a}"].coefs = np.pad(coefs, (0, DEGREE + 1 - len(coefs)))
+def _set_coefs(model: Model, p: dict, theta: np.ndarray) -> None:
+    """The point's slide polynomials (each in its carrier's coordinate) from Chebyshev coefficients
+    (per carrier, x, y, z, each DEGREE + 1)."""
+    theta = theta.reshape(len(p["terms"]), 3, DEGREE + 1)
+    for (coord, carrier), T in zip(p["terms"], theta):
+        span = _driver_range(model, coord)
+        for k, a in enumerate("xyz"):
+            cheb = np.polynomial.Chebyshev(T[k], domain=span)
+            coefs = cheb.convert(kind=np.polynomial.Polynomial).coef
+            model.couplings[f"{carrier}_{a}"].coefs = np.pad(coefs, (0, DEGREE + 1 - len(coefs)))
 
 
-def _chebyshev(model: Model, dofs: list[str], lo: float, hi: float) -> np.ndarray:
-    """The slides' polynomials back as Chebyshev coefficients over the driver's range (flat)."""
+def _chebyshev(model: Model, p: dict) -> np.ndarray:
+    """The slides' polynomials back as Chebyshev coefficients over their coordinates' ranges (flat)."""
     out = []
-    for dof in dofs:
-        poly = np.polynomial.Polynomial(model.couplings[dof].coefs)
-        c = poly.convert(kind=np.polynomial.Chebyshev, domain=(lo, hi)).coef if hi > lo else poly.coef
-        out.append(np.pad(c, (0, DEGREE + 1 - len(c))))
+    for coord, carrier in p["terms"]:
+        lo, hi = _driver_range(model, coord)
+        for a in "xyz":
+            poly = np.polynomial.Polynomial(model.couplings[f"{carrier}_{a}"].coefs)
+            c = poly.convert(kind=np.polynomial.Chebyshev, domain=(lo, hi)).coef if hi > lo else poly.coef
+            out.append(np.pad(c, (0, DEGREE + 1 - len(c))))
     return np.concatenate(out)
 
 
