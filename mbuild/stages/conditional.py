@@ -103,8 +103,8 @@ def _terms(model: Model, m, points: list[dict]) -> None:
                  and not _locked(model, d)] if len(set(bodies)) > 1 else []
         # first those that move a joint the driver moves (the wrist's deviation beside its flexion,
         # the hip's adduction beside its flexion): they turn the same bones about the same centre
-        own = moved[p["driver"]]
-        extra = sorted(extra, key=lambda d: not (moved[d] & own))[:MAX_TERMS - 1]
+        own = moved.get(p["driver"], set())
+        extra = sorted(extra, key=lambda d: not (moved.get(d, set()) & own))[:MAX_TERMS - 1]
         p["terms"] = [(p["driver"], f"{m.name}_{p['point']}")] + [(d, f"{m.name}_{p['point']}_{d}") for d in extra]
 
 
