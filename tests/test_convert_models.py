@@ -13,8 +13,8 @@ from mbuild.report.conversion import validate
 MODELS = ["Arm26/arm26.osim", "Gait2354_Simbody/gait2354_simbody.osim",
           "Gait2392_Simbody/gait2392_thelen2003muscle.osim", "Rajagopal/Rajagopal2016.osim",
           "Leg6Dof9Musc/leg6dof9musc.osim", "WristModel/wrist.osim", "Tug_of_War/Tug_of_War_Millard.osim"]
-# of all pairs over the seven models: issue 9 asks for 95 %; measured 96.9 % (729/752, with this
-# test's sampling and with a conversion's own); this guards what is reached
+# of all pairs over the seven models: issue 9 asks for 95 %; measured 97.5 % (733/752) with a
+# conversion's own sampling; this guards what is reached
 WITHIN_BAR = 0.965
 
 
@@ -53,9 +53,10 @@ def test_pairs_within_bar_over_all_models(validated):
 
 
 # at random combined poses against OpenSim's -dL/dq, over the seven models: issue 19 asks for 95 %;
-# measured 664/752 (88.3 %) with a conversion's own report (the wrist 61/111: carriers on one
-# coordinate cannot follow two); this guards what is reached
-WITHIN_BAR_COMBINED = 0.87
+# measured 681/752 (90.6 %) with a conversion's own report (the wrist 71/111: chained carriers, a sum
+# of one polynomial per coordinate, halve its errors but cannot switch a point off over two
+# coordinates; Gait2354/2392's psoas and iliacus); this guards what is reached
+WITHIN_BAR_COMBINED = 0.90
 
 
 @pytest.mark.slow

@@ -59,3 +59,30 @@ def _muscles(osim_path) -> list[str]:
     m = opensim.Model(str(osim_path))
     ms = m.getMuscles()
     return [ms.get(i).getName() for i in range(ms.getSize())]
+
+
+def test_zero_width_conditional_point_left_out(tmp_path):
+    """A ConditionalPathPoint active at one value of its coordinate alone (range [1, 1], as the Wrist
+    model's [0, 0] points on a coupled coordinate): OpenSim drops it at every other value, so the
+    conversion leaves it out and says so; at random poses MuJoCo's moment arms are OpenSim's."""
+    import re
+
+    import mujoco
+
+    src = osim_synth.build("conditional", tmp_path)
+    text = src.read_text()
+    text, n = re.subn(r"<range>\s*1 2\.2\d*\s*</range>", "<range>1 1</range>", text)
+    assert n == 1
+    src.write_text(text)
+    from mbuild.apps.convert import convert
+
+    out = tmp_path / "out"
+    convert(src, out, to=("mjcf", "recipe"), validate=False)
+    mj = mujoco.MjModel.from_xml_path(str(out / "conditional.xml"))
+    t = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_TENDON, "extensor")
+    sites = [mj.wrap_objid[mj.tendon_adr[t] + k] for k in range(mj.tendon_num[t])]
+    assert len(sites) == 3  # origin, via point, insertion: no carrier
+    assert "left out: its range has zero width" in (out / "recipe.yaml").read_text()
+    r = validate(src, out / "conditional.xml", None, n_poses=6, n_sweep=11)
+    assert r["counts"]["pairs_combined"] == 1
+    assert r["counts"]["pairs_within_bar_combined"] == 1
