@@ -190,7 +190,7 @@ class MusclePaths:
             xk = (R[:, b].transpose(1, 0, 2).reshape(3 * P, 3) @ local[:, k].T).reshape(3, P, S)
             x[:, :, :, k] = (xk + p[:, b].T[:, :, None]).transpose(0, 2, 1)
         seg = x[..., self.seg_from + 1] - x[..., self.seg_from]
-        u = seg / np.sqrt(seg[0] ** 2 + seg[1] ** 2 + seg[2] ** 2)
+        u = _unit(seg, np.sqrt(seg[0] ** 2 + seg[1] ** 2 + seg[2] ** 2)[None])
         v = np.zeros_like(x)
         v[..., self.seg_from] -= u
         v[..., self.seg_from + 1] += u
@@ -204,7 +204,7 @@ class MusclePaths:
 
     def _derivatives(self, x: np.ndarray, w: np.ndarray, c: np.ndarray, q: np.ndarray):
         L, seg, seg_len = self._lengths(x)
-        u = seg / seg_len[..., None]
+        u = _unit(seg, seg_len[..., None])
         v = np.zeros_like(x)
         v[:, self.seg_from] -= u
         v[:, self.seg_from + 1] += u
@@ -297,6 +297,13 @@ def sweep(model: Model, dof: str, n: int) -> np.ndarray:
 # a small animal's moment arm is below what can be measured
 BAR_FRACTION = 0.05
 BAR_FLOOR = 1e-4  # m
+
+
+def _unit(seg: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """Each segment's direction; zero for a segment of zero length (two waypoints that meet at some
+    pose, e.g. a muscle whose insertion reaches its origin at the end of its range): its length has
+    no gradient there, where dividing would give NaN moment arms (and a NaN URDF effort)."""
+    return np.divide(seg, length, out=np.zeros_like(seg), where=length > 0)
 
 
 def moment_arm_bar(peak: float) -> float:

@@ -67,6 +67,7 @@ def markdown(result: dict) -> str:
         f"| the same, bodies that no coupled joint moves | max {fr['max_dp_uncoupled_m']:.3g} m, "
         f"{fr['max_dR_uncoupled_rad']:.3g} rad |",
         f"| muscle x coordinate pairs | {n} |",
+        *undefined_row(result),
         f"| within RMS <= max({s['bar_relative'] * 100:g} % of peak, {s['bar_absolute_m'] * 1e3:g} mm) | "
         f"{c['pairs_within_bar']} ({pct(c['pairs_within_bar'])}) |",
         *combined_row(result),
@@ -132,6 +133,17 @@ def markdown(result: dict) -> str:
     lines += ["Every pair: `pairs.csv` (at the combined poses: `pairs_combined.csv`); every sample: `curves.csv`; per body: `frames.csv`; all of it: "
               "`validation.json`.", ""]
     return "\n".join(lines)
+
+
+def undefined_row(result: dict) -> list[str]:
+    """The sweep samples left out because OpenSim's own moment arm is undefined there (a path of zero
+    length), when there are any."""
+    bad = [(p["muscle"], p["coordinate"], p["undefined_samples"]) for p in result["pairs"]
+           if p.get("undefined_samples")]
+    if not bad:
+        return []
+    return [f"| sweep samples left out, OpenSim's moment arm undefined (a path of zero length) | "
+            f"{sum(k for *_, k in bad)}: " + ", ".join(f"{m} x {c} ({k})" for m, c, k in bad) + " |"]
 
 
 def combined_row(result: dict) -> list[str]:

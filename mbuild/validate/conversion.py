@@ -179,7 +179,7 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
                 for i in moved:
                     r_os[k, i] = muscles[i].computeMomentArm(twin.state, twin.coord_obj[c.name])
         for i, n in enumerate(names):
-            if np.max(np.abs(r_os[:, i])) < MOVES:
+            if np.max(np.abs(np.nan_to_num(r_os[:, i]))) < MOVES:
                 if np.nanmax(np.abs(np.nan_to_num(r_mj[:, i]))) >= MOVES:
                     spurious.append({"muscle": n, "coordinate": c.name,
                                      "peak_mujoco_m": float(np.nanmax(np.abs(r_mj[:, i])))})
@@ -246,6 +246,17 @@ def _pose_derivative(twin: Twin, coord: str, vals: dict[str, float], q: np.ndarr
 
 
 def pair_metrics(r_os, r_mj, L_os, L_mj) -> dict:
+    # where OpenSim's own moment arm is undefined (NaN: a path of zero length, its origin and
+    # insertion meeting at the end of the range) there is nothing to compare: those samples are left
+    # out and counted; a MuJoCo NaN where OpenSim has a value still fails the pair
+    ok = np.isfinite(r_os)
+    undefined = int(np.count_nonzero(~ok))
+    r_os, r_mj, L_os, L_mj = (np.asarray(a, float)[ok] for a in (r_os, r_mj, L_os, L_mj))
+    if not len(r_os):
+        return {"peak_m": 0.0, "rms_m": float("inf"), "max_dr_m": float("inf"), "bar_m": BAR_ABSOLUTE,
+                "within_bar": False, "myoconverter_pass": False, "max_dL_m": float("inf"),
+                "mean_dL_m": float("inf"), "problem": "OpenSim's moment arm is undefined at every sample",
+                "undefined_samples": undefined}
     d = r_mj - r_os
     peak = float(np.max(np.abs(r_os)))
     finite = bool(np.all(np.isfinite(d)))
@@ -261,7 +272,8 @@ def pair_metrics(r_os, r_mj, L_os, L_mj) -> dict:
     else:
         myo, len_max, len_offset, max_dr = False, float("inf"), float("inf"), float("inf")
     return {"peak_m": peak, "rms_m": rms, "max_dr_m": max_dr, "bar_m": bar, "within_bar": rms <= bar,
-            "myoconverter_pass": myo, "max_dL_m": len_max, "mean_dL_m": len_offset, "problem": ""}
+            "myoconverter_pass": myo, "max_dL_m": len_max, "mean_dL_m": len_offset, "problem": "",
+            "undefined_samples": undefined}
 
 
 FITTED = 1e-9  # a coupled joint further than this from OpenSim's coordinate is fitted, not exact

@@ -1,0 +1,39 @@
+"""Small OpenSim models, built with OpenSim's API, for cases that held-out public models showed
+`mbuild convert` getting wrong (issue 19's probe): each is the smallest model with the feature, not
+a copy of the public file. `build(name, folder)` writes `folder/<name>.osim` and returns its path."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import opensim as osim
+
+import osim_synth as base
+
+V = osim.Vec3
+
+
+def zero_length_path(folder) -> Path:
+    """A block on a vertical slider hanging from a muscle whose insertion reaches its origin at the
+    top of the slider's range: the path has zero length there, and OpenSim's moment arm is NaN
+    (as in OpenSim's CMC test model of a block hanging from a muscle)."""
+    m = base._model("zero_length_path")
+    block = osim.Body("block", 1.0, V(0, 0, 0), osim.Inertia(0.0167, 0.0167, 0.0167))
+    m.addBody(block)
+    # the slider's x along ground's y: both offset frames turned by pi/2 about z
+    j = osim.SliderJoint("hang", m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), block, V(0, 0, 0),
+                         V(0, 0, math.pi / 2))
+    m.addJoint(j)
+    c = j.upd_coordinates(0)
+    c.setName("block_ty")
+    base._range(c, -1.0, -0.1, -0.35)
+    base._muscle(m, "muscle", [("o", m.getGround(), (0, 0, 0)), ("i", block, (0, 0.1, 0))])
+    return base._write(m, folder)
+
+
+BUILDERS = {f.__name__: f for f in (zero_length_path,)}
+
+
+def build(name: str, folder) -> Path:
+    return BUILDERS[name](Path(folder))

@@ -1,0 +1,32 @@
+"""Regressions from issue 19's held-out probe: public OpenSim models that `mbuild convert` got
+wrong, each reproduced by a small synthetic model (tests/osim_synth_probe.py)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+from lxml import etree
+
+import osim_synth_probe as probe
+
+
+def test_zero_length_path_is_finite(tmp_path):
+    """A path of zero length at the end of its coordinate's range: no NaN in the URDF's effort, no
+    RuntimeWarning, and the sweep sample where OpenSim's own moment arm is undefined is left out and
+    counted, not turned into an infinite RMS."""
+    from mbuild.apps.convert import convert
+
+    src = probe.build("zero_length_path", tmp_path)
+    out = tmp_path / "out"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        summary = convert(src, out, to=("mjcf", "urdf"))
+    efforts = [float(x) for x in etree.parse(str(out / "zero_length_path.urdf")).xpath("//limit/@effort")]
+    assert efforts and all(math.isfinite(e) for e in efforts), efforts
+    # F_max x the peak moment arm (1 m/m on a slider): the muscle's 200 N
+    assert max(efforts) > 0
+    counts = summary["validation"]["counts"]
+    assert counts["pairs"] == 1 and counts["pairs_within_bar"] == 1, counts
+    report = (out / "report" / "validation.md").read_text()
+    assert "OpenSim's moment arm undefined (a path of zero length) | 1: muscle x block_ty (1)" in report
