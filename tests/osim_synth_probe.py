@@ -32,7 +32,23 @@ def zero_length_path(folder) -> Path:
     return base._write(m, folder)
 
 
-BUILDERS = {f.__name__: f for f in (zero_length_path,)}
+def unassigned_mesh(folder) -> Path:
+    """A pendulum whose bodies carry a Mesh of file "Unassigned" (what OpenSim 3.x files'
+    DisplayGeometry placeholders become on load: OpenSim draws nothing and warns of nothing) next to
+    one mesh file that is really missing."""
+    m = base._model("unassigned_mesh")
+    m.getGround().attachGeometry(osim.Mesh("Unassigned"))
+    rod = osim.Body("rod", 1.0, V(0, -0.25, 0), osim.Inertia(0.01, 0.001, 0.01))
+    m.addBody(rod)
+    j = osim.PinJoint("pin", m.getGround(), V(0, 0, 0), V(0, 0, 0), rod, V(0, 0.25, 0), V(0, 0, 0))
+    m.addJoint(j)
+    base._range(j.upd_coordinates(0), -1.5, 1.5, -0.5)
+    rod.attachGeometry(osim.Mesh("Unassigned"))
+    rod.attachGeometry(osim.Mesh("not_there.vtp"))
+    return base._write(m, folder)
+
+
+BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh)}
 
 
 def build(name: str, folder) -> Path:

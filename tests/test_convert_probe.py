@@ -30,3 +30,15 @@ def test_zero_length_path_is_finite(tmp_path):
     assert counts["pairs"] == 1 and counts["pairs_within_bar"] == 1, counts
     report = (out / "report" / "validation.md").read_text()
     assert "OpenSim's moment arm undefined (a path of zero length) | 1: muscle x block_ty (1)" in report
+
+
+def test_unassigned_mesh_is_no_mesh(tmp_path):
+    """OpenSim's "Unassigned" mesh file names no file: no warning for it (OpenSim gives none), while
+    a mesh file that is really missing is still named."""
+    from mbuild.apps.convert import convert
+
+    src = probe.build("unassigned_mesh", tmp_path)
+    summary = convert(src, tmp_path / "out", to=("mjcf",), validate=False)
+    meshes = [w for w in summary["warnings"] if "mesh file" in w]
+    assert not [w for w in meshes if "Unassigned" in w], meshes
+    assert [w for w in meshes if "body rod: mesh file not_there.vtp not found" in w], meshes

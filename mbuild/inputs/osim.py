@@ -46,6 +46,7 @@ JOINT_TYPES = ("CustomJoint", "PinJoint", "SliderJoint", "UniversalJoint", "Ball
                "PlanarJoint", "FreeJoint", "WeldJoint")
 WRAP_TYPES = ("WrapCylinder", "WrapSphere", "WrapEllipsoid", "WrapTorus")
 PATH_POINT_TYPES = ("PathPoint", "ConditionalPathPoint", "MovingPathPoint")
+NO_MESH_FILE = ("", "Unassigned")  # mesh_file values that name no file (OpenSim loads them silently)
 
 
 @dataclass
@@ -821,6 +822,8 @@ def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
             if mesh is None:
                 continue
             fname = mesh.get_mesh_file()
+            if fname.strip() in NO_MESH_FILE:
+                continue  # OpenSim's placeholder for "no file" (3.x DisplayGeometry): OpenSim draws nothing either
             found = next((d / fname for d in search if (d / fname).is_file()), None)
             if found is not None and found.stat().st_size > check.MAX_BYTES:
                 notes.missing_meshes.append(f"{base}: {fname} (larger than {check.MAX_BYTES} bytes)")
