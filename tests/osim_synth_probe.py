@@ -48,7 +48,30 @@ def unassigned_mesh(folder) -> Path:
     return base._write(m, folder)
 
 
-BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh)}
+def reversed_knee(folder) -> Path:
+    """A hopper leg whose knee is stated from shank (parent) to thigh (child), below a hip from
+    pelvis to thigh: OpenSim's multibody graph reverses the knee (as in OpenSim's Matlab hopper
+    example). A muscle crosses the knee."""
+    m = base._model("reversed_knee")
+    pelvis = osim.Body("pelvis", 30.0, V(0, 0, 0), osim.Inertia(0.2, 0.2, 0.2))
+    thigh = osim.Body("thigh", 10.0, V(0, 0, 0), osim.Inertia(0.2, 0.006, 0.2))
+    shank = osim.Body("shank", 10.0, V(0, 0, 0), osim.Inertia(0.2, 0.006, 0.2))
+    for b in (pelvis, thigh, shank):
+        m.addBody(b)
+    slider = osim.SliderJoint("slider", m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), pelvis, V(0, 0, 0),
+                              V(0, 0, math.pi / 2))
+    hip = osim.PinJoint("hip", pelvis, V(0, 0, 0), V(0, 0, 0), thigh, V(0, 0.25, 0), V(0, 0, 0))
+    knee = osim.PinJoint("knee", shank, V(0, 0.25, 0), V(0.1, 0, 0), thigh, V(0, -0.25, 0), V(0, 0, 0))
+    for j, name, lo, hi, default in ((slider, "y", 0.0, 2.0, 1.0), (hip, "hip_flexion", -1.5, 1.9, 0.35),
+                                     (knee, "knee_flexion", 0.2, 2.4, 0.75)):
+        m.addJoint(j)
+        j.upd_coordinates(0).setName(name)
+        base._range(j.upd_coordinates(0), lo, hi, default)
+    base._muscle(m, "vastus", [("o", thigh, (0.035, 0.1, 0)), ("i", shank, (0.035, 0.15, 0))])
+    return base._write(m, folder)
+
+
+BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee)}
 
 
 def build(name: str, folder) -> Path:

@@ -42,3 +42,20 @@ def test_unassigned_mesh_is_no_mesh(tmp_path):
     meshes = [w for w in summary["warnings"] if "mesh file" in w]
     assert not [w for w in meshes if "Unassigned" in w], meshes
     assert [w for w in meshes if "body rod: mesh file not_there.vtp not found" in w], meshes
+
+
+def test_reversed_joint_is_reversed(tmp_path):
+    """A joint whose child already hangs from another joint (the knee, stated shank -> thigh) is
+    reversed as OpenSim's multibody graph reverses it: converted, not refused as a closed loop, with
+    every body frame where OpenSim has it and the muscle across it within the bar."""
+    from mbuild.apps.convert import convert
+    from mbuild.report.conversion import validate
+
+    src = probe.build("reversed_knee", tmp_path)
+    out = tmp_path / "out"
+    convert(src, out, to=("mjcf",), validate=False)
+    r = validate(src, out / "reversed_knee.xml", tmp_path / "report", n_poses=6, n_sweep=11)
+    assert not r["frames"]["missing_bodies"] and not r["unmapped_mujoco_joints"]
+    assert r["frames"]["max_dp_m"] <= 1e-9 and r["frames"]["max_dR_rad"] <= 1e-9, r["frames"]["bodies"]
+    knee = [p for p in r["pairs"] if p["coordinate"] == "knee_flexion"]
+    assert knee and all(p["within_bar"] for p in knee), knee

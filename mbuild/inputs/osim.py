@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -347,8 +347,10 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     model.simulation = {"mujoco": {"min_inertia": ch.min_dof_inertia}}
     clf = _limit_forces(opensim, osim, coords)
     couplings: dict[str, Coupling] = {}
-    for jname, (j, jtype, axes, where) in specs.items():
-        joints_child = _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch)
+    built = {jname: _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch)
+             for jname, (j, jtype, axes, where) in specs.items()}
+    for jname, joints_child in _oriented(built, {n: s[3] for n, s in specs.items()}).items():
+        where = specs[jname][3]
         if joints_child.child in joints:
             raise MbuildError(f"body {joints_child.child} is the child of two joints ("
                               f"{joints[joints_child.child].name}, {jname}): closed loops are not supported",
@@ -609,6 +611,44 @@ def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, 
         d.axis = pre.T @ d.axis
     return Joint(jname, parent, child, pp + Rp @ offset, Rp @ pre, slides + dofs,
                  child_position=pc, child_rotation=Rc)
+
+
+def _oriented(built: dict[str, Joint], where: dict[str, str]) -> dict[str, Joint]:
+    """The joints directed away from ground, as OpenSim's multibody graph directs them: a joint whose
+    child already hangs from the tree (or is ground) and whose parent does not is reversed (the
+    parent body moves on the child, by the inverse motion), e.g. a knee stated from shank to thigh
+    below a hip stated from pelvis to thigh. Joints on no path from ground are left as written (the
+    checks after name them)."""
+    tree, flip, done = {"ground"}, set(), set()
+    changed = True
+    while changed:
+        changed = False
+        for name, J in built.items():
+            if name in done:
+                continue
+            if J.parent in tree and J.child not in tree:
+                tree.add(J.child)
+            elif J.child in tree and J.parent not in tree:
+                tree.add(J.parent)
+                flip.add(name)
+            else:
+                continue
+            done.add(name)
+            changed = True
+    return {name: _reversed(J, where[name]) if name in flip else J for name, J in built.items()}
+
+
+def _reversed(J: Joint, where: str) -> Joint:
+    """`J` with parent and child swapped: X_child_parent = X_CM M(q)^-1 X_PF^-1, where M(q) is the
+    DoFs in order, so the DoFs run backwards about their negated axes (an axis is unmoved by its own
+    DoF: each stays stated in the frame it is in). The joint frame is the child offset frame."""
+    if len({d.kind for d in J.dofs}) > 1:
+        raise MbuildError(f"joint {J.name} runs from {J.parent} to {J.child}, which already has a joint, "
+                          "and OpenSim reverses it; a reversed joint with both translations and rotations "
+                          "is not supported", key=where)
+    dofs = [replace(d, axis=-np.asarray(d.axis, float)) for d in reversed(J.dofs)]
+    return Joint(J.name, J.child, J.parent, J.child_position, J.child_rotation, dofs,
+                 child_position=J.position, child_rotation=J.rotation)
 
 
 def check_order(model: Model) -> None:
