@@ -71,7 +71,32 @@ def reversed_knee(folder) -> Path:
     return base._write(m, folder)
 
 
-BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee)}
+def nested_components(folder) -> Path:
+    """A pendulum on a slider whose CoordinateLimitForce is owned by its joint and whose
+    PointOnLineConstraint (the bob's tip on a vertical line) is owned by the bob: both outside
+    ForceSet and ConstraintSet, where OpenSim simulates them all the same (as in OpenSim's Matlab
+    hopper example)."""
+    m = base._model("nested_components")
+    cart = osim.Body("cart", 1.0, V(0, 0, 0), osim.Inertia(0.01, 0.01, 0.01))
+    bob = osim.Body("bob", 1.0, V(0, -0.25, 0), osim.Inertia(0.01, 0.001, 0.01))
+    m.addBody(cart)
+    m.addBody(bob)
+    rail = osim.SliderJoint("rail", m.getGround(), V(0, 0, 0), V(0, 0, 0), cart, V(0, 0, 0), V(0, 0, 0))
+    pin = osim.PinJoint("pin", cart, V(0, 0, 0), V(0, 0, 0), bob, V(0, 0, 0), V(0, 0, 0))
+    for j, name, default in ((rail, "x", 0.0), (pin, "swing", 0.3)):
+        m.addJoint(j)
+        j.upd_coordinates(0).setName(name)
+        base._range(j.upd_coordinates(0), -1.0, 1.0, default)
+    limit = osim.CoordinateLimitForce("swing", 30.0, 20.0, -30.0, 20.0, 0.1, 2.0)  # degrees
+    limit.setName("swing_limit")
+    pin.addComponent(limit)
+    line = osim.PointOnLineConstraint(m.getGround(), V(0, 1, 0), V(0, 0, 0), bob, V(0, -0.5, 0))
+    line.setName("tip_on_line")
+    bob.addComponent(line)
+    return base._write(m, folder)
+
+
+BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components)}
 
 
 def build(name: str, folder) -> Path:

@@ -59,3 +59,20 @@ def test_reversed_joint_is_reversed(tmp_path):
     assert r["frames"]["max_dp_m"] <= 1e-9 and r["frames"]["max_dR_rad"] <= 1e-9, r["frames"]["bodies"]
     knee = [p for p in r["pairs"] if p["coordinate"] == "knee_flexion"]
     assert knee and all(p["within_bar"] for p in knee), knee
+
+
+def test_nested_forces_and_constraints_are_read(tmp_path):
+    """A CoordinateLimitForce owned by its joint and a PointOnLineConstraint owned by a body are
+    converted as the same elements in ForceSet / ConstraintSet are: the limit bounds the MuJoCo
+    joint, the constraint is a MuJoCo equality; nothing of them is dropped."""
+    from mbuild.apps.convert import convert
+
+    src = probe.build("nested_components", tmp_path)
+    out = tmp_path / "out"
+    summary = convert(src, out, to=("mjcf",), validate=False)
+    doc = etree.parse(str(out / "nested_components.xml"))
+    (swing,) = doc.xpath("//joint[@name='swing']")
+    lo, hi = (float(x) for x in swing.get("range").split())
+    assert (lo, hi) == (math.radians(-30), math.radians(30)) and swing.get("limited") != "false"
+    assert doc.xpath("//equality/*[@name='tip_on_line']"), etree.tostring(doc).decode()[:2000]
+    assert not [w for w in summary["warnings"] if "tip_on_line" in w or "swing_limit" in w]

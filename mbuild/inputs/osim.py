@@ -396,7 +396,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     notes.skipped_forces += forces.actuators(opensim, osim, model)
     notes.skipped_forces += forces.passive(opensim, osim, state, model)
     notes.skipped_forces += forces.constraints(opensim, osim, model, ch)
-    notes.skipped_forces += _unconverted(osim)
+    notes.skipped_forces += _unconverted(opensim, osim)
     for item in notes.skipped_forces:
         warn(f"warning: {path}: not converted: {item}")
     check_order(model)
@@ -493,7 +493,7 @@ def _range(c) -> tuple[float, float]:
 def _couplers(opensim, osim) -> dict:
     """dependent coordinate -> (independent coordinate, callable, linear coefficients, element path)."""
     out = {}
-    for c in osim.getConstraintSet():
+    for c in forces.owned(opensim, osim, "Constraint"):
         kind = c.getConcreteClassName()
         where = element(kind, c.getName())
         if kind in forces.CONSTRAINTS:
@@ -545,7 +545,7 @@ def _resolve(coord, func, linear, couplers, own, where):
 def _limit_forces(opensim, osim, coords) -> dict:
     """coordinate -> (lower, upper) of its CoordinateLimitForce (rad or m)."""
     out = {}
-    for f in osim.getForceSet():
+    for f in forces.owned(opensim, osim, "Force"):
         if f.getConcreteClassName() != "CoordinateLimitForce":
             continue
         clf = opensim.CoordinateLimitForce.safeDownCast(f)
@@ -825,12 +825,12 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
 CONVERTED_FORCES = (*forces.CONTACT_FORCES, *forces.ACTUATORS, *forces.PASSIVE, "CoordinateLimitForce")
 
 
-def _unconverted(osim) -> list[str]:
+def _unconverted(opensim, osim) -> list[str]:
     """Forces of no converted kind, controllers, probes and free components, by element path."""
     muscles = osim.getMuscles()
     names = {muscles.get(i).getName() for i in range(muscles.getSize())}
     out = []
-    for f in osim.getForceSet():
+    for f in forces.owned(opensim, osim, "Force"):
         kind = f.getConcreteClassName()
         if f.getName() not in names and kind not in CONVERTED_FORCES:
             out.append(f"{element(kind, f.getName())}: force type {kind} is not converted (converted: muscles, "
@@ -841,8 +841,13 @@ def _unconverted(osim) -> list[str]:
             out.append(f"/OpenSimDocument/Model/{group}/objects/{c.getConcreteClassName()}[@name='{c.getName()}']: "
                        "not converted (MuJoCo takes controls from its user)")
     comps = osim.getPropertyByName("components")
+    typed = {x.getAbsolutePathString() for base in ("Force", "Constraint", "ContactGeometry")
+             for x in forces.owned(opensim, osim, base)}  # read (or named) with their kind
     for i in range(comps.size()):
         c = comps.getValueAsObject(i)
+        if opensim.Component.safeDownCast(c) is not None \
+                and opensim.Component.safeDownCast(c).getAbsolutePathString() in typed:
+            continue
         out.append(f"/OpenSimDocument/Model/components/{c.getConcreteClassName()}[@name='{c.getName()}']: "
                    "not converted")
     return out

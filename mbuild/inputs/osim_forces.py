@@ -70,6 +70,24 @@ TORSION, ROLL = 0.005, 0.0001
 MAX_MESH_BYTES = check.MAX_BYTES  # the bound `build` puts on its inputs  # MuJoCo's own defaults (condim 3 uses neither)
 
 
+def owned(opensim, osim, base: str) -> list:
+    """Every component of OpenSim type `base` ("Force", "Constraint", "ContactGeometry") the model
+    holds: its set's (ForceSet, ConstraintSet, ContactGeometrySet) in their order, then those owned
+    elsewhere in the component tree (a joint's or body's <components>, the model's), which OpenSim
+    simulates as well (e.g. the CoordinateLimitForces of a joint, a constraint on a body)."""
+    sets = {"Force": osim.getForceSet, "Constraint": osim.getConstraintSet,
+            "ContactGeometry": osim.getContactGeometrySet}
+    kind = getattr(opensim, base)
+    out = [kind.safeDownCast(x) for x in sets[base]()]
+    seen = {x.getAbsolutePathString() for x in out}
+    for c in osim.getComponentsList():
+        x = kind.safeDownCast(c)
+        if x is not None and x.getAbsolutePathString() not in seen:
+            seen.add(x.getAbsolutePathString())
+            out.append(x)
+    return out
+
+
 def element(kind: str, name: str, *rest: str) -> str:
     """The path of a model element in the .osim document, for error messages."""
     sets = {"Joint": "JointSet", "Body": "BodySet", "Force": "ForceSet", "Constraint": "ConstraintSet"}
@@ -107,7 +125,7 @@ def contact_geometry(opensim, osim, model: Model, search: list[Path]) -> list[st
     """Every ContactGeometry into the IR (a mesh looked for in `search`); returns what was left
     out (a mesh file not found)."""
     left = []
-    for cg in osim.getContactGeometrySet():
+    for cg in owned(opensim, osim, "ContactGeometry"):
         kind = cg.getConcreteClassName()
         where = element(kind, cg.getName())
         if kind not in CONTACT_GEOMETRY:
@@ -210,7 +228,7 @@ def contact_forces(opensim, osim, model: Model, speed: float) -> list[str]:
     and why)."""
     left = []
     found = []  # (force path, law, [(geom1, geom2, k1, k2, c1, c2, mu)])
-    for f in osim.getForceSet():
+    for f in owned(opensim, osim, "Force"):
         kind = f.getConcreteClassName()
         if kind not in CONTACT_FORCES:
             continue
@@ -303,7 +321,7 @@ def _ctrl(a) -> tuple[float, float] | None:
 def actuators(opensim, osim, model: Model) -> list[str]:
     left = []
     dofs = set(model.dof_names())
-    for f in osim.getForceSet():
+    for f in owned(opensim, osim, "Force"):
         kind = f.getConcreteClassName()
         if kind not in ACTUATORS:
             continue
@@ -366,7 +384,7 @@ def passive(opensim, osim, state, model: Model) -> list[str]:
     left = []
     dofs = set(model.dof_names())
     coords = {c.getName(): c for c in osim.getCoordinateSet()}
-    for f in osim.getForceSet():
+    for f in owned(opensim, osim, "Force"):
         kind = f.getConcreteClassName()
         if kind not in PASSIVE:
             continue
@@ -474,7 +492,7 @@ def _bushing(opensim, osim, f, model: Model, where) -> str | None:
 
 def constraints(opensim, osim, model: Model, ch) -> list[str]:
     left = []
-    for c in osim.getConstraintSet():
+    for c in owned(opensim, osim, "Constraint"):
         kind = c.getConcreteClassName()
         if kind not in CONSTRAINTS:
             continue

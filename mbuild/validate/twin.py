@@ -17,6 +17,7 @@ import numpy as np
 
 from mbuild.core.errors import MbuildError
 from mbuild.core.simtk import mat33, vec3
+from mbuild.inputs.osim_forces import owned
 
 # OpenSim's default assembly accuracy (1e-9) would put that much error into every coordinate the
 # assembler solves for (closed loops); the frames are compared to 1e-9 m, so assemble tighter
@@ -123,9 +124,7 @@ class Twin:
         import opensim
 
         self.couplers, self.needs_assembly = [], False
-        cset = self.os.getConstraintSet()
-        for i in range(cset.getSize()):
-            con = cset.get(i)
+        for con in owned(opensim, self.os, "Constraint"):  # a body's or joint's own ones too
             if not con.get_isEnforced():
                 continue
             cc = opensim.CoordinateCouplerConstraint.safeDownCast(con)
