@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +46,7 @@ JOINT_TYPES = ("CustomJoint", "PinJoint", "SliderJoint", "UniversalJoint", "Ball
                "PlanarJoint", "FreeJoint", "WeldJoint")
 WRAP_TYPES = ("WrapCylinder", "WrapSphere", "WrapEllipsoid", "WrapTorus")
 PATH_POINT_TYPES = ("PathPoint", "ConditionalPathPoint", "MovingPathPoint")
+NO_MESH_FILE = ("", "Unassigned")  # mesh_file values that name no file (OpenSim loads them silently)
 
 
 @dataclass
@@ -346,8 +347,10 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     model.simulation = {"mujoco": {"min_inertia": ch.min_dof_inertia}}
     clf = _limit_forces(opensim, osim, coords)
     couplings: dict[str, Coupling] = {}
-    for jname, (j, jtype, axes, where) in specs.items():
-        joints_child = _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch)
+    built = {jname: _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch)
+             for jname, (j, jtype, axes, where) in specs.items()}
+    for jname, joints_child in _oriented(built, {n: s[3] for n, s in specs.items()}).items():
+        where = specs[jname][3]
         if joints_child.child in joints:
             raise MbuildError(f"body {joints_child.child} is the child of two joints ("
                               f"{joints[joints_child.child].name}, {jname}): closed loops are not supported",
@@ -393,7 +396,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     notes.skipped_forces += forces.actuators(opensim, osim, model)
     notes.skipped_forces += forces.passive(opensim, osim, state, model)
     notes.skipped_forces += forces.constraints(opensim, osim, model, ch)
-    notes.skipped_forces += _unconverted(osim)
+    notes.skipped_forces += _unconverted(opensim, osim)
     for item in notes.skipped_forces:
         warn(f"warning: {path}: not converted: {item}")
     check_order(model)
@@ -491,7 +494,7 @@ def _range(c) -> tuple[float, float]:
 def _couplers(opensim, osim) -> dict:
     """dependent coordinate -> (independent coordinate, callable, linear coefficients, element path)."""
     out = {}
-    for c in osim.getConstraintSet():
+    for c in forces.owned(opensim, osim, "Constraint"):
         kind = c.getConcreteClassName()
         where = element(kind, c.getName())
         if kind in forces.CONSTRAINTS:
@@ -543,7 +546,7 @@ def _resolve(coord, func, linear, couplers, own, where):
 def _limit_forces(opensim, osim, coords) -> dict:
     """coordinate -> (lower, upper) of its CoordinateLimitForce (rad or m)."""
     out = {}
-    for f in osim.getForceSet():
+    for f in forces.owned(opensim, osim, "Force"):
         if f.getConcreteClassName() != "CoordinateLimitForce":
             continue
         clf = opensim.CoordinateLimitForce.safeDownCast(f)
@@ -609,6 +612,44 @@ def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, 
         d.axis = pre.T @ d.axis
     return Joint(jname, parent, child, pp + Rp @ offset, Rp @ pre, slides + dofs,
                  child_position=pc, child_rotation=Rc)
+
+
+def _oriented(built: dict[str, Joint], where: dict[str, str]) -> dict[str, Joint]:
+    """The joints directed away from ground, as OpenSim's multibody graph directs them: a joint whose
+    child already hangs from the tree (or is ground) and whose parent does not is reversed (the
+    parent body moves on the child, by the inverse motion), e.g. a knee stated from shank to thigh
+    below a hip stated from pelvis to thigh. Joints on no path from ground are left as written (the
+    checks after name them)."""
+    tree, flip, done = {"ground"}, set(), set()
+    changed = True
+    while changed:
+        changed = False
+        for name, J in built.items():
+            if name in done:
+                continue
+            if J.parent in tree and J.child not in tree:
+                tree.add(J.child)
+            elif J.child in tree and J.parent not in tree:
+                tree.add(J.parent)
+                flip.add(name)
+            else:
+                continue
+            done.add(name)
+            changed = True
+    return {name: _reversed(J, where[name]) if name in flip else J for name, J in built.items()}
+
+
+def _reversed(J: Joint, where: str) -> Joint:
+    """`J` with parent and child swapped: X_child_parent = X_CM M(q)^-1 X_PF^-1, where M(q) is the
+    DoFs in order, so the DoFs run backwards about their negated axes (an axis is unmoved by its own
+    DoF: each stays stated in the frame it is in). The joint frame is the child offset frame."""
+    if len({d.kind for d in J.dofs}) > 1:
+        raise MbuildError(f"joint {J.name} runs from {J.parent} to {J.child}, which already has a joint, "
+                          "and OpenSim reverses it; a reversed joint with both translations and rotations "
+                          "is not supported", key=where)
+    dofs = [replace(d, axis=-np.asarray(d.axis, float)) for d in reversed(J.dofs)]
+    return Joint(J.name, J.child, J.parent, J.child_position, J.child_rotation, dofs,
+                 child_position=J.position, child_rotation=J.rotation)
 
 
 def check_order(model: Model) -> None:
@@ -795,12 +836,12 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
 CONVERTED_FORCES = (*forces.CONTACT_FORCES, *forces.ACTUATORS, *forces.PASSIVE, "CoordinateLimitForce")
 
 
-def _unconverted(osim) -> list[str]:
+def _unconverted(opensim, osim) -> list[str]:
     """Forces of no converted kind, controllers, probes and free components, by element path."""
     muscles = osim.getMuscles()
     names = {muscles.get(i).getName() for i in range(muscles.getSize())}
     out = []
-    for f in osim.getForceSet():
+    for f in forces.owned(opensim, osim, "Force"):
         kind = f.getConcreteClassName()
         if f.getName() not in names and kind not in CONVERTED_FORCES:
             out.append(f"{element(kind, f.getName())}: force type {kind} is not converted (converted: muscles, "
@@ -811,8 +852,13 @@ def _unconverted(osim) -> list[str]:
             out.append(f"/OpenSimDocument/Model/{group}/objects/{c.getConcreteClassName()}[@name='{c.getName()}']: "
                        "not converted (MuJoCo takes controls from its user)")
     comps = osim.getPropertyByName("components")
+    typed = {x.getAbsolutePathString() for base in ("Force", "Constraint", "ContactGeometry")
+             for x in forces.owned(opensim, osim, base)}  # read (or named) with their kind
     for i in range(comps.size()):
         c = comps.getValueAsObject(i)
+        if opensim.Component.safeDownCast(c) is not None \
+                and opensim.Component.safeDownCast(c).getAbsolutePathString() in typed:
+            continue
         out.append(f"/OpenSimDocument/Model/components/{c.getConcreteClassName()}[@name='{c.getName()}']: "
                    "not converted")
     return out
@@ -832,6 +878,8 @@ def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
             if mesh is None:
                 continue
             fname = mesh.get_mesh_file()
+            if fname.strip() in NO_MESH_FILE:
+                continue  # OpenSim's placeholder for "no file" (3.x DisplayGeometry): OpenSim draws nothing either
             found = next((d / fname for d in search if (d / fname).is_file()), None)
             if found is not None and found.stat().st_size > check.MAX_BYTES:
                 notes.missing_meshes.append(f"{base}: {fname} (larger than {check.MAX_BYTES} bytes)")

@@ -1,0 +1,103 @@
+"""Small OpenSim models, built with OpenSim's API, for cases that held-out public models showed
+`mbuild convert` getting wrong (issue 19's probe): each is the smallest model with the feature, not
+a copy of the public file. `build(name, folder)` writes `folder/<name>.osim` and returns its path."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import opensim as osim
+
+import osim_synth as base
+
+V = osim.Vec3
+
+
+def zero_length_path(folder) -> Path:
+    """A block on a vertical slider hanging from a muscle whose insertion reaches its origin at the
+    top of the slider's range: the path has zero length there, and OpenSim's moment arm is NaN
+    (as in OpenSim's CMC test model of a block hanging from a muscle)."""
+    m = base._model("zero_length_path")
+    block = osim.Body("block", 1.0, V(0, 0, 0), osim.Inertia(0.0167, 0.0167, 0.0167))
+    m.addBody(block)
+    # the slider's x along ground's y: both offset frames turned by pi/2 about z
+    j = osim.SliderJoint("hang", m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), block, V(0, 0, 0),
+                         V(0, 0, math.pi / 2))
+    m.addJoint(j)
+    c = j.upd_coordinates(0)
+    c.setName("block_ty")
+    base._range(c, -1.0, -0.1, -0.35)
+    base._muscle(m, "muscle", [("o", m.getGround(), (0, 0, 0)), ("i", block, (0, 0.1, 0))])
+    return base._write(m, folder)
+
+
+def unassigned_mesh(folder) -> Path:
+    """A pendulum whose bodies carry a Mesh of file "Unassigned" (what OpenSim 3.x files'
+    DisplayGeometry placeholders become on load: OpenSim draws nothing and warns of nothing) next to
+    one mesh file that is really missing."""
+    m = base._model("unassigned_mesh")
+    m.getGround().attachGeometry(osim.Mesh("Unassigned"))
+    rod = osim.Body("rod", 1.0, V(0, -0.25, 0), osim.Inertia(0.01, 0.001, 0.01))
+    m.addBody(rod)
+    j = osim.PinJoint("pin", m.getGround(), V(0, 0, 0), V(0, 0, 0), rod, V(0, 0.25, 0), V(0, 0, 0))
+    m.addJoint(j)
+    base._range(j.upd_coordinates(0), -1.5, 1.5, -0.5)
+    rod.attachGeometry(osim.Mesh("Unassigned"))
+    rod.attachGeometry(osim.Mesh("not_there.vtp"))
+    return base._write(m, folder)
+
+
+def reversed_knee(folder) -> Path:
+    """A hopper leg whose knee is stated from shank (parent) to thigh (child), below a hip from
+    pelvis to thigh: OpenSim's multibody graph reverses the knee (as in OpenSim's Matlab hopper
+    example). A muscle crosses the knee."""
+    m = base._model("reversed_knee")
+    pelvis = osim.Body("pelvis", 30.0, V(0, 0, 0), osim.Inertia(0.2, 0.2, 0.2))
+    thigh = osim.Body("thigh", 10.0, V(0, 0, 0), osim.Inertia(0.2, 0.006, 0.2))
+    shank = osim.Body("shank", 10.0, V(0, 0, 0), osim.Inertia(0.2, 0.006, 0.2))
+    for b in (pelvis, thigh, shank):
+        m.addBody(b)
+    slider = osim.SliderJoint("slider", m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), pelvis, V(0, 0, 0),
+                              V(0, 0, math.pi / 2))
+    hip = osim.PinJoint("hip", pelvis, V(0, 0, 0), V(0, 0, 0), thigh, V(0, 0.25, 0), V(0, 0, 0))
+    knee = osim.PinJoint("knee", shank, V(0, 0.25, 0), V(0.1, 0, 0), thigh, V(0, -0.25, 0), V(0, 0, 0))
+    for j, name, lo, hi, default in ((slider, "y", 0.0, 2.0, 1.0), (hip, "hip_flexion", -1.5, 1.9, 0.35),
+                                     (knee, "knee_flexion", 0.2, 2.4, 0.75)):
+        m.addJoint(j)
+        j.upd_coordinates(0).setName(name)
+        base._range(j.upd_coordinates(0), lo, hi, default)
+    base._muscle(m, "vastus", [("o", thigh, (0.035, 0.1, 0)), ("i", shank, (0.035, 0.15, 0))])
+    return base._write(m, folder)
+
+
+def nested_components(folder) -> Path:
+    """A pendulum on a slider whose CoordinateLimitForce is owned by its joint and whose
+    PointOnLineConstraint (the bob's tip on a vertical line) is owned by the bob: both outside
+    ForceSet and ConstraintSet, where OpenSim simulates them all the same (as in OpenSim's Matlab
+    hopper example)."""
+    m = base._model("nested_components")
+    cart = osim.Body("cart", 1.0, V(0, 0, 0), osim.Inertia(0.01, 0.01, 0.01))
+    bob = osim.Body("bob", 1.0, V(0, -0.25, 0), osim.Inertia(0.01, 0.001, 0.01))
+    m.addBody(cart)
+    m.addBody(bob)
+    rail = osim.SliderJoint("rail", m.getGround(), V(0, 0, 0), V(0, 0, 0), cart, V(0, 0, 0), V(0, 0, 0))
+    pin = osim.PinJoint("pin", cart, V(0, 0, 0), V(0, 0, 0), bob, V(0, 0, 0), V(0, 0, 0))
+    for j, name, default in ((rail, "x", 0.0), (pin, "swing", 0.3)):
+        m.addJoint(j)
+        j.upd_coordinates(0).setName(name)
+        base._range(j.upd_coordinates(0), -1.0, 1.0, default)
+    limit = osim.CoordinateLimitForce("swing", 30.0, 20.0, -30.0, 20.0, 0.1, 2.0)  # degrees
+    limit.setName("swing_limit")
+    pin.addComponent(limit)
+    line = osim.PointOnLineConstraint(m.getGround(), V(0, 1, 0), V(0, 0, 0), bob, V(0, -0.5, 0))
+    line.setName("tip_on_line")
+    bob.addComponent(line)
+    return base._write(m, folder)
+
+
+BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components)}
+
+
+def build(name: str, folder) -> Path:
+    return BUILDERS[name](Path(folder))

@@ -1,0 +1,78 @@
+"""Regressions from issue 19's held-out probe: public OpenSim models that `mbuild convert` got
+wrong, each reproduced by a small synthetic model (tests/osim_synth_probe.py)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+from lxml import etree
+
+import osim_synth_probe as probe
+
+
+def test_zero_length_path_is_finite(tmp_path):
+    """A path of zero length at the end of its coordinate's range: no NaN in the URDF's effort, no
+    RuntimeWarning, and the sweep sample where OpenSim's own moment arm is undefined is left out and
+    counted, not turned into an infinite RMS."""
+    from mbuild.apps.convert import convert
+
+    src = probe.build("zero_length_path", tmp_path)
+    out = tmp_path / "out"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        summary = convert(src, out, to=("mjcf", "urdf"))
+    efforts = [float(x) for x in etree.parse(str(out / "zero_length_path.urdf")).xpath("//limit/@effort")]
+    assert efforts and all(math.isfinite(e) for e in efforts), efforts
+    # F_max x the peak moment arm (1 m/m on a slider): the muscle's 200 N
+    assert max(efforts) > 0
+    counts = summary["validation"]["counts"]
+    assert counts["pairs"] == 1 and counts["pairs_within_bar"] == 1, counts
+    report = (out / "report" / "validation.md").read_text()
+    assert "OpenSim's moment arm undefined (a path of zero length) | 1: muscle x block_ty (1)" in report
+
+
+def test_unassigned_mesh_is_no_mesh(tmp_path):
+    """OpenSim's "Unassigned" mesh file names no file: no warning for it (OpenSim gives none), while
+    a mesh file that is really missing is still named."""
+    from mbuild.apps.convert import convert
+
+    src = probe.build("unassigned_mesh", tmp_path)
+    summary = convert(src, tmp_path / "out", to=("mjcf",), validate=False)
+    meshes = [w for w in summary["warnings"] if "mesh file" in w]
+    assert not [w for w in meshes if "Unassigned" in w], meshes
+    assert [w for w in meshes if "body rod: mesh file not_there.vtp not found" in w], meshes
+
+
+def test_reversed_joint_is_reversed(tmp_path):
+    """A joint whose child already hangs from another joint (the knee, stated shank -> thigh) is
+    reversed as OpenSim's multibody graph reverses it: converted, not refused as a closed loop, with
+    every body frame where OpenSim has it and the muscle across it within the bar."""
+    from mbuild.apps.convert import convert
+    from mbuild.report.conversion import validate
+
+    src = probe.build("reversed_knee", tmp_path)
+    out = tmp_path / "out"
+    convert(src, out, to=("mjcf",), validate=False)
+    r = validate(src, out / "reversed_knee.xml", tmp_path / "report", n_poses=6, n_sweep=11)
+    assert not r["frames"]["missing_bodies"] and not r["unmapped_mujoco_joints"]
+    assert r["frames"]["max_dp_m"] <= 1e-9 and r["frames"]["max_dR_rad"] <= 1e-9, r["frames"]["bodies"]
+    knee = [p for p in r["pairs"] if p["coordinate"] == "knee_flexion"]
+    assert knee and all(p["within_bar"] for p in knee), knee
+
+
+def test_nested_forces_and_constraints_are_read(tmp_path):
+    """A CoordinateLimitForce owned by its joint and a PointOnLineConstraint owned by a body are
+    converted as the same elements in ForceSet / ConstraintSet are: the limit bounds the MuJoCo
+    joint, the constraint is a MuJoCo equality; nothing of them is dropped."""
+    from mbuild.apps.convert import convert
+
+    src = probe.build("nested_components", tmp_path)
+    out = tmp_path / "out"
+    summary = convert(src, out, to=("mjcf",), validate=False)
+    doc = etree.parse(str(out / "nested_components.xml"))
+    (swing,) = doc.xpath("//joint[@name='swing']")
+    lo, hi = (float(x) for x in swing.get("range").split())
+    assert (lo, hi) == (math.radians(-30), math.radians(30)) and swing.get("limited") != "false"
+    assert doc.xpath("//equality/*[@name='tip_on_line']"), etree.tostring(doc).decode()[:2000]
+    assert not [w for w in summary["warnings"] if "tip_on_line" in w or "swing_limit" in w]
