@@ -234,11 +234,9 @@ class MusclePaths:
         return L, dL
 
 
-def axis_inertias(model: Model, q: np.ndarray | None = None) -> dict[str, float]:
-    """Each DoF's inertia: everything the DoF moves, about its axis, at pose q (default zero)."""
-    kin = Kinematics(model)
-    q = np.zeros(len(kin.dof_names)) if q is None else np.asarray(q, float)
-    R, p, w, c = kin.forward(q, dof_axes=True)
+def world_masses(model: Model, kin: Kinematics, R: np.ndarray, p: np.ndarray):
+    """Per body of `kin.index` at one pose (R (B, 3, 3), p (B, 3) from kin.forward): mass, centre of
+    mass in the world and inertia about it in world axes (zeros for a body with no inertial)."""
     B = len(kin.index)
     mass, com, inertia = np.zeros(B), np.zeros((B, 3)), np.zeros((B, 3, 3))
     for b, i in kin.index.items():
@@ -246,8 +244,17 @@ def axis_inertias(model: Model, q: np.ndarray | None = None) -> dict[str, float]
         if body.inertial is None:
             continue
         mass[i] = body.inertial.mass
-        com[i] = R[0, i] @ body.inertial.com + p[0, i]
-        inertia[i] = R[0, i] @ body.inertial.inertia @ R[0, i].T
+        com[i] = R[i] @ body.inertial.com + p[i]
+        inertia[i] = R[i] @ body.inertial.inertia @ R[i].T
+    return mass, com, inertia
+
+
+def axis_inertias(model: Model, q: np.ndarray | None = None) -> dict[str, float]:
+    """Each DoF's inertia: everything the DoF moves, about its axis, at pose q (default zero)."""
+    kin = Kinematics(model)
+    q = np.zeros(len(kin.dof_names)) if q is None else np.asarray(q, float)
+    R, p, w, c = kin.forward(q, dof_axes=True)
+    mass, com, inertia = world_masses(model, kin, R[0], p[0])
     moved = kin.ancestry()  # (B, D): body i moves with DoF k
     axes, centres = w[0], c[0]  # (D, 3)
     rot = np.einsum("da,bac,dc->db", axes, inertia, axes)  # (D, B)

@@ -33,7 +33,7 @@ import re
 import numpy as np
 
 from mbuild.core.errors import MbuildError
-from mbuild.core.kinematics import Kinematics, axis_inertias
+from mbuild.core.kinematics import Kinematics, axis_inertias, world_masses
 from mbuild.core.model import Model
 
 G = 9.81
@@ -44,14 +44,7 @@ def gravity_torques(model: Model, q: np.ndarray) -> dict[str, float]:
     level): what the DoF carries as a cantilever: axis . sum over moved bodies of (com - axis point) x m g, gravity along -z."""
     kin = Kinematics(model)
     R, p, w, c = kin.forward(np.asarray(q, float)[None], dof_axes=True)
-    B = len(kin.index)
-    mass, com = np.zeros(B), np.zeros((B, 3))
-    for b, i in kin.index.items():
-        body = model.bodies[b]
-        if body.inertial is None:
-            continue
-        mass[i] = body.inertial.mass
-        com[i] = R[0, i] @ body.inertial.com + p[0, i]
+    mass, com, _ = world_masses(model, kin, R[0], p[0])
     g = np.array([0.0, 0.0, -G]) if model.gravity is None else np.asarray(model.gravity, float)
     placed = model.placements.get("rest")
     if placed is not None:  # the standing root is pitched: gravity in its frame
