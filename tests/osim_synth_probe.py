@@ -96,7 +96,26 @@ def nested_components(folder) -> Path:
     return base._write(m, folder)
 
 
-BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components)}
+def time_constants(folder) -> Path:
+    """A pendulum with a Millard2012EquilibriumMuscle whose activation and deactivation time
+    constants are 0.01 s and 0.04 s (as in OpenSim's gait models) and a Thelen2003Muscle with 0.02 s
+    and 0.06 s: each converted muscle must keep its own."""
+    m = base._model("time_constants")
+    upper, lower = base._pin_arm(m, m.getGround())
+    mil = osim.Millard2012EquilibriumMuscle("millard", 200.0, 0.1, 0.15, 0.0)
+    mil.addNewPathPoint("o", upper, V(0.02, -0.1, 0))
+    mil.addNewPathPoint("i", lower, V(0.02, -0.05, 0))
+    mil.set_activation_time_constant(0.01)
+    mil.set_deactivation_time_constant(0.04)
+    m.addForce(mil)
+    th = base._muscle(m, "thelen", [("o", upper, (-0.02, -0.1, 0)), ("i", lower, (-0.02, -0.05, 0))])
+    th.set_activation_time_constant(0.02)
+    th.set_deactivation_time_constant(0.06)
+    return base._write(m, folder)
+
+
+BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components,
+                                    time_constants)}
 
 
 def build(name: str, folder) -> Path:

@@ -76,3 +76,25 @@ def test_nested_forces_and_constraints_are_read(tmp_path):
     assert (lo, hi) == (math.radians(-30), math.radians(30)) and swing.get("limited") != "false"
     assert doc.xpath("//equality/*[@name='tip_on_line']"), etree.tostring(doc).decode()[:2000]
     assert not [w for w in summary["warnings"] if "tip_on_line" in w or "swing_limit" in w]
+
+
+def test_muscle_time_constants_are_the_models(tmp_path):
+    """Each muscle's activation and deactivation time constants are its own in the MJCF's
+    timeconst (MuJoCo's order: activation, deactivation) and in the written .osim, not the mouse's."""
+    import mujoco
+    import opensim
+
+    from mbuild.apps.convert import convert
+
+    src = probe.build("time_constants", tmp_path)
+    out = tmp_path / "out"
+    convert(src, out, to=("mjcf", "osim"), validate=False)
+    mj = mujoco.MjModel.from_xml_path(str(out / "time_constants.xml"))
+    want = {"millard": (0.01, 0.04), "thelen": (0.02, 0.06)}
+    for name, tau in want.items():
+        a = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        assert tuple(mj.actuator_dynprm[a][:2]) == tau, (name, mj.actuator_dynprm[a][:2])
+    back = opensim.Model(str(out / "time_constants.osim"))
+    for name, tau in want.items():
+        mu = opensim.DeGrooteFregly2016Muscle.safeDownCast(back.getMuscles().get(name))
+        assert (mu.get_activation_time_constant(), mu.get_deactivation_time_constant()) == tau

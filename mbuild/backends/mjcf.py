@@ -460,18 +460,20 @@ def _muscles(root, model: Model, wrap_plan, dynamics: str = "muscle") -> None:
         l0 = max(l0, m.l_slack + 0.05 * m.l_opt)
         l1 = max(l1, l0 + 0.05 * m.l_opt)
         r0, r1 = (l0 - m.l_slack) / m.l_opt, (l1 - m.l_slack) / m.l_opt
+        tau_act, tau_deact = m.timeconst or (hill.TAU_ACT, hill.TAU_ACT)
         if dynamics == "filterexact":
-            # eq. 4 exactly (one time constant, no activation dependence), MuJoCo's muscle curves
+            # eq. 4 exactly (one time constant, no activation dependence: the activation one), MuJoCo's
+            # muscle curves
             prm = vec([r0, r1, m.f_max, MUJOCO_MUSCLE_SCALE, MUJOCO_MUSCLE_LMIN, MUJOCO_LMAX, m.v_max / m.l_opt,
                        fpmax, MUJOCO_MUSCLE_FVMAX])
             sub(actuators, "general", name=m.name, tendon=m.name, lengthrange=f"{num(l0)} {num(l1)}",
-                dyntype="filterexact", dynprm=num(hill.TAU_ACT), gaintype="muscle", gainprm=prm,
+                dyntype="filterexact", dynprm=num(tau_act), gaintype="muscle", gainprm=prm,
                 biastype="muscle", biasprm=prm, ctrllimited="true", ctrlrange="0 1")
             continue
         sub(actuators, "muscle", name=m.name, tendon=m.name, force=num(m.f_max),
             lengthrange=f"{num(l0)} {num(l1)}", range=f"{num(r0)} {num(r1)}",
             vmax=num(m.v_max / m.l_opt), fpmax=num(fpmax), lmax=num(MUJOCO_LMAX),
-            timeconst=f"{num(hill.TAU_ACT)} {num(hill.TAU_ACT)}", ctrllimited="true", ctrlrange="0 1")
+            timeconst=f"{num(tau_act)} {num(tau_deact)}", ctrllimited="true", ctrlrange="0 1")
 
 
 # ---------------------------------------------------------------------------------- the wrap plan

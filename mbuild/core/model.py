@@ -128,6 +128,9 @@ class Muscle:
     wraps: list[str] = field(default_factory=list)  # wrap objects of a reference model's path
     # the PathWrap settings of those wraps that state them (a wrap missing here: hybrid, whole path)
     path_wraps: dict[str, PathWrap] = field(default_factory=dict)
+    # (activation, deactivation) time constants, s: a reference model's own (OpenSim's
+    # activation_time_constant, deactivation_time_constant); None: the paper's (core.muscle.TAU_ACT)
+    timeconst: tuple[float, float] | None = None
 
 
 @dataclass

@@ -827,10 +827,30 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
         model.muscles[name] = Muscle(
             name, float(mu.getMaxIsometricForce()), l_opt, float(mu.getTendonSlackLength()),
             float(mu.getPennationAngleAtOptimalFiberLength()), float(mu.getMaxContractionVelocity()) * l_opt,
-            pts, group=mu.getConcreteClassName(), wraps=wraps, path_wraps=path_wraps)
+            pts, group=mu.getConcreteClassName(), wraps=wraps, path_wraps=path_wraps,
+            timeconst=_timeconst(mu, where))
     if pending:
         notes.pending_conditional = pending
         notes.live = (opensim, osim, state, ctx[3])
+
+
+def _timeconst(mu, where: str) -> tuple[float, float] | None:
+    """A muscle's (activation, deactivation) time constants, s: its own properties (Thelen2003,
+    Millard2012Equilibrium, DeGrooteFregly2016) or its first-order activation model's
+    (Millard2012AccelerationMuscle); None for a muscle without them (RigidTendonMuscle, whose
+    activation is its excitation, and the deprecated Schutte/Delp muscles' other dynamics)."""
+    holders = [mu]
+    if mu.hasProperty("MuscleFirstOrderActivationDynamicModel"):
+        holders.append(mu.getPropertyByName("MuscleFirstOrderActivationDynamicModel").getValueAsObject(0))
+    for h in holders:
+        if h.hasProperty("activation_time_constant") and h.hasProperty("deactivation_time_constant"):
+            tau = tuple(float(h.getPropertyByName(k).toString())
+                        for k in ("activation_time_constant", "deactivation_time_constant"))
+            if not all(math.isfinite(t) and t > 0 for t in tau):
+                raise MbuildError(f"activation/deactivation time constants {tau[0]:g}, {tau[1]:g} s: each must "
+                                  "be positive", key=where)
+            return tau
+    return None
 
 
 CONVERTED_FORCES = (*forces.CONTACT_FORCES, *forces.ACTUATORS, *forces.PASSIVE, "CoordinateLimitForce")
