@@ -114,8 +114,28 @@ def time_constants(folder) -> Path:
     return base._write(m, folder)
 
 
+def unsigned_quadrant(folder, quadrant: str = "x") -> Path:
+    """A muscle over a cylinder at the elbow whose quadrant has no sign ("x", as the Matlab hopper's
+    patella): its straight line passes the cylinder's +x side at flexion and its -x side at
+    extension, so the quadrant decides the path over half the range (`quadrant` lets a test build
+    the same model with "+x" or "all")."""
+    m = base._model("unsigned_quadrant")
+    upper, lower = base._pin_arm(m, m.getGround())
+    base._range(m.getCoordinateSet().get("elbow_flex"), -1.5, 1.5, 0.3)
+    cyl = osim.WrapCylinder()
+    cyl.setName("elbow_cyl")
+    cyl.set_radius(0.03)
+    cyl.set_length(0.1)
+    cyl.set_translation(V(0, -0.3, 0))
+    cyl.set_quadrant(quadrant)
+    upper.addWrapObject(cyl)
+    mus = base._muscle(m, "crossing", [("o", upper, (0.0, -0.1, 0.0)), ("i", lower, (0.0, -0.1, 0.0))])
+    mus.updGeometryPath().addPathWrap(cyl)
+    return base._write(m, folder)
+
+
 BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components,
-                                    time_constants)}
+                                    time_constants, unsigned_quadrant)}
 
 
 def build(name: str, folder) -> Path:

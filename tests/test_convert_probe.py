@@ -98,3 +98,42 @@ def test_muscle_time_constants_are_the_models(tmp_path):
     for name, tau in want.items():
         mu = opensim.DeGrooteFregly2016Muscle.safeDownCast(back.getMuscles().get(name))
         assert (mu.get_activation_time_constant(), mu.get_deactivation_time_constant()) == tau
+
+
+def test_unsigned_quadrant_is_the_positive_side(tmp_path):
+    """A wrap cylinder's quadrant "x" (no sign) is OpenSim's "+x", not "either side": OpenSim's path
+    lengths with "x" are those with "+x" and differ from "all"'s. The conversion keeps a side site on
+    +x and the pair is within the bar (without the side site MuJoCo takes the shorter side and is
+    63 mm RMS off on this model)."""
+    import numpy as np
+    import opensim
+    from mbuild.apps.convert import convert
+    from mbuild.report.conversion import validate
+
+    def lengths(quadrant):
+        m = opensim.Model(str(probe.unsigned_quadrant(tmp_path / quadrant, quadrant)))
+        s = m.initSystem()
+        c, mus = m.getCoordinateSet().get("elbow_flex"), m.getMuscles().get("crossing")
+        out = []
+        for q in np.linspace(-1.5, 1.5, 13):
+            c.setValue(s, float(q))
+            m.realizePosition(s)
+            out.append(mus.getLength(s))
+        return np.array(out)
+
+    for q in ("x", "+x", "all"):
+        (tmp_path / q).mkdir()
+    unsigned, plus, either = lengths("x"), lengths("+x"), lengths("all")
+    assert np.array_equal(unsigned, plus)
+    assert np.max(np.abs(unsigned - either)) > 0.02  # the quadrant decides the path on this model
+
+    src = probe.build("unsigned_quadrant", tmp_path)
+    out = tmp_path / "out"
+    convert(src, out, to=("mjcf",), validate=False)
+    doc = etree.parse(str(out / "unsigned_quadrant.xml"))
+    (side,) = doc.xpath("//tendon/spatial[@name='crossing']/geom/@sidesite")
+    (pos,) = doc.xpath(f"//site[@name='{side}']/@pos")
+    assert float(pos.split()[0]) > 0.03  # outside the 30 mm cylinder on its +x side
+    r = validate(src, out / "unsigned_quadrant.xml", None, n_poses=6, n_sweep=11)
+    (pair,) = r["pairs"]
+    assert pair["within_bar"], pair
