@@ -134,8 +134,38 @@ def unsigned_quadrant(folder, quadrant: str = "x") -> Path:
     return base._write(m, folder)
 
 
+def display_shapes(folder) -> Path:
+    """A pendulum drawn with OpenSim's analytic shapes only (as the Matlab hopper's bodies): a
+    Brick on ground, a Cylinder and a Sphere scaled unevenly on the rod, an Ellipsoid on a turned
+    and shifted frame fixed to the rod, and a Cone (a shape MuJoCo has not)."""
+    m = base._model("display_shapes")
+    m.getGround().attachGeometry(osim.Brick(V(0.2, 0.01, 0.1)))
+    rod = osim.Body("rod", 1.0, V(0, -0.25, 0), osim.Inertia(0.01, 0.001, 0.01))
+    m.addBody(rod)
+    j = osim.PinJoint("pin", m.getGround(), V(0, 0, 0), V(0, 0, 0), rod, V(0, 0.25, 0), V(0, 0, 0))
+    m.addJoint(j)
+    base._range(j.upd_coordinates(0), -1.5, 1.5, -0.5)
+    shaft = osim.Cylinder(0.02, 0.25)
+    shaft.setName("shaft")
+    shaft.upd_Appearance().set_color(V(0.8, 0.1, 0.1))
+    rod.attachGeometry(shaft)
+    bob = osim.Sphere(0.05)
+    bob.setName("bob")
+    bob.set_scale_factors(V(1.0, 2.0, 1.0))
+    rod.attachGeometry(bob)
+    tip = osim.PhysicalOffsetFrame("tip", rod, osim.Transform(osim.Rotation(0.7, V(0, 0, 1)), V(0.01, -0.25, 0.02)))
+    rod.addComponent(tip)
+    egg = osim.Ellipsoid(0.03, 0.01, 0.02)
+    egg.setName("egg")
+    tip.attachGeometry(egg)
+    cone = osim.Cone(V(0, 0, 0), osim.UnitVec3(V(0, 1, 0)), 0.1, 0.02)
+    cone.setName("hat")
+    tip.attachGeometry(cone)
+    return base._write(m, folder)
+
+
 BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components,
-                                    time_constants, unsigned_quadrant)}
+                                    time_constants, unsigned_quadrant, display_shapes)}
 
 
 def build(name: str, folder) -> Path:

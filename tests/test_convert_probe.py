@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import warnings
 
+import pytest
 from lxml import etree
 
 import osim_synth_probe as probe
@@ -137,3 +138,55 @@ def test_unsigned_quadrant_is_the_positive_side(tmp_path):
     r = validate(src, out / "unsigned_quadrant.xml", None, n_poses=6, n_sweep=11)
     (pair,) = r["pairs"]
     assert pair["within_bar"], pair
+
+
+def test_analytic_display_shapes_are_drawn(tmp_path):
+    """OpenSim's Brick, Cylinder, Sphere (scaled unevenly: an ellipsoid) and Ellipsoid attached to
+    ground, a body and an offset frame are MuJoCo geoms that are drawn (group 1, their colour) and
+    touch and weigh nothing, where OpenSim has them at a pose away from the default; a Cone, which
+    MuJoCo has not, is named as not drawn (warning and recipe), not dropped silently."""
+    import mujoco
+    import numpy as np
+    import opensim
+    import yaml
+
+    from mbuild.apps.convert import convert
+
+    src = probe.build("display_shapes", tmp_path)
+    out = tmp_path / "out"
+    summary = convert(src, out, to=("mjcf", "recipe"), validate=False)
+    mj = mujoco.MjModel.from_xml_path(str(out / "display_shapes.xml"))
+    d = mujoco.MjData(mj)
+    q = 0.9
+    d.qpos[mj.joint("pin_coord_0").qposadr[0]] = q
+    mujoco.mj_forward(mj, d)
+    assert not any(w.number for w in d.warning)
+
+    osm = opensim.Model(str(src))
+    s = osm.initSystem()
+    osm.getCoordinateSet().get(0).setValue(s, q)
+    osm.realizePosition(s)
+
+    def pose(frame):
+        X = osm.getComponent(frame).getTransformInGround(s)
+        R = np.array([[X.R().get(i, j) for j in range(3)] for i in range(3)])
+        return R, np.array([X.p().get(i) for i in range(3)])
+
+    want = {"ground_ground_geom_1_visual": ("/ground", mujoco.mjtGeom.mjGEOM_BOX, [0.2, 0.01, 0.1]),
+            "rod_shaft_visual": ("/bodyset/rod", mujoco.mjtGeom.mjGEOM_CYLINDER, [0.02, 0.25]),
+            "rod_bob_visual": ("/bodyset/rod", mujoco.mjtGeom.mjGEOM_ELLIPSOID, [0.05, 0.1, 0.05]),
+            "tip_egg_visual": ("/bodyset/rod/tip", mujoco.mjtGeom.mjGEOM_ELLIPSOID, [0.03, 0.01, 0.02])}
+    for name, (frame, kind, size) in want.items():
+        g = mj.geom(name)
+        assert g.type == kind and np.allclose(g.size[:len(size)], size), (name, g.type, g.size)
+        assert g.contype == 0 and g.conaffinity == 0 and g.group == 1
+        R, p = pose(frame)
+        assert np.allclose(d.geom_xpos[g.id], p, atol=1e-12), name
+        axis = 1 if kind == mujoco.mjtGeom.mjGEOM_CYLINDER else 2  # OpenSim's cylinder is about y
+        assert abs(d.geom_xmat[g.id].reshape(3, 3)[:, 2] @ R[:, axis]) == pytest.approx(1.0, abs=1e-12), name
+    assert np.allclose(mj.geom("rod_shaft_visual").rgba, [0.8, 0.1, 0.1, 1.0])
+    assert mj.body("rod").mass[0] == pytest.approx(1.0, abs=1e-12)
+    cone = "/bodyset/rod/tip/attached_geometry/Cone[@name='hat']"
+    assert [w for w in summary["warnings"] if cone in w and "not drawn" in w], summary["warnings"]
+    found = yaml.safe_load((out / "recipe.yaml").read_text())["found"]
+    assert [x for x in found["skipped_geometry"] if x.startswith(cone)], found

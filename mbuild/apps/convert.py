@@ -65,6 +65,8 @@ def found(model, notes: reader.Notes) -> dict:
         "conditional_path_points": notes.conditional_points,
         "skipped_forces": notes.skipped_forces,
         "missing_meshes": notes.missing_meshes,
+        # display geometry not drawn (only when some is: the key is new)
+        **({"skipped_geometry": notes.skipped_geometry} if notes.skipped_geometry else {}),
     })
 
 

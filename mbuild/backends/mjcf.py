@@ -232,6 +232,12 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
                 sub(el, "geom", name=f"{name}_geom", type="mesh", mesh=name, contype="0", conaffinity="0", group="1")
             else:
                 sub(el, "geom", name=f"{name}_geom", type="mesh", mesh=name)
+        for v in model.visual_shapes:
+            if v.body == name:
+                # a reference model's display shape: drawn with the bones (group 1), never collided with
+                # (inertiafromgeom is false: never weighed)
+                sub(el, "geom", name=f"{v.name}_visual", type=v.kind, size=vec(v.size), pos=vec(v.position),
+                    quat=_quat(v.rotation), contype="0", conaffinity="0", group="1", rgba=vec(v.rgba))
         if cfg["collision"] == "primitives":
             for k, (b, centre, radius) in enumerate(c for c in model.contacts if c.body == name):
                 # spheres touch the floor only (conaffinity 0: not each other), drawn in group 3

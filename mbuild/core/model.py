@@ -146,6 +146,22 @@ class WrapObject:
 
 
 @dataclass
+class VisualShape:
+    """A reference model's analytic display geometry (OpenSim's Brick, Cylinder, Sphere, Ellipsoid
+    attached to a body or a frame on it): drawn, never collided with, never weighed. `kind` box
+    (size: half-extents), cylinder (radius, half-length, about the third column of `rotation`),
+    sphere (radius) or ellipsoid (semi-axes)."""
+
+    name: str
+    body: str
+    kind: str
+    position: np.ndarray  # body frame, m
+    rotation: np.ndarray  # body frame
+    size: np.ndarray
+    rgba: tuple[float, float, float, float] = (0.89, 0.85, 0.76, 1.0)
+
+
+@dataclass
 class StageReports:
     """What the passes measured, for validation and the report (None: the pass did not run)."""
     hindlimb: dict | None = None  # registration, transfer, via points, scaling, Fig. 6 (stages.hindlimb)
@@ -271,6 +287,8 @@ class Model:
     # a reference model's contact geometry, the pairs its contact forces declare, its non-muscle
     # actuators, linear passive forces on DoFs and body-body constraints (empty for a recipe)
     contact_geoms: dict[str, ContactGeom] = field(default_factory=dict)
+    # a reference model's analytic display geometry (empty for a recipe)
+    visual_shapes: list[VisualShape] = field(default_factory=list)
     contact_pairs: list[ContactPair] = field(default_factory=list)
     motors: list[Motor] = field(default_factory=list)
     dof_springs: dict[str, DofSpring] = field(default_factory=dict)

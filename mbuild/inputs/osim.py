@@ -37,7 +37,8 @@ from mbuild.inputs import check
 from mbuild.inputs import osim_forces as forces
 from mbuild.inputs.choices import DEFAULT, Choices
 from mbuild.inputs.osim_forces import element
-from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, Waypoint, WrapObject
+from mbuild.core.model import (Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, VisualShape,
+                               Waypoint, WrapObject)
 
 # the physics choices (min_mass, min_inertia, coupling_degree, limits, ...) are data: choices.py
 FIT_SAMPLES = 401
@@ -60,6 +61,7 @@ class Notes:
     skipped_forces: list[str] = field(default_factory=list)  # element path: why it is not converted
     meshes: dict[str, list[dict]] = field(default_factory=dict)  # body -> [{file, R, p, scale}]
     missing_meshes: list[str] = field(default_factory=list)
+    skipped_geometry: list[str] = field(default_factory=list)  # display geometry not drawn: element, why
     dependent: dict[str, str] = field(default_factory=dict)  # coordinate -> how it is represented
     limits: dict[str, str] = field(default_factory=dict)  # coordinate -> where its MJCF limit comes from
     version: int = 0
@@ -400,7 +402,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     for item in notes.skipped_forces:
         warn(f"warning: {path}: not converted: {item}")
     check_order(model)
-    _geometry(opensim, osim, path, notes, warn)
+    _geometry(opensim, osim, path, model, notes, warn)
     return model
 
 
@@ -884,8 +886,10 @@ def _unconverted(opensim, osim) -> list[str]:
     return out
 
 
-def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
-    """Mesh files attached to every frame, gathered per base body with their frame and scale."""
+def _geometry(opensim, osim, path: Path, model: Model, notes: Notes, warn) -> None:
+    """Mesh files attached to every frame, gathered per base body with their frame and scale; its
+    analytic shapes (Brick, Cylinder, Sphere, Ellipsoid) as the IR's visual shapes; other display
+    geometry (Cone, Torus, Arrow, ...) named in `notes.skipped_geometry`."""
     search = [path.parent, path.parent / "Geometry"]
     for fr in osim.getFrameList():
         n = fr.getPropertyByName("attached_geometry").size()
@@ -894,8 +898,13 @@ def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
         base, R, p = _frame(fr)
         for k in range(n):
             g = fr.get_attached_geometry(k)
+            if g.getConcreteClassName() in ANALYTIC_GEOMETRY:
+                _shape(opensim, g, fr, base, R, p, model, notes, warn, path)
+                continue
             mesh = opensim.Mesh.safeDownCast(g)
             if mesh is None:
+                _skip_geometry(g, fr, "display geometry of this type is not converted (converted: Mesh, "
+                               f"{', '.join(ANALYTIC_GEOMETRY)})", notes, warn, path)
                 continue
             fname = mesh.get_mesh_file()
             if fname.strip() in NO_MESH_FILE:
@@ -913,3 +922,53 @@ def _geometry(opensim, osim, path: Path, notes: Notes, warn) -> None:
                 continue
             notes.meshes.setdefault(base, []).append(
                 {"file": str(found), "R": R, "p": p, "scale": vec3(g.get_scale_factors())})
+
+
+ANALYTIC_GEOMETRY = ("Brick", "Cylinder", "Sphere", "Ellipsoid")
+# OpenSim's Cylinder is about its frame's y axis, MuJoCo's about z: -90 degrees about x turns z onto y
+Z_ONTO_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
+
+def _geometry_path(g, fr) -> str:
+    return f"{fr.getAbsolutePathString()}/attached_geometry/{g.getConcreteClassName()}[@name='{g.getName()}']"
+
+
+def _skip_geometry(g, fr, why: str, notes: Notes, warn, path: Path) -> None:
+    item = f"{_geometry_path(g, fr)}: {why}"
+    notes.skipped_geometry.append(item)
+    warn(f"warning: {path}: not drawn: {item}")
+
+
+def _shape(opensim, g, fr, base, R, p, model: Model, notes: Notes, warn, path: Path) -> None:
+    """One analytic display shape on frame `fr` (base body `base`, at R, p in it) into the IR, at its
+    scale_factors (a sphere scaled unevenly is an ellipsoid; a cylinder scaled unevenly across its
+    axis, or any shape not visible, is named as not drawn)."""
+    kind = g.getConcreteClassName()
+    app = g.get_Appearance()
+    if not app.get_visible():
+        return  # OpenSim does not draw it either
+    sc = vec3(g.get_scale_factors())
+    cast = getattr(opensim, kind).safeDownCast(g)
+    rot = R
+    if kind == "Brick":
+        mj, size = "box", vec3(cast.get_half_lengths()) * sc
+    elif kind == "Ellipsoid":
+        mj, size = "ellipsoid", vec3(cast.get_radii()) * sc
+    elif kind == "Sphere":
+        r = cast.get_radius()
+        mj, size = ("sphere", np.array([r * sc[0]])) if np.ptp(sc) == 0 else ("ellipsoid", r * sc)
+    else:
+        if sc[0] != sc[2]:
+            _skip_geometry(g, fr, f"a Cylinder scaled unevenly across its axis ({sc[0]:g}, {sc[2]:g}) is "
+                           "not a cylinder", notes, warn, path)
+            return
+        mj, rot = "cylinder", R @ Z_ONTO_Y
+        size = np.array([cast.get_radius() * sc[0], cast.get_half_height() * sc[1]])
+    if not (np.all(np.isfinite(size)) and np.all(size > 0)):
+        _skip_geometry(g, fr, f"sizes {size.tolist()} are not positive", notes, warn, path)
+        return
+    colour = vec3(app.get_color())
+    name, taken = f"{fr.getName()}_{g.getName()}", {v.name for v in model.visual_shapes}
+    name = next(f"{name}_{k}" for k in range(1, len(taken) + 2) if f"{name}_{k}" not in taken) if name in taken else name
+    model.visual_shapes.append(VisualShape(name, base, mj, p.copy(), rot, size,
+                                           (*(float(c) for c in colour), float(app.get_opacity()))))
