@@ -143,8 +143,9 @@ def test_unsigned_quadrant_is_the_positive_side(tmp_path):
 def test_analytic_display_shapes_are_drawn(tmp_path):
     """OpenSim's Brick, Cylinder, Sphere (scaled unevenly: an ellipsoid) and Ellipsoid attached to
     ground, a body and an offset frame are MuJoCo geoms that are drawn (group 1, their colour) and
-    touch and weigh nothing, where OpenSim has them at a pose away from the default; a Cone, which
-    MuJoCo has not, is named as not drawn (warning and recipe), not dropped silently."""
+    touch and weigh nothing, where OpenSim has them at a pose away from the default, and URDF
+    visuals (an ellipsoid: a unit sphere mesh scaled); a Cone, which neither has, is named as not
+    drawn (warning and recipe), not dropped silently."""
     import mujoco
     import numpy as np
     import opensim
@@ -154,7 +155,7 @@ def test_analytic_display_shapes_are_drawn(tmp_path):
 
     src = probe.build("display_shapes", tmp_path)
     out = tmp_path / "out"
-    summary = convert(src, out, to=("mjcf", "recipe"), validate=False)
+    summary = convert(src, out, to=("mjcf", "urdf", "recipe"), validate=False)
     mj = mujoco.MjModel.from_xml_path(str(out / "display_shapes.xml"))
     d = mujoco.MjData(mj)
     q = 0.9
@@ -190,3 +191,13 @@ def test_analytic_display_shapes_are_drawn(tmp_path):
     assert [w for w in summary["warnings"] if cone in w and "not drawn" in w], summary["warnings"]
     found = yaml.safe_load((out / "recipe.yaml").read_text())["found"]
     assert [x for x in found["skipped_geometry"] if x.startswith(cone)], found
+
+    urdf = etree.parse(str(out / "display_shapes.urdf"))
+    (box,) = urdf.xpath("//link[@name='ground']/visual[@name='ground_ground_geom_1_visual']/geometry/box/@size")
+    assert [float(x) for x in box.split()] == [0.4, 0.02, 0.2]
+    (cyl,) = urdf.xpath("//link[@name='rod']/visual[@name='rod_shaft_visual']/geometry/cylinder")
+    assert (float(cyl.get("radius")), float(cyl.get("length"))) == (0.02, 0.5)
+    (egg,) = urdf.xpath("//link[@name='rod']/visual[@name='tip_egg_visual']")
+    assert [float(x) for x in egg.find("geometry/mesh").get("scale").split()] == [0.03, 0.01, 0.02]
+    assert (out / egg.find("geometry/mesh").get("filename")).is_file()
+    assert not urdf.xpath("//collision[contains(@name, '_visual')]")

@@ -11,7 +11,7 @@ import trimesh
 
 from mbuild.core.errors import MbuildError
 from mbuild.core import meshes
-from mbuild.core.model import MeshRef, Model
+from mbuild.core.model import UNIT_SPHERE, MeshRef, Model
 from mbuild.core.files import write_bytes
 
 
@@ -45,6 +45,9 @@ def write_meshes(model: Model, parts: dict[str, list[dict]], mesh_dir: Path, war
         write_bytes(path, trimesh.exchange.stl.export_stl(mesh))
         model.bodies[body].mesh = MeshRef(f"meshes/{body}.stl", path, 1.0)
         report[body] = {"files": [Path(p["file"]).name for p in good], "faces": int(len(mesh.faces))}
+    if any(v.kind == "ellipsoid" for v in model.visual_shapes):
+        # URDF has no ellipsoid: its visual is this sphere scaled by the semi-axes (backends.urdf)
+        write_bytes(mesh_dir / UNIT_SPHERE, trimesh.exchange.stl.export_stl(trimesh.creation.icosphere(3, 1.0)))
     for g in model.contact_geoms.values():  # contact meshes, as MuJoCo reads them (its collider: their hull)
         if g.kind == "mesh" and g.mesh is not None:
             write_bytes(mesh_dir / f"contact_{g.name}.stl", trimesh.exchange.stl.export_stl(meshes.load(g.mesh)))

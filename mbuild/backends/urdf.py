@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from mbuild.core.kinematics import peak_moments
 from mbuild.core.links import link_frames, merges_fixed  # noqa: F401 (link_frames: also the checks' name here)
-from mbuild.core.model import Model
+from mbuild.core.model import UNIT_SPHERE, Model
 from mbuild.backends.xmlfmt import INTERIM_INERTIA, INTERIM_MASS, interim_name, num, sub, vec, write
 
 
@@ -51,6 +51,26 @@ def _meshes(link, name, body, xyz=np.zeros(3), R=np.eye(3), mesh_dir="meshes"):
             sub(sub(el, "material", name="bone"), "color", rgba=BONE_RGBA)
 
 
+def _shapes(link, model: Model, body: str, xyz=np.zeros(3), R=np.eye(3), mesh_dir="meshes"):
+    """The body's display shapes (a reference model's Brick, Cylinder, ...) as visuals of the link
+    that carries it (at `R`, `xyz` in it); an ellipsoid is the unit sphere mesh scaled."""
+    for v in model.visual_shapes:
+        if v.body != body:
+            continue
+        el = sub(link, "visual", name=f"{v.name}_visual")
+        _origin(el, R @ v.position + xyz, R @ v.rotation)
+        geo = sub(el, "geometry")
+        if v.kind == "box":
+            sub(geo, "box", size=vec(2 * np.asarray(v.size)))
+        elif v.kind == "cylinder":
+            sub(geo, "cylinder", radius=num(v.size[0]), length=num(2 * v.size[1]))
+        elif v.kind == "sphere":
+            sub(geo, "sphere", radius=num(v.size[0]))
+        else:
+            sub(geo, "mesh", filename=f"{mesh_dir}/{UNIT_SPHERE}", scale=vec(v.size))
+        sub(sub(el, "material", name=f"{v.name}_colour"), "color", rgba=vec(v.rgba))
+
+
 def _floor_inertia(I: np.ndarray, floor: float) -> np.ndarray:
     """I with its principal moments raised to at least `floor` (same principal axes)."""
     if not floor:
@@ -59,7 +79,7 @@ def _floor_inertia(I: np.ndarray, floor: float) -> np.ndarray:
     return (V * np.maximum(w, floor)) @ V.T
 
 
-def _link(robot, name, body=None, mesh_dir="meshes", min_inertia=0.0):
+def _link(robot, name, body=None, mesh_dir="meshes", min_inertia=0.0, model: Model | None = None):
     link = sub(robot, "link", name=name)
     if body is not None and body.inertial is not None:
         _inertial(link, body.inertial.mass, body.inertial.com, _floor_inertia(body.inertial.inertia, min_inertia))
@@ -67,6 +87,8 @@ def _link(robot, name, body=None, mesh_dir="meshes", min_inertia=0.0):
         _inertial(link, INTERIM_MASS, np.zeros(3), _floor_inertia(np.eye(3) * INTERIM_INERTIA, min_inertia))
     if body is not None and body.mesh is not None:
         _meshes(link, name, body, mesh_dir=mesh_dir)
+    if model is not None:
+        _shapes(link, model, name, mesh_dir=mesh_dir)
     return link
 
 
@@ -125,7 +147,7 @@ def export(model: Model, path: Path) -> None:
         body = model.bodies[name]
         if frames[name][0] == name:
             if len(carried[name]) == 1:
-                _link(robot, name, body, min_inertia=min_inertia)
+                _link(robot, name, body, min_inertia=min_inertia, model=model)
             else:
                 link = sub(robot, "link", name=name)
                 parts = [(model.bodies[b].inertial, frames[b][1], frames[b][2]) for b in carried[name]
@@ -138,6 +160,7 @@ def export(model: Model, path: Path) -> None:
                 for b in carried[name]:
                     if model.bodies[b].mesh is not None:
                         _meshes(link, b, model.bodies[b], frames[b][2], frames[b][1])
+                    _shapes(link, model, b, frames[b][2], frames[b][1])
         if name == model.root:
             continue
         j = model.joints[name]

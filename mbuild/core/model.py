@@ -145,6 +145,9 @@ class WrapObject:
     # [inner_radius, outer_radius] (torus)
 
 
+UNIT_SPHERE = "unit_sphere.stl"  # the mesh a back end without ellipsoids scales into a visual shape's ellipsoid
+
+
 @dataclass
 class VisualShape:
     """A reference model's analytic display geometry (OpenSim's Brick, Cylinder, Sphere, Ellipsoid
