@@ -155,7 +155,7 @@ def test_analytic_display_shapes_are_drawn(tmp_path):
 
     src = probe.build("display_shapes", tmp_path)
     out = tmp_path / "out"
-    summary = convert(src, out, to=("mjcf", "urdf", "recipe"), validate=False)
+    summary = convert(src, out, to=("mjcf", "urdf", "osim", "recipe"), validate=False)
     mj = mujoco.MjModel.from_xml_path(str(out / "display_shapes.xml"))
     d = mujoco.MjData(mj)
     q = 0.9
@@ -201,3 +201,21 @@ def test_analytic_display_shapes_are_drawn(tmp_path):
     assert [float(x) for x in egg.find("geometry/mesh").get("scale").split()] == [0.03, 0.01, 0.02]
     assert (out / egg.find("geometry/mesh").get("filename")).is_file()
     assert not urdf.xpath("//collision[contains(@name, '_visual')]")
+
+    # the .osim written back holds them on frames where the source has them (OpenSim as the oracle)
+    back = opensim.Model(str(out / "display_shapes.osim"))
+    sb = back.initSystem()
+    back.getCoordinateSet().get(0).setValue(sb, q)
+    back.realizePosition(sb)
+    got = {}
+    for fr in back.getFrameList():
+        for k in range(fr.getPropertyByName("attached_geometry").size()):
+            g = fr.get_attached_geometry(k)
+            X = fr.getTransformInGround(sb)
+            got[g.getName()] = (g.getConcreteClassName(), np.array([X.p().get(i) for i in range(3)]),
+                                np.array([[X.R().get(i, j) for j in range(3)] for i in range(3)]))
+    kinds = {"ground_ground_geom_1": "Brick", "rod_shaft": "Cylinder", "rod_bob": "Ellipsoid", "tip_egg": "Ellipsoid"}
+    assert {n: v[0] for n, v in got.items()} == kinds
+    for name, frame in (("rod_shaft", "/bodyset/rod"), ("tip_egg", "/bodyset/rod/tip")):
+        R, p = pose(frame)
+        assert np.allclose(got[name][1], p, atol=1e-12) and np.allclose(got[name][2], R, atol=1e-12), name

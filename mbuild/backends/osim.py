@@ -369,6 +369,8 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", setup: bool = Fal
             parent = child
     if model.wrap_objects:
         _wrap_objects(m, bodyset, model, world)
+    if model.visual_shapes:
+        _visual_shapes(m, bodyset, model, world, body_path)
     deg = math.pi / 180.0
     lim = model.limits
     damping = limit_damping(model, float(opts["min_inertia"]))
@@ -484,6 +486,50 @@ def _wrap_objects(m, bodyset, model: Model, world: bool) -> None:
             else:
                 for prop, value in zip(props, np.ravel(w.dimensions)):
                     sub(el, prop, num(value))
+
+
+# the IR's display shapes as OpenSim's Geometry (a cylinder about y: the IR's is about z)
+SHAPE_GEOMETRY = {"box": "Brick", "cylinder": "Cylinder", "sphere": "Sphere", "ellipsoid": "Ellipsoid"}
+Y_ONTO_Z = Rotation.from_rotvec([math.pi / 2, 0.0, 0.0]).as_matrix()
+
+
+def _visual_shapes(m, bodyset, model: Model, world: bool, body_path) -> None:
+    """Each display shape on a PhysicalOffsetFrame of its body (OpenSim's Geometry has no pose of
+    its own), those on a reference model's ground on OpenSim's Ground."""
+    hosts = {b.get("name"): b for b in bodyset}
+    if world and any(v.body == model.root for v in model.visual_shapes):
+        ground = m.find("Ground")
+        if ground is None:
+            ground = etree.Element("Ground", name="ground")
+            m.insert(m.index(bodyset.getparent()), ground)
+        hosts[model.root] = ground
+    for v in model.visual_shapes:
+        host = hosts.get(v.body)
+        if host is None:
+            continue
+        comps = host.find("components")
+        if comps is None:
+            comps = etree.Element("components")
+            host.insert(0, comps)
+        f = sub(comps, "PhysicalOffsetFrame", name=f"{v.name}_frame")
+        kind = SHAPE_GEOMETRY[v.kind]
+        g = sub(sub(f, "attached_geometry"), kind, name=v.name)
+        app = sub(g, "Appearance")
+        sub(app, "opacity", num(v.rgba[3]))
+        sub(app, "color", vec(v.rgba[:3]))
+        if kind == "Brick":
+            sub(g, "half_lengths", vec(v.size))
+        elif kind == "Cylinder":
+            sub(g, "radius", num(v.size[0]))
+            sub(g, "half_height", num(v.size[1]))
+        elif kind == "Sphere":
+            sub(g, "radius", num(v.size[0]))
+        else:
+            sub(g, "radii", vec(v.size))
+        R = v.rotation @ Y_ONTO_Z if kind == "Cylinder" else v.rotation
+        sub(f, "socket_parent", body_path(v.body))
+        sub(f, "translation", vec(v.position))
+        sub(f, "orientation", vec(Rotation.from_matrix(R).as_euler("XYZ")))
 
 
 def _path_wraps(path, m) -> None:
