@@ -98,8 +98,9 @@ def nested_components(folder) -> Path:
 
 def time_constants(folder) -> Path:
     """A pendulum with a Millard2012EquilibriumMuscle whose activation and deactivation time
-    constants are 0.01 s and 0.04 s (as in OpenSim's gait models) and a Thelen2003Muscle with 0.02 s
-    and 0.06 s: each converted muscle must keep its own."""
+    constants are 0.01 s and 0.04 s (as in OpenSim's gait models) and a Thelen2003Muscle with
+    0.0234567891 s and 0.0612345678 s (more digits than OpenSim prints a property with): each
+    converted muscle must keep its own."""
     m = base._model("time_constants")
     upper, lower = base._pin_arm(m, m.getGround())
     mil = osim.Millard2012EquilibriumMuscle("millard", 200.0, 0.1, 0.15, 0.0)
@@ -109,8 +110,8 @@ def time_constants(folder) -> Path:
     mil.set_deactivation_time_constant(0.04)
     m.addForce(mil)
     th = base._muscle(m, "thelen", [("o", upper, (-0.02, -0.1, 0)), ("i", lower, (-0.02, -0.05, 0))])
-    th.set_activation_time_constant(0.02)
-    th.set_deactivation_time_constant(0.06)
+    th.set_activation_time_constant(0.0234567891)  # more digits than a property's toString keeps
+    th.set_deactivation_time_constant(0.0612345678)
     return base._write(m, folder)
 
 

@@ -91,7 +91,7 @@ def test_muscle_time_constants_are_the_models(tmp_path):
     out = tmp_path / "out"
     convert(src, out, to=("mjcf", "osim"), validate=False)
     mj = mujoco.MjModel.from_xml_path(str(out / "time_constants.xml"))
-    want = {"millard": (0.01, 0.04), "thelen": (0.02, 0.06)}
+    want = {"millard": (0.01, 0.04), "thelen": (0.0234567891, 0.0612345678)}
     for name, tau in want.items():
         a = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
         assert tuple(mj.actuator_dynprm[a][:2]) == tau, (name, mj.actuator_dynprm[a][:2])
@@ -219,3 +219,44 @@ def test_analytic_display_shapes_are_drawn(tmp_path):
     for name, frame in (("rod_shaft", "/bodyset/rod"), ("tip_egg", "/bodyset/rod/tip")):
         R, p = pose(frame)
         assert np.allclose(got[name][1], p, atol=1e-12) and np.allclose(got[name][2], R, atol=1e-12), name
+
+
+def test_schutte_time_constants_from_its_rate(tmp_path):
+    """Schutte1993Muscle_Deprecated (the Wrist model's) states no time constants: its activation
+    rate is (u - a)(activation1 u + activation2) / time_scale. The MJCF gets the time constants of
+    that rate at full excitation and at none, as OpenSim's own activation derivative gives them."""
+    import re
+
+    import mujoco
+    import opensim
+
+    from mbuild.apps.convert import convert
+
+    src = probe.build("time_constants", tmp_path)
+    text = src.read_text()
+    i, j = text.index("<Thelen2003Muscle"), text.index("</Thelen2003Muscle>") + len("</Thelen2003Muscle>")
+    path = re.search(r"<GeometryPath.*</GeometryPath>", text[i:j], re.S).group(0)
+    src.write_text(text[:i] + f'<Schutte1993Muscle_Deprecated name="thelen">{path}'
+                   "<max_isometric_force>200</max_isometric_force><optimal_fiber_length>0.1</optimal_fiber_length>"
+                   "<tendon_slack_length>0.15</tendon_slack_length><time_scale>0.1</time_scale>"
+                   "<activation1>7.667</activation1><activation2>1.459854</activation2>"
+                   "</Schutte1993Muscle_Deprecated>" + text[j:])
+    m = opensim.Model(str(src))
+    s = m.initSystem()
+    mu = m.getMuscles().get("thelen")
+    assert mu.getConcreteClassName() == "Schutte1993Muscle_Deprecated"
+    k = [m.getActuators().get(n).getName() for n in range(m.getActuators().getSize())].index("thelen")
+    tau = []
+    for u in (1.0, 0.0):  # (u - a) / (da/dt): the time constant at that excitation
+        mu.setStateVariableValue(s, "activation", 0.5)
+        m.realizeVelocity(s)
+        c = m.getControls(s)
+        c.set(k, u)
+        m.setControls(s, c)
+        m.realizeAcceleration(s)
+        tau.append((u - 0.5) / mu.getStateVariableDerivativeValue(s, "activation"))
+    out = tmp_path / "out"
+    convert(src, out, to=("mjcf",), validate=False)
+    mj = mujoco.MjModel.from_xml_path(str(out / "time_constants.xml"))
+    assert mj.actuator_dynprm[mj.actuator("thelen").id][:2] == pytest.approx(tau, rel=1e-12)
+    assert tau[1] > 5 * tau[0]  # a slow deactivation, not the mouse's 1 ms either way

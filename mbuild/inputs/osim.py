@@ -830,29 +830,44 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
             name, float(mu.getMaxIsometricForce()), l_opt, float(mu.getTendonSlackLength()),
             float(mu.getPennationAngleAtOptimalFiberLength()), float(mu.getMaxContractionVelocity()) * l_opt,
             pts, group=mu.getConcreteClassName(), wraps=wraps, path_wraps=path_wraps,
-            timeconst=_timeconst(mu, where))
+            timeconst=_timeconst(opensim, mu, where))
     if pending:
         notes.pending_conditional = pending
         notes.live = (opensim, osim, state, ctx[3])
 
 
-def _timeconst(mu, where: str) -> tuple[float, float] | None:
+def _double(opensim, obj, name: str) -> float:
+    """A double property by name, at full precision (a property's toString keeps 6 digits)."""
+    return float(opensim.PropertyHelper.getValueDouble(obj.getPropertyByName(name)))
+
+
+def _timeconst(opensim, mu, where: str) -> tuple[float, float] | None:
     """A muscle's (activation, deactivation) time constants, s: its own properties (Thelen2003,
     Millard2012Equilibrium, DeGrooteFregly2016) or its first-order activation model's
-    (Millard2012AccelerationMuscle); None for a muscle without them (RigidTendonMuscle, whose
-    activation is its excitation, and the deprecated Schutte/Delp muscles' other dynamics)."""
+    (Millard2012AccelerationMuscle). Schutte1993Muscle_Deprecated's rate is (u - a) (activation1 u
+    + activation2) / time_scale (measured through OpenSim's activation derivative): its time
+    constant at full excitation, time_scale / (activation1 + activation2), and at none,
+    time_scale / activation2. None for a muscle without them (RigidTendonMuscle, whose activation is
+    its excitation)."""
+    if mu.getConcreteClassName() == "Schutte1993Muscle_Deprecated":
+        ts, a1, a2 = (_double(opensim, mu, k) for k in ("time_scale", "activation1", "activation2"))
+        tau = (ts / (a1 + a2), ts / a2) if a2 > 0 and a1 + a2 > 0 else (float("nan"),) * 2
+        return _positive(tau, where)
     holders = [mu]
     if mu.hasProperty("MuscleFirstOrderActivationDynamicModel"):
         holders.append(mu.getPropertyByName("MuscleFirstOrderActivationDynamicModel").getValueAsObject(0))
     for h in holders:
         if h.hasProperty("activation_time_constant") and h.hasProperty("deactivation_time_constant"):
-            tau = tuple(float(h.getPropertyByName(k).toString())
-                        for k in ("activation_time_constant", "deactivation_time_constant"))
-            if not all(math.isfinite(t) and t > 0 for t in tau):
-                raise MbuildError(f"activation/deactivation time constants {tau[0]:g}, {tau[1]:g} s: each must "
-                                  "be positive", key=where)
-            return tau
+            return _positive(tuple(_double(opensim, h, k)
+                                   for k in ("activation_time_constant", "deactivation_time_constant")), where)
     return None
+
+
+def _positive(tau: tuple[float, float], where: str) -> tuple[float, float]:
+    if not all(math.isfinite(t) and t > 0 for t in tau):
+        raise MbuildError(f"activation/deactivation time constants {tau[0]:g}, {tau[1]:g} s: each must "
+                          "be positive", key=where)
+    return tau
 
 
 CONVERTED_FORCES = (*forces.CONTACT_FORCES, *forces.ACTUATORS, *forces.PASSIVE, "CoordinateLimitForce")
