@@ -96,7 +96,77 @@ def nested_components(folder) -> Path:
     return base._write(m, folder)
 
 
-BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components)}
+def time_constants(folder) -> Path:
+    """A pendulum with a Millard2012EquilibriumMuscle whose activation and deactivation time
+    constants are 0.01 s and 0.04 s (as in OpenSim's gait models) and a Thelen2003Muscle with
+    0.0234567891 s and 0.0612345678 s (more digits than OpenSim prints a property with): each
+    converted muscle must keep its own."""
+    m = base._model("time_constants")
+    upper, lower = base._pin_arm(m, m.getGround())
+    mil = osim.Millard2012EquilibriumMuscle("millard", 200.0, 0.1, 0.15, 0.0)
+    mil.addNewPathPoint("o", upper, V(0.02, -0.1, 0))
+    mil.addNewPathPoint("i", lower, V(0.02, -0.05, 0))
+    mil.set_activation_time_constant(0.01)
+    mil.set_deactivation_time_constant(0.04)
+    m.addForce(mil)
+    th = base._muscle(m, "thelen", [("o", upper, (-0.02, -0.1, 0)), ("i", lower, (-0.02, -0.05, 0))])
+    th.set_activation_time_constant(0.0234567891)  # more digits than a property's toString keeps
+    th.set_deactivation_time_constant(0.0612345678)
+    return base._write(m, folder)
+
+
+def unsigned_quadrant(folder, quadrant: str = "x") -> Path:
+    """A muscle over a cylinder at the elbow whose quadrant has no sign ("x", as the Matlab hopper's
+    patella): its straight line passes the cylinder's +x side at flexion and its -x side at
+    extension, so the quadrant decides the path over half the range (`quadrant` lets a test build
+    the same model with "+x" or "all")."""
+    m = base._model("unsigned_quadrant")
+    upper, lower = base._pin_arm(m, m.getGround())
+    base._range(m.getCoordinateSet().get("elbow_flex"), -1.5, 1.5, 0.3)
+    cyl = osim.WrapCylinder()
+    cyl.setName("elbow_cyl")
+    cyl.set_radius(0.03)
+    cyl.set_length(0.1)
+    cyl.set_translation(V(0, -0.3, 0))
+    cyl.set_quadrant(quadrant)
+    upper.addWrapObject(cyl)
+    mus = base._muscle(m, "crossing", [("o", upper, (0.0, -0.1, 0.0)), ("i", lower, (0.0, -0.1, 0.0))])
+    mus.updGeometryPath().addPathWrap(cyl)
+    return base._write(m, folder)
+
+
+def display_shapes(folder) -> Path:
+    """A pendulum drawn with OpenSim's analytic shapes only (as the Matlab hopper's bodies): a
+    Brick on ground, a Cylinder and a Sphere scaled unevenly on the rod, an Ellipsoid on a turned
+    and shifted frame fixed to the rod, and a Cone (a shape MuJoCo has not)."""
+    m = base._model("display_shapes")
+    m.getGround().attachGeometry(osim.Brick(V(0.2, 0.01, 0.1)))
+    rod = osim.Body("rod", 1.0, V(0, -0.25, 0), osim.Inertia(0.01, 0.001, 0.01))
+    m.addBody(rod)
+    j = osim.PinJoint("pin", m.getGround(), V(0, 0, 0), V(0, 0, 0), rod, V(0, 0.25, 0), V(0, 0, 0))
+    m.addJoint(j)
+    base._range(j.upd_coordinates(0), -1.5, 1.5, -0.5)
+    shaft = osim.Cylinder(0.02, 0.25)
+    shaft.setName("shaft")
+    shaft.upd_Appearance().set_color(V(0.8, 0.1, 0.1))
+    rod.attachGeometry(shaft)
+    bob = osim.Sphere(0.05)
+    bob.setName("bob")
+    bob.set_scale_factors(V(1.0, 2.0, 1.0))
+    rod.attachGeometry(bob)
+    tip = osim.PhysicalOffsetFrame("tip", rod, osim.Transform(osim.Rotation(0.7, V(0, 0, 1)), V(0.01, -0.25, 0.02)))
+    rod.addComponent(tip)
+    egg = osim.Ellipsoid(0.03, 0.01, 0.02)
+    egg.setName("egg")
+    tip.attachGeometry(egg)
+    cone = osim.Cone(V(0, 0, 0), osim.UnitVec3(V(0, 1, 0)), 0.1, 0.02)
+    cone.setName("hat")
+    tip.attachGeometry(cone)
+    return base._write(m, folder)
+
+
+BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components,
+                                    time_constants, unsigned_quadrant, display_shapes)}
 
 
 def build(name: str, folder) -> Path:

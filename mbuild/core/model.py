@@ -128,6 +128,9 @@ class Muscle:
     wraps: list[str] = field(default_factory=list)  # wrap objects of a reference model's path
     # the PathWrap settings of those wraps that state them (a wrap missing here: hybrid, whole path)
     path_wraps: dict[str, PathWrap] = field(default_factory=dict)
+    # (activation, deactivation) time constants, s: a reference model's own (OpenSim's
+    # activation_time_constant, deactivation_time_constant); None: the paper's (core.muscle.TAU_ACT)
+    timeconst: tuple[float, float] | None = None
 
 
 @dataclass
@@ -140,6 +143,25 @@ class WrapObject:
     quadrant: str
     dimensions: np.ndarray  # radius (sphere), [radius, length] (cylinder), semi-axes (ellipsoid),
     # [inner_radius, outer_radius] (torus)
+
+
+UNIT_SPHERE = "unit_sphere.stl"  # the mesh a back end without ellipsoids scales into a visual shape's ellipsoid
+
+
+@dataclass
+class VisualShape:
+    """A reference model's analytic display geometry (OpenSim's Brick, Cylinder, Sphere, Ellipsoid
+    attached to a body or a frame on it): drawn, never collided with, never weighed. `kind` box
+    (size: half-extents), cylinder (radius, half-length, about the third column of `rotation`),
+    sphere (radius) or ellipsoid (semi-axes)."""
+
+    name: str
+    body: str
+    kind: str
+    position: np.ndarray  # body frame, m
+    rotation: np.ndarray  # body frame
+    size: np.ndarray
+    rgba: tuple[float, float, float, float] = (0.89, 0.85, 0.76, 1.0)
 
 
 @dataclass
@@ -268,6 +290,8 @@ class Model:
     # a reference model's contact geometry, the pairs its contact forces declare, its non-muscle
     # actuators, linear passive forces on DoFs and body-body constraints (empty for a recipe)
     contact_geoms: dict[str, ContactGeom] = field(default_factory=dict)
+    # a reference model's analytic display geometry (empty for a recipe)
+    visual_shapes: list[VisualShape] = field(default_factory=list)
     contact_pairs: list[ContactPair] = field(default_factory=list)
     motors: list[Motor] = field(default_factory=list)
     dof_springs: dict[str, DofSpring] = field(default_factory=dict)
