@@ -35,6 +35,18 @@ def _range(coord, lo: float, hi: float, default: float = 0.0) -> None:
     coord.setDefaultValue(default)
 
 
+def _vertical_slider(m: osim.Model, name: str, body, coord: str, lo: float, hi: float, default: float):
+    """A SliderJoint moving `body` along ground's y (the slider's x: both offset frames turned by pi/2
+    about z), added to `m`, its one coordinate named `coord` with range [lo, hi] and `default`."""
+    j = osim.SliderJoint(name, m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), body, V(0, 0, 0),
+                         V(0, 0, math.pi / 2))
+    m.addJoint(j)
+    c = j.upd_coordinates(0)
+    c.setName(coord)
+    _range(c, lo, hi, default)
+    return j
+
+
 def _muscle(m: osim.Model, name: str, points) -> osim.Thelen2003Muscle:
     """A muscle through `points` [(name, frame, (x, y, z))] (an osim.PathPoint subclass instance may
     stand in for a tuple: it is adopted as it is)."""

@@ -21,12 +21,7 @@ def contact_drop(folder, law: str = "HuntCrossleyForce") -> Path:
     m = base._model(f"drop_{law}")
     ball = osim.Body("ball", BALL_MASS, V(0, 0, 0), osim.Inertia(0.002, 0.002, 0.002))
     m.addBody(ball)
-    j = osim.SliderJoint("drop", m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), ball, V(0, 0, 0),
-                         V(0, 0, math.pi / 2))
-    m.addJoint(j)
-    c = j.upd_coordinates(0)
-    c.setName("height")
-    base._range(c, -1.0, 2.0, DROP_HEIGHT + BALL_RADIUS)
+    base._vertical_slider(m, "drop", ball, "height", -1.0, 2.0, DROP_HEIGHT + BALL_RADIUS)
     floor = osim.ContactHalfSpace(V(0, 0, 0), V(0, 0, -math.pi / 2), m.getGround(), "floor")
     sphere = osim.ContactSphere(BALL_RADIUS, V(0, 0, 0), ball, "ball_sphere")
     m.addContactGeometry(floor)

@@ -4,7 +4,6 @@ a copy of the public file. `build(name, folder)` writes `folder/<name>.osim` and
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import opensim as osim
@@ -21,13 +20,7 @@ def zero_length_path(folder) -> Path:
     m = base._model("zero_length_path")
     block = osim.Body("block", 1.0, V(0, 0, 0), osim.Inertia(0.0167, 0.0167, 0.0167))
     m.addBody(block)
-    # the slider's x along ground's y: both offset frames turned by pi/2 about z
-    j = osim.SliderJoint("hang", m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), block, V(0, 0, 0),
-                         V(0, 0, math.pi / 2))
-    m.addJoint(j)
-    c = j.upd_coordinates(0)
-    c.setName("block_ty")
-    base._range(c, -1.0, -0.1, -0.35)
+    base._vertical_slider(m, "hang", block, "block_ty", -1.0, -0.1, -0.35)
     base._muscle(m, "muscle", [("o", m.getGround(), (0, 0, 0)), ("i", block, (0, 0.1, 0))])
     return base._write(m, folder)
 
@@ -58,12 +51,10 @@ def reversed_knee(folder) -> Path:
     shank = osim.Body("shank", 10.0, V(0, 0, 0), osim.Inertia(0.2, 0.006, 0.2))
     for b in (pelvis, thigh, shank):
         m.addBody(b)
-    slider = osim.SliderJoint("slider", m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), pelvis, V(0, 0, 0),
-                              V(0, 0, math.pi / 2))
+    base._vertical_slider(m, "slider", pelvis, "y", 0.0, 2.0, 1.0)
     hip = osim.PinJoint("hip", pelvis, V(0, 0, 0), V(0, 0, 0), thigh, V(0, 0.25, 0), V(0, 0, 0))
     knee = osim.PinJoint("knee", shank, V(0, 0.25, 0), V(0.1, 0, 0), thigh, V(0, -0.25, 0), V(0, 0, 0))
-    for j, name, lo, hi, default in ((slider, "y", 0.0, 2.0, 1.0), (hip, "hip_flexion", -1.5, 1.9, 0.35),
-                                     (knee, "knee_flexion", 0.2, 2.4, 0.75)):
+    for j, name, lo, hi, default in ((hip, "hip_flexion", -1.5, 1.9, 0.35), (knee, "knee_flexion", 0.2, 2.4, 0.75)):
         m.addJoint(j)
         j.upd_coordinates(0).setName(name)
         base._range(j.upd_coordinates(0), lo, hi, default)
