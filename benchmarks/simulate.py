@@ -41,8 +41,8 @@ STAGES = ("step", "position", "velocity", "actuation", "constraint", "advance", 
           "pos_inertia", "pos_collision", "pos_make")
 
 
-def step_profile(m, d, steps: int = PEER_STEPS, warmup: int = WARMUP, ctrl=None) -> dict:
-    """Realtime factor and MuJoCo's own per-stage timers (us per step) of `steps` steps from d."""
+def _warm(m, d, ctrl, warmup: int) -> None:
+    """`warmup` steps, then MuJoCo's timers zeroed: what is measured starts here."""
     import mujoco
 
     for _ in range(warmup):
@@ -51,24 +51,44 @@ def step_profile(m, d, steps: int = PEER_STEPS, warmup: int = WARMUP, ctrl=None)
         mujoco.mj_step(m, d)
     for i in range(int(mujoco.mjtTimer.mjNTIMER)):
         d.timer[i].duration, d.timer[i].number = 0.0, 0
+
+
+def _timed_steps(m, d, ctrl, n: int) -> tuple[float, float]:
+    """Wall and CPU seconds of `n` mj_step calls (the controller's time left out)."""
+    import mujoco
+
     wall = cpu = 0.0
-    for _ in range(steps):
+    for _ in range(n):
         if ctrl is not None:
             d.ctrl[:] = ctrl(d)
         t0, c0 = time.perf_counter(), time.process_time()
         mujoco.mj_step(m, d)
         wall += time.perf_counter() - t0
         cpu += time.process_time() - c0
+    return wall, cpu
+
+
+def _figures(m, d, n: int, wall: float, cpu: float) -> dict:
+    """Realtime factors and MuJoCo's own per-stage timers (us per step) of `n` steps that took
+    `wall` and `cpu` seconds."""
+    import mujoco
+
     timers = {mujoco.mjtTimer(i).name.replace("mjTIMER_", "").lower(): d.timer[i].duration / max(d.timer[i].number, 1) * 1e6
               for i in range(int(mujoco.mjtTimer.mjNTIMER)) if d.timer[i].number}
     warned = [mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number]
     return {"nv": int(m.nv), "nu": int(m.nu), "dt_ms": float(m.opt.timestep * 1e3),
-            "realtime_factor": steps * m.opt.timestep / wall, "us_per_step": wall / steps * 1e6,
+            "realtime_factor": n * m.opt.timestep / wall, "us_per_step": wall / n * 1e6,
             # the same on this process's CPU time: what the machine's load (other processes on its
             # cores) takes out of the wall-clock figure
-            "realtime_factor_cpu": steps * m.opt.timestep / max(cpu, 1e-12),
-            "us_per_step_per_dof": wall / steps * 1e6 / m.nv, "ncon": int(d.ncon), "nM": int(m.nM),
+            "realtime_factor_cpu": n * m.opt.timestep / max(cpu, 1e-12),
+            "us_per_step_per_dof": wall / n * 1e6 / m.nv, "ncon": int(d.ncon), "nM": int(m.nM),
             "per_step_us": {k: timers[k] for k in STAGES if k in timers}, "warnings": warned}
+
+
+def step_profile(m, d, steps: int = PEER_STEPS, warmup: int = WARMUP, ctrl=None) -> dict:
+    """Realtime factor and MuJoCo's own per-stage timers (us per step) of `steps` steps from d."""
+    _warm(m, d, ctrl, warmup)
+    return _figures(m, d, steps, *_timed_steps(m, d, ctrl, steps))
 
 
 ROUNDS = 10  # the models take turns, PEER_STEPS / ROUNDS steps each, so the machine's load falls on all alike
@@ -77,40 +97,19 @@ ROUNDS = 10  # the models take turns, PEER_STEPS / ROUNDS steps each, so the mac
 def interleaved(setups: dict, steps: int = PEER_STEPS, warmup: int = WARMUP, rounds: int = ROUNDS) -> dict:
     """step_profile's figures for every (m, d, ctrl) in `setups`, measured in turns: on a shared machine
     a load that comes and goes then slows every model alike instead of whichever ran at the time."""
-    import mujoco
-
     acc = {}
     for name, (m, d, ctrl) in setups.items():
-        for _ in range(warmup):
-            if ctrl is not None:
-                d.ctrl[:] = ctrl(d)
-            mujoco.mj_step(m, d)
-        for i in range(int(mujoco.mjtTimer.mjNTIMER)):
-            d.timer[i].duration, d.timer[i].number = 0.0, 0
+        _warm(m, d, ctrl, warmup)
         acc[name] = [0.0, 0.0]
     per = max(1, steps // rounds)
     for _ in range(rounds):
         for name, (m, d, ctrl) in setups.items():
-            for _ in range(per):
-                if ctrl is not None:
-                    d.ctrl[:] = ctrl(d)
-                t0, c0 = time.perf_counter(), time.process_time()
-                mujoco.mj_step(m, d)
-                acc[name][0] += time.perf_counter() - t0
-                acc[name][1] += time.process_time() - c0
-    out = {}
+            wall, cpu = _timed_steps(m, d, ctrl, per)
+            acc[name][0] += wall
+            acc[name][1] += cpu
     n = per * rounds
-    for name, (m, d, ctrl) in setups.items():
-        wall, cpu = acc[name]
-        timers = {mujoco.mjtTimer(i).name.replace("mjTIMER_", "").lower(): d.timer[i].duration / max(d.timer[i].number, 1) * 1e6
-                  for i in range(int(mujoco.mjtTimer.mjNTIMER)) if d.timer[i].number}
-        warned = [mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number]
-        out[name] = {"nv": int(m.nv), "nu": int(m.nu), "dt_ms": float(m.opt.timestep * 1e3),
-                     "realtime_factor": n * m.opt.timestep / wall, "realtime_factor_cpu": n * m.opt.timestep / max(cpu, 1e-12),
-                     "us_per_step": wall / n * 1e6, "us_per_step_per_dof": wall / n * 1e6 / m.nv, "ncon": int(d.ncon),
-                     "nM": int(m.nM), "per_step_us": {k: timers[k] for k in STAGES if k in timers}, "warnings": warned,
-                     "steps": n, "rounds": rounds}
-    return out
+    return {name: {**_figures(m, d, n, *acc[name]), "steps": n, "rounds": rounds}
+            for name, (m, d, ctrl) in setups.items()}
 
 
 def rodent():
