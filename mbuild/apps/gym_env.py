@@ -41,6 +41,7 @@ import numpy as np  # noqa: E402
 from gymnasium import spaces  # noqa: E402
 
 from mbuild.apps.api import load, muscle_state  # noqa: E402
+from mbuild.engines.mujoco_render import offscreen_renderer  # noqa: E402
 
 # one env step: 10 ms of simulated time (100 decisions a second, dm_control's rodent tasks' control
 # rate order), as frame_skip = CONTROL_PERIOD / the model's timestep, so that a recipe's timestep
@@ -162,7 +163,7 @@ class MouseEnv(gymnasium.Env):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._renderer = offscreen_renderer(self.model, (self.height, self.width), self.build.folder)
         self._renderer.update_scene(self.data, camera=self.camera)
         return self._renderer.render()
 
