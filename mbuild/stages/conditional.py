@@ -22,7 +22,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, Model, Waypoint
-from mbuild.core.kinematics import Kinematics, MusclePaths, moment_arm_bar
+from mbuild.core.kinematics import Kinematics, moment_arm_bar
 
 N_SWEEP = 31  # not the validation's 21 (they share 11): the fit also sees between the points it is checked at
 LENGTH_WEIGHT = 0.3  # lengths count less than moment arms (as in io/wrapping.py)
@@ -203,16 +203,16 @@ def _choose_fit(model: Model, m, points: list[dict], sample: dict, index: dict) 
     single = ([_chebyshev(model, p) for p in points], rms0, rms)
     if all(len(t) == 1 for t in every):
         return rms0, rms
-    score_single = _score(model, m, sample)
+    score_single = _score(model, m, points, sample, index)
     for p, terms in zip(points, every):
         p["terms"] = terms
         _set_coefs(model, p, np.zeros(3 * (DEGREE + 1) * len(terms)))  # from the fixed point, as the single fit
     _fit_muscle(model, m, points, sample, index)
-    score_multi = _score(model, m, sample)
+    score_multi = _score(model, m, points, sample, index)
     lost = any(score_single[0][g] and not score_multi[0][g] for g in score_single[0] if g < N_GROUP)
     better = (score_multi[1], -score_multi[2]) > (score_single[1], -score_single[2])
     if better and not lost:
-        r = _score(model, m, {k: v[sweep_rows] for k, v in sample.items()})[3]
+        r = _score(model, m, points, {k: v[sweep_rows] for k, v in sample.items()}, index)[3]
         return rms0, r
     for p, terms, theta in zip(points, every, single[0]):
         _set_coefs(model, p, np.concatenate([theta, np.zeros(3 * (DEGREE + 1) * (len(terms) - 1))]))
@@ -234,12 +234,10 @@ def _drop_unused(model: Model, m, points: list[dict]) -> None:
             m.waypoints[p["index"]] = Waypoint(p["terms"][0][1], np.zeros(3))
 
 
-def _score(model: Model, m, sample: dict) -> tuple[dict, int, float, float]:
+def _score(model: Model, m, points: list[dict], sample: dict, index: dict) -> tuple[dict, int, float, float]:
     """Per group (a sweep, or a coordinate's combined rows) whether its moment arms are within the
     bar; how many combined groups are; their error summed in bars (squared); the RMS error over all."""
-    kin = Kinematics(model, only=[w.body for w in m.waypoints])
-    L, dL = MusclePaths(kin, [m]).lengths_and_derivatives(sample["Q"])
-    r = -dL[np.arange(len(sample["Q"])), 0, sample["cols"]]
+    r, _ = _Frames(model, m, points, sample["Q"], sample["cols"], index).path(model, points)
     d = r - sample["r"]
     within, n, err = {}, 0, 0.0
     for g in np.unique(sample["groups"]):
@@ -251,6 +249,83 @@ def _score(model: Model, m, sample: dict) -> tuple[dict, int, float, float]:
             n += int(e <= bar)
             err += (e / bar) ** 2
     return within, n, err, float(np.sqrt(np.mean(d ** 2)))
+
+
+H = 1e-7  # rad or m: the step along each row's coordinate that gives the bones' frames their rates
+
+
+def _basis(model: Model, p: dict, Q: np.ndarray, cols: np.ndarray, index: dict) -> tuple[list, list]:
+    """Per carrier of `p`, its Chebyshev basis at the poses `Q`, and the basis's rate along each row's
+    coordinate (zero where that is not the carrier's): the displacement and its rate are linear in
+    the coefficients."""
+    Bs, Ds = [], []
+    for coord, _ in p["terms"]:
+        lo, hi = _driver_range(model, coord)
+        x = Q[:, index[coord]]
+        u = (2 * x - lo - hi) / (hi - lo) if hi > lo else np.zeros_like(x)
+        scale = 2.0 / (hi - lo) if hi > lo else 0.0
+        on = (cols == index[coord]).astype(float)
+        Bs.append(np.polynomial.chebyshev.chebvander(u, DEGREE))
+        Ds.append(np.stack([np.polynomial.chebyshev.chebval(u, np.polynomial.chebyshev.chebder(np.eye(DEGREE + 1)[k]))
+                            for k in range(DEGREE + 1)], axis=1) * (scale * on)[:, None])
+    return Bs, Ds
+
+
+class _Frames:
+    """One muscle's waypoints at the poses `Q` with every carrier of the muscle at its point's
+    location (slides at zero), and the same with each row's coordinate moved by H. The bones do not
+    move while carriers are fitted, so their kinematics is computed once a fit, not once a point and
+    pass (two thirds of the wrist's conversion time): a carrier's waypoint is its bone's point
+    shifted by the bone's rotation of the point's displacement (carriers slide, never turn)."""
+
+    def __init__(self, model: Model, m, points: list[dict], Q: np.ndarray, cols: np.ndarray, index: dict):
+        saved = [_chebyshev(model, p) for p in points]
+        for p, t in zip(points, saved):
+            _set_coefs(model, p, np.zeros_like(t))
+        self.kin = Kinematics(model, only=[w.body for w in m.waypoints])  # the muscle's bones alone
+        Qh = np.array(Q, float)
+        Qh[np.arange(len(Q)), cols] += H
+        self.frames = [self.kin.forward(Q), self.kin.forward(Qh)]
+        for p, t in zip(points, saved):
+            _set_coefs(model, p, t)
+        body = np.array([self.kin.index[w.body] for w in m.waypoints])
+        local = np.array([w.point for w in m.waypoints], float)
+        self.X = [np.einsum("pwij,wj->pwi", R[:, body], local) + P[:, body] for R, P in self.frames]
+        self.Q, self.cols, self.index = Q, cols, index
+        self._bases: dict = {}
+
+    def basis(self, model: Model, p: dict) -> tuple[list, list]:
+        key = (p["index"], tuple(c for c, _ in p["terms"]))
+        if key not in self._bases:
+            self._bases[key] = _basis(model, p, self.Q, self.cols, self.index)
+        return self._bases[key]
+
+    def positions(self, model: Model, points: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+        """The waypoints (P, W, 3) at Q and at Q moved by H, the carriers at their current polynomials."""
+        Xq, Xh = (x.copy() for x in self.X)
+        (R, _), (Rh, _) = self.frames
+        for p in points:
+            Bs, Ds = self.basis(model, p)
+            T = _chebyshev(model, p).reshape(len(Bs), 3, DEGREE + 1)
+            d = sum(B @ t.T for B, t in zip(Bs, T))
+            dd = sum(D @ t.T for D, t in zip(Ds, T))
+            bi, j = self.kin.index[p["body"]], p["index"]
+            Xq[:, j] += np.einsum("pij,pj->pi", R[:, bi], d)
+            Xh[:, j] += np.einsum("pij,pj->pi", Rh[:, bi], d + H * dd)
+        return Xq, Xh
+
+    def lengths(self, model: Model, points: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+        """The path's length at each pose and its rate along the row's coordinate."""
+        Xq, Xh = self.positions(model, points)
+        seg, segh = np.diff(Xq, axis=1), np.diff(Xh, axis=1)
+        n = np.linalg.norm(seg, axis=2)
+        u = seg / np.maximum(n, 1e-12)[..., None]  # a carrier on its neighbour: no direction there
+        return n.sum(axis=1), np.einsum("pwi,pwi->p", u, (segh - seg) / H)
+
+    def path(self, model: Model, points: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+        """The moment arm (-dL/dq about the row's coordinate) and length at each pose."""
+        L, dL = self.lengths(model, points)
+        return -dL, L
 
 
 def _fit_muscle(model: Model, m, points: list[dict], sample: dict, index: dict) -> tuple[float, float]:
@@ -265,12 +340,10 @@ def _fit_muscle(model: Model, m, points: list[dict], sample: dict, index: dict) 
         weight[rows] = 1.0 / moment_arm_bar(float(np.max(np.abs(target_r[rows]))))
         if g >= N_GROUP:
             weight[rows] *= np.sqrt(COMBINED_WEIGHT * N_SWEEP / rows.sum())
-    kin = Kinematics(model, only=[w.body for w in m.waypoints])  # the muscle's bones alone
-    paths = MusclePaths(kin, [m])
+    frames = _Frames(model, m, points, Q, cols, index)
 
     def moment_arms():
-        L, dL = paths.lengths_and_derivatives(Q)
-        return -dL[np.arange(len(Q)), 0, cols], L[:, 0]
+        return frames.path(model, points)
 
     def cost():
         r, L = moment_arms()
@@ -284,11 +357,11 @@ def _fit_muscle(model: Model, m, points: list[dict], sample: dict, index: dict) 
     # starts: the fixed points, and OpenSim's path (each point where OpenSim puts it: on the straight
     # segment between its active neighbours while inactive) in two forms; the lowest cost wins (a
     # quartic cannot switch a point off, so which compromise fits best differs from muscle to muscle)
-    for start in (zero, *(straight_start(model, kin, m, points, Q, index, onto) for onto in (False, True))):
+    for start in (zero, *(straight_start(model, frames.kin, m, points, Q, index, onto) for onto in (False, True))):
         for p, theta in zip(points, start):
             _set_coefs(model, p, theta)
         for k in [k for _ in range(PASSES) for k in range(len(points))]:
-            _fit_point(model, kin, paths, m, points[k], Q, cols, weight, target_r, target_L, index)
+            _fit_point(model, frames, m, points, points[k], Q, cols, weight, target_r, target_L, index)
         c = cost()
         if c < best[0]:
             best = (c, [_chebyshev(model, p) for p in points])
@@ -298,47 +371,28 @@ def _fit_muscle(model: Model, m, points: list[dict], sample: dict, index: dict) 
     return rms0, float(np.sqrt(np.mean((r - target_r) ** 2)))
 
 
-def _fit_point(model: Model, kin, paths, m, p: dict, Q, cols, weight, target_r, target_L, index) -> None:
+def _fit_point(model: Model, frames, m, points: list[dict], p: dict, Q, cols, weight, target_r, target_L,
+               index) -> None:
     """One point's slides, the others as fitted so far: the path's length and moment arm as closed
     forms of the point's displacement (the segments to its neighbours), so the fit costs no kinematics.
     The displacement is the sum of its carriers' (one polynomial in each carrier's coordinate)."""
-    dofs = [f"{carrier}_{a}" for _, carrier in p["terms"] for a in "xyz"]
     theta0 = _chebyshev(model, p)
-    for dof in dofs:
-        model.couplings[dof].coefs = np.zeros(DEGREE + 1)
+    _set_coefs(model, p, np.zeros_like(theta0))
     j = p["index"]
-    L0, dL0 = paths.lengths_and_derivatives(Q)
-    L0, dL0 = L0[:, 0], dL0[np.arange(len(Q)), 0, cols]
-    bi = kin.index[p["body"]]
-    h = 1e-7
-    Qh = Q.copy()
-    Qh[np.arange(len(Q)), cols] += h
-
-    def neighbours(QQ):
-        R, P = kin.forward(QQ)
-        out = []
-        for k in (j - 1, j + 1):
-            if 0 <= k < len(m.waypoints):
-                w = m.waypoints[k]
-                x = np.einsum("pij,j->pi", R[:, kin.index[w.body]], w.point) + P[:, kin.index[w.body]]
-                out.append(np.einsum("pji,pj->pi", R[:, bi], x - P[:, bi]))  # in the body's frame
-        return out
-
-    nb, nbh = neighbours(Q), neighbours(Qh)
-    dnb = [(y - x) / h for x, y in zip(nb, nbh)]
+    L0, dL0 = frames.lengths(model, points)
+    Xq, Xh = frames.positions(model, points)
+    (R, P), (Rh, Ph) = frames.frames
+    bi = frames.kin.index[p["body"]]
+    nb, dnb = [], []
+    for k in (j - 1, j + 1):
+        if 0 <= k < len(m.waypoints):  # in the body's frame, and its rate along the row's coordinate
+            x = np.einsum("pji,pj->pi", R[:, bi], Xq[:, k] - P[:, bi])
+            xh = np.einsum("pji,pj->pi", Rh[:, bi], Xh[:, k] - Ph[:, bi])
+            nb.append(x)
+            dnb.append((xh - x) / H)
     c0 = np.asarray(p["location"], float)
-    # the displacement and its rate are linear in the Chebyshev coefficients: per carrier a basis
-    # in its coordinate, and its rate where that coordinate is the row's
-    Bs, Ds = [], []
-    for coord, _ in p["terms"]:
-        lo, hi = _driver_range(model, coord)
-        x = Q[:, index[coord]]
-        u = (2 * x - lo - hi) / (hi - lo) if hi > lo else np.zeros_like(x)
-        scale = 2.0 / (hi - lo) if hi > lo else 0.0
-        on = (cols == index[coord]).astype(float)
-        Bs.append(np.polynomial.chebyshev.chebvander(u, DEGREE))
-        Ds.append(np.stack([np.polynomial.chebyshev.chebval(u, np.polynomial.chebyshev.chebder(np.eye(DEGREE + 1)[k]))
-                            for k in range(DEGREE + 1)], axis=1) * (scale * on)[:, None])
+    # the displacement and its rate are linear in the Chebyshev coefficients
+    Bs, Ds = frames.basis(model, p)
     nt = len(Bs)
 
     def displacement(theta):
@@ -484,11 +538,10 @@ def _set_coefs(model: Model, p: dict, theta: np.ndarray) -> None:
     (per carrier, x, y, z, each DEGREE + 1)."""
     theta = theta.reshape(len(p["terms"]), 3, DEGREE + 1)
     for (coord, carrier), T in zip(p["terms"], theta):
-        span = _driver_range(model, coord)
+        lo, hi = _driver_range(model, coord)
+        to_power = _to_power(lo, hi) if hi > lo else np.eye(DEGREE + 1)
         for k, a in enumerate("xyz"):
-            cheb = np.polynomial.Chebyshev(T[k], domain=span)
-            coefs = cheb.convert(kind=np.polynomial.Polynomial).coef
-            model.couplings[f"{carrier}_{a}"].coefs = np.pad(coefs, (0, DEGREE + 1 - len(coefs)))
+            model.couplings[f"{carrier}_{a}"].coefs = to_power @ T[k]
 
 
 def _chebyshev(model: Model, p: dict) -> np.ndarray:
@@ -496,11 +549,27 @@ def _chebyshev(model: Model, p: dict) -> np.ndarray:
     out = []
     for coord, carrier in p["terms"]:
         lo, hi = _driver_range(model, coord)
+        to_cheb = np.linalg.inv(_to_power(lo, hi)) if hi > lo else np.eye(DEGREE + 1)
         for a in "xyz":
-            poly = np.polynomial.Polynomial(model.couplings[f"{carrier}_{a}"].coefs)
-            c = poly.convert(kind=np.polynomial.Chebyshev, domain=(lo, hi)).coef if hi > lo else poly.coef
-            out.append(np.pad(c, (0, DEGREE + 1 - len(c))))
+            out.append(to_cheb @ np.asarray(model.couplings[f"{carrier}_{a}"].coefs, float))
     return np.concatenate(out)
+
+
+_POWER: dict[tuple[float, float], np.ndarray] = {}
+
+
+def _to_power(lo: float, hi: float) -> np.ndarray:
+    """The matrix taking Chebyshev coefficients over [lo, hi] to power-series ones (numpy's
+    Chebyshev.convert, column by column, once per range: converting per call cost the wrist's fit
+    a fifth of its time)."""
+    key = (float(lo), float(hi))
+    if key not in _POWER:
+        cols = []
+        for k in range(DEGREE + 1):
+            c = np.polynomial.Chebyshev(np.eye(DEGREE + 1)[k], domain=key).convert(kind=np.polynomial.Polynomial).coef
+            cols.append(np.pad(c, (0, DEGREE + 1 - len(c))))
+        _POWER[key] = np.stack(cols, axis=1)
+    return _POWER[key]
 
 
 def _driver_range(model: Model, name: str) -> tuple[float, float]:
