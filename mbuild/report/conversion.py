@@ -154,8 +154,18 @@ def combined_row(result: dict) -> list[str]:
         return []
     n, k = len(cb["pairs"]), cb["pairs_within_bar"]
     pct = f"{100.0 * k / n:.1f} %" if n else "n/a"
-    return [f"| the same at {cb['n_poses']} random combined poses (seed {cb['seed']}), against OpenSim's "
+    rows = [f"| the same at {cb['n_poses']} random combined poses (seed {cb['seed']}), against OpenSim's "
             f"-dL/dq by central differences | {k} of {n} ({pct}) |"]
+    far = [p for p in cb["pairs"] if p.get("out_of_reach")]
+    if far:
+        rows.append("| of those outside, out of reach of any continuous path (OpenSim's length jumps where a "
+                    "conditional path point switches: RMS >= sqrt(mean J^2) / range > bar) | "
+                    f"{len(far)}: " + ", ".join(f"{p['muscle']} x {p['coordinate']} (>= "
+                                                f"{1e3 * p['continuity_bound_m']:.2f} mm, bar {1e3 * p['bar_m']:.2f})"
+                                                for p in far) + " |")
+        rows.append(f"| within the bar of the pairs a continuous path can reach | {k} of {n - len(far)} "
+                    f"({100.0 * k / max(n - len(far), 1):.1f} %) |")
+    return rows
 
 
 def dLdq_row(result: dict) -> list[str]:

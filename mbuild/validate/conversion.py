@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.kinematics import BAR_FLOOR, BAR_FRACTION
+from mbuild.validate.continuity import continuity_bounds
 from mbuild.validate.twin import Twin, rotation_angle
 
 BAR_RELATIVE, BAR_ABSOLUTE = BAR_FRACTION, BAR_FLOOR  # the one bar (core.kinematics), under this report's names
@@ -45,6 +46,7 @@ def compare(osim_path, mjcf_path, n_poses: int = 20, n_sweep: int = 21, seed: in
     result["combined"] = combined
     result["counts"]["pairs_combined"] = len(combined["pairs"])
     result["counts"]["pairs_within_bar_combined"] = combined["pairs_within_bar"]
+    result["counts"]["pairs_out_of_reach_combined"] = combined["pairs_out_of_reach"]
     return result, muscles["curves"]
 
 
@@ -433,5 +435,11 @@ def compare_combined(twin: Twin, pairs: list[dict], n_poses: int, seed: int, pro
                     "within_bar": rms <= bar, "max_dr_m": float(np.max(np.abs(d))) if np.all(np.isfinite(d))
                     else float("inf")})
     out.sort(key=lambda p: (p["muscle"], p["coordinate"]))
+    # a pair outside the bar may be out of reach of any continuous path (validate.continuity)
+    bounds = continuity_bounds(twin, [(p["muscle"], p["coordinate"]) for p in out if not p["within_bar"]], poses)
+    for p in out:
+        p["continuity_bound_m"] = bounds.get((p["muscle"], p["coordinate"]))
+        p["out_of_reach"] = bool(p["continuity_bound_m"] is not None and p["continuity_bound_m"] > p["bar_m"])
     return {"n_poses": len(poses), "seed": seed + 1, "pairs": out,
-            "pairs_within_bar": sum(p["within_bar"] for p in out)}
+            "pairs_within_bar": sum(p["within_bar"] for p in out),
+            "pairs_out_of_reach": sum(p["out_of_reach"] for p in out)}

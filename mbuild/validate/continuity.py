@@ -1,0 +1,87 @@
+"""What no continuous path can reach: OpenSim's path length jumps where a ConditionalPathPoint
+switches in or out away from the straight path, and a MuJoCo tendon's length is continuous in the
+joints.
+
+Along a line through a pose (one coordinate over its range [lo, hi], the others held), the integral
+of any continuous path's moment-arm error (r = -dL/dq) is the sum J of OpenSim's length jumps on that
+line: the smooth parts cancel. By Cauchy-Schwarz the RMS error along the line, the coordinate
+uniform, is at least |J| / (hi - lo); over lines through uniformly random poses, at least
+sqrt(mean J^2) / (hi - lo). A pair whose bound is above its bar is out of reach of any continuous
+path, whatever the conversion fits (Gait2354's psoas: P3 drops at a hip flexion of -90 deg with the
+path 19.5 mm shorter, over a 240 deg range)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+N_LINE = 21  # samples along a line; an interval whose length change its moment arms do not explain is bisected
+JUMP = 2e-5  # m: an interval's unexplained length change taken for a jump (smooth ones here: < 1e-6)
+BISECT = 16  # halvings of an interval with a jump: it is then 1e-6 of the range wide
+
+
+def conditional_muscles(twin) -> set[str]:
+    """The muscles whose OpenSim path has a ConditionalPathPoint (the only source of a jump)."""
+    ms = twin.os.getMuscles()
+    out = set()
+    for i in range(ms.getSize()):
+        ps = ms.get(i).getGeometryPath().getPathPointSet()
+        if any(ps.get(k).getConcreteClassName() == "ConditionalPathPoint" for k in range(ps.getSize())):
+            out.add(ms.get(i).getName())
+    return out
+
+
+def continuity_bounds(twin, pairs: list[tuple[str, str]], poses: list[dict]) -> dict[tuple[str, str], float]:
+    """For each (muscle, coordinate) of `pairs` whose muscle has a ConditionalPathPoint, the lower bound
+    (m) on any continuous path's RMS moment-arm error at uniformly random poses, from the lines
+    through `poses` (values of the independent coordinates). OpenSim's moment arm is its
+    computeMomentArm, which is -dL/dq off the jumps for a path of points (no wrapping)."""
+    ms = twin.os.getMuscles()
+    with_points = conditional_muscles(twin)
+    by_coord: dict[str, list[str]] = {}
+    for muscle, coord in pairs:
+        if muscle in with_points and ms.get(muscle).getGeometryPath().getWrapSet().getSize() == 0:
+            by_coord.setdefault(coord, []).append(muscle)
+    out = {}
+    for coord, names in sorted(by_coord.items()):
+        co = twin.coords[coord]
+        lo, hi = co.lower, co.upper
+        if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo) or not poses:
+            continue
+        muscles = [ms.get(n) for n in names]
+        obj = twin.coord_obj[coord]
+        J2 = np.zeros(len(names))
+        for values in poses:
+            def at(x: float, values=values) -> tuple[np.ndarray, np.ndarray]:
+                twin.pose({**values, coord: float(x)})
+                return (np.array([m.getLength(twin.state) for m in muscles]),
+                        np.array([m.computeMomentArm(twin.state, obj) for m in muscles]))
+
+            xs = np.linspace(lo, hi, N_LINE)
+            samples = [at(x) for x in xs]
+            J = np.zeros(len(names))
+            for a, b, A, B in zip(xs[:-1], xs[1:], samples[:-1], samples[1:]):
+                gap = _unexplained(a, b, A, B)
+                for k in np.flatnonzero(np.abs(gap) > JUMP):
+                    J[k] += _jump(at, int(k), a, b, A, B)
+            J2 += J ** 2
+        for n, bound in zip(names, np.sqrt(J2 / len(poses)) / (hi - lo)):
+            out[(n, coord)] = float(bound)
+    return out
+
+
+def _unexplained(a: float, b: float, A, B) -> np.ndarray:
+    """The length change over [a, b] that the moment arms (trapezoids of -dL/dq) do not account for."""
+    return B[0] - A[0] + 0.5 * (A[1] + B[1]) * (b - a)
+
+
+def _jump(at, k: int, a: float, b: float, A, B) -> float:
+    """Muscle k's length jump within [a, b]: the interval halved BISECT times, each time keeping the
+    half whose length change its moment arms do not explain, then that half's unexplained change."""
+    for _ in range(BISECT):
+        m = 0.5 * (a + b)
+        M = at(m)
+        if abs(_unexplained(a, m, A, M)[k]) >= abs(_unexplained(m, b, M, B)[k]):
+            b, B = m, M
+        else:
+            a, A = m, M
+    return float(_unexplained(a, b, A, B)[k])
