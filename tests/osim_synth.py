@@ -303,17 +303,19 @@ def pathpoint(folder):
     return _write(m, folder)
 
 
-def conditional(folder):
+def conditional(folder, name: str = "conditional", off_path: float = 0.0):
     """A ConditionalPathPoint on the lower body, active over the upper half of the elbow's range. It
     is placed on the straight path at the switch (as OpenSim's own models place theirs), so the path
-    length is continuous there and the point bends the path outward beyond it, like a wrap."""
-    m = _model("conditional")
+    length is continuous there and the point bends the path outward beyond it, like a wrap; moved
+    `off_path` (m) outward, the length jumps at the switch."""
+    m = _model(name)
     upper, lower = _pin_arm(m, m.getGround())
     switch = 1.0
     via, insertion, joint = np.array([-0.025, -0.28, 0.0]), np.array([-0.02, -0.03, 0.0]), np.array([0.0, -0.3, 0.0])
     c, s = math.cos(switch), math.sin(switch)
     Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     on_path = via + 0.5 * (joint + Rz @ insertion - via)  # midway along the straight path, upper frame
+    on_path = on_path + np.array([-off_path, 0.0, 0.0])  # outward: the extensor runs on the -x side
     cp = osim.ConditionalPathPoint()
     cp.setName("c")
     cp.setParentFrame(lower)
@@ -324,6 +326,12 @@ def conditional(folder):
     _muscle(m, "extensor", [("o", upper, (-0.02, -0.1, 0.0)), ("v", upper, tuple(via)), cp,
                             ("i", lower, tuple(insertion))])
     return _write(m, folder)
+
+
+def conditional_jump(folder):
+    """`conditional` with its point 15 mm off the straight path at the switch: the length jumps there,
+    as Gait2354's psoas does at a hip flexion of -90 deg."""
+    return conditional(folder, "conditional_jump", 0.015)
 
 
 def conditional_wrist(folder):
@@ -438,9 +446,11 @@ def wrap_ground(folder):
 
 BUILDERS = {f.__name__: f for f in (
     custom_linear, custom_polynomial, custom_simmspline, custom_multiplier, pin_offset, slider, universal,
-    ball, gimbal, planar, free, weld_root, coupler, locked, pathpoint, conditional, conditional_wrist, moving,
+    ball, gimbal, planar, free, weld_root, coupler, locked, pathpoint, conditional, conditional_jump,
+    conditional_wrist, moving,
     wrap_cylinder, wrap_sphere, wrap_ground)}
-MODELS = list(BUILDERS)
+# every pair within the bar; not conditional_jump, out of reach by construction (tests/test_continuity.py)
+MODELS = [n for n in BUILDERS if n != "conditional_jump"]
 # conversions that need no approximation of the kinematics: every body frame must agree with OpenSim
 # to round-off (a SimmSpline becomes a fitted polynomial; the rest are exact in MuJoCo)
 EXACT = [n for n in MODELS if n != "custom_simmspline"]

@@ -318,6 +318,20 @@ def moment_arm_bar(peak: float) -> float:
     return max(BAR_FRACTION * peak, BAR_FLOOR)
 
 
+JUMP = 2e-5  # m: an interval's length change its moment arms leave unexplained, taken for a jump
+
+
+def length_jumps(x: np.ndarray, L: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Per interval of ascending samples `x` of one coordinate, the path's length change that its
+    moment arms r = -dL/dq (trapezoids) leave unexplained: a jump (a conditional path point switching
+    off the straight path) where above JUMP, else zero. Their sum J over a coordinate's range [lo, hi]
+    bounds any continuous path's RMS moment-arm error there from below by |J| / (hi - lo)."""
+    L, r = np.asarray(L, float), np.asarray(r, float)
+    dx = np.diff(np.asarray(x, float)).reshape(-1, *[1] * (L.ndim - 1))  # samples along axis 0
+    gap = np.diff(L, axis=0) + 0.5 * (r[1:] + r[:-1]) * dx
+    return np.where(np.abs(gap) > JUMP, gap, 0.0)
+
+
 def length_ranges(model: Model) -> dict[str, tuple[float, float]]:
     """Each muscle's min and max l_mt over its spanned DoFs' ranges (MuJoCo's `lengthrange`)."""
     kin = Kinematics(model)

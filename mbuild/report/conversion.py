@@ -182,7 +182,8 @@ def _v(x) -> str:
     return "(" + ", ".join(f"{float(v):.4g}" for v in x) + ")"
 
 
-CAUSES = (("wrapping", "wrapping"), ("conditional path point", "conditional path point"),
+CAUSES = (("out of reach of any continuous path", "out of reach of any continuous path"),
+          ("wrapping", "wrapping"), ("conditional path point", "conditional path point"),
           ("moving path point", "moving path point"), ("coupled joints", "coupled joints (polynomial)"),
           ("mm longer", "MuJoCo path longer"), ("mm shorter", "MuJoCo path shorter"), ("no MuJoCo", "missing in MuJoCo"))
 
@@ -255,9 +256,9 @@ def write(result: dict, curves: dict, folder: Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     out = []
     cols = ["muscle", "coordinate", "peak_m", "rms_m", "bar_m", "max_dr_m", "within_bar", "myoconverter_pass",
-            "max_dL_m", "mean_dL_m", "problem", "reason"]
+            "max_dL_m", "mean_dL_m", "problem", "continuity_bound_m", "reason"]
     if result["pairs"]:
-        write_csv([{k: p[k] for k in cols} for p in result["pairs"]], folder / "pairs.csv", digits=9)
+        write_csv([{k: p.get(k) for k in cols} for p in result["pairs"]], folder / "pairs.csv", digits=9)
         rows = []
         for p in result["pairs"]:
             cv = curves[(p["muscle"], p["coordinate"])]

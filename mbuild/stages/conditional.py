@@ -7,7 +7,8 @@ that follow the point's coordinate through polynomials (MuJoCo joint equalities,
 
 The polynomials are fitted by least squares so that the muscle's moment arm about every coordinate
 it spans, and lightly its length, match OpenSim's over a sweep of each coordinate's range (the
-others at their defaults), each sweep weighed by the bar its pair is held to. A quartic cannot
+others at their defaults) and at random combined poses, each sweep weighed by the bar its pair is
+held to; a pair whose sweep shows a length jump no continuous path can follow weighs less. A quartic cannot
 switch a point off, so the fit is a compromise, started from three places and kept from the best:
 the fixed point; OpenSim's own path (the point at its location while active, on the straight
 segment between its active neighbours while not); and the same with the inactive point on the
@@ -22,7 +23,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, Model, Waypoint
-from mbuild.core.kinematics import Kinematics, moment_arm_bar
+from mbuild.core.kinematics import Kinematics, length_jumps, moment_arm_bar
 
 N_SWEEP = 31  # not the validation's 21 (they share 11): the fit also sees between the points it is checked at
 LENGTH_WEIGHT = 0.3  # lengths count less than moment arms (as in io/wrapping.py)
@@ -35,6 +36,11 @@ COMBINED_SEED = 7  # not the validation's: the fit is checked at poses it has no
 COMBINED_WEIGHT = 0.5  # the combined rows of one coordinate weigh as this many of its sweeps
 N_GROUP = 1 << 20  # a combined row's group: N_GROUP + its column
 MAX_TERMS = 2  # carriers per point: its own coordinate and up to two that move its neighbours
+# the rows of a coordinate along whose sweep OpenSim's length jumps by more than any continuous path
+# can follow (validate.continuity: |J| / range above the bar) weigh this much: the fit is not spent on
+# what it cannot reach (Gait2354's psoas about hip flexion) at the cost of what it can (the same
+# muscle about adduction and rotation at combined poses: 2 of 4 pairs came within the bar)
+UNREACHABLE_WEIGHT = 0.1
 
 
 def fit_conditional(opensim, osim, state, model: Model, pending: list[dict], notes, min_mass, min_inertia,
@@ -191,18 +197,21 @@ def _opensim_samples(osim, state, model: Model, sweeps: dict[str, list[str]], in
 
 
 def _choose_fit(model: Model, m, points: list[dict], sample: dict, index: dict) -> tuple[float, float]:
-    """One carrier per point (its own coordinate) fitted over the sweeps alone, and the chained
-    carriers (`_terms`) fitted over the sweeps and the combined poses; the chained fit is kept only
+    """One carrier per point (its own coordinate) and the chained carriers (`_terms`), each fitted
+    over the sweeps and the combined poses (over the sweeps alone, a fit that passes them can put a
+    switch between their samples and miss at random poses: Gait2354's psoas); the chained fit is kept only
     where it has more of the muscle's coordinates within the bar at the combined poses (or as many,
     closer) and loses no sweep that the single carrier holds within it. Else the extra carriers go."""
     every = [p["terms"] for p in points]
     sweep_rows = sample["groups"] < N_GROUP
     for p in points:
         p["terms"] = p["terms"][:1]
-    rms0, rms = _fit_muscle(model, m, points, {k: v[sweep_rows] for k, v in sample.items()}, index)
-    single = ([_chebyshev(model, p) for p in points], rms0, rms)
+    _fit_muscle(model, m, points, sample, index)
+    sweeps = {k: v[sweep_rows] for k, v in sample.items()}
+    rms0 = _fixed_rms(model, m, points, sweeps, index)
+    single = ([_chebyshev(model, p) for p in points], rms0, _score(model, m, points, sweeps, index)[3])
     if all(len(t) == 1 for t in every):
-        return rms0, rms
+        return single[1], single[2]
     score_single = _score(model, m, points, sample, index)
     for p, terms in zip(points, every):
         p["terms"] = terms
@@ -219,6 +228,17 @@ def _choose_fit(model: Model, m, points: list[dict], sample: dict, index: dict) 
         p["unused"] = terms[1:]  # identities now; removed once every muscle is fitted (the DoFs' order)
         p["terms"] = terms[:1]
     return single[1], single[2]
+
+
+def _fixed_rms(model: Model, m, points: list[dict], sample: dict, index: dict) -> float:
+    """The moment arms' RMS error over `sample` with every point fixed at its location."""
+    saved = [_chebyshev(model, p) for p in points]
+    for p, t in zip(points, saved):
+        _set_coefs(model, p, np.zeros_like(t))
+    rms = _score(model, m, points, sample, index)[3]
+    for p, t in zip(points, saved):
+        _set_coefs(model, p, t)
+    return rms
 
 
 def _drop_unused(model: Model, m, points: list[dict]) -> None:
@@ -340,6 +360,12 @@ def _fit_muscle(model: Model, m, points: list[dict], sample: dict, index: dict) 
         weight[rows] = 1.0 / moment_arm_bar(float(np.max(np.abs(target_r[rows]))))
         if g >= N_GROUP:
             weight[rows] *= np.sqrt(COMBINED_WEIGHT * N_SWEEP / rows.sum())
+    for g in np.unique(groups[groups < N_GROUP]):
+        rows = np.flatnonzero(groups == g)  # a sweep, in ascending order of its coordinate
+        x = Q[rows, g]
+        J = float(np.sum(length_jumps(x, target_L[rows], target_r[rows])))
+        if abs(J) / max(x[-1] - x[0], 1e-300) > moment_arm_bar(float(np.max(np.abs(target_r[rows])))):
+            weight[cols == g] *= UNREACHABLE_WEIGHT
     frames = _Frames(model, m, points, Q, cols, index)
 
     def moment_arms():

@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-N_LINE = 21  # samples along a line; an interval whose length change its moment arms do not explain is bisected
-JUMP = 2e-5  # m: an interval's unexplained length change taken for a jump (smooth ones here: < 1e-6)
-BISECT = 16  # halvings of an interval with a jump: it is then 1e-6 of the range wide
+from mbuild.core.kinematics import length_jumps
+
+N_LINE = 21  # samples along a line; an interval with a jump (core.kinematics.length_jumps) is bisected
+BISECT = 12  # halvings of such an interval: it is then 1/4096 of its width, the smooth part negligible
 
 
 def conditional_muscles(twin) -> set[str]:
@@ -51,37 +52,39 @@ def continuity_bounds(twin, pairs: list[tuple[str, str]], poses: list[dict]) -> 
         obj = twin.coord_obj[coord]
         J2 = np.zeros(len(names))
         for values in poses:
-            def at(x: float, values=values) -> tuple[np.ndarray, np.ndarray]:
+            def at(x: float, which=muscles, values=values) -> tuple[np.ndarray, np.ndarray]:
                 twin.pose({**values, coord: float(x)})
-                return (np.array([m.getLength(twin.state) for m in muscles]),
-                        np.array([m.computeMomentArm(twin.state, obj) for m in muscles]))
+                return (np.array([m.getLength(twin.state) for m in which]),
+                        np.array([m.computeMomentArm(twin.state, obj) for m in which]))
 
             xs = np.linspace(lo, hi, N_LINE)
             samples = [at(x) for x in xs]
             J = np.zeros(len(names))
             for a, b, A, B in zip(xs[:-1], xs[1:], samples[:-1], samples[1:]):
-                gap = _unexplained(a, b, A, B)
-                for k in np.flatnonzero(np.abs(gap) > JUMP):
-                    J[k] += _jump(at, int(k), a, b, A, B)
+                gap = length_jumps(np.array([a, b]), np.stack([A[0], B[0]]), np.stack([A[1], B[1]]))[0]
+                for k in np.flatnonzero(gap):  # bisected for that muscle alone (the moment arms cost)
+                    J[k] += _jump(lambda x, k=k: at(x, [muscles[k]]), a, b, (A[0][k], A[1][k]), (B[0][k], B[1][k]))
             J2 += J ** 2
         for n, bound in zip(names, np.sqrt(J2 / len(poses)) / (hi - lo)):
             out[(n, coord)] = float(bound)
     return out
 
 
-def _unexplained(a: float, b: float, A, B) -> np.ndarray:
-    """The length change over [a, b] that the moment arms (trapezoids of -dL/dq) do not account for."""
-    return B[0] - A[0] + 0.5 * (A[1] + B[1]) * (b - a)
+def _unexplained(a: float, b: float, A, B) -> float:
+    """The length change over [a, b] that the moment arms (a trapezoid of -dL/dq) do not account for."""
+    return float(B[0] - A[0] + 0.5 * (A[1] + B[1]) * (b - a))
 
 
-def _jump(at, k: int, a: float, b: float, A, B) -> float:
-    """Muscle k's length jump within [a, b]: the interval halved BISECT times, each time keeping the
-    half whose length change its moment arms do not explain, then that half's unexplained change."""
+def _jump(at, a: float, b: float, A, B) -> float:
+    """A muscle's length jump within [a, b] ((length, moment arm) there: A, B): the interval halved
+    BISECT times, each time keeping the half whose length change its moment arms do not explain,
+    then that half's unexplained change."""
     for _ in range(BISECT):
         m = 0.5 * (a + b)
-        M = at(m)
-        if abs(_unexplained(a, m, A, M)[k]) >= abs(_unexplained(m, b, M, B)[k]):
+        L, r = at(m)
+        M = (float(L[0]), float(r[0]))
+        if abs(_unexplained(a, m, A, M)) >= abs(_unexplained(m, b, M, B)):
             b, B = m, M
         else:
             a, A = m, M
-    return float(_unexplained(a, b, A, B)[k])
+    return _unexplained(a, b, A, B)

@@ -194,6 +194,8 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
                 pair["problem"] = "no MuJoCo joint named after the coordinate"
             if not pair["within_bar"] and path_features(twin, muscles[i])["wraps"]:
                 pair["rms_vs_dLdq_m"] = _rms_vs_dLdq(twin, muscles[i], c, grid, r_mj[:, i])
+            if not pair["within_bar"]:  # along the sweep: the line through the default pose
+                pair["continuity_bound_m"] = continuity_bounds(twin, [(n, c.name)], [{}]).get((n, c.name))
             pair["reason"] = "" if pair["within_bar"] else failure_reason(twin, muscles[i], c.name, pair,
                                                                          notes.get(n, ""), coupling_error)
             pairs.append(pair)
@@ -288,6 +290,10 @@ def failure_reason(twin: Twin, muscle, coord: str, pair: dict, note: str,
         return pair["problem"]
     f = path_features(twin, muscle)
     why = []
+    bound = pair.get("continuity_bound_m")
+    if bound is not None and bound > pair["bar_m"]:
+        why.append(f"out of reach of any continuous path: OpenSim's length jumps where a conditional path "
+                   f"point switches (RMS >= {bound * 1e3:.2f} mm over the range)")
     if note:
         why.append(note)
     if f["wraps"]:
