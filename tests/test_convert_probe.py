@@ -260,3 +260,30 @@ def test_schutte_time_constants_from_its_rate(tmp_path):
     mj = mujoco.MjModel.from_xml_path(str(out / "time_constants.xml"))
     assert mj.actuator_dynprm[mj.actuator("thelen").id][:2] == pytest.approx(tau, rel=1e-12)
     assert tau[1] > 5 * tau[0]  # a slow deactivation, not the mouse's 1 ms either way
+
+
+def test_rail_carrier_starts_where_the_follower_is(tmp_path):
+    """A PointOnLineConstraint's carrier starts, in the default state, where the follower point is
+    along the line (OpenSim's 3.x bouncing block: its block 1.1 m up a vertical line). Before, the
+    carrier sat at the line's point and MuJoCo's connect pulled the two together in the first step
+    (the block's carrier at 262 m/s)."""
+    import mujoco
+    import numpy as np
+
+    import osim_synth_forces
+    from mbuild.apps.convert import convert
+
+    src = osim_synth_forces.constrained(tmp_path)  # the railed body 1 m up the line x = 0.9
+    convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "constrained.xml"))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetData(m, d)
+    mujoco.mj_forward(m, d)
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "rail_carrier_slide")
+    assert d.qpos[m.jnt_qposadr[j]] == pytest.approx(1.0, abs=1e-12)
+    s1, s2 = (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"rail_site{k}") for k in (1, 2))
+    assert np.linalg.norm(d.site_xpos[s1] - d.site_xpos[s2]) < 1e-12
+    for _ in range(100):  # 0.1 s: the railed body falls along its line, nothing is yanked
+        mujoco.mj_step(m, d)
+    assert abs(d.qvel[m.jnt_dofadr[j]]) < 2.0, d.qvel[m.jnt_dofadr[j]]
+

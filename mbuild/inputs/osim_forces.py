@@ -492,6 +492,7 @@ def _bushing(opensim, osim, f, model: Model, where) -> str | None:
 
 def constraints(opensim, osim, model: Model, ch) -> list[str]:
     left = []
+    rails = []  # (slide, line body, point, direction, follower body, follower point)
     for c in owned(opensim, osim, "Constraint"):
         kind = c.getConcreteClassName()
         if kind not in CONSTRAINTS:
@@ -535,6 +536,27 @@ def constraints(opensim, osim, model: Model, ch) -> list[str]:
                                                limited=False)])
             model.simulation.setdefault("mujoco", {}).setdefault("dof_armature", {})[f"{carrier}_slide"] = \
                 ch.min_dof_inertia
-            model.equalities.append(Equality(name, "connect", carrier, bf, np.zeros(3),
-                                             of + Rf @ np3(pl.get_point_on_follower()), source=where))
+            follower = of + Rf @ np3(pl.get_point_on_follower())
+            model.equalities.append(Equality(name, "connect", carrier, bf, np.zeros(3), follower, source=where))
+            rails.append((f"{carrier}_slide", bl, point, direction, bf, follower))
+    _rails_at_rest(model, rails)
     return left
+
+
+def _rails_at_rest(model: Model, rails) -> None:
+    """Each PointOnLineConstraint carrier's slide in the default state at the follower point's place
+    along the line (its projection there): left at 0, the carrier sat at the line's point while the
+    follower was elsewhere on the line (OpenSim's 3.x bouncing block: 1.1 m up it), and MuJoCo's
+    connect pulled it there in the first step at 260 m/s."""
+    if not rails:
+        return
+    from mbuild.core.kinematics import Kinematics
+
+    kin = Kinematics(model)
+    R, p = kin.forward(model.pose_vector(model.poses.get("rest", {})))
+    for slide, bl, point, direction, bf, follower in rails:
+        i, k = kin.index[bl], kin.index[bf]
+        at = R[0, i].T @ (p[0, k] + R[0, k] @ follower - p[0, i])  # the follower point in the line body
+        s = float(direction @ (at - point))
+        if s != 0.0:
+            model.poses.setdefault("rest", {})[slide] = s
