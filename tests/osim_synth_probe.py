@@ -156,8 +156,28 @@ def display_shapes(folder) -> Path:
     return base._write(m, folder)
 
 
+def default_templates(folder) -> Path:
+    """zero_length_path's hanging block with a <defaults> block in its Model, as OpenSim 2.x files
+    write one (OpenSim's twoMusclesOnBlock): a template Thelen2003Muscle of zero force and zero
+    fibre and tendon lengths, which no muscle of the model is."""
+    from lxml import etree
+
+    path = zero_length_path(folder)
+    tree = etree.parse(str(path))
+    model = tree.getroot().find("Model")
+    defaults = etree.Element("defaults")
+    muscle = etree.SubElement(defaults, "Thelen2003Muscle", name="default")
+    for tag in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length"):
+        etree.SubElement(muscle, tag).text = "0.00000000"
+    model.insert(0, defaults)
+    out = Path(folder) / "default_templates.osim"
+    tree.write(str(out), xml_declaration=True, encoding="UTF-8")
+    path.unlink()
+    return out
+
+
 BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components,
-                                    time_constants, unsigned_quadrant, display_shapes)}
+                                    time_constants, unsigned_quadrant, display_shapes, default_templates)}
 
 
 def build(name: str, folder) -> Path:

@@ -287,3 +287,13 @@ def test_rail_carrier_starts_where_the_follower_is(tmp_path):
         mujoco.mj_step(m, d)
     assert abs(d.qvel[m.jnt_dofadr[j]]) < 2.0, d.qvel[m.jnt_dofadr[j]]
 
+
+def test_default_templates_are_not_components(tmp_path):
+    """A <defaults> block (OpenSim 2.x's templates per type: twoMusclesOnBlock's default
+    Thelen2003Muscle has zero fibre length) is not checked as a muscle: the model converts, as
+    OpenSim loads it. Before, mbuild refused the file for the template's optimal_fiber_length 0."""
+    from mbuild.apps.convert import convert
+
+    src = probe.build("default_templates", tmp_path)
+    summary = convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
+    assert summary["muscles"] == 1

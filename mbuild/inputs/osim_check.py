@@ -47,6 +47,11 @@ def _fail(what: str, f: str, el, xpath) -> MbuildError:
     return MbuildError(what, file=f, key=xpath(el))
 
 
+def _in_defaults(el) -> bool:
+    """Whether the element is inside the model's <defaults> (OpenSim's templates of each type)."""
+    return any(a.tag == "defaults" for a in el.iterancestors())
+
+
 def check_numbers(root, f: str, xpath) -> None:
     """MbuildError naming the first property whose value OpenSim would replace by its default or
     that makes no physical sense; `xpath(el)` names an element."""
@@ -80,7 +85,10 @@ def check_numbers(root, f: str, xpath) -> None:
         big = RANGE_BIG if tag == "range" else GRAVITY_BIG if tag == "gravity" else BIG
         if any(abs(v) > big for v in values):
             raise _fail(f"{shown!r}: a value beyond {big:g} ({what}) is a broken file, not a model", f, el, xpath)
-        if lo is not None and any(v < lo or (lo_open and v == lo) for v in values):
+        # a <defaults> entry is a template, not a component: OpenSim's 2.x files (its own
+        # twoMusclesOnBlock) write a default muscle of zero fibre length there; its numbers must parse
+        # (a component that omits a property takes the template's), not make a muscle
+        if lo is not None and any(v < lo or (lo_open and v == lo) for v in values) and not _in_defaults(el):
             raise _fail(f"{shown!r}: expected {'> ' if lo_open else '>= '}{lo:g} ({what})", f, el, xpath)
         if tag == "axis" and math.fsum(v * v for v in values) < 1e-24:
             raise _fail(f"{shown!r}: the axis is the zero vector", f, el, xpath)
