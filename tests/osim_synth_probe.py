@@ -176,8 +176,25 @@ def default_templates(folder) -> Path:
     return out
 
 
+def point_spring(folder) -> Path:
+    """A pendulum with a PointToPointSpring (a force type mbuild does not convert, whose type name
+    says nothing of its set, as OpenSim's 3.x bouncing block's spring and toy ligament model's
+    Ligaments)."""
+    m = base._model("point_spring")
+    rod = osim.Body("rod", 1.0, V(0, -0.25, 0), osim.Inertia(0.01, 0.001, 0.01))
+    m.addBody(rod)
+    j = osim.PinJoint("pin", m.getGround(), V(0, 0, 0), V(0, 0, 0), rod, V(0, 0.25, 0), V(0, 0, 0))
+    m.addJoint(j)
+    base._range(j.upd_coordinates(0), -1.5, 1.5, 0.3)
+    spring = osim.PointToPointSpring(m.getGround(), V(0.2, 0, 0), rod, V(0, -0.25, 0), 50.0, 0.3)
+    spring.setName("spring")
+    m.addForce(spring)
+    return base._write(m, folder)
+
+
 BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components,
-                                    time_constants, unsigned_quadrant, display_shapes, default_templates)}
+                                    time_constants, unsigned_quadrant, display_shapes, default_templates,
+                                    point_spring)}
 
 
 def build(name: str, folder) -> Path:

@@ -297,3 +297,17 @@ def test_default_templates_are_not_components(tmp_path):
     src = probe.build("default_templates", tmp_path)
     summary = convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
     assert summary["muscles"] == 1
+
+
+def test_unconverted_force_is_named_in_its_set(tmp_path):
+    """A force of a type mbuild does not convert is named by its element path in the ForceSet, also
+    when its type name does not end in Force (before: .../Model/PointToPointSpring/objects/...,
+    an element no .osim file has; OpenSim's 3.x bouncing block and toy ligament model)."""
+    from mbuild.apps.convert import convert
+
+    src = probe.build("point_spring", tmp_path)
+    warnings = []
+    convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=warnings.append)
+    named = [w for w in warnings if "PointToPointSpring" in w]
+    assert named and all("/OpenSimDocument/Model/ForceSet/objects/PointToPointSpring[@name='spring']: "
+                         "force type PointToPointSpring is not converted" in w for w in named), named

@@ -881,7 +881,7 @@ def _unconverted(opensim, osim) -> list[str]:
     for f in forces.owned(opensim, osim, "Force"):
         kind = f.getConcreteClassName()
         if f.getName() not in names and kind not in CONVERTED_FORCES:
-            out.append(f"{element(kind, f.getName())}: force type {kind} is not converted (converted: muscles, "
+            out.append(f"{element(kind, f.getName(), group='ForceSet')}: force type {kind} is not converted (converted: muscles, "
                        f"{', '.join(CONVERTED_FORCES)})")
     for group, items in (("ControllerSet", osim.getControllerSet()), ("ProbeSet", osim.getProbeSet())):
         for i in range(items.getSize()):

@@ -88,14 +88,16 @@ def owned(opensim, osim, base: str) -> list:
     return out
 
 
-def element(kind: str, name: str, *rest: str) -> str:
-    """The path of a model element in the .osim document, for error messages."""
-    sets = {"Joint": "JointSet", "Body": "BodySet", "Force": "ForceSet", "Constraint": "ConstraintSet"}
-    group = next((v for k, v in sets.items() if kind.endswith(k) or kind == k), None)
-    if kind.endswith("Muscle") or kind.endswith("Actuator"):
-        group = "ForceSet"
-    if kind in CONTACT_GEOMETRY:
-        group = "ContactGeometrySet"
+def element(kind: str, name: str, *rest: str, group: str | None = None) -> str:
+    """The path of a model element in the .osim document, for error messages; `group` names its set
+    where the caller knows it (a force whose type name says nothing of it: Ligament)."""
+    if group is None:
+        sets = {"Joint": "JointSet", "Body": "BodySet", "Force": "ForceSet", "Constraint": "ConstraintSet"}
+        group = next((v for k, v in sets.items() if kind.endswith(k) or kind == k), None)
+        if kind.endswith("Muscle") or kind.endswith("Actuator"):
+            group = "ForceSet"
+        if kind in CONTACT_GEOMETRY:
+            group = "ContactGeometrySet"
     base = f"/OpenSimDocument/Model/{group or kind}/objects/{kind}[@name='{name}']"
     return "/".join([base, *rest])
 
