@@ -16,6 +16,7 @@ from mbuild.apps.convert import convert
 from mbuild.core.errors import MbuildError
 
 T, DT = 0.4, 0.05
+GAP = 2e-5  # m: the largest constraint gap over the 0.4 s (measured 7.7e-6; 1.3e-5 at MuJoCo's default solimp)
 BODIES = ("welded", "pointed", "tethered", "railed")
 
 
@@ -50,6 +51,7 @@ def test_constraints_hold_as_in_opensim(tmp_path):
     worst = {b: 0.0 for b in BODIES}
     moved = {b: 0.0 for b in BODIES}
     start = {b: d.xpos[ids[b]].copy() for b in BODIES}
+    gap = 0.0
     for k in range(1, int(round(T / DT)) + 1):
         s = mgr.integrate(k * DT)
         while d.time < k * DT - 1e-9:
@@ -60,10 +62,12 @@ def test_constraints_hold_as_in_opensim(tmp_path):
             p = np.array([p.get(i) for i in range(3)])
             worst[b] = max(worst[b], float(np.linalg.norm(d.xpos[ids[b]] - p)))
             moved[b] = max(moved[b], float(np.linalg.norm(p - start[b])))
-        # MuJoCo holds each constraint (its soft constraints, to a fraction of a millimetre)
+        # MuJoCo holds each constraint (its soft constraints, as hard as the couplings)
         for a, b in (("weld_site1", "weld_site2"), ("point_site1", "point_site2"), ("rail_site1", "rail_site2")):
-            assert np.linalg.norm(d.site_xpos[site[a]] - d.site_xpos[site[b]]) < 5e-4
-        assert abs(np.linalg.norm(d.site_xpos[site["tether_site1"]] - d.site_xpos[site["tether_site2"]]) - 0.2) < 5e-4
+            gap = max(gap, float(np.linalg.norm(d.site_xpos[site[a]] - d.site_xpos[site[b]])))
+        gap = max(gap, abs(np.linalg.norm(d.site_xpos[site["tether_site1"]] - d.site_xpos[site["tether_site2"]]) - 0.2))
+    print("largest constraint gap (m):", gap)
+    assert gap < GAP, gap
     assert not any(w.number for w in d.warning)
     print("max body distance MuJoCo-OpenSim (m):", worst, "OpenSim's motion (m):", moved)
     assert moved["pointed"] > 0.02 and moved["tethered"] > 0.02  # they swing

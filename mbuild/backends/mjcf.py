@@ -257,7 +257,10 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", wrap_plan=None) -
         _cameras(elements[model.root], model)
     if model.couplings:
         _equalities(root, model, qpos0)
-    _forces_equalities(root, model, vec([MIN_TIMECONST_STEPS * cfg["timestep"], 1.0]), qpos0)
+    # as hard as the couplings (equality_solimp): at MuJoCo's default impedance a point-on-line gap
+    # of bouncing_block_30000 opened to 0.34 m once its heel met the floor; at this one, 8.8 mm
+    _forces_equalities(root, model, vec([MIN_TIMECONST_STEPS * cfg["timestep"], 1.0]), qpos0,
+                       vec(cfg["equality_solimp"]))
     _forces_contact(root, model)
     if model.muscles:
         _muscles(root, model, wrap_plan, cfg["activation_dynamics"])
@@ -615,7 +618,7 @@ def _forces_tendons(root, model: Model):
         sub(t, "site", site=f"{e.name}_site2")
 
 
-def _forces_equalities(root, model: Model, solref: str, qpos0: dict[str, float] | None = None) -> None:
+def _forces_equalities(root, model: Model, solref: str, qpos0: dict[str, float] | None, solimp: str) -> None:
     if not model.equalities:
         return
     eq = root.find("equality")
@@ -625,12 +628,12 @@ def _forces_equalities(root, model: Model, solref: str, qpos0: dict[str, float] 
     for e in model.equalities:
         s1, s2 = f"{e.name}_site1", f"{e.name}_site2"
         if e.kind == "weld":
-            sub(eq, "weld", name=e.name, site1=s1, site2=s2, solref=solref)
+            sub(eq, "weld", name=e.name, site1=s1, site2=s2, solref=solref, solimp=solimp)
         elif e.kind == "connect":
-            sub(eq, "connect", name=e.name, site1=s1, site2=s2, solref=solref)
+            sub(eq, "connect", name=e.name, site1=s1, site2=s2, solref=solref, solimp=solimp)
         else:
             sub(eq, "tendon", name=e.name, tendon1=f"{e.name}_tendon",
-                polycoef=vec([e.length - lengths[e.name], 0, 0, 0, 0]), solref=solref)
+                polycoef=vec([e.length - lengths[e.name], 0, 0, 0, 0]), solref=solref, solimp=solimp)
 
 
 def _forces_lengths_at_qpos0(model: Model, qpos0: dict[str, float] | None) -> dict[str, float]:
