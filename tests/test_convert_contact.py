@@ -86,3 +86,17 @@ def test_toylanding_contact_pairs(tmp_path):
     # what is not converted is named by element path
     assert any("BushingForce[@name='ankle_r_bushing']" in w for w in warnings), warnings
     assert any("ControllerSet/objects/ToyReflexController[@name='Reflexes']" in w for w in warnings)
+
+
+def test_contact_parameters_at_full_precision():
+    """A contact law's parameters as OpenSim holds them, not as its toString prints them (6 digits)."""
+    import opensim
+
+    from mbuild.inputs.osim_forces import _parameter_sets
+
+    f = opensim.HuntCrossleyForce()
+    f.addGeometry("floor")
+    f.setStiffness(1234567.891)
+    f.setDissipation(0.123456789)
+    (p,) = _parameter_sets(f)
+    assert p["stiffness"] == 1234567.891 and p["dissipation"] == 0.123456789

@@ -221,10 +221,12 @@ def test_analytic_display_shapes_are_drawn(tmp_path):
         assert np.allclose(got[name][1], p, atol=1e-12) and np.allclose(got[name][2], R, atol=1e-12), name
 
 
-def test_schutte_time_constants_from_its_rate(tmp_path):
+@pytest.mark.parametrize("kind", ["Schutte1993Muscle_Deprecated", "Delp1990Muscle_Deprecated"])
+def test_schutte_time_constants_from_its_rate(tmp_path, kind):
     """Schutte1993Muscle_Deprecated (the Wrist model's) states no time constants: its activation
-    rate is (u - a)(activation1 u + activation2) / time_scale. The MJCF gets the time constants of
-    that rate at full excitation and at none, as OpenSim's own activation derivative gives them."""
+    rate is (u - a)(activation1 u + activation2) / time_scale (Delp1990Muscle_Deprecated's the same
+    while activating, (u - a) activation2 / time_scale while not). The MJCF gets the time constants
+    of that rate at full excitation and at none, as OpenSim's own activation derivative gives them."""
     import re
 
     import mujoco
@@ -236,15 +238,15 @@ def test_schutte_time_constants_from_its_rate(tmp_path):
     text = src.read_text()
     i, j = text.index("<Thelen2003Muscle"), text.index("</Thelen2003Muscle>") + len("</Thelen2003Muscle>")
     path = re.search(r"<GeometryPath.*</GeometryPath>", text[i:j], re.S).group(0)
-    src.write_text(text[:i] + f'<Schutte1993Muscle_Deprecated name="thelen">{path}'
+    src.write_text(text[:i] + f'<{kind} name="thelen">{path}'
                    "<max_isometric_force>200</max_isometric_force><optimal_fiber_length>0.1</optimal_fiber_length>"
                    "<tendon_slack_length>0.15</tendon_slack_length><time_scale>0.1</time_scale>"
                    "<activation1>7.667</activation1><activation2>1.459854</activation2>"
-                   "</Schutte1993Muscle_Deprecated>" + text[j:])
+                   f"</{kind}>" + text[j:])
     m = opensim.Model(str(src))
     s = m.initSystem()
     mu = m.getMuscles().get("thelen")
-    assert mu.getConcreteClassName() == "Schutte1993Muscle_Deprecated"
+    assert mu.getConcreteClassName() == kind
     k = [m.getActuators().get(n).getName() for n in range(m.getActuators().getSize())].index("thelen")
     tau = []
     for u in (1.0, 0.0):  # (u - a) / (da/dt): the time constant at that excitation

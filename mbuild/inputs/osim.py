@@ -845,11 +845,12 @@ def _timeconst(opensim, mu, where: str) -> tuple[float, float] | None:
     """A muscle's (activation, deactivation) time constants, s: its own properties (Thelen2003,
     Millard2012Equilibrium, DeGrooteFregly2016) or its first-order activation model's
     (Millard2012AccelerationMuscle). Schutte1993Muscle_Deprecated's rate is (u - a) (activation1 u
-    + activation2) / time_scale (measured through OpenSim's activation derivative): its time
+    + activation2) / time_scale (measured through OpenSim's activation derivative), and so is
+    Delp1990Muscle_Deprecated's while activating, (u - a) activation2 / time_scale while not: their time
     constant at full excitation, time_scale / (activation1 + activation2), and at none,
     time_scale / activation2. None for a muscle without them (RigidTendonMuscle, whose activation is
     its excitation)."""
-    if mu.getConcreteClassName() == "Schutte1993Muscle_Deprecated":
+    if mu.getConcreteClassName() in ("Schutte1993Muscle_Deprecated", "Delp1990Muscle_Deprecated"):
         ts, a1, a2 = (_double(opensim, mu, k) for k in ("time_scale", "activation1", "activation2"))
         tau = (ts / (a1 + a2), ts / a2) if a2 > 0 and a1 + a2 > 0 else (float("nan"),) * 2
         return _positive(tau, where)

@@ -112,12 +112,19 @@ def frame(f) -> tuple[str, np.ndarray, np.ndarray]:
 
 
 def _props(obj) -> dict[str, str]:
-    """An OpenSim object's properties as OpenSim prints them (for the objects the Python bindings
-    do not wrap, as HuntCrossleyForce::ContactParameters)."""
+    """An OpenSim object's properties as text (for the objects the Python bindings do not wrap, as
+    HuntCrossleyForce::ContactParameters): a single double at full precision (OpenSim's toString
+    keeps 6 significant digits: a stiffness of 1234567.8 read as 1234570), the rest as OpenSim
+    prints them."""
+    import opensim
+
     out = {}
     for i in range(obj.getNumProperties()):
         p = obj.getPropertyByIndex(i)
-        out[p.getName()] = p.toString().strip("()")
+        if p.getTypeName() == "double" and p.size() == 1:
+            out[p.getName()] = repr(float(opensim.PropertyHelper.getValueDouble(p)))
+        else:
+            out[p.getName()] = p.toString().strip("()")
     return out
 
 
