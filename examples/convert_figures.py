@@ -1,4 +1,4 @@
-"""Regenerate the README's table of `mbuild convert` on OpenSim's seven distribution models, from the
+"""Regenerate the README's table of `mbuild convert` on the shared OpenSim models (benchmarks/convert.py's), from the
 conversions' own validation reports (converting any model whose report is missing, or all of them
 with --fresh), so that its numbers are the code's as it is, never typed by hand.
 
@@ -52,13 +52,23 @@ def block(res: dict[str, dict], others: dict[str, dict]) -> str:
              "MyoConverter's check: every sample within 1 mm or 5 %.", "",
              "Body frame error: the largest over random poses, position and rotation; in brackets, over the "
              "bodies that no coupled joint (a MuJoCo joint equality, fitted where OpenSim has a spline) moves.", "",
-             "| model | bodies | coordinates | muscles | pairs within the bar | MyoConverter's check | "
-             "max body frame error | conversion time |",
-             "|---|---|---|---|---|---|---|---|"]
+             "At random combined poses (every free coordinate at once), against OpenSim's -dL/dq; in brackets, "
+             "the pairs out of reach of any continuous path, OpenSim's length jumping where a conditional path "
+             "point switches (their RMS error at least sqrt(mean J^2) / range, above the bar: "
+             "`mbuild/validate/continuity.py`).", "",
+             "| model | bodies | coordinates | muscles | pairs within the bar | at combined poses | "
+             "MyoConverter's check | max body frame error | conversion time |",
+             "|---|---|---|---|---|---|---|---|---|"]
     header = lines[-2:]
     lines += _rows(res)
+    ok = [r for r in res.values() if "error" not in r]
+    n = sum(r["counts"]["pairs"] for r in ok)
+    k = sum(r["counts"].get("pairs_within_bar_combined", 0) for r in ok)
+    far = sum(r["counts"].get("pairs_out_of_reach_combined", 0) for r in ok)
     lines += ["", f"All models: {totals['within_bar']}/{totals['pairs']} pairs ({totals['within_bar_pct']:.1f} %) "
-              f"within the bar, {totals['myoconverter_pass']}/{totals['pairs']} ({totals['myoconverter_pct']:.1f} %) "
+              f"within the bar; at combined poses {k}/{n} ({100.0 * k / max(n, 1):.1f} %), {far} out of reach of "
+              f"any continuous path, {k}/{n - far} ({100.0 * k / max(n - far, 1):.1f} %) of the rest; "
+              f"{totals['myoconverter_pass']}/{totals['pairs']} ({totals['myoconverter_pct']:.1f} %) "
               f"pass MyoConverter's check; {totals['converted']}/{totals['models']} models converted. "
               "The times are this machine's; `benchmarks/convert.py` sets them beside OpenSim's own load.", ""]
     if others:
@@ -71,16 +81,23 @@ def _rows(res: dict[str, dict]) -> list[str]:
     lines = []
     for stem, r in res.items():
         if "error" in r:
-            lines.append(f"| {stem} | | | | **not converted**: {_cell(r['error'])[:200]} | | | |")
+            lines.append(f"| {stem} | | | | **not converted**: {_cell(r['error'])[:200]} | | | | |")
             continue
         c = r["counts"]
         n = c["pairs"]
         pct = (lambda k: f"{k}/{n} ({100.0 * k / n:.0f} %)") if n else (lambda k: "no pairs")
         lines.append(f"| {r['model']} | {c['bodies']} | {c['coordinates']} | {c['muscles']} | "
-                     f"{pct(c['pairs_within_bar'])} | {pct(c['pairs_myoconverter_pass'])} | "
+                     f"{pct(c['pairs_within_bar'])} | {_combined(c, pct)} | {pct(c['pairs_myoconverter_pass'])} | "
                      f"{_frames(r['frames'])} | "
                      f"{r['conversion_time_s']:.1f} s |")
     return lines
+
+
+def _combined(c: dict, pct) -> str:
+    if "pairs_within_bar_combined" not in c:
+        return "not measured"
+    far = c.get("pairs_out_of_reach_combined", 0)
+    return pct(c["pairs_within_bar_combined"]) + (f" ({far})" if far else "")
 
 
 def _frames(fr: dict) -> str:

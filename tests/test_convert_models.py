@@ -13,9 +13,11 @@ from mbuild.report.conversion import validate
 MODELS = ["Arm26/arm26.osim", "Gait2354_Simbody/gait2354_simbody.osim",
           "Gait2392_Simbody/gait2392_thelen2003muscle.osim", "Rajagopal/Rajagopal2016.osim",
           "Leg6Dof9Musc/leg6dof9musc.osim", "WristModel/wrist.osim", "Tug_of_War/Tug_of_War_Millard.osim"]
-# of all pairs over the seven models: issue 9 asks for 95 %; measured 97.5 % (733/752) with a
-# conversion's own sampling; this guards what is reached
-WITHIN_BAR = 0.965
+# of all pairs over the seven models: issue 9 asks for 95 %; measured 716/752 (95.2 %) with this
+# test's sampling. It was 733: conditional points are now fitted at random combined poses too, and
+# the sweeps given up were passes between the sweep's samples (psoas and iliacus about hip flexion,
+# out of reach of any continuous path: RMS >= 4.7-5.3 mm against a bar of 2.2)
+WITHIN_BAR = 0.95
 
 
 @pytest.fixture(scope="module")
@@ -53,10 +55,12 @@ def test_pairs_within_bar_over_all_models(validated):
 
 
 # at random combined poses against OpenSim's -dL/dq, over the seven models: issue 19 asks for 95 %;
-# measured 681/752 (90.6 %) with a conversion's own report (the wrist 71/111: chained carriers, a sum
-# of one polynomial per coordinate, halve its errors but cannot switch a point off over two
-# coordinates; Gait2354/2392's psoas and iliacus); this guards what is reached
-WITHIN_BAR_COMBINED = 0.90
+# measured 689/752 (91.6 %) with a conversion's own report (the wrist 71/111: chained carriers, a sum
+# of one polynomial per coordinate, cannot switch a point off over two coordinates; Gait2354/2392's
+# psoas and iliacus), 14 of the misses out of reach of any continuous path (validate.continuity);
+# of the rest 689/738 (93.4 %). This guards what is reached.
+WITHIN_BAR_COMBINED = 0.91
+WITHIN_BAR_REACHABLE = 0.925
 
 
 @pytest.mark.slow
@@ -66,5 +70,14 @@ def test_pairs_within_bar_at_combined_poses(validated):
     assert n > 0
     per_model = {k: f"{r['counts']['pairs_within_bar_combined']}/{r['counts']['pairs_combined']}"
                  for k, r in validated.items()}
-    print(f"combined poses: {within}/{n} ({100.0 * within / n:.1f} %) {per_model}")
+    far = sum(r["counts"]["pairs_out_of_reach_combined"] for r in validated.values())
+    print(f"combined poses: {within}/{n} ({100.0 * within / n:.1f} %), {far} out of reach {per_model}")
     assert within >= WITHIN_BAR_COMBINED * n, f"{within}/{n} pairs within the bar at combined poses: {per_model}"
+    assert within >= WITHIN_BAR_REACHABLE * (n - far), f"{within}/{n - far} of the reachable pairs"
+    # the psoas and iliacus about hip flexion in both gait models (a jump of 19.5 mm at -90 deg)
+    far_pairs = {(k, p["muscle"], p["coordinate"]) for k, r in validated.items() for p in r["combined"]["pairs"]
+                 if p["out_of_reach"]}
+    for model in ("gait2354_simbody", "gait2392_thelen2003muscle"):
+        for muscle in ("psoas", "iliacus"):
+            for side in "lr":
+                assert (model, f"{muscle}_{side}", f"hip_flexion_{side}") in far_pairs
