@@ -98,5 +98,5 @@ def test_contact_parameters_at_full_precision():
     f.addGeometry("floor")
     f.setStiffness(1234567.891)
     f.setDissipation(0.123456789)
-    (p,) = _parameter_sets(f)
+    (p,) = _parameter_sets(opensim, f)
     assert p["stiffness"] == 1234567.891 and p["dissipation"] == 0.123456789

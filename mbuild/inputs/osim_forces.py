@@ -53,6 +53,7 @@ from scipy.spatial.transform import Rotation
 
 from mbuild.core import meshes
 from mbuild.core.errors import MbuildError
+from mbuild.core.kinematics import Kinematics
 from mbuild.core.simtk import rotation, vec3
 from mbuild.inputs import check
 from mbuild.core.model import (Body, ContactGeom, ContactPair, Dof, DofSpring, Equality, Inertial, Joint, Model,
@@ -111,13 +112,11 @@ def frame(f) -> tuple[str, np.ndarray, np.ndarray]:
     return f.findBaseFrame().getName(), rotation(X.R()), vec3(X.p())
 
 
-def _props(obj) -> dict[str, str]:
+def _props(opensim, obj) -> dict[str, str]:
     """An OpenSim object's properties as text (for the objects the Python bindings do not wrap, as
     HuntCrossleyForce::ContactParameters): a single double at full precision (OpenSim's toString
     keeps 6 significant digits: a stiffness of 1234567.8 read as 1234570), the rest as OpenSim
     prints them."""
-    import opensim
-
     out = {}
     for i in range(obj.getNumProperties()):
         p = obj.getPropertyByIndex(i)
@@ -218,14 +217,14 @@ def _fixed_to_ground(model: Model, body: str) -> bool:
     return True
 
 
-def _parameter_sets(f) -> list[dict]:
+def _parameter_sets(opensim, f) -> list[dict]:
     """The ContactParameters of a HuntCrossleyForce or ElasticFoundationForce, through OpenSim's
     properties: [{geometry: [...], stiffness, dissipation, static/dynamic/viscous friction}]."""
     out = []
     ps = f.getPropertyByName("contact_parameters").getValueAsObject(0)
     objs = ps.getPropertyByName("objects")
     for i in range(objs.size()):
-        p = _props(objs.getValueAsObject(i))
+        p = _props(opensim, objs.getValueAsObject(i))
         out.append({"geometry": p.get("geometry", "").split(),
                     **{k: float(p[k]) for k in ("stiffness", "dissipation", "static_friction",
                                                 "dynamic_friction", "viscous_friction") if k in p}})
@@ -249,13 +248,13 @@ def contact_forces(opensim, osim, model: Model, speed: float) -> list[str]:
         if kind == "SmoothSphereHalfSpaceForce":
             s = opensim.SmoothSphereHalfSpaceForce.safeDownCast(f)
             names = [s.getConnectee("sphere").getName(), s.getConnectee("half_space").getName()]
-            p = _props(s)
+            p = _props(opensim, s)
             k, c = float(p["stiffness"]), float(p["dissipation"])
             pairs.append((names[0], names[1], k, k, c, c, float(p["dynamic_friction"])))
             law = "hertz"
         else:
             law = "hertz" if kind == "HuntCrossleyForce" else "foundation"
-            sets = _parameter_sets(f)
+            sets = _parameter_sets(opensim, f)
             params = {}
             for ps in sets:
                 for g in ps["geometry"]:
@@ -559,8 +558,6 @@ def _rails_at_rest(model: Model, rails) -> None:
     connect pulled it there in the first step at 260 m/s."""
     if not rails:
         return
-    from mbuild.core.kinematics import Kinematics
-
     kin = Kinematics(model)
     R, p = kin.forward(model.pose_vector(model.poses.get("rest", {})))
     for slide, bl, point, direction, bf, follower in rails:
