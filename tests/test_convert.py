@@ -79,7 +79,8 @@ def test_converts_loads_and_agrees_with_opensim(converted, folder):
     import mujoco
     import opensim
 
-    from mbuild.stages.pipeline import read_osim as read
+    from mbuild.inputs import osim as osim_reader
+    from mbuild.inputs.choices import DEFAULT
 
     src, dst, summary, seconds = converted[folder]
     assert seconds <= TIME_BAR, f"{folder} took {seconds:.1f} s of CPU"
@@ -105,8 +106,9 @@ def test_converts_loads_and_agrees_with_opensim(converted, folder):
         mujoco.mj_step(mj, md)
     warned = {mujoco.mjtWarning(i).name: md.warning[i].number for i in range(len(md.warning)) if md.warning[i].number}
     assert not warned, warned
-    # frames at random poses, against OpenSim
-    model, _ = read(src, warn=lambda s: None)
+    # frames at random poses, against OpenSim (the reader's IR: the conditional points' fit, which
+    # moves no bone, is not run a second time)
+    model, _ = osim_reader.read(src, warn=lambda s: None)
     fitted = {c.dof for c in model.couplings.values() if c.fit_max > 0}
     moved_by_fit = {j.child for j in model.joints.values() if fitted & {d.name for d in j.dofs}}
     exact = [b.getName() for b in osim.getBodySet()
@@ -135,8 +137,11 @@ def test_converts_loads_and_agrees_with_opensim(converted, folder):
     # the .osim output loads in OpenSim with every body (and the path points' carriers); the URDF in pybullet
     back = opensim.Model(str(dst / f"{stem}.osim"))
     back.initSystem()
-    carriers = {b for b in model.bodies if model.bodies[b].group in ("moving_point", "conditional_point")}
-    assert {b.getName() for b in back.getBodySet()} == {b.getName() for b in osim.getBodySet()} | carriers
+    # the same carriers as the MJCF's (its bodies beyond OpenSim's: the path points' carriers)
+    ours = {b.getName() for b in osim.getBodySet()}
+    carriers = {mj.body(i).name for i in range(1, mj.nbody)} - ours
+    assert all(mj.body(c).mass[0] == pytest.approx(DEFAULT.min_mass) for c in carriers), "a carrier is massless"
+    assert {b.getName() for b in back.getBodySet()} == ours | carriers
     import pybullet
 
     client = pybullet.connect(pybullet.DIRECT)
