@@ -20,28 +20,26 @@ N_LINE = 21  # samples along a line; an interval with a jump (core.kinematics.le
 BISECT = 12  # halvings of such an interval: it is then 1/4096 of its width, the smooth part negligible
 
 
-def conditional_muscles(twin) -> set[str]:
-    """The muscles whose OpenSim path has a ConditionalPathPoint (the only source of a jump)."""
-    ms = twin.os.getMuscles()
-    out = set()
-    for i in range(ms.getSize()):
-        ps = ms.get(i).getGeometryPath().getPathPointSet()
-        if any(ps.get(k).getConcreteClassName() == "ConditionalPathPoint" for k in range(ps.getSize())):
-            out.add(ms.get(i).getName())
-    return out
+def line_jumps(at, xs: np.ndarray, L: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Per muscle (the columns of L and r, sampled at the ascending xs of one line), the sum of its
+    length jumps along the line: each interval with one (core.kinematics.length_jumps) bisected for
+    that muscle alone, `at(x, k)` giving muscle k's (length, moment arm) at x."""
+    J = np.zeros(L.shape[1])
+    for i, k in zip(*np.nonzero(length_jumps(xs, L, r))):
+        J[k] += _jump(lambda x, k=k: at(x, k), xs[i], xs[i + 1], (L[i, k], r[i, k]), (L[i + 1, k], r[i + 1, k]))
+    return J
 
 
 def continuity_bounds(twin, pairs: list[tuple[str, str]], poses: list[dict]) -> dict[tuple[str, str], float]:
-    """For each (muscle, coordinate) of `pairs` whose muscle has a ConditionalPathPoint, the lower bound
-    (m) on any continuous path's RMS moment-arm error at uniformly random poses, from the lines
-    through `poses` (values of the independent coordinates). OpenSim's moment arm is its
-    computeMomentArm, which is -dL/dq off the jumps for a path of points (no wrapping)."""
+    """For each (muscle, coordinate) of `pairs`, muscles whose path is of points with a
+    ConditionalPathPoint (the caller's validate.conversion.path_features), the lower bound (m) on any
+    continuous path's RMS moment-arm error at uniformly random poses, from the lines through `poses`
+    (values of the independent coordinates). OpenSim's moment arm is its computeMomentArm, which is
+    -dL/dq off the jumps for a path of points (no wrapping)."""
     ms = twin.os.getMuscles()
-    with_points = conditional_muscles(twin)
     by_coord: dict[str, list[str]] = {}
     for muscle, coord in pairs:
-        if muscle in with_points and ms.get(muscle).getGeometryPath().getWrapSet().getSize() == 0:
-            by_coord.setdefault(coord, []).append(muscle)
+        by_coord.setdefault(coord, []).append(muscle)
     out = {}
     for coord, names in sorted(by_coord.items()):
         co = twin.coords[coord]
@@ -50,21 +48,19 @@ def continuity_bounds(twin, pairs: list[tuple[str, str]], poses: list[dict]) -> 
             continue
         muscles = [ms.get(n) for n in names]
         obj = twin.coord_obj[coord]
+        xs = np.linspace(lo, hi, N_LINE)
         J2 = np.zeros(len(names))
         for values in poses:
-            def at(x: float, which=muscles, values=values) -> tuple[np.ndarray, np.ndarray]:
+            def at(x: float, k: int, values=values) -> tuple[float, float]:
                 twin.pose({**values, coord: float(x)})
-                return (np.array([m.getLength(twin.state) for m in which]),
-                        np.array([m.computeMomentArm(twin.state, obj) for m in which]))
+                return muscles[k].getLength(twin.state), muscles[k].computeMomentArm(twin.state, obj)
 
-            xs = np.linspace(lo, hi, N_LINE)
-            samples = [at(x) for x in xs]
-            J = np.zeros(len(names))
-            for a, b, A, B in zip(xs[:-1], xs[1:], samples[:-1], samples[1:]):
-                gap = length_jumps(np.array([a, b]), np.stack([A[0], B[0]]), np.stack([A[1], B[1]]))[0]
-                for k in np.flatnonzero(gap):  # bisected for that muscle alone (the moment arms cost)
-                    J[k] += _jump(lambda x, k=k: at(x, [muscles[k]]), a, b, (A[0][k], A[1][k]), (B[0][k], B[1][k]))
-            J2 += J ** 2
+            L, r = np.empty((N_LINE, len(names))), np.empty((N_LINE, len(names)))
+            for i, x in enumerate(xs):
+                twin.pose({**values, coord: float(x)})
+                L[i] = [m.getLength(twin.state) for m in muscles]
+                r[i] = [m.computeMomentArm(twin.state, obj) for m in muscles]
+            J2 += line_jumps(at, xs, L, r) ** 2
         for n, bound in zip(names, np.sqrt(J2 / len(poses)) / (hi - lo)):
             out[(n, coord)] = float(bound)
     return out
@@ -81,8 +77,7 @@ def _jump(at, a: float, b: float, A, B) -> float:
     then that half's unexplained change."""
     for _ in range(BISECT):
         m = 0.5 * (a + b)
-        L, r = at(m)
-        M = (float(L[0]), float(r[0]))
+        M = at(m)
         if abs(_unexplained(a, m, A, M)) >= abs(_unexplained(m, b, M, B)):
             b, B = m, M
         else:

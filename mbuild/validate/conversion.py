@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.kinematics import BAR_FLOOR, BAR_FRACTION
-from mbuild.validate.continuity import continuity_bounds
+from mbuild.validate.continuity import continuity_bounds, line_jumps
 from mbuild.validate.twin import Twin, rotation_angle
 
 BAR_RELATIVE, BAR_ABSOLUTE = BAR_FRACTION, BAR_FLOOR  # the one bar (core.kinematics), under this report's names
@@ -139,6 +139,12 @@ def path_features(twin: Twin, muscle) -> dict:
     return out
 
 
+def _jumps_possible(twin: Twin, muscle) -> bool:
+    """A path whose OpenSim length can jump (validate.continuity): of points, one of them conditional."""
+    f = path_features(twin, muscle)
+    return bool(f["conditional"]) and not f["wraps"] and "other_path" not in f
+
+
 def sweep_grid(c, n: int) -> np.ndarray:
     return np.linspace(c.lower, c.upper, n)
 
@@ -194,8 +200,17 @@ def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=No
                 pair["problem"] = "no MuJoCo joint named after the coordinate"
             if not pair["within_bar"] and path_features(twin, muscles[i])["wraps"]:
                 pair["rms_vs_dLdq_m"] = _rms_vs_dLdq(twin, muscles[i], c, grid, r_mj[:, i])
-            if not pair["within_bar"]:  # along the sweep: the line through the default pose
-                pair["continuity_bound_m"] = continuity_bounds(twin, [(n, c.name)], [{}]).get((n, c.name))
+            if not pair["within_bar"]:
+                pair["continuity_bound_m"] = None
+                if _jumps_possible(twin, muscles[i]):
+                    # along the sweep, the line through the default pose: its own samples, bisected
+                    # where they jump
+                    def at(v, _k, m=muscles[i]):
+                        twin.pose({c.name: float(v)})
+                        return m.getLength(twin.state), m.computeMomentArm(twin.state, twin.coord_obj[c.name])
+
+                    J = line_jumps(at, x, L_os[:, [i]], r_os[:, [i]])[0]
+                    pair["continuity_bound_m"] = float(abs(J) / (c.upper - c.lower))
             pair["reason"] = "" if pair["within_bar"] else failure_reason(twin, muscles[i], c.name, pair,
                                                                          notes.get(n, ""), coupling_error)
             pairs.append(pair)
@@ -442,7 +457,8 @@ def compare_combined(twin: Twin, pairs: list[dict], n_poses: int, seed: int, pro
                     else float("inf")})
     out.sort(key=lambda p: (p["muscle"], p["coordinate"]))
     # a pair outside the bar may be out of reach of any continuous path (validate.continuity)
-    bounds = continuity_bounds(twin, [(p["muscle"], p["coordinate"]) for p in out if not p["within_bar"]], poses)
+    bounds = continuity_bounds(twin, [(p["muscle"], p["coordinate"]) for p in out if not p["within_bar"]
+                                      and _jumps_possible(twin, muscles[p["muscle"]])], poses)
     for p in out:
         p["continuity_bound_m"] = bounds.get((p["muscle"], p["coordinate"]))
         p["out_of_reach"] = bool(p["continuity_bound_m"] is not None and p["continuity_bound_m"] > p["bar_m"])
