@@ -19,6 +19,8 @@ against)."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from threadpoolctl import threadpool_limits
 
@@ -231,14 +233,10 @@ def _choose_fit(model: Model, m, points: list[dict], sample: dict, index: dict) 
 
 
 def _fixed_rms(model: Model, m, points: list[dict], sample: dict, index: dict) -> float:
-    """The moment arms' RMS error over `sample` with every point fixed at its location."""
-    saved = [_chebyshev(model, p) for p in points]
-    for p, t in zip(points, saved):
-        _set_coefs(model, p, np.zeros_like(t))
-    rms = _score(model, m, points, sample, index)[3]
-    for p, t in zip(points, saved):
-        _set_coefs(model, p, t)
-    return rms
+    """The moment arms' RMS error over `sample` with every point fixed at its location (the frames'
+    own waypoints, no carrier displaced)."""
+    r, _ = _Frames(model, m, points, sample["Q"], sample["cols"], index).path(model, [])
+    return float(np.sqrt(np.mean((r - sample["r"]) ** 2)))
 
 
 def _drop_unused(model: Model, m, points: list[dict]) -> None:
@@ -575,27 +573,28 @@ def _chebyshev(model: Model, p: dict) -> np.ndarray:
     out = []
     for coord, carrier in p["terms"]:
         lo, hi = _driver_range(model, coord)
-        to_cheb = np.linalg.inv(_to_power(lo, hi)) if hi > lo else np.eye(DEGREE + 1)
+        to_cheb = _to_chebyshev(lo, hi) if hi > lo else np.eye(DEGREE + 1)
         for a in "xyz":
             out.append(to_cheb @ np.asarray(model.couplings[f"{carrier}_{a}"].coefs, float))
     return np.concatenate(out)
 
 
-_POWER: dict[tuple[float, float], np.ndarray] = {}
-
-
+@functools.lru_cache(maxsize=None)
 def _to_power(lo: float, hi: float) -> np.ndarray:
     """The matrix taking Chebyshev coefficients over [lo, hi] to power-series ones (numpy's
     Chebyshev.convert, column by column, once per range: converting per call cost the wrist's fit
     a fifth of its time)."""
-    key = (float(lo), float(hi))
-    if key not in _POWER:
-        cols = []
-        for k in range(DEGREE + 1):
-            c = np.polynomial.Chebyshev(np.eye(DEGREE + 1)[k], domain=key).convert(kind=np.polynomial.Polynomial).coef
-            cols.append(np.pad(c, (0, DEGREE + 1 - len(c))))
-        _POWER[key] = np.stack(cols, axis=1)
-    return _POWER[key]
+    cols = []
+    for k in range(DEGREE + 1):
+        c = np.polynomial.Chebyshev(np.eye(DEGREE + 1)[k], domain=(lo, hi)).convert(kind=np.polynomial.Polynomial).coef
+        cols.append(np.pad(c, (0, DEGREE + 1 - len(c))))
+    return np.stack(cols, axis=1)
+
+
+@functools.lru_cache(maxsize=None)
+def _to_chebyshev(lo: float, hi: float) -> np.ndarray:
+    """`_to_power`'s inverse, once per range (it was inverted at every evaluation of the path)."""
+    return np.linalg.inv(_to_power(lo, hi))
 
 
 def _driver_range(model: Model, name: str) -> tuple[float, float]:
