@@ -836,11 +836,6 @@ def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> Non
         notes.live = (opensim, osim, state, ctx[3])
 
 
-def _double(opensim, obj, name: str) -> float:
-    """A double property by name, at full precision (a property's toString keeps 6 digits)."""
-    return float(opensim.PropertyHelper.getValueDouble(obj.getPropertyByName(name)))
-
-
 def _timeconst(opensim, mu, where: str) -> tuple[float, float] | None:
     """A muscle's (activation, deactivation) time constants, s: its own properties (Thelen2003,
     Millard2012Equilibrium, DeGrooteFregly2016) or its first-order activation model's
@@ -851,7 +846,7 @@ def _timeconst(opensim, mu, where: str) -> tuple[float, float] | None:
     time_scale / activation2. None for a muscle without them (RigidTendonMuscle, whose activation is
     its excitation)."""
     if mu.getConcreteClassName() in ("Schutte1993Muscle_Deprecated", "Delp1990Muscle_Deprecated"):
-        ts, a1, a2 = (_double(opensim, mu, k) for k in ("time_scale", "activation1", "activation2"))
+        ts, a1, a2 = (forces.double(opensim, mu, k) for k in ("time_scale", "activation1", "activation2"))
         tau = (ts / (a1 + a2), ts / a2) if a2 > 0 and a1 + a2 > 0 else (float("nan"),) * 2
         return _positive(tau, where)
     holders = [mu]
@@ -859,7 +854,7 @@ def _timeconst(opensim, mu, where: str) -> tuple[float, float] | None:
         holders.append(mu.getPropertyByName("MuscleFirstOrderActivationDynamicModel").getValueAsObject(0))
     for h in holders:
         if h.hasProperty("activation_time_constant") and h.hasProperty("deactivation_time_constant"):
-            return _positive(tuple(_double(opensim, h, k)
+            return _positive(tuple(forces.double(opensim, h, k)
                                    for k in ("activation_time_constant", "deactivation_time_constant")), where)
     return None
 

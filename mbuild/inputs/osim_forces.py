@@ -112,6 +112,11 @@ def frame(f) -> tuple[str, np.ndarray, np.ndarray]:
     return f.findBaseFrame().getName(), rotation(X.R()), vec3(X.p())
 
 
+def double(opensim, obj, name: str) -> float:
+    """A double property by name, at full precision (a property's toString keeps 6 digits)."""
+    return float(opensim.PropertyHelper.getValueDouble(obj.getPropertyByName(name)))
+
+
 def _props(opensim, obj) -> dict[str, str]:
     """An OpenSim object's properties as text (for the objects the Python bindings do not wrap, as
     HuntCrossleyForce::ContactParameters): a single double at full precision (OpenSim's toString
@@ -121,7 +126,7 @@ def _props(opensim, obj) -> dict[str, str]:
     for i in range(obj.getNumProperties()):
         p = obj.getPropertyByIndex(i)
         if p.getTypeName() == "double" and p.size() == 1:
-            out[p.getName()] = repr(float(opensim.PropertyHelper.getValueDouble(p)))
+            out[p.getName()] = repr(double(opensim, obj, p.getName()))
         else:
             out[p.getName()] = p.toString().strip("()")
     return out
