@@ -151,6 +151,27 @@ def custom_simmspline(folder):
     return _write(_custom("custom_simmspline", sp), folder)
 
 
+def custom_rangeless(folder):
+    """`custom_simmspline` as a model that states no range for its flexion (OpenSim's default,
+    -10..10 rad, applies), while the spline's knots cover 0.4..1.6 rad, as a rat hindlimb's knee: the
+    `<range>` element is removed from the written file (OpenSim writes every property)."""
+    sp = osim.SimmSpline()
+    for q in [0.4, 0.7, 1.0, 1.3, 1.6]:
+        sp.addPoint(q, 0.02 * math.sin(3.0 * q) - 0.01 * q * q)
+    path = _write(_custom("custom_rangeless", sp), folder)
+    from lxml import etree
+
+    doc = etree.parse(str(path))
+    for c in doc.iter("Coordinate"):
+        if c.get("name") == "flex":
+            for r in c.findall("range"):
+                c.remove(r)
+            for d in c.findall("default_value"):  # the default inside the knots
+                d.text = "1"
+    doc.write(str(path), xml_declaration=True, encoding="UTF-8")
+    return path
+
+
 def custom_multiplier(folder):
     inner = osim.LinearFunction(1.0, 0.0)
     inner.thisown = False  # the MultiplierFunction owns (and frees) the function it scales

@@ -61,6 +61,7 @@ def found(model, notes: reader.Notes) -> dict:
                        "fit_rms": c.fit_rms, "fit_max": c.fit_max} for c in model.couplings.values()],
         "dependent_coordinates": notes.dependent,
         "limits": notes.limits,
+        **({"ranges": notes.ranges} if notes.ranges else {}),
         "moving_path_points": notes.moving_points,
         "conditional_path_points": notes.conditional_points,
         "skipped_forces": notes.skipped_forces,

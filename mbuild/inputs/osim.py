@@ -35,6 +35,7 @@ from mbuild.core.errors import MbuildError
 from mbuild.core.simtk import vec3
 from mbuild.inputs import check
 from mbuild.inputs import osim_forces as forces
+from mbuild.inputs import osim_ranges
 from mbuild.inputs.choices import DEFAULT, Choices
 from mbuild.inputs.osim_forces import element
 from mbuild.core.model import (Body, Coupling, Dof, Inertial, Joint, LimitSpring, Model, Muscle, PathWrap, VisualShape,
@@ -64,6 +65,7 @@ class Notes:
     skipped_geometry: list[str] = field(default_factory=list)  # display geometry not drawn: element, why
     dependent: dict[str, str] = field(default_factory=dict)  # coordinate -> how it is represented
     limits: dict[str, str] = field(default_factory=dict)  # coordinate -> where its MJCF limit comes from
+    ranges: dict[str, str] = field(default_factory=dict)  # coordinate -> its range where the model states none
     version: int = 0
     # conditional path points left for the pipeline's fit (stages.conditional), with the live OpenSim
     # model, its state and the choices it needs: a reader only reads
@@ -198,6 +200,7 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
     copy = _utf8_copy(path, root)
     try:
         osim = opensim.Model(str(copy or path))
+        narrowed = osim_ranges.apply(opensim, osim)  # before initSystem: the state's ranges are these
         state = osim.initSystem()
     except Exception as e:  # OpenSim raises RuntimeError (sometimes others) with its own message
         unknown = re.search(r"object type '\{?(\w+)\}?' is not a registered Object", str(e))
@@ -211,6 +214,9 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
         if copy is not None:
             copy.unlink()
     notes = Notes()
+    for name, (lo, hi) in narrowed.items():
+        notes.ranges[name] = (f"{lo:.6g} to {hi:.6g}, the knots of the splines it drives (the model states no "
+                              "range; OpenSim's default is -10 to 10)")
     try:
         return _read(opensim, osim, state, path, notes, warn, choices), notes
     except MbuildError as e:

@@ -393,6 +393,8 @@ def summarise(twin: Twin, frames: dict, muscles: dict, conversion_time, n_poses,
                    "coupling_error": dict(sorted(frames["coupling"].items()))},
         "unmapped_mujoco_joints": twin.unmapped,
         "loose_coordinates": loose_coordinates(twin),
+        # where the model states no range: swept and sampled over its splines' knots instead
+        **({"ranges_from_splines": {n: list(r) for n, r in twin.narrowed.items()}} if twin.narrowed else {}),
         "missing_tendons": muscles["missing_tendons"],
         "pairs": pairs,
         "spurious_pairs": muscles["spurious"],

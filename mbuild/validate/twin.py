@@ -17,6 +17,7 @@ import numpy as np
 
 from mbuild.core.errors import MbuildError
 from mbuild.core.simtk import mat33, vec3
+from mbuild.inputs import osim_ranges
 from mbuild.inputs.osim_forces import owned
 
 # OpenSim's default assembly accuracy (1e-9) would put that much error into every coordinate the
@@ -53,6 +54,9 @@ class Twin:
         try:
             self.os = opensim.Model(str(self.osim_path))
             self.os.set_assembly_accuracy(ASSEMBLY_ACCURACY)
+            # a coordinate whose model states no range is validated over its splines' knots, the
+            # range the conversion fitted it over (inputs.osim_ranges)
+            self.narrowed = osim_ranges.apply(opensim, self.os)
             self.state = self.os.initSystem()
         except RuntimeError as e:
             raise MbuildError(f"OpenSim cannot read the model: {str(e).strip()[:500]}",
