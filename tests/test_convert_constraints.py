@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import opensim
 import pytest
+import yaml
 
 import osim_synth_forces as synth
 from mbuild.apps.convert import convert
@@ -92,3 +93,34 @@ def test_unsupported_constraint_is_refused(tmp_path):
     om.printToXML(str(bad))
     with pytest.raises(MbuildError, match="two_drivers|2 independent"):
         convert(bad, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
+
+
+def test_default_state_violations_are_named(tmp_path):
+    """The constraints that OpenSim's default coordinate values (MuJoCo's qpos0) break are named with
+    their gap, measured in OpenSim at the same unassembled state; those that hold are not."""
+    src = synth.build("constrained", tmp_path)
+    warnings = []
+    convert(src, tmp_path / "out", to=("mjcf", "recipe"), validate=False, warn=warnings.append)
+    om = opensim.Model(str(src))
+    s = om.initSystem()
+    for c in om.getCoordinateSet():
+        c.setValue(s, c.getDefaultValue(), False)
+    om.realizePosition(s)
+
+    def at(body, p):
+        v = om.getBodySet().get(body).findStationLocationInGround(s, opensim.Vec3(*p))
+        return np.array([v.get(i) for i in range(3)])
+
+    expected = {"point": float(np.linalg.norm(at("pointed", (0, 0.1, 0)) - np.array([0.3, 1.0, 0.0]))),
+                "tether": abs(float(np.linalg.norm(at("tethered", (0, 0, 0)) - np.array([0.6, 1.2, 0.0]))) - 0.2)}
+    assert min(expected.values()) > 1e-3  # the synthetic model starts off both
+    named = {}
+    for w in warnings:
+        if "the default state violates it by" in w:
+            name = w.split("[@name='")[1].split("'")[0]
+            named[name] = float(w.split("violates it by ")[1].split(" m")[0])
+    assert set(named) == set(expected), warnings
+    for name, gap in expected.items():
+        assert named[name] == pytest.approx(gap, rel=2e-3), (name, named[name], gap)
+    found = yaml.safe_load((tmp_path / "out" / "recipe.yaml").read_text())["found"]
+    assert len(found["violated_by_default_state"]) == 2

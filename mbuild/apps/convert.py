@@ -62,6 +62,7 @@ def found(model, notes: reader.Notes) -> dict:
         "dependent_coordinates": notes.dependent,
         "limits": notes.limits,
         **({"ranges": notes.ranges} if notes.ranges else {}),
+        **({"violated_by_default_state": notes.default_violations} if notes.default_violations else {}),
         "moving_path_points": notes.moving_points,
         "conditional_path_points": notes.conditional_points,
         "skipped_forces": notes.skipped_forces,

@@ -66,6 +66,7 @@ class Notes:
     dependent: dict[str, str] = field(default_factory=dict)  # coordinate -> how it is represented
     limits: dict[str, str] = field(default_factory=dict)  # coordinate -> where its MJCF limit comes from
     ranges: dict[str, str] = field(default_factory=dict)  # coordinate -> its range where the model states none
+    default_violations: list[str] = field(default_factory=list)  # constraints the default state breaks
     version: int = 0
     # conditional path points left for the pipeline's fit (stages.conditional), with the live OpenSim
     # model, its state and the choices it needs: a reader only reads
@@ -408,6 +409,9 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     for item in notes.skipped_forces:
         warn(f"warning: {path}: not converted: {item}")
     check_order(model)
+    notes.default_violations = forces.violated_at_rest(model)
+    for item in notes.default_violations:
+        warn(f"warning: {path}: {item}")
     _geometry(opensim, osim, path, model, notes, warn)
     return model
 

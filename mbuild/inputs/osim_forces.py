@@ -556,6 +556,39 @@ def constraints(opensim, osim, model: Model, ch) -> list[str]:
     return left
 
 
+DEFAULT_GAP = 1e-6  # m or rad: an equality violated by more in the default state is named
+
+
+def violated_at_rest(model: Model) -> list[str]:
+    """The equalities that the default state does not satisfy, each with its gap: MuJoCo's soft
+    equality then pulls the bodies together in the first steps, at whatever speed that takes
+    (CoupledCoordinatesMPPsMomentArmTest's default leaves its weld 1.55 m apart, and OpenSim cannot
+    assemble it either). The model is converted as it is; the warning says where to look."""
+    eqs = [e for e in model.equalities if e.kind in ("weld", "connect", "distance")]
+    if not eqs:
+        return []
+    kin = Kinematics(model)
+    R, p = kin.forward(model.pose_vector(model.poses.get("rest", {})))
+    out = []
+    for e in eqs:
+        i, k = kin.index[e.body1], kin.index[e.body2]
+        a = p[0, i] + R[0, i] @ e.point1
+        b = p[0, k] + R[0, k] @ e.point2
+        gap = float(np.linalg.norm(a - b))
+        if e.kind == "distance":
+            gap = abs(gap - e.length)
+        turn = 0.0
+        if e.kind == "weld":
+            D = (R[0, i] @ e.rotation1).T @ (R[0, k] @ e.rotation2)
+            turn = float(np.arccos(np.clip((np.trace(D) - 1) / 2, -1.0, 1.0)))
+        if gap > DEFAULT_GAP or turn > DEFAULT_GAP:
+            out.append(f"{e.source}: the default state violates it by {gap:.3g} m" +
+                       (f" and {turn:.3g} rad" if turn > DEFAULT_GAP else "") +
+                       "; MuJoCo's equality pulls the bodies together in the first steps (pose the model "
+                       "so that the constraint holds, or start from a state that satisfies it)")
+    return out
+
+
 def _rails_at_rest(model: Model, rails) -> None:
     """Each PointOnLineConstraint carrier's slide in the default state at the follower point's place
     along the line (its projection there): left at 0, the carrier sat at the line's point while the
