@@ -151,7 +151,7 @@ def custom_simmspline(folder):
     return _write(_custom("custom_simmspline", sp), folder)
 
 
-def custom_rangeless(folder):
+def custom_rangeless(folder, default: float = 1.0):
     """`custom_simmspline` as a model that states no range for its flexion (OpenSim's default,
     -10..10 rad, applies), while the spline's knots cover 0.4..1.6 rad, as a rat hindlimb's knee: the
     `<range>` element is removed from the written file (OpenSim writes every property)."""
@@ -166,8 +166,8 @@ def custom_rangeless(folder):
         if c.get("name") == "flex":
             for r in c.findall("range"):
                 c.remove(r)
-            for d in c.findall("default_value"):  # the default inside the knots
-                d.text = "1"
+            for d in c.findall("default_value"):  # inside the knots unless said otherwise
+                d.text = repr(float(default))
     doc.write(str(path), xml_declaration=True, encoding="UTF-8")
     return path
 

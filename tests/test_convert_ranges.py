@@ -39,6 +39,13 @@ def test_rangeless_coordinate_takes_its_splines_knots(tmp_path):
     assert hashlib.sha256(src.read_bytes()).hexdigest() == before  # the input is never written
 
 
+def test_rangeless_range_includes_the_default(tmp_path):
+    """The default value outside the knots widens the range to it: MuJoCo's qpos0 is there."""
+    src = synth.custom_rangeless(tmp_path, default=2.0)
+    m = opensim.Model(str(src))
+    assert osim_ranges.apply(opensim, m) == {"flex": (0.4, 2.0)}
+
+
 def test_stated_range_is_kept(tmp_path):
     src = synth.custom_simmspline(tmp_path)
     m = opensim.Model(str(src))

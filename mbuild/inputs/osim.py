@@ -216,8 +216,8 @@ def read(path: Path, warn=print, choices: Choices = DEFAULT) -> tuple[Model, Not
             copy.unlink()
     notes = Notes()
     for name, (lo, hi) in narrowed.items():
-        notes.ranges[name] = (f"{lo:.6g} to {hi:.6g}, the knots of the splines it drives (the model states no "
-                              "range; OpenSim's default is -10 to 10)")
+        notes.ranges[name] = (f"{lo:.6g} to {hi:.6g}, the knots of the splines it drives and its default "
+                              "value (the model states no range; OpenSim's default is -10 to 10)")
     try:
         return _read(opensim, osim, state, path, notes, warn, choices), notes
     except MbuildError as e:

@@ -4,8 +4,8 @@ OpenSim gives a coordinate without `<range>` the range -10..10 (rad or m): a def
 model's statement. A rat hindlimb (rat_hindlimb_faz1a) states no range anywhere, and its knee's
 splines have knots on -2.62..-0.35 rad only. Fitted over +-10 rad, its couplings missed the knee
 frames by 2 cm where the data is, and its moment arms were validated at angles no rat reaches. Such a
-coordinate is fitted and validated over its splines' knots instead (their union, within OpenSim's
-range), and the reader's notes say so. A clamped coordinate keeps its range: OpenSim enforces it. The reader and the validation both apply this to the model
+coordinate is fitted and validated over its splines' knots instead (their union, widened to its
+default value, within OpenSim's range), and the reader's notes say so. A clamped coordinate keeps its range: OpenSim enforces it. The reader and the validation both apply this to the model
 they load, so they work on the same ranges. A coordinate that drives no spline keeps OpenSim's range,
 and so does one with a stated range."""
 
@@ -73,7 +73,10 @@ def apply(opensim, osim) -> dict[str, tuple[float, float]]:
         c = cs.get(name)
         if stated(c) or c.get_clamped():  # clamped, OpenSim enforces its default range: kept as it is
             continue
-        lo, hi = max(lo, c.getRangeMin()), min(hi, c.getRangeMax())
+        # the default value too: the default state is one the model states (the rat's knee: 0, past
+        # its knots' -0.35), and MuJoCo's qpos0 is there
+        v = c.getDefaultValue()
+        lo, hi = max(min(lo, v), c.getRangeMin()), min(max(hi, v), c.getRangeMax())
         if hi > lo and (lo > c.getRangeMin() or hi < c.getRangeMax()):
             c.setRangeMin(lo)
             c.setRangeMax(hi)

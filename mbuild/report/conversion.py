@@ -95,7 +95,7 @@ def markdown(result: dict) -> str:
         problems.append(f"coordinate {name}: {why}")
     for name, (lo, hi) in result.get("ranges_from_splines", {}).items():
         problems.append(f"coordinate {name} states no range (OpenSim's default: -10 to 10): swept and sampled "
-                        f"over its splines' knots, {lo:.4g} to {hi:.4g}")
+                        f"over its splines' knots and its default value, {lo:.4g} to {hi:.4g}")
     g_os, g_mj = np.array(result["gravity"]["opensim"]), np.array(result["gravity"]["mujoco"])
     if not np.allclose(g_os, g_mj, rtol=0, atol=1e-9):
         problems.append(f"gravity differs: OpenSim {_v(g_os)}, MuJoCo {_v(g_mj)}")
