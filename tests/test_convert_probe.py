@@ -76,7 +76,11 @@ def test_nested_forces_and_constraints_are_read(tmp_path):
     lo, hi = (float(x) for x in swing.get("range").split())
     assert (lo, hi) == (math.radians(-30), math.radians(30)) and swing.get("limited") != "false"
     assert doc.xpath("//equality/*[@name='tip_on_line']"), etree.tostring(doc).decode()[:2000]
-    assert not [w for w in summary["warnings"] if "tip_on_line" in w or "swing_limit" in w]
+    dropped = [w for w in summary["warnings"] if "not converted" in w]
+    assert not [w for w in dropped if "tip_on_line" in w or "swing_limit" in w], dropped
+    # the default swing (0.3 rad) holds the tip 0.5 sin 0.3 m off its line: named, not dropped
+    (gap,) = [w for w in summary["warnings"] if "tip_on_line" in w]
+    assert f"violates it by {0.5 * math.sin(0.3):.3g} m" in gap, gap
 
 
 def test_muscle_time_constants_are_the_models(tmp_path):
