@@ -11,7 +11,7 @@ import numpy as np
 
 from mbuild.core.figures import pyplot, write_csv, write_png
 from mbuild.core.files import write_text
-from mbuild.validate.conversion import compare
+from mbuild.validate.conversion import N_COMBINED, compare
 
 SHEET_COLUMNS, SHEET_ROWS = 5, 4
 
@@ -162,7 +162,8 @@ def combined_row(result: dict) -> list[str]:
     far = [p for p in cb["pairs"] if p.get("out_of_reach")]
     if far:
         rows.append("| of those outside, out of reach of any continuous path (OpenSim's length jumps where a "
-                    "conditional path point switches: RMS >= sqrt(mean J^2) / range > bar) | "
+                    "conditional path point switches: RMS >= sqrt(mean J^2) / range > bar, J along lines through "
+                    f"the first {cb.get('bound_lines', cb['n_poses'])} poses) | "
                     f"{len(far)}: " + ", ".join(f"{p['muscle']} x {p['coordinate']} (>= "
                                                 f"{1e3 * p['continuity_bound_m']:.2f} mm, bar {1e3 * p['bar_m']:.2f})"
                                                 for p in far) + " |")
@@ -298,7 +299,7 @@ def write(result: dict, curves: dict, folder: Path) -> list[Path]:
 
 def validate(osim_path, mjcf_path, report_dir=None, n_poses: int = 20, n_sweep: int = 21, seed: int = 0,
              conversion_time: float | None = None, notes: dict[str, str] | None = None, progress=None,
-             n_combined: int = 8, progress_combined=None) -> dict:
+             n_combined: int = N_COMBINED, progress_combined=None) -> dict:
     """`validate.conversion.compare` (options as there), its report written into `report_dir` if given;
     returns the summary and tables (the content of validation.json)."""
     result, curves = compare(osim_path, mjcf_path, n_poses, n_sweep, seed, conversion_time, notes, progress,

@@ -21,6 +21,14 @@ from mbuild.core.kinematics import BAR_FLOOR, BAR_FRACTION
 from mbuild.validate.continuity import continuity_bounds, line_jumps
 from mbuild.validate.twin import Twin, rotation_angle
 
+# random combined poses: 8 left a pair's within-or-not to chance (Gait2354: 149/158 at 8 poses, 146 at
+# 32, 145 at 64), and the poses cost little (OpenSim's lengths, two per coordinate and pose)
+N_COMBINED = 32
+# the continuity bound (validate.continuity) bisects along a line through each pose for every failing
+# pair, most of the validation's time at 32 poses (24 of 27 s for Gait2354): its lines go through the
+# first poses only, an estimate of the same mean square jump
+N_BOUND_LINES = 8
+
 BAR_RELATIVE, BAR_ABSOLUTE = BAR_FRACTION, BAR_FLOOR  # the one bar (core.kinematics), under this report's names
 MYO_ABSOLUTE = 1e-3  # m, MyoConverter's
 MYO_RELATIVE = 0.05
@@ -35,7 +43,7 @@ STEP = 1e-6  # rad or m: central differences of the MuJoCo pose mapping (polynom
 
 def compare(osim_path, mjcf_path, n_poses: int = 20, n_sweep: int = 21, seed: int = 0,
             conversion_time: float | None = None, notes: dict[str, str] | None = None,
-            progress=None, n_combined: int = 8, progress_combined=None) -> tuple[dict, dict]:
+            progress=None, n_combined: int = N_COMBINED, progress_combined=None) -> tuple[dict, dict]:
     """Compare `mjcf_path` with OpenSim's `osim_path`: (summary and tables as a dict, the same content
     as validation.json; the swept curves for the report's figures). `report.conversion` writes them."""
     twin = Twin(osim_path, mjcf_path)
@@ -460,10 +468,10 @@ def compare_combined(twin: Twin, pairs: list[dict], n_poses: int, seed: int, pro
     out.sort(key=lambda p: (p["muscle"], p["coordinate"]))
     # a pair outside the bar may be out of reach of any continuous path (validate.continuity)
     bounds = continuity_bounds(twin, [(p["muscle"], p["coordinate"]) for p in out if not p["within_bar"]
-                                      and _jumps_possible(twin, muscles[p["muscle"]])], poses)
+                                      and _jumps_possible(twin, muscles[p["muscle"]])], poses[:N_BOUND_LINES])
     for p in out:
         p["continuity_bound_m"] = bounds.get((p["muscle"], p["coordinate"]))
         p["out_of_reach"] = bool(p["continuity_bound_m"] is not None and p["continuity_bound_m"] > p["bar_m"])
-    return {"n_poses": len(poses), "seed": seed + 1, "pairs": out,
+    return {"n_poses": len(poses), "seed": seed + 1, "bound_lines": min(len(poses), N_BOUND_LINES), "pairs": out,
             "pairs_within_bar": sum(p["within_bar"] for p in out),
             "pairs_out_of_reach": sum(p["out_of_reach"] for p in out)}
