@@ -26,11 +26,16 @@ def sub(parent, tag: str, text: str | None = None, **attrs) -> etree._Element:
     return el
 
 
+# OpenSim names some nested classes Class::Member (HuntCrossleyForce::ContactParametersSet), which is
+# not an XML name lxml will make: such an element is made as Class__SCOPE__Member and renamed here
+SCOPE = "__SCOPE__"
+
+
 def write(root: etree._Element, path: Path, comment: str | None = None) -> None:
     if comment:
         root.addprevious(etree.Comment(f" {comment} "))
     data = etree.tostring(root.getroottree(), pretty_print=True, xml_declaration=True, encoding="UTF-8")
-    write_bytes(path, data)
+    write_bytes(path, data.replace(SCOPE.encode(), b"::"))
 
 
 def interim_name(body: str, k: int) -> str:

@@ -213,6 +213,11 @@ class ContactPair:
     friction: tuple[float, float, float, float, float]
     source: str = ""  # the force's element path
     how: dict = field(default_factory=dict)
+    # the force as OpenSim states it, for the .osim back end: {"force": class, "name": its name,
+    # "geometry": {geom: {stiffness, dissipation, static/dynamic/viscous friction}} for
+    # HuntCrossley and ElasticFoundation forces, "properties": {name: value} (the force's own scalars:
+    # transition_velocity, a SmoothSphereHalfSpaceForce's stiffness ...)}
+    opensim: dict = field(default_factory=dict)
 
 
 @dataclass

@@ -222,6 +222,13 @@ def _fixed_to_ground(model: Model, body: str) -> bool:
     return True
 
 
+def _scalars(opensim, f) -> dict[str, float]:
+    """A force's own double properties at full precision (its law's constants)."""
+    return {p.getName(): double(opensim, f, p.getName()) for p in
+            (f.getPropertyByIndex(i) for i in range(f.getNumProperties()))
+            if p.getTypeName() == "double" and p.size() == 1}
+
+
 def _parameter_sets(opensim, f) -> list[dict]:
     """The ContactParameters of a HuntCrossleyForce or ElasticFoundationForce, through OpenSim's
     properties: [{geometry: [...], stiffness, dissipation, static/dynamic/viscous friction}]."""
@@ -250,6 +257,8 @@ def contact_forces(opensim, osim, model: Model, speed: float) -> list[str]:
             left.append(f"{where}: appliesForce is false (OpenSim applies no force)")
             continue
         pairs = []
+        # the force as OpenSim states it (ContactPair.opensim), for the .osim back end
+        stated = {"force": kind, "name": f.getName(), "properties": _scalars(opensim, f)}
         if kind == "SmoothSphereHalfSpaceForce":
             s = opensim.SmoothSphereHalfSpaceForce.safeDownCast(f)
             names = [s.getConnectee("sphere").getName(), s.getConnectee("half_space").getName()]
@@ -264,6 +273,7 @@ def contact_forces(opensim, osim, model: Model, speed: float) -> list[str]:
             for ps in sets:
                 for g in ps["geometry"]:
                     params[g] = ps
+            stated["geometry"] = {g: {k: v for k, v in ps.items() if k != "geometry"} for g, ps in params.items()}
             names = list(params)
             for i, a in enumerate(names):
                 for b in names[i + 1:]:
@@ -285,12 +295,12 @@ def contact_forces(opensim, osim, model: Model, speed: float) -> list[str]:
                             "elastic foundation for meshes)")
                 continue
             kept.append((a, b, k1, k2, c1, c2, mu))
-        found.append((where, law, kept))
-    n = sum(len(k) for _, _, k in found)
+        found.append((where, law, kept, stated))
+    n = sum(len(k) for _, _, k, _ in found)
     if not n:
         return left
     # the pairs that carry the model on what does not move (a floor, a platform on locked joints)
-    grounded = sum(1 for _, _, kept in found for a, b, *_ in kept
+    grounded = sum(1 for _, _, kept, _ in found for a, b, *_ in kept
                    if _fixed_to_ground(model, model.contact_geoms[a].body)
                    or _fixed_to_ground(model, model.contact_geoms[b].body))
     n = grounded or n
@@ -298,7 +308,7 @@ def contact_forces(opensim, osim, model: Model, speed: float) -> list[str]:
                  if b.inertial is not None and name != model.root and not _fixed_to_ground(model, name)
                  and b.group == "osim")
     mass = moving / n
-    for where, law, kept in found:
+    for where, law, kept, stated in found:
         for a, b, k1, k2, c1, c2, mu in kept:
             ga, gb = model.contact_geoms[a], model.contact_geoms[b]
             if law == "hertz":
@@ -320,7 +330,8 @@ def contact_forces(opensim, osim, model: Model, speed: float) -> list[str]:
                 continue
             solref, solimp, how = contact_parameters(law, k, c, mu, R, mass, speed)
             how["not_expressed"] = "static friction's Stribeck rise, viscous friction"
-            model.contact_pairs.append(ContactPair(a, b, solref, solimp, (mu, mu, TORSION, ROLL, ROLL), where, how))
+            model.contact_pairs.append(ContactPair(a, b, solref, solimp, (mu, mu, TORSION, ROLL, ROLL), where, how,
+                                                   stated))
     return left
 
 
