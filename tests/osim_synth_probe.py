@@ -4,6 +4,7 @@ a copy of the public file. `build(name, folder)` writes `folder/<name>.osim` and
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import opensim as osim
@@ -192,9 +193,30 @@ def point_spring(folder) -> Path:
     return base._write(m, folder)
 
 
+def component_bodies(folder) -> Path:
+    """A block on a vertical slider with a pendulum bob pinned below it, a muscle from ground to the
+    bob: the block, the bob and both joints are listed in the model's <components>, not in its
+    BodySet and JointSet (as OpenSim's Moco test model of a muscle-hung body writes them), which
+    OpenSim simulates all the same."""
+    m = base._model("component_bodies")
+    block = osim.Body("block", 1.0, V(0, 0, 0), osim.Inertia(0.0167, 0.0167, 0.0167))
+    bob = osim.Body("bob", 0.5, V(0, -0.2, 0), osim.Inertia(0.01, 0.001, 0.01))
+    slide = osim.SliderJoint("hang", m.getGround(), V(0, 0, 0), V(0, 0, math.pi / 2), block, V(0, 0, 0),
+                             V(0, 0, math.pi / 2))
+    pin = osim.PinJoint("swing", block, V(0, 0, 0), V(0, 0, 0), bob, V(0, 0.2, 0), V(0, 0, 0))
+    for c in (block, bob, slide, pin):
+        m.addComponent(c)
+    base._range(slide.upd_coordinates(0), -1.0, -0.2, -0.4)
+    slide.upd_coordinates(0).setName("block_ty")
+    base._range(pin.upd_coordinates(0), -1.0, 1.0, 0.2)
+    pin.upd_coordinates(0).setName("swing_angle")
+    base._muscle(m, "muscle", [("o", m.getGround(), (0.05, 0, 0)), ("i", bob, (0.02, -0.1, 0))])
+    return base._write(m, folder)
+
+
 BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components,
                                     time_constants, unsigned_quadrant, display_shapes, default_templates,
-                                    point_spring)}
+                                    point_spring, component_bodies)}
 
 
 def build(name: str, folder) -> Path:

@@ -317,3 +317,21 @@ def test_unconverted_force_is_named_in_its_set(tmp_path):
     named = [w for w in warnings if "PointToPointSpring" in w]
     assert named and all("/OpenSimDocument/Model/ForceSet/objects/PointToPointSpring[@name='spring']: "
                          "force type PointToPointSpring is not converted" in w for w in named), named
+
+
+def test_bodies_and_joints_in_components_are_read(tmp_path):
+    """A Body and a Joint in the model's <components> (not its BodySet / JointSet) are bodies and
+    joints like any other: converted with every frame where OpenSim has it and the muscle over them
+    within the bar, not named "not converted" (before, both were dropped and the muscle's path then
+    ended in an internal StopIteration; OpenSim's Moco test model of a muscle-hung body)."""
+    from mbuild.apps.convert import convert
+    from mbuild.report.conversion import validate
+
+    src = probe.build("component_bodies", tmp_path)
+    out = tmp_path / "out"
+    summary = convert(src, out, to=("mjcf",), validate=False, warn=lambda s: None)
+    assert not [w for w in summary["warnings"] if "not converted" in w], summary["warnings"]
+    r = validate(src, out / "component_bodies.xml", tmp_path / "report", n_poses=6, n_sweep=11)
+    assert r["counts"]["bodies"] == 2 and not r["frames"]["missing_bodies"], r["counts"]
+    assert r["frames"]["max_dp_m"] <= 1e-9 and r["frames"]["max_dR_rad"] <= 1e-9, r["frames"]["bodies"]
+    assert r["counts"]["pairs"] == 2 and r["counts"]["pairs_within_bar"] == 2, r["counts"]

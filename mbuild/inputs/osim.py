@@ -329,12 +329,14 @@ def _xpath(el) -> str:
 
 def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> Model:
     bodies = {"ground": Body("ground", "ground")}
-    for b in osim.getBodySet():
+    # a Body or Joint may sit in the model's <components> rather than its BodySet / JointSet
+    # (OpenSim simulates it all the same): owned() finds both
+    for b in forces.owned(opensim, osim, "Body"):
         bodies[b.getName()] = _body(b, notes, ch)
     coords = {c.getName(): c for c in osim.getCoordinateSet()}
     couplers = _couplers(opensim, osim)
     joints, specs = {}, {}
-    for j in osim.getJointSet():
+    for j in forces.owned(opensim, osim, "Joint"):
         jtype = j.getConcreteClassName()
         where = element(jtype, j.getName())
         if jtype not in JOINT_TYPES:
@@ -895,7 +897,7 @@ def _unconverted(opensim, osim) -> list[str]:
             out.append(f"/OpenSimDocument/Model/{group}/objects/{c.getConcreteClassName()}[@name='{c.getName()}']: "
                        "not converted (MuJoCo takes controls from its user)")
     comps = osim.getPropertyByName("components")
-    typed = {x.getAbsolutePathString() for base in ("Force", "Constraint", "ContactGeometry")
+    typed = {x.getAbsolutePathString() for base in ("Force", "Constraint", "ContactGeometry", "Body", "Joint")
              for x in forces.owned(opensim, osim, base)}  # read (or named) with their kind
     for i in range(comps.size()):
         c = comps.getValueAsObject(i)

@@ -72,12 +72,15 @@ MAX_MESH_BYTES = check.MAX_BYTES  # the bound `build` puts on its inputs  # MuJo
 
 
 def owned(opensim, osim, base: str) -> list:
-    """Every component of OpenSim type `base` ("Force", "Constraint", "ContactGeometry") the model
-    holds: its set's (ForceSet, ConstraintSet, ContactGeometrySet) in their order, then those owned
-    elsewhere in the component tree (a joint's or body's <components>, the model's), which OpenSim
-    simulates as well (e.g. the CoordinateLimitForces of a joint, a constraint on a body)."""
+    """Every component of OpenSim type `base` ("Force", "Constraint", "ContactGeometry", "Body",
+    "Joint") the model holds: its set's (ForceSet, ConstraintSet, ContactGeometrySet, BodySet,
+    JointSet) in their order, then those owned elsewhere in the component tree (a joint's or body's
+    <components>, the model's), which OpenSim simulates as well (e.g. the CoordinateLimitForces of
+    a joint, a constraint on a body, the Body and SliderJoint that Moco's test models list in the
+    model's <components> rather than in its BodySet and JointSet)."""
     sets = {"Force": osim.getForceSet, "Constraint": osim.getConstraintSet,
-            "ContactGeometry": osim.getContactGeometrySet}
+            "ContactGeometry": osim.getContactGeometrySet, "Body": osim.getBodySet,
+            "Joint": osim.getJointSet}
     kind = getattr(opensim, base)
     out = [kind.safeDownCast(x) for x in sets[base]()]
     seen = {x.getAbsolutePathString() for x in out}
@@ -87,6 +90,17 @@ def owned(opensim, osim, base: str) -> list:
             seen.add(x.getAbsolutePathString())
             out.append(x)
     return out
+
+
+def body_named(opensim, osim, name: str):
+    """The model's Body `name`, in its BodySet or anywhere in its component tree (see `owned`)."""
+    bs = osim.getBodySet()
+    if bs.contains(name):
+        return bs.get(name)
+    found = next((b for b in owned(opensim, osim, "Body") if b.getName() == name), None)
+    if found is None:
+        raise KeyError(name)
+    return found
 
 
 def element(kind: str, name: str, *rest: str, group: str | None = None) -> str:

@@ -11,6 +11,8 @@ and so does one with a stated range."""
 
 from __future__ import annotations
 
+from mbuild.inputs.osim_forces import owned
+
 # OpenSim Functions defined by knots (their x values are where the model's data is)
 KNOTTED = ("SimmSpline", "NaturalCubicSpline", "GCVSpline", "PiecewiseLinearFunction",
            "PiecewiseConstantFunction")
@@ -43,7 +45,8 @@ def spline_domains(opensim, osim) -> dict[str, tuple[float, float]]:
             lo, hi = out.get(coord, span)
             out[coord] = (min(lo, span[0]), max(hi, span[1]))
 
-    for j in osim.getJointSet():
+    # owned(): a joint or constraint outside its set (in a <components> list) counts too
+    for j in owned(opensim, osim, "Joint"):
         if j.getConcreteClassName() != "CustomJoint":
             continue
         st = opensim.CustomJoint.safeDownCast(j).getSpatialTransform()
@@ -52,7 +55,7 @@ def spline_domains(opensim, osim) -> dict[str, tuple[float, float]]:
             names = ta.getCoordinateNamesInArray()
             if names.getSize() == 1 and ta.hasFunction():
                 add(names.get(0), _knots(opensim, ta.getFunction()))
-    for c in osim.getConstraintSet():
+    for c in owned(opensim, osim, "Constraint"):
         if c.getConcreteClassName() != "CoordinateCouplerConstraint":
             continue
         cc = opensim.CoordinateCouplerConstraint.safeDownCast(c)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from mbuild.core.kinematics import BAR_FLOOR, BAR_FRACTION
+from mbuild.inputs.osim_forces import owned
 from mbuild.validate.continuity import continuity_bounds, line_jumps
 from mbuild.validate.twin import Twin, rotation_angle
 
@@ -68,8 +69,9 @@ def sample_poses(twin: Twin, n: int, seed: int) -> list[dict[str, float]]:
 
 
 def compare_frames(twin: Twin, n_poses: int, seed: int) -> dict:
-    bs = twin.os.getBodySet()
-    names = [bs.get(i).getName() for i in range(bs.getSize())]
+    import opensim
+
+    names = [b.getName() for b in owned(opensim, twin.os, "Body")]  # BodySet's, then <components>
     present = [b for b in names if twin.body_id(b) >= 0]
     dp = {b: 0.0 for b in present}
     dR = {b: 0.0 for b in present}
@@ -377,7 +379,7 @@ def summarise(twin: Twin, frames: dict, muscles: dict, conversion_time, n_poses,
         "model": twin.os.getName(),
         "osim": twin.osim_path.name,
         "mjcf": twin.mjcf_path.name,
-        "counts": {"bodies": twin.os.getBodySet().getSize(), "coordinates": len(twin.coords),
+        "counts": {"bodies": len(twin.osim_bodies()), "coordinates": len(twin.coords),
                    "muscles": twin.os.getMuscles().getSize(), "mujoco_joints": twin.mj.njnt,
                    "mujoco_tendons": twin.mj.ntendon, "pairs": n, "pairs_within_bar": within,
                    "pairs_myoconverter_pass": myo},

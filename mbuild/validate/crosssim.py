@@ -11,6 +11,7 @@ from mbuild.core.kinematics import Kinematics
 from mbuild.core.model import Model
 from mbuild.core.simtk import mat33, vec3
 from mbuild.engines.opensim import quiet_opensim
+from mbuild.inputs.osim_forces import body_named
 from mbuild.engines.pybullet import quiet_pybullet
 from mbuild.backends.urdf import cut, parent_links
 from mbuild.core.links import link_frames
@@ -171,7 +172,7 @@ def opensim_frames(osim_path: Path, bodies: list[str], dof_names: list[str], Q: 
     m = opensim.Model(str(osim_path))
     state = m.initSystem()
     coords = [m.getCoordinateSet().get(n) for n in dof_names]
-    bs = [m.getBodySet().get(b) for b in bodies]
+    bs = [body_named(opensim, m, b) for b in bodies]  # a Body in <components> too
     P, B = len(Q), len(bodies)
     R = np.empty((P, B, 3, 3))
     p = np.empty((P, B, 3))

@@ -18,7 +18,7 @@ import numpy as np
 from mbuild.core.errors import MbuildError
 from mbuild.core.simtk import mat33, vec3
 from mbuild.inputs import osim_ranges
-from mbuild.inputs.osim_forces import owned
+from mbuild.inputs.osim_forces import body_named, owned
 
 # OpenSim's default assembly accuracy (1e-9) would put that much error into every coordinate the
 # assembler solves for (closed loops); the frames are compared to 1e-9 m, so assemble tighter
@@ -177,7 +177,9 @@ class Twin:
     def osim_body(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         if name == "ground":
             return np.zeros(3), np.eye(3)
-        T = self.os.getBodySet().get(name).getTransformInGround(self.state)
+        import opensim
+
+        T = body_named(opensim, self.os, name).getTransformInGround(self.state)
         return vec3(T.p()), mat33(T.R())
 
     # --- the MuJoCo pose of the OpenSim one -------------------------------------------------------
@@ -225,8 +227,10 @@ class Twin:
 
     def osim_bodies(self) -> set[str]:
         if not hasattr(self, "_bodies"):
-            bs = self.os.getBodySet()
-            self._bodies = {bs.get(i).getName() for i in range(bs.getSize())}
+            import opensim
+
+            # a Body in the model's <components> counts as well as the BodySet's
+            self._bodies = {b.getName() for b in owned(opensim, self.os, "Body")}
         return self._bodies
 
     def mj_pose(self, q: np.ndarray) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 from mbuild.core.errors import MbuildError
 from mbuild.apps.simulate import Excitation, Result, model_file
 from mbuild.backends.osim import DEFAULTS, read_settings
+from mbuild.inputs.osim_forces import body_named, owned
 
 SETTLE_S = 0.05  # limit excursions are counted after this time (the drop's first impact)
 METHODS = ("CPodes", "ExplicitEuler", "RungeKutta2", "RungeKutta3", "RungeKuttaFeldberg", "RungeKuttaMerson",
@@ -47,7 +48,7 @@ class _Probe:
         self.free = {c.getName() for c in self.coords if root and c.getName().startswith(f"{root}_")
                      and c.getJoint().getConcreteClassName() == "FreeJoint"}
         self.limited = [c for c in self.coords if c.getName() not in self.free]
-        self.bodies = [model.getBodySet().get(i) for i in range(model.getBodySet().getSize())]
+        self.bodies = owned(osim, model, "Body")  # a Body in the model's <components> too
         self.contacts = []
         fs = model.getForceSet()
         for i in range(fs.getSize()):
@@ -57,7 +58,7 @@ class _Probe:
         cg = model.getContactGeometrySet()
         self.spheres = [osim.ContactSphere.safeDownCast(cg.get(i)) for i in range(cg.getSize())
                         if cg.get(i).getConcreteClassName() == "ContactSphere"]
-        self.root = model.getBodySet().get(root) if root else None
+        self.root = body_named(osim, model, root) if root else None
         self.worst = (0.0, "")
 
     def limit_excess(self, state) -> tuple[float, str]:
@@ -140,8 +141,7 @@ def simulate(folder: Path, seconds: float, excite: str | None = None, log=print,
             functions.append(fn)
     state = model.initSystem()
     root = None
-    for i in range(model.getJointSet().getSize()):
-        j = model.getJointSet().get(i)
+    for j in owned(osim, model, "Joint"):
         if j.getConcreteClassName() == "FreeJoint":
             root = j.getChildFrame().findBaseFrame().getName()
     probe = _Probe(osim, model, root)
