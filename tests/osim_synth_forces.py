@@ -160,8 +160,33 @@ def spline_only(folder, identity: bool = False) -> Path:
     return base._write(m, folder)
 
 
+def slide_bushing(folder) -> Path:
+    """A block on an oblique SliderJoint (both offset frames turned and moved) held by a
+    BushingForce of anisotropic translational stiffness and damping (and a rotational part, which a
+    slide cannot work against) between frames off the joint's: as OpenSim's 3.x bushing test model
+    (a ball on a slider held by a translational bushing), the bushing is a spring on the slide."""
+    m = base._model("slide_bushing")
+    block = osim.Body("block", 2.0, V(0, 0, 0), osim.Inertia(0.01, 0.01, 0.01))
+    m.addBody(block)
+    j = osim.SliderJoint("rail", m.getGround(), V(0.1, 0.2, 0), V(0.3, 0.2, 0.5), block, V(0, 0.05, 0),
+                         V(0, 0, 0.4))
+    m.addJoint(j)
+    j.upd_coordinates(0).setName("x")
+    base._range(j.upd_coordinates(0), -1.0, 1.0, 0.1)
+    bush = osim.BushingForce("rail_bushing",
+                             m.getGround(), osim.Transform(osim.Rotation(osim.BodyRotationSequence, 0.1,
+                                                                         osim.CoordinateAxis(0), 0.2,
+                                                                         osim.CoordinateAxis(1), 0.3,
+                                                                         osim.CoordinateAxis(2)),
+                                                           V(0.05, -0.1, 0.02)),
+                             block, osim.Transform(osim.Rotation(0.2, osim.CoordinateAxis(0)), V(0.02, 0.03, -0.01)),
+                             V(5, 5, 5), V(10, 20, 40), V(0.5, 0.5, 0.5), V(1, 2, 3))
+    m.addForce(bush)
+    return base._write(m, folder)
+
+
 MODELS = {"contact_drop": contact_drop, "actuated": actuated, "constrained": constrained,
-          "spline_only": spline_only, "spline_identity": lambda f: spline_only(f, identity=True)}
+          "spline_only": spline_only, "slide_bushing": slide_bushing, "spline_identity": lambda f: spline_only(f, identity=True)}
 
 
 def build(name: str, folder) -> Path:

@@ -55,3 +55,46 @@ def test_nonlinear_expression_is_named(tmp_path):
     convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=warnings.append)
     assert any("ExpressionBasedCoordinateForce[@name='elbow_cubic']" in w and "not linear" in w
                for w in warnings), warnings
+
+
+def test_bushing_on_a_slide_is_a_slide_spring(tmp_path):
+    """A BushingForce with translational stiffness and damping across a SliderJoint is the slide's
+    stiffness, damping and springref: with gravity off, MuJoCo's qfrc_passive is OpenSim's M udot at
+    random states (before: named "not converted", and OpenSim's 3.x bushing test ball fell freely)."""
+    src = synth.slide_bushing(tmp_path)
+    warnings = []
+    convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=warnings.append)
+    assert not [w for w in warnings if "not converted" in w], warnings
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / f"{src.stem}.xml"))
+    m.opt.gravity[:] = 0
+    d = mujoco.MjData(m)
+    om = opensim.Model(str(src))
+    om.setGravity(opensim.Vec3(0, 0, 0))
+    s = om.initSystem()
+    coord = om.getCoordinateSet().get("x")
+    M = opensim.Matrix()
+    rng = np.random.default_rng(2)
+    for _ in range(6):
+        q, u = rng.uniform(-1, 1), rng.uniform(-2, 2)
+        coord.setValue(s, q)
+        coord.setSpeedValue(s, u)
+        om.realizeAcceleration(s)
+        om.getMatterSubsystem().calcM(s, M)
+        tau_os = M.get(0, 0) * coord.getAccelerationValue(s)
+        d.qpos[0], d.qvel[0] = q, u
+        mujoco.mj_forward(m, d)
+        assert abs(d.qfrc_passive[0] - tau_os) <= 1e-9 * max(1.0, abs(tau_os)), (q, u, d.qfrc_passive[0], tau_os)
+
+
+def test_translational_bushing_on_a_hinge_is_named(tmp_path):
+    """Translational stiffness across a joint that turns has no MuJoCo joint to carry it: named."""
+    src = synth.actuated(tmp_path, cubic=False)
+    om = opensim.Model(str(src))
+    b = opensim.BushingForce.safeDownCast(om.updForceSet().get("elbow_bushing"))
+    b.set_translational_stiffness(opensim.Vec3(100, 100, 100))
+    om.finalizeConnections()
+    om.printToXML(str(src))
+    warnings = []
+    convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=warnings.append)
+    assert any("BushingForce[@name='elbow_bushing']" in w and "translational stiffness" in w
+               for w in warnings), warnings

@@ -479,16 +479,18 @@ def _bushing(opensim, osim, f, model: Model, where) -> str | None:
     b = opensim.BushingForce.safeDownCast(f)
     kr, kt = np3(b.get_rotational_stiffness()), np3(b.get_translational_stiffness())
     br, bt = np3(b.get_rotational_damping()), np3(b.get_translational_damping())
-    if np.any(kt) or np.any(bt):
-        return "translational stiffness or damping (MuJoCo has no joint to carry it)"
     f1 = b.getConnectee("frame1")
     f2 = b.getConnectee("frame2")
-    b1, R1, _ = frame(f1)
-    b2, R2, _ = frame(f2)
+    b1, R1, o1 = frame(f1)
+    b2, R2, o2 = frame(f2)
     j = model.joints.get(b2)
     if j is None or j.parent != b1:
         return f"its frames are on {b1} and {b2}, not the parent and child of one joint"
     free = [d for d in j.dofs if model.independent(d.name) == d.name]
+    if free and all(d.kind == "slide" for d in j.dofs) and not any(model.couplings.get(d.name) for d in j.dofs):
+        return _bushing_slides(model, j, free, kt, bt, R1, o1, o2, where)
+    if np.any(kt) or np.any(bt):
+        return "translational stiffness or damping on a joint that turns (MuJoCo has no joint to carry it)"
     if any(d.kind != "hinge" for d in free) or any(model.couplings.get(d.name) for d in j.dofs
                                                    if d.kind == "hinge" and d not in free):
         return f"joint {j.name} has slides or coupled rotations"
@@ -512,6 +514,31 @@ def _bushing(opensim, osim, f, model: Model, where) -> str | None:
         return "its frames differ about an axis no DoF turns"
     for name, k, sign in out:
         _spring(model, name, kr[k], br[k], -sign * float(angles[k]), where)
+    return None
+
+
+def _bushing_slides(model: Model, j, free, kt, bt, R1, o1, o2, where) -> str | None:
+    """A BushingForce across a joint of slides only (OpenSim's SliderJoint; the 3.x bushing test
+    model): frame2 keeps its orientation, so the rotational terms do no work, and frame2's origin in
+    frame1 is p(q) = p0 + A q (A's columns: each slide's axis in frame1). OpenSim's translational
+    force -Kt p - Bt pdot then gives the generalized force -A^T Kt (p0 + A q) - A^T Bt A qdot: one
+    spring per slide when A^T Kt A and A^T Bt A are diagonal (one slide always), resting where
+    p0's component along its axis is cancelled; else why not."""
+    Rj = j.rotation  # the joint frame in the parent; slides do not turn it
+    Rc = Rj @ j.child_rotation.T  # the child body in the parent
+    pc = j.position - Rc @ j.child_position  # the child body's origin in the parent at q = 0
+    p0 = R1.T @ (pc + Rc @ o2 - o1)
+    A = np.array([R1.T @ (Rj @ d.axis) for d in free]).T
+    K, B = A.T @ np.diag(kt) @ A, A.T @ np.diag(bt) @ A
+    off = ~np.eye(len(free), dtype=bool)
+    if np.any(np.abs(K[off]) > 1e-12 * max(1.0, np.abs(K).max())) or \
+            np.any(np.abs(B[off]) > 1e-12 * max(1.0, np.abs(B).max())):
+        return f"joint {j.name}'s slides are coupled through its translational stiffness or damping"
+    for i, d in enumerate(free):
+        if K[i, i] == 0.0 and B[i, i] == 0.0:
+            continue
+        ref = -float(A[:, i] @ np.diag(kt) @ p0) / K[i, i] if K[i, i] > 0 else 0.0
+        _spring(model, d.name, float(K[i, i]), float(B[i, i]), ref, where)
     return None
 
 
