@@ -214,9 +214,21 @@ def component_bodies(folder) -> Path:
     return base._write(m, folder)
 
 
+def unbounded_range(folder) -> Path:
+    """A muscle across a pin whose coordinate's range is -999999.9..999999.9 (what OpenSim 2.x files
+    write for a coordinate of no range, as the ball angles of OpenSim's P2PBallJointMomentArmTest)."""
+    m = base._model("unbounded_range")
+    upper, lower = base._pin_arm(m, m.getGround())
+    c = m.updCoordinateSet().get("elbow_flex")
+    c.setRangeMin(-999999.9)
+    c.setRangeMax(999999.9)
+    base._muscle(m, "flexor", [("o", upper, (0.03, -0.1, 0)), ("i", lower, (0.03, -0.08, 0))])
+    return base._write(m, folder)
+
+
 BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components,
                                     time_constants, unsigned_quadrant, display_shapes, default_templates,
-                                    point_spring, component_bodies)}
+                                    point_spring, component_bodies, unbounded_range)}
 
 
 def build(name: str, folder) -> Path:

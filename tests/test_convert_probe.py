@@ -335,3 +335,19 @@ def test_bodies_and_joints_in_components_are_read(tmp_path):
     assert r["counts"]["bodies"] == 2 and not r["frames"]["missing_bodies"], r["counts"]
     assert r["frames"]["max_dp_m"] <= 1e-9 and r["frames"]["max_dR_rad"] <= 1e-9, r["frames"]["bodies"]
     assert r["counts"]["pairs"] == 2 and r["counts"]["pairs_within_bar"] == 2, r["counts"]
+
+
+def test_unbounded_range_differences_take_a_small_step(tmp_path):
+    """The combined poses' -dL/dq of a coordinate whose range is 2.x's +-999999.9 is taken over a
+    small step (at most validate.conversion.STEP_MAX), not 1e-5 of the range (a 20 rad step: OpenSim's
+    P2PBallJointMomentArmTest's ball angles were 2 of 3 pairs out of the bar, MuJoCo's moment arms
+    being right)."""
+    from mbuild.apps.convert import convert
+    from mbuild.report.conversion import validate
+
+    src = probe.build("unbounded_range", tmp_path)
+    out = tmp_path / "out"
+    convert(src, out, to=("mjcf",), validate=False, warn=lambda s: None)
+    r = validate(src, out / "unbounded_range.xml", tmp_path / "report", n_poses=6, n_sweep=11)
+    (pair,) = r["combined"]["pairs"]
+    assert pair["within_bar"] and pair["max_dr_m"] < 1e-6, pair

@@ -230,7 +230,7 @@ def _rms_vs_dLdq(twin: Twin, muscle, c, grid: np.ndarray, r_mj: np.ndarray) -> f
     """RMS of MuJoCo's moment arm against OpenSim's own -dL/dq (its lengths by central differences,
     inside the range): on a wrapped path OpenSim's computeMomentArm need not equal it, and where the
     two differ MuJoCo's -dL/dq can only follow the latter."""
-    h = 1e-5 * (c.upper - c.lower)
+    h = dLdq_step(c)
     r = np.empty(len(grid))
     for k, v in enumerate(grid):
         a, b = max(v - h, c.lower), min(v + h, c.upper)
@@ -410,6 +410,14 @@ def summarise(twin: Twin, frames: dict, muscles: dict, conversion_time, n_poses,
 # -dL/dq on wrapped paths), MuJoCo's -ten_J . dqvel/dq as in the sweeps. The bar is the sweeps':
 # RMS over the poses <= max(5 % of the pair's peak |r| over the poses, 0.1 mm).
 STEP_FRACTION = 1e-5  # of the coordinate's range: OpenSim's central difference step (as the sweeps')
+# ... at most this (rad or m): OpenSim 2.x writes a coordinate of no range as -999999.9..999999.9
+# (P2PBallJointMomentArmTest's ball angles), where 1e-5 of it is a 20 rad "difference"
+STEP_MAX = 1e-3
+
+
+def dLdq_step(c) -> float:
+    """OpenSim's central difference step for -dL/dq along coordinate `c`."""
+    return min(STEP_FRACTION * (c.upper - c.lower), STEP_MAX)
 
 
 def compare_combined(twin: Twin, pairs: list[dict], n_poses: int, seed: int, progress=None) -> dict:
@@ -439,7 +447,7 @@ def compare_combined(twin: Twin, pairs: list[dict], n_poses: int, seed: int, pro
         free = {n: v for n, v in vals.items() if not twin.coords[n].dependent}
         for c in coords:
             co = twin.coords[c]
-            h = STEP_FRACTION * (co.upper - co.lower)
+            h = dLdq_step(co)
             a, b = max(vals[c] - h, co.lower), min(vals[c] + h, co.upper)
             L = []
             for x in (a, b):
