@@ -88,6 +88,22 @@ def nested_components(folder) -> Path:
     return base._write(m, folder)
 
 
+def two_limit_forces(folder) -> Path:
+    """A pin whose coordinate has two CoordinateLimitForces, as MoBL-ARMS's: a ligament one pushing
+    beyond -30 and 40 degrees, and a damping-only one (no stiffness) whose limits are both 190
+    degrees, listed after it."""
+    m = base._model("two_limit_forces")
+    upper, lower = base._pin_arm(m, m.getGround())
+    base._range(m.getCoordinateSet().get("elbow_flex"), -1.0, 1.5, 0.3)
+    ligament = osim.CoordinateLimitForce("elbow_flex", 40.0, 20.0, -30.0, 20.0, 0.1, 2.0)
+    ligament.setName("elbow_ligaments")
+    m.addForce(ligament)
+    damping = osim.CoordinateLimitForce("elbow_flex", 190.0, 0.0, 190.0, 0.0, 0.5, 1.0)
+    damping.setName("elbow_damping")
+    m.addForce(damping)
+    return base._write(m, folder)
+
+
 def time_constants(folder) -> Path:
     """A pendulum with a Millard2012EquilibriumMuscle whose activation and deactivation time
     constants are 0.01 s and 0.04 s (as in OpenSim's gait models) and a Thelen2003Muscle with
@@ -227,6 +243,7 @@ def unbounded_range(folder) -> Path:
 
 
 BUILDERS = {f.__name__: f for f in (zero_length_path, unassigned_mesh, reversed_knee, nested_components,
+                                      two_limit_forces,
                                     time_constants, unsigned_quadrant, display_shapes, default_templates,
                                     point_spring, component_bodies, unbounded_range)}
 

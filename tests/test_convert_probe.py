@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 import warnings
 
+import numpy as np
+
 import pytest
 from lxml import etree
 
@@ -81,6 +83,21 @@ def test_nested_forces_and_constraints_are_read(tmp_path):
     # the default swing (0.3 rad) holds the tip 0.5 sin 0.3 m off its line: named, not dropped
     (gap,) = [w for w in summary["warnings"] if "tip_on_line" in w]
     assert f"violates it by {0.5 * math.sin(0.3):.3g} m" in gap, gap
+
+
+def test_innermost_stiff_limit_force_bounds_the_joint(tmp_path):
+    """Of two CoordinateLimitForces on one coordinate the stiff one bounds the MuJoCo joint; the
+    damping-only one (limits both at 190 degrees, read last) does not collapse it to a point."""
+    import mujoco
+
+    from mbuild.apps.convert import convert
+
+    src = probe.build("two_limit_forces", tmp_path)
+    convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "two_limit_forces.xml"))
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "elbow_flex")
+    assert np.allclose(m.jnt_range[j], np.radians([-30.0, 40.0])), m.jnt_range[j]
+    assert m.jnt_limited[j]
 
 
 def test_muscle_time_constants_are_the_models(tmp_path):

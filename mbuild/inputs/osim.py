@@ -558,20 +558,31 @@ def _resolve(coord, func, linear, couplers, own, where):
 
 
 def _limit_forces(opensim, osim, coords) -> dict:
-    """coordinate -> (lower, upper) of its CoordinateLimitForce (rad or m)."""
-    out = {}
+    """coordinate -> (lower, upper) where its CoordinateLimitForces start to push (rad or m). Of
+    several on one coordinate the innermost bounds count (the first to push); one with no stiffness
+    pushes nowhere, and one whose limits are not lower < upper bounds nothing. MoBL-ARMS pairs each
+    coordinate's ligament force with a damping-only one whose limits are both 190 degrees: taken as
+    the limit (the last one read won), it collapsed the joint's range to a point, which MuJoCo
+    refuses. A side without stiffness takes the coordinate's range."""
+    spans = {}
     for f in forces.owned(opensim, osim, "Force"):
-        if f.getConcreteClassName() != "CoordinateLimitForce":
+        if f.getConcreteClassName() != "CoordinateLimitForce" or not f.get_appliesForce():
             continue
         clf = opensim.CoordinateLimitForce.safeDownCast(f)
         name = clf.get_coordinate()
         c = coords.get(name)
-        if c is None:
+        if c is None or (clf.get_lower_stiffness() <= 0 and clf.get_upper_stiffness() <= 0):
             continue
-        rot = c.getMotionType() == opensim.Coordinate.Rotational
-        k = math.pi / 180.0 if rot else 1.0  # OpenSim states these limits in degrees for rotations
-        out[name] = (clf.get_lower_limit() * k, clf.get_upper_limit() * k)
-    return out
+        # OpenSim states these limits in degrees for a rotational coordinate (and only then: its
+        # CoordinateLimitForce scales by the coordinate's motion type)
+        k = math.pi / 180.0 if c.getMotionType() == opensim.Coordinate.Rotational else 1.0
+        lo = clf.get_lower_limit() * k if clf.get_lower_stiffness() > 0 else c.getRangeMin()
+        hi = clf.get_upper_limit() * k if clf.get_upper_stiffness() > 0 else c.getRangeMax()
+        if not lo < hi:
+            continue
+        a, b = spans.get(name, (-math.inf, math.inf))
+        spans[name] = (max(a, lo), min(b, hi))
+    return {n: v for n, v in spans.items() if v[0] < v[1]}
 
 
 def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch: Choices) -> Joint:
