@@ -44,6 +44,12 @@ def results(out: Path, data_root: Path, fresh: bool, models: list[str]) -> dict[
     return found
 
 
+def _poses(res: dict[str, dict]) -> str:
+    """The number of random combined poses the reports were validated at (each report's own)."""
+    n = sorted({r["combined"]["n_poses"] for r in res.values() if "combined" in r})
+    return " or ".join(str(k) for k in n) or "no"
+
+
 def block(res: dict[str, dict], others: dict[str, dict]) -> str:
     totals = _benchmark().totals(res)
     lines = [BEGIN, "", "Produced by `examples/convert_figures.py` from the conversions' reports (do not edit by hand). "
@@ -52,7 +58,8 @@ def block(res: dict[str, dict], others: dict[str, dict]) -> str:
              "MyoConverter's check: every sample within 1 mm or 5 %.", "",
              "Body frame error: the largest over random poses, position and rotation; in brackets, over the "
              "bodies that no coupled joint (a MuJoCo joint equality, fitted where OpenSim has a spline) moves.", "",
-             "At random combined poses (every free coordinate at once), against OpenSim's -dL/dq; in brackets, "
+             f"At {_poses(res)} random combined poses (every free coordinate at once; the conversion's own "
+             "validation, its seed not the fit's), against OpenSim's -dL/dq; in brackets, "
              "the pairs out of reach of any continuous path, OpenSim's length jumping where a conditional path "
              "point switches (their RMS error at least sqrt(mean J^2) / range, above the bar: "
              "`mbuild/validate/continuity.py`).", "",
