@@ -143,7 +143,7 @@ def constrained(folder) -> Path:
     return base._write(m, folder)
 
 
-def spline_only(folder, identity: bool = False) -> Path:
+def spline_only(folder, identity: bool = False, limit: bool = False) -> Path:
     """osim_synth's two-rotation knee with its flexion axis a SimmSpline of the coordinate (and the
     translation a spline of it too): a nonlinear monotone one (Neck6D-like: the coordinate has no
     identity axis, so it needs a joint of its own), or, with `identity`, the spline x = y
@@ -157,6 +157,12 @@ def spline_only(folder, identity: bool = False) -> Path:
     m = base._custom("spline_identity" if identity else "spline_only", tr)
     cj = osim.CustomJoint.safeDownCast(m.getJointSet().get("knee"))
     cj.getSpatialTransform().updTransformAxis(0).set_function(sp)
+    if limit:  # a ligament force (as MoBL-ARMS's wrist flexion has); OpenSim reads the limits of a
+        # coordinate that is not Rotational (this one is Coupled) as they are, not as degrees
+        m.setName("spline_only_limited")
+        clf = osim.CoordinateLimitForce("flex", 1.7, 20.0, 0.3, 20.0, 0.1, 0.05)
+        clf.setName("flex_limit")
+        m.addForce(clf)
     return base._write(m, folder)
 
 

@@ -26,3 +26,29 @@ def test_spline_only_coordinate(tmp_path, name):
     assert not r["unmapped_mujoco_joints"], r["unmapped_mujoco_joints"]
     bad = [(p["muscle"], p["coordinate"], p["reason"]) for p in r["pairs"] if not p["within_bar"]]
     assert r["pairs"] and not bad, bad
+
+
+def test_spline_only_coordinate_keeps_its_limit_force(tmp_path):
+    """The hidden joint of a spline-only coordinate is limited by its CoordinateLimitForce, as an
+    identity axis's joint is (it was left unlimited): MuJoCo's range is where OpenSim's limit force
+    is zero."""
+    import numpy as np
+    import opensim
+
+    src = synth.spline_only(tmp_path, limit=True)
+    convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / f"{src.stem}.xml"))
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "flex")
+    om = opensim.Model(str(src))
+    s = om.initSystem()
+    c = om.getCoordinateSet().get("flex")
+    f = opensim.CoordinateLimitForce.safeDownCast(om.getForceSet().get("flex_limit"))
+    qs = np.linspace(-0.5, 2.5, 3001)
+    free = []
+    for q in qs:
+        c.setValue(s, float(q))
+        om.realizeVelocity(s)
+        free.append(f.calcLimitForce(s) == 0.0)
+    zero = qs[np.array(free)]
+    assert m.jnt_limited[j]
+    assert np.allclose(m.jnt_range[j], [zero.min(), zero.max()], atol=2e-3), (m.jnt_range[j], zero.min(), zero.max())

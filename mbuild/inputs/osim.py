@@ -370,7 +370,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
             raise MbuildError("a joint whose child is ground (a reversed joint) is not supported", key=where)
         joints[joints_child.child] = joints_child
     for coord, (parent, R, p, kind) in hidden.items():
-        _hidden_joint(model, coords[coord], parent, R, p, kind, ch, notes)
+        _hidden_joint(model, coords[coord], parent, R, p, kind, ch, notes, clf)
     for name in bodies:
         if name != "ground" and name not in joints:
             raise MbuildError(f"body {name} has no joint", key=element("Body", name))
@@ -454,17 +454,19 @@ def _spline_only(specs, own, coords, couplers) -> dict:
     return hidden
 
 
-def _hidden_joint(model: Model, c, parent, R, p, kind, ch: Choices, notes: Notes) -> None:
+def _hidden_joint(model: Model, c, parent, R, p, kind, ch: Choices, notes: Notes, clf: dict) -> None:
     """A massless carrier body on the coordinate's joint frame with one DoF named after it: MuJoCo's
-    joint for a coordinate that only drives spline axes (they follow it by equalities)."""
+    joint for a coordinate that only drives spline axes (they follow it by equalities), limited as
+    an identity axis's would be (MoBL-ARMS's wrist flexion has a CoordinateLimitForce: it was left
+    unlimited)."""
     name = c.getName()
     carrier = f"{name}_coordinate"
-    lo, hi = _range(c)
+    lo, hi, limited = _limits(c, clf, ch)
     model.bodies[carrier] = Body(carrier, "coordinate_carrier", None,
                                  Inertial(ch.min_mass, np.zeros(3), np.eye(3) * ch.min_inertia))
     model.joints[carrier] = Joint(f"{carrier}_joint", parent, carrier, p, R,
                                   [Dof(name, np.array([0.0, 0.0, 1.0]), lo, hi, locked=bool(c.get_locked()),
-                                       kind=kind, limited=bool(c.get_clamped()))])
+                                       kind=kind, limited=limited)])
     model.simulation.setdefault("mujoco", {}).setdefault("dof_armature", {})[name] = ch.min_dof_inertia
     notes.dependent[name] = ("a hidden joint on a massless carrier body: the coordinate drives only "
                              "spline-shaped axes, which follow it by fitted polynomials")
@@ -585,6 +587,16 @@ def _limit_forces(opensim, osim, coords) -> dict:
     return {n: v for n, v in spans.items() if v[0] < v[1]}
 
 
+def _limits(c, clf: dict, ch: Choices) -> tuple[float, float, bool]:
+    """A coordinate's MuJoCo range and whether it is limited: its CoordinateLimitForce's bounds, else
+    its range; limited if clamped or it has such a force (choices.limits: clamped), always (range)
+    or never (none)."""
+    name = c.getName()
+    lo, hi = clf.get(name, _range(c))
+    limited = ch.limits == "range" or (ch.limits == "clamped" and (name in clf or bool(c.get_clamped())))
+    return lo, hi, limited
+
+
 def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch: Choices) -> Joint:
     parent, Rp, pp = _frame(j.getParentFrame())
     child, Rc, pc = _frame(j.getChildFrame())
@@ -611,12 +623,8 @@ def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, 
         identity = own.get(a.coord) == (jname, id(a))
         if identity:
             c = coords[a.coord]
-            lo, hi = _range(c)
+            lo, hi, limited = _limits(c, clf, ch)
             axis = a.axis * a.linear[0]
-            limited = ch.limits == "range" or (ch.limits == "clamped"
-                                               and (a.coord in clf or bool(c.get_clamped())))
-            if a.coord in clf:
-                lo, hi = clf[a.coord]
             d = Dof(a.coord, axis, lo, hi, locked=bool(c.get_locked()), kind=a.kind, limited=limited)
         else:
             driver, h, exact = _resolve(a.coord, a.func, a.linear, couplers, own, a.where)
