@@ -94,14 +94,15 @@ def test_imports_point_down(path, rel, room):
 
 
 def test_writers_import_core_only():
-    """A writer never runs a stage or an engine: backends/ imports core/ and its own XML helpers."""
+    """A writer never runs a stage or an engine: backends/ imports core/ and its own modules (the XML
+    helpers, a writer's parts such as the .osim writer's forces)."""
     bad = []
     for path, rel, room in _modules():
         if room != "backends":
             continue
         for node, module, _ in _imports(ast.parse(path.read_text())):
             target = _room_of(module)
-            if target not in (None, "core") and module != "mbuild.backends.xmlfmt" and module != "mbuild.backends":
+            if target not in (None, "core", "backends"):
                 bad.append(f"{rel}:{node.lineno} imports {module}")
     assert not bad, "\n".join(bad)
 
