@@ -159,21 +159,34 @@ def _shared(tmp_path_factory) -> Path:
     return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
 
 
-def _convert_once(src: Path, base: Path) -> Path:
-    """`src` converted (MJCF only, unvalidated) into `base/converted-<stem>` once per test session,
-    shared by the xdist workers as `_build_once` shares builds; returns the MJCF's path."""
+def _convert_once(src: Path, base: Path) -> tuple[Path, dict]:
+    """`mbuild convert --no-validate` of `src` (every output) into `base/converted-<stem>` once per test
+    session, shared by the xdist workers as `_build_once` shares builds. Returns the folder and
+    {"cpu_s": the conversion's CPU seconds, "digest": golden.digest of the folder as written} (taken
+    at once: the golden check must not see what a test may add to the folder)."""
+    import contextlib
     import fcntl
+    import io
+    import json
+    import time
 
-    from mbuild.apps.convert import convert
+    from golden import digest
+    from mbuild.cli import main
 
     out = base / f"converted-{src.stem}"
     with open(base / f"converted-{src.stem}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        done = base / f"converted-{src.stem}.done"
+        done = base / f"converted-{src.stem}.json"
         if not done.is_file():
-            convert(src, out, to=("mjcf",), validate=False, warn=lambda s: None)
-            done.write_text("")
-    return out / f"{src.stem}.xml"
+            said = io.StringIO()
+            t0 = time.process_time()
+            with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said), \
+                    pytest.raises(SystemExit) as e:
+                main(["convert", str(src), "--out", str(out), "--no-validate"])
+            seconds = time.process_time() - t0
+            assert e.value.code == 0, said.getvalue()
+            done.write_text(json.dumps({"cpu_s": seconds, "digest": digest(out)}))
+    return out, json.loads(done.read_text())
 
 
 def opensim_models(root: Path) -> list[Path]:
@@ -181,9 +194,25 @@ def opensim_models(root: Path) -> list[Path]:
     return sorted((root / "opensim-models").glob("*/*.osim"))
 
 
+# the tests that use the session's conversions, in one xdist group (`--dist loadgroup`): one worker
+# converts each model once, and no worker waits on the other's lock
+CONVERSIONS = pytest.mark.xdist_group("opensim-conversions")
+
+
 @pytest.fixture(scope="session")
-def converted(tmp_path_factory, data_root):
-    """`converted(src)`: the MJCF of `src` (a model under the data root), converted once for the whole
-    session (MJCF only, unvalidated) and shared by every test that asks for the same model."""
+def conversion(tmp_path_factory, data_root):
+    """`conversion(src)`: (folder, {"cpu_s", "digest"}) of `mbuild convert --no-validate` of `src` (a
+    model under the data root), once for the whole session, shared by every test that asks for the
+    same model (test_convert's checks, the golden digest, the default state, the validation)."""
     base = _shared(tmp_path_factory)
     return lambda src: _convert_once(Path(src), base)
+
+
+@pytest.fixture(scope="session")
+def converted(conversion):
+    """`converted(src)`: the MJCF of `src`'s session conversion (`conversion`)."""
+    def mjcf(src):
+        folder, _ = conversion(src)
+        return folder / f"{Path(src).stem}.xml"
+
+    return mjcf

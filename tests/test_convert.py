@@ -7,12 +7,13 @@ element, with nothing written."""
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from lxml import etree
+
+from conftest import CONVERSIONS
 
 MODELS = {
     "Arm26": "arm26.osim",
@@ -30,21 +31,6 @@ TIME_BAR = 60.0
 
 def osim_file(data_root: Path, folder: str) -> Path:
     return data_root / "opensim-models" / folder / MODELS[folder]
-
-
-@pytest.fixture(scope="module")
-def converted(tmp_path_factory, data_root):
-    """folder -> (osim path, output folder, summary, CPU seconds); validation is its own test file's."""
-    from mbuild.apps.convert import convert
-
-    out = {}
-    for folder in MODELS:
-        src = osim_file(data_root, folder)
-        dst = tmp_path_factory.mktemp(folder) / "out"
-        t0 = time.process_time()
-        summary = convert(src, dst, validate=False, warn=lambda s: None)
-        out[folder] = (src, dst, summary, time.process_time() - t0)
-    return out
 
 
 def _set_pose(osim, state, model, q):
@@ -74,15 +60,20 @@ def _R(rot):
     return np.array([[M.get(i, j) for j in range(3)] for i in range(3)])
 
 
+@CONVERSIONS
 @pytest.mark.parametrize("folder", list(MODELS))
-def test_converts_loads_and_agrees_with_opensim(converted, folder):
+def test_converts_loads_and_agrees_with_opensim(conversion, data_root, folder):
     import mujoco
     import opensim
 
     from mbuild.inputs import osim as osim_reader
     from mbuild.inputs.choices import DEFAULT
 
-    src, dst, summary, seconds = converted[folder]
+    src = osim_file(data_root, folder)
+    # the session's `mbuild convert --no-validate` (conftest), whose digest the golden test checks;
+    # validation is its own test file's
+    dst, done = conversion(src)
+    seconds = done["cpu_s"]
     assert seconds <= TIME_BAR, f"{folder} took {seconds:.1f} s of CPU"
     stem = src.stem
     for name in (f"{stem}.xml", f"{stem}.urdf", f"{stem}.osim", "recipe.yaml", "report/conversion.json"):

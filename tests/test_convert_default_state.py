@@ -12,7 +12,7 @@ import pytest
 
 import osim_synth
 from mbuild.apps.convert import convert
-from conftest import opensim_models
+from conftest import CONVERSIONS, opensim_models
 from mbuild.inputs.sources import data_root
 
 
@@ -81,12 +81,12 @@ def test_synthetic_default_state(tmp_path, name):
     _check(tmp_path / "out" / f"{src.stem}.xml")
 
 
-def test_gait2354_default_state(tmp_path):
+@CONVERSIONS
+def test_gait2354_default_state(converted):
     src = data_root() / "opensim-models" / "Gait2354_Simbody" / "gait2354_simbody.osim"
     if not src.is_file():
         pytest.skip("Gait2354 is not in the data root")
-    convert(src, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
-    m = _check(tmp_path / "out" / "gait2354_simbody.xml")
+    m = _check(converted(src))  # the session's conversion (conftest)
     # the knee's coupled translation sits at OpenSim's default value, not 0
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "knee_r_translation2")
     assert abs(m.qpos0[m.jnt_qposadr[j]]) > 0.3
@@ -96,6 +96,7 @@ def _real(path):
     return pytest.param(path, id=path.stem)
 
 
+@CONVERSIONS
 @pytest.mark.parametrize("src", [_real(p) for p in opensim_models(data_root())])
 def test_every_model_default_state(converted, src):
     """Every model in opensim-models/ (the session's conversions): 1 s from qpos0 with zero control,

@@ -10,6 +10,11 @@ import pytest
 
 from mbuild.report.conversion import validate
 
+from conftest import CONVERSIONS
+
+# with the session's conversions they use (conftest)
+pytestmark = CONVERSIONS
+
 MODELS = ["Arm26/arm26.osim", "Gait2354_Simbody/gait2354_simbody.osim",
           "Gait2392_Simbody/gait2392_thelen2003muscle.osim", "Rajagopal/Rajagopal2016.osim",
           "Leg6Dof9Musc/leg6dof9musc.osim", "WristModel/wrist.osim", "Tug_of_War/Tug_of_War_Millard.osim"]

@@ -4,12 +4,11 @@ is byte-identical to the golden list (tests/golden.py says how and when it is re
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
-from golden import GOLDEN, REPO, digest, shared_models
+from conftest import CONVERSIONS
+from golden import GOLDEN, digest, shared_models
 
 
 def _compare(name: str, found: dict[str, str]) -> None:
@@ -29,15 +28,14 @@ def test_build_outputs_are_golden(fixture, request):
     _compare(f"build/{folder.name}", digest(folder))
 
 
+@CONVERSIONS
 @pytest.mark.slow
-def test_convert_outputs_are_golden(data_root, tmp_path):
+def test_convert_outputs_are_golden(data_root, conversion):
     golden = json.loads(GOLDEN.read_text())
     names = [k.split("/", 1)[1] for k in golden if k.startswith("convert/")]
     models = shared_models(data_root)
     assert names and set(names) <= set(models)
     for name in names:
-        dst = tmp_path / name
-        res = subprocess.run([sys.executable, "-m", "mbuild.cli", "convert", str(models[name]), "--out", str(dst),
-                              "--no-validate"], cwd=REPO, capture_output=True, text=True)
-        assert res.returncode == 0, res.stderr
-        _compare(f"convert/{name}", digest(dst))
+        # the session's `mbuild convert --no-validate` (conftest: it asserts exit code 0), digested as written
+        _, done = conversion(models[name])
+        _compare(f"convert/{name}", done["digest"])
