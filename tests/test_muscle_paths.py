@@ -219,9 +219,9 @@ def test_appendix_c_exact_solution_matches_a_brute_force_oracle():
         lo = rng.uniform(0.0, 1.0, 4)
         hi = lo + rng.uniform(0.0, 0.6, 4)
         c = slack.consensus(lo, hi)
-        cost = lambda x: ((np.clip(x, lo, hi) - x) ** 2).sum()  # noqa: E731
-        scan = np.linspace(-0.1, 1.7, 20001)
-        assert cost(c) <= min(cost(x) for x in scan) + 1e-12
+        cost = lambda x: ((np.clip(x, lo, hi) - x) ** 2).sum(axis=-1)  # noqa: E731
+        scan = np.linspace(-0.1, 1.7, 20001)[:, None]  # the scan's points at once (a loop took 20 s)
+        assert cost(c) <= cost(scan).min() + 1e-12
         if lo.max() <= hi.min():
             assert c == 0.5 * (lo.max() + hi.min())
     # eq. 18 itself, two lengths too far apart to agree: the exact optimum against a 2-D grid over l~_m
