@@ -199,6 +199,18 @@ def opensim_models(root: Path) -> list[Path]:
 CONVERSIONS = pytest.mark.xdist_group("opensim-conversions")
 
 
+def pytest_collection_modifyitems(config, items):
+    """Under `--dist loadgroup` a test without a group is a unit of its own: the tests of a module
+    that share a module- or class-scoped fixture are grouped by module, so one worker sets it up
+    once (a wheel and venv, a report page), not each."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None or item.get_closest_marker("xdist_group") is not None:
+            continue
+        if any(defs[-1].scope in ("module", "class") for defs in info.name2fixturedefs.values()):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
 @pytest.fixture(scope="session")
 def conversion(tmp_path_factory, data_root):
     """`conversion(src)`: (folder, {"cpu_s", "digest"}) of `mbuild convert --no-validate` of `src` (a
