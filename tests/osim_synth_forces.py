@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import opensim as osim
 
 import osim_synth as base
@@ -191,8 +192,61 @@ def slide_bushing(folder) -> Path:
     return base._write(m, folder)
 
 
+def _path_actuator(m, name: str, force: float, ctrl, points) -> osim.PathActuator:
+    """A PathActuator (tension = control x `force`) through `points` [(name, frame, (x, y, z))] or
+    osim.PathPoint subclass instances (adopted as they are); `ctrl` (min, max) or None (OpenSim's
+    unlimited default)."""
+    pa = osim.PathActuator()
+    pa.setName(name)
+    pa.setOptimalForce(force)
+    if ctrl is not None:
+        pa.setMinControl(ctrl[0])
+        pa.setMaxControl(ctrl[1])
+    for p in points:
+        if isinstance(p, tuple):
+            pa.addNewPathPoint(p[0], p[1], V(*p[2]))
+        else:
+            pa.updGeometryPath().updPathPointSet().adoptAndAppend(p)
+    m.addForce(pa)
+    return pa
+
+
+def path_actuated(folder) -> Path:
+    """The pin arm with three PathActuators (OpenSim's "ideal muscles", as MoBL-ARMS's): one over a
+    via point on the lower body, one over the extensors' wrap cylinder at the elbow, one through a
+    ConditionalPathPoint active over the upper half of the elbow's range (osim_synth.conditional's);
+    and one Thelen muscle, a flexor."""
+    m = base._model("path_actuated")
+    upper, lower = base._pin_arm(m, m.getGround())
+    _path_actuator(m, "flexor_ideal", 150.0, (-0.5, 1.0), [("o", upper, (0.02, -0.1, 0.0)),
+                                                           ("v", lower, (0.025, -0.05, 0.005)),
+                                                           ("i", lower, (0.015, -0.15, 0.0))])
+    cyl = base._extensor_cylinder("elbow_cyl", (0, -0.3, 0), (0, 0, 0))
+    upper.addWrapObject(cyl)
+    pa = _path_actuator(m, "extensor_ideal", 80.0, None, [("o", upper, (-0.02, -0.1, 0.0)),
+                                                          ("i", lower, (-0.02, -0.04, 0.0))])
+    pa.updGeometryPath().addPathWrap(cyl)
+    switch, joint = 1.0, np.array([0.0, -0.3, 0.0])
+    via, insertion = np.array([-0.025, -0.28, 0.01]), np.array([-0.02, -0.03, 0.01])
+    c, s = math.cos(switch), math.sin(switch)
+    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    on_path = via + 0.5 * (joint + Rz @ insertion - via)  # on the straight path at the switch
+    cp = osim.ConditionalPathPoint()
+    cp.setName("c")
+    cp.setParentFrame(lower)
+    cp.set_location(V(*(Rz.T @ (on_path - joint))))
+    cp.setCoordinate(m.getCoordinateSet().get("elbow_flex"))
+    cp.setRangeMin(switch)
+    cp.setRangeMax(2.2)
+    _path_actuator(m, "conditional_ideal", 60.0, (0.0, 1.0), [("o", upper, (-0.02, -0.1, 0.01)),
+                                                              ("v", upper, tuple(via)), cp,
+                                                              ("i", lower, tuple(insertion))])
+    base._muscle(m, "flexor", [("o", upper, (0.03, -0.12, -0.01)), ("i", lower, (0.02, -0.05, 0.01))])
+    return base._write(m, folder)
+
+
 MODELS = {"contact_drop": contact_drop, "actuated": actuated, "constrained": constrained,
-          "spline_only": spline_only, "slide_bushing": slide_bushing, "spline_identity": lambda f: spline_only(f, identity=True)}
+          "spline_only": spline_only, "slide_bushing": slide_bushing, "path_actuated": path_actuated, "spline_identity": lambda f: spline_only(f, identity=True)}
 
 
 def build(name: str, folder) -> Path:

@@ -131,7 +131,8 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
     t = time.perf_counter()
     log(f"read: {osim_path.name} through OpenSim")
     model, notes = _read(osim_path, warn_, choices, name, gravity)
-    log(f"read: {len(model.bodies)} bodies, {len(model.dof_names())} DoFs, {len(model.muscles)} muscles, "
+    log(f"read: {len(model.bodies)} bodies, {len(model.dof_names())} DoFs, {len(model.muscles)} muscles "
+        f"and path actuators ({sum(not m.hill for m in model.muscles.values())} path actuators), "
         f"{len(model.contact_pairs)} contact pairs, {len(model.motors)} motors")
     source = recipe_file.source_entry(osim_path, out, data, source_root)
     timings["read"] = time.perf_counter() - t
@@ -164,6 +165,11 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                         mjcf.export(model, files[fmt], wrap_plan=plan)
                     else:
                         WRITERS[fmt].export(model, files[fmt])
+                    left = [m.name for m in model.muscles.values() if not m.hill]
+                    if fmt == "urdf" and left:
+                        warn_(f"warning: urdf: {len(left)} path actuators ({', '.join(left[:3])}"
+                              f"{', ...' if len(left) > 3 else ''}) are not in the URDF: URDF has no "
+                              "actuators, and its joint efforts bound the Hill muscles' moments only")
                     timings[fmt] = time.perf_counter() - t
             if "recipe" in to:
                 files["recipe"] = staging / "recipe.yaml"
@@ -188,6 +194,7 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                 "couplings": len(model.couplings),
                 "coupling_fit_max": max((c.fit_max for c in model.couplings.values()), default=0.0),
                 "muscles": len(model.muscles), "wrap_objects": len(model.wrap_objects),
+                "path_actuators": sum(not m.hill for m in model.muscles.values()),
                 "meshes": mesh_report, "massless_bodies": notes.massless,
                 "moving_path_points": len(notes.moving_points),
                 "conditional_path_points": len(notes.conditional_points),

@@ -557,16 +557,12 @@ def _muscle(forceset, m, activation: float = 0.01, body_path=lambda n: f"/bodyse
     """DeGrooteFregly2016Muscle with a rigid tendon: De Groote's curves, as the paper's. Its f_v and
     f_PE are OpenSim's re-fits of the published constants (see mbuild.core.muscle.OPENSIM_CURVES); the
     tendon strain is chosen so that OpenSim's k_T = log(6) / strain equals Table 3's 35."""
+    if not m.hill:
+        _path_actuator(forceset, m, body_path)
+        return
     el = sub(forceset, "DeGrooteFregly2016Muscle", name=m.name)
     sub(el, "appliesForce", "true")
-    path = sub(el, "GeometryPath", name="path")
-    points = sub(sub(path, "PathPointSet"), "objects")
-    for i, w in enumerate(m.waypoints):
-        pp = sub(points, "PathPoint", name=f"{m.name}_p{i}")
-        sub(pp, "socket_parent_frame", body_path(w.body))
-        sub(pp, "location", vec(w.point))
-    if m.wraps:
-        _path_wraps(path, m)
+    _geometry_path(el, m, body_path)
     sub(el, "max_isometric_force", num(m.f_max))
     sub(el, "optimal_fiber_length", num(m.l_opt))
     sub(el, "tendon_slack_length", num(m.l_slack))
@@ -580,3 +576,25 @@ def _muscle(forceset, m, activation: float = 0.01, body_path=lambda n: f"/bodyse
     sub(el, "tendon_strain_at_one_norm_force", num(math.log(6.0) / hill.K_T))
     sub(el, "fiber_damping", num(hill.BETA))
     sub(el, "default_activation", num(activation))
+
+
+def _geometry_path(el, m, body_path) -> None:
+    path = sub(el, "GeometryPath", name="path")
+    points = sub(sub(path, "PathPointSet"), "objects")
+    for i, w in enumerate(m.waypoints):
+        pp = sub(points, "PathPoint", name=f"{m.name}_p{i}")
+        sub(pp, "socket_parent_frame", body_path(w.body))
+        sub(pp, "location", vec(w.point))
+    if m.wraps:
+        _path_wraps(path, m)
+
+
+def _path_actuator(forceset, m, body_path) -> None:
+    """A path actuator as it was read: OpenSim's PathActuator (tension = control x optimal force)."""
+    el = sub(forceset, "PathActuator", name=m.name)
+    sub(el, "appliesForce", "true")
+    if m.ctrlrange is not None:  # OpenSim's default controls are unlimited
+        sub(el, "min_control", num(m.ctrlrange[0]))
+        sub(el, "max_control", num(m.ctrlrange[1]))
+    _geometry_path(el, m, body_path)
+    sub(el, "optimal_force", num(m.f_max))

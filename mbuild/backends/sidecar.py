@@ -29,7 +29,9 @@ def export(model: Model, path: Path) -> None:
         return [{"link": link}, {"point": [float(x) for x in R @ w.point + p]}]
 
     muscles = {}
-    for m in model.muscles.values():
+    # a path actuator (a converted PathActuator) is no muscle of the FARMS format, nor of mbuild's
+    # pybullet runtime (Hill muscles only): it is left out
+    for m in (m for m in model.muscles.values() if m.hill):
         muscles[m.name] = {
             "name": m.name,
             "model": "degroote_rigid_tendon",

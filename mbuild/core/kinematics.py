@@ -333,10 +333,11 @@ def length_jumps(x: np.ndarray, L: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 def length_ranges(model: Model) -> dict[str, tuple[float, float]]:
-    """Each muscle's min and max l_mt over its spanned DoFs' ranges (MuJoCo's `lengthrange`)."""
+    """Each Hill muscle's min and max l_mt over its spanned DoFs' ranges (MuJoCo's `lengthrange`;
+    a path actuator's motor needs none)."""
     kin = Kinematics(model)
     out = {}
-    for m in model.muscles.values():
+    for m in (m for m in model.muscles.values() if m.hill):
         L = MusclePaths(kin, [m]).lengths(sample_poses(model, span(model, m)))[:, 0]
         out[m.name] = (float(L.min()), float(L.max()))
     return out
@@ -347,11 +348,12 @@ def peak_moments(model: Model, n: int = 21) -> dict[str, float]:
     F_max x the peak |moment arm| over the DoF's range (n poses, every other DoF at zero). A bound
     on what the muscles can apply about the DoF (all fully active, each at its own best angle, no
     force-length or pennation loss); 0 for a DoF no muscle spans. A driven (coupled) DoF's share goes
-    to its driver (MusclePaths' chain rule): the driven one follows it (URDF's mimic) and gets 0."""
+    to its driver (MusclePaths' chain rule): the driven one follows it (URDF's mimic) and gets 0.
+    Path actuators are left out, as the URDF's sidecar leaves them (backends.sidecar)."""
     kin = Kinematics(model)
     names = kin.dof_names
     out = dict.fromkeys(names, 0.0)
-    for m in model.muscles.values():
+    for m in (m for m in model.muscles.values() if m.hill):  # the pybullet runtime drives no path actuator
         dofs = [d for d in span(model, m) if d in out]
         if not dofs:
             continue

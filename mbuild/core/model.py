@@ -114,7 +114,10 @@ class PathWrap:
 
 @dataclass
 class Muscle:
-    """A Hill-type muscle-tendon unit on a polyline path (origin, via points, insertion)."""
+    """A Hill-type muscle-tendon unit on a polyline path (origin, via points, insertion), or (with
+    `actuator` "path") a reference model's PathActuator on such a path: a tension of control x f_max
+    along it, with no activation or force-length-velocity, so its Hill fields are NaN placeholders
+    that no writer reads (`hill` says which one a consumer of those fields has)."""
 
     name: str
     f_max: float  # N
@@ -131,6 +134,14 @@ class Muscle:
     # (activation, deactivation) time constants, s: a reference model's own (OpenSim's
     # activation_time_constant, deactivation_time_constant); None: the paper's (core.muscle.TAU_ACT)
     timeconst: tuple[float, float] | None = None
+    # what pulls along the path: "muscle" (Hill-type) or "path" (OpenSim's PathActuator)
+    actuator: str = "muscle"
+    # a path actuator's control range (OpenSim's min/max_control; None: unlimited)
+    ctrlrange: tuple[float, float] | None = None
+
+    @property
+    def hill(self) -> bool:
+        return self.actuator == "muscle"
 
 
 @dataclass

@@ -9,6 +9,7 @@ import numpy as np
 
 from mbuild.core.model import Model, Muscle
 from mbuild.core.simtk import vec3
+from mbuild.inputs.osim_forces import path_forces
 
 
 def quiet_opensim():
@@ -76,7 +77,8 @@ class Reference:
         wrapped path ran there (`_positions`)."""
         out = {m.name: {"L": np.empty(len(rows[m.name])), "MA": np.empty(len(rows[m.name])), "events": []}
                for m in muscles}
-        gps = {m.name: self.m.getMuscles().get(m.name).getGeometryPath() for m in muscles}
+        paths = path_forces(self.osim, self.m)  # a path actuator's path too (getMuscles() lists muscles only)
+        gps = {m.name: paths[m.name].getGeometryPath() for m in muscles}
         fixed = {}
         for m in muscles:
             pps = gps[m.name].getPathPointSet()

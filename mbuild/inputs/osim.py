@@ -795,76 +795,98 @@ def coords_of(model, coord, ctx):
 
 
 def _muscles(opensim, osim, state, model: Model, notes: Notes, warn, ctx) -> None:
+    """The muscles (Hill-type) and the PathActuators that are no muscle (a tension of control x
+    optimal force along the path), each path read by `_path`."""
     muscles = osim.getMuscles()
     osim.realizePosition(state)
     pending = []  # conditional points to fit (paths.fit_conditional)
     for i in range(muscles.getSize()):
         mu = muscles.get(i)
         name = mu.getName()
-        where = element(mu.getConcreteClassName(), name)
-        gp = mu.getGeometryPath()
-        pts = []
-        pset = gp.getPathPointSet()
-        for k in range(pset.getSize()):
-            pp = pset.get(k)
-            kind = pp.getConcreteClassName()
-            here = f"{where}/GeometryPath/PathPointSet/objects/{kind}[@name='{pp.getName()}']"
-            if kind not in PATH_POINT_TYPES:
-                raise MbuildError(f"path point type {kind} is not supported; supported: "
-                                  f"{', '.join(PATH_POINT_TYPES)}", key=here)
-            base, R, p = _frame(pp.getParentFrame())
-            if kind == "MovingPathPoint":
-                pts.append(_moving_point(opensim, pp, name, base, R, p, model, ctx, notes, here))
-                continue
-            else:
-                loc = vec3(opensim.PathPoint.safeDownCast(pp).get_location()) if kind == "PathPoint" else \
-                    vec3(opensim.ConditionalPathPoint.safeDownCast(pp).get_location())
-                if kind == "ConditionalPathPoint":
-                    cp = opensim.ConditionalPathPoint.safeDownCast(pp)
-                    coord = cp.getCoordinate().getName() if cp.hasCoordinate() else None
-                    active = [float(cp.get_range(0)), float(cp.get_range(1))]
-                    lo, hi = _range(coords_of(model, coord, ctx))
-                    always = active[0] <= lo and hi <= active[1]
-                    fitted = ctx[3].conditional_path_points == "fit"
-                    if (fitted and coord is not None and active[1] - active[0] <= ZERO_WIDTH < hi - lo
-                            and not gp.getWrapSet().getSize()):  # a wrap's point indices stay OpenSim's
-                        # active at one value of its coordinate alone: OpenSim drops it at every other,
-                        # so at almost every pose (all random ones); kept, it bends the path there
-                        notes.conditional_points.append({
-                            "muscle": name, "point": pp.getName(), "coordinate": coord, "range": active,
-                            "how": "left out: its range has zero width, so OpenSim drops it at every pose but "
-                                   "the coordinate at exactly that value (a single-coordinate sweep with the "
-                                   "coordinate at its default differs there)"})
-                        continue
-                    if fitted and not always and not gp.getWrapSet().getSize() and coord is not None:
-                        driver = _resolve(coord, lambda x: x, (1.0, 0.0), ctx[0], ctx[1], here)[0]
-                        pending.append({"muscle": name, "index": len(pts), "point": pp.getName(),
-                                        "body": base, "location": p + R @ loc, "driver": driver,
-                                        "coordinate": coord, "range": active})
-                    notes.conditional_points.append({
-                        "muscle": name, "point": pp.getName(), "coordinate": coord, "range": active,
-                        "how": "active over the coordinate's whole range: exact" if always else
-                               "kept as a fixed via point over the whole range (MuJoCo cannot switch a "
-                               "site off): outside its range it bends the path where OpenSim's is straight"})
-            pts.append(Waypoint(base, p + R @ loc))
-        wraps, path_wraps = [], {}
-        for k in range(gp.getWrapSet().getSize()):
-            pw = gp.getWrapSet().get(k)
-            wname = pw.getWrapObjectName()
-            if wname not in model.wrap_objects:
-                continue
-            wraps.append(wname)
-            path_wraps[wname] = PathWrap(str(pw.getMethodName()) if hasattr(pw, "getMethodName") else "hybrid",
-                                         (int(pw.getStartPoint()), int(pw.getEndPoint())))
+        pts, wraps, path_wraps = _path(opensim, mu, model, notes, ctx, pending)
         l_opt = float(mu.getOptimalFiberLength())
         model.muscles[name] = Muscle(
             name, float(mu.getMaxIsometricForce()), l_opt, float(mu.getTendonSlackLength()),
             float(mu.getPennationAngleAtOptimalFiberLength()), float(mu.getMaxContractionVelocity()) * l_opt,
             pts, group=mu.getConcreteClassName(), wraps=wraps, path_wraps=path_wraps,
-            timeconst=_timeconst(opensim, mu, where))
+            timeconst=_timeconst(opensim, mu, where=element(mu.getConcreteClassName(), name)))
+    for pa in path_actuators(opensim, osim):
+        pts, wraps, path_wraps = _path(opensim, pa, model, notes, ctx, pending)
+        nan = float("nan")  # no Hill parameters: consumers of them skip path actuators (Muscle.hill)
+        model.muscles[pa.getName()] = Muscle(
+            pa.getName(), float(pa.getOptimalForce()), nan, nan, 0.0, nan, pts, group="PathActuator",
+            wraps=wraps, path_wraps=path_wraps, actuator="path", ctrlrange=forces._ctrl(pa))
     if pending:
         notes.pending_conditional = pending
         notes.live = (opensim, osim, state, ctx[3])
+
+
+def path_actuators(opensim, osim) -> list:
+    """The model's PathActuators that are no muscle (osim_forces.path_forces past its muscles)."""
+    muscles = osim.getMuscles()
+    return list(forces.path_forces(opensim, osim).values())[muscles.getSize():]
+
+
+def _path(opensim, mu, model: Model, notes: Notes, ctx, pending: list) -> tuple[list, list, dict]:
+    """A muscle's or path actuator's GeometryPath: (waypoints, wrap object names, their PathWraps);
+    conditional points to fit appended to `pending`."""
+    name = mu.getName()
+    where = element(mu.getConcreteClassName(), name)
+    gp = mu.getGeometryPath()
+    pts = []
+    pset = gp.getPathPointSet()
+    for k in range(pset.getSize()):
+        pp = pset.get(k)
+        kind = pp.getConcreteClassName()
+        here = f"{where}/GeometryPath/PathPointSet/objects/{kind}[@name='{pp.getName()}']"
+        if kind not in PATH_POINT_TYPES:
+            raise MbuildError(f"path point type {kind} is not supported; supported: "
+                              f"{', '.join(PATH_POINT_TYPES)}", key=here)
+        base, R, p = _frame(pp.getParentFrame())
+        if kind == "MovingPathPoint":
+            pts.append(_moving_point(opensim, pp, name, base, R, p, model, ctx, notes, here))
+            continue
+        else:
+            loc = vec3(opensim.PathPoint.safeDownCast(pp).get_location()) if kind == "PathPoint" else \
+                vec3(opensim.ConditionalPathPoint.safeDownCast(pp).get_location())
+            if kind == "ConditionalPathPoint":
+                cp = opensim.ConditionalPathPoint.safeDownCast(pp)
+                coord = cp.getCoordinate().getName() if cp.hasCoordinate() else None
+                active = [float(cp.get_range(0)), float(cp.get_range(1))]
+                lo, hi = _range(coords_of(model, coord, ctx))
+                always = active[0] <= lo and hi <= active[1]
+                fitted = ctx[3].conditional_path_points == "fit"
+                if (fitted and coord is not None and active[1] - active[0] <= ZERO_WIDTH < hi - lo
+                        and not gp.getWrapSet().getSize()):  # a wrap's point indices stay OpenSim's
+                    # active at one value of its coordinate alone: OpenSim drops it at every other,
+                    # so at almost every pose (all random ones); kept, it bends the path there
+                    notes.conditional_points.append({
+                        "muscle": name, "point": pp.getName(), "coordinate": coord, "range": active,
+                        "how": "left out: its range has zero width, so OpenSim drops it at every pose but "
+                               "the coordinate at exactly that value (a single-coordinate sweep with the "
+                               "coordinate at its default differs there)"})
+                    continue
+                if fitted and not always and not gp.getWrapSet().getSize() and coord is not None:
+                    driver = _resolve(coord, lambda x: x, (1.0, 0.0), ctx[0], ctx[1], here)[0]
+                    pending.append({"muscle": name, "index": len(pts), "point": pp.getName(),
+                                    "body": base, "location": p + R @ loc, "driver": driver,
+                                    "coordinate": coord, "range": active})
+                notes.conditional_points.append({
+                    "muscle": name, "point": pp.getName(), "coordinate": coord, "range": active,
+                    "how": "active over the coordinate's whole range: exact" if always else
+                           "kept as a fixed via point over the whole range (MuJoCo cannot switch a "
+                           "site off): outside its range it bends the path where OpenSim's is straight"})
+        pts.append(Waypoint(base, p + R @ loc))
+    wraps, path_wraps = [], {}
+    for k in range(gp.getWrapSet().getSize()):
+        pw = gp.getWrapSet().get(k)
+        wname = pw.getWrapObjectName()
+        if wname not in model.wrap_objects:
+            continue
+        wraps.append(wname)
+        path_wraps[wname] = PathWrap(str(pw.getMethodName()) if hasattr(pw, "getMethodName") else "hybrid",
+                                     (int(pw.getStartPoint()), int(pw.getEndPoint())))
+    return pts, wraps, path_wraps
 
 
 def _timeconst(opensim, mu, where: str) -> tuple[float, float] | None:
@@ -904,6 +926,7 @@ def _unconverted(opensim, osim) -> list[str]:
     """Forces of no converted kind, controllers, probes and free components, by element path."""
     muscles = osim.getMuscles()
     names = {muscles.get(i).getName() for i in range(muscles.getSize())}
+    names |= {pa.getName() for pa in path_actuators(opensim, osim)}  # read with the muscles
     out = []
     for f in forces.owned(opensim, osim, "Force"):
         kind = f.getConcreteClassName()

@@ -92,6 +92,19 @@ def owned(opensim, osim, base: str) -> list:
     return out
 
 
+def path_forces(opensim, osim) -> dict:
+    """The forces that pull along a path, by name: the muscles (getMuscles(), in its order), then
+    the PathActuators that are no muscle (getMuscles() lists muscles only), wherever owned. Each has
+    getLength(state), computeMomentArm(state, coordinate) and getGeometryPath()."""
+    muscles = osim.getMuscles()
+    out = {muscles.get(i).getName(): muscles.get(i) for i in range(muscles.getSize())}
+    for f in owned(opensim, osim, "Force"):
+        # the class itself: a subclass with dynamics of its own (McKibbenActuator) is not converted
+        if f.getConcreteClassName() == "PathActuator" and f.getName() not in out:
+            out[f.getName()] = opensim.PathActuator.safeDownCast(f)
+    return out
+
+
 def body_named(opensim, osim, name: str):
     """The model's Body `name`, in its BodySet or anywhere in its component tree (see `owned`)."""
     bs = osim.getBodySet()

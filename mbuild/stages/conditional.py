@@ -26,6 +26,7 @@ from threadpoolctl import threadpool_limits
 
 from mbuild.core.model import Body, Coupling, Dof, Inertial, Joint, Model, Waypoint
 from mbuild.core.kinematics import Kinematics, length_jumps, moment_arm_bar
+from mbuild.inputs.osim_forces import path_forces
 
 N_SWEEP = 31  # not the validation's 21 (they share 11): the fit also sees between the points it is checked at
 LENGTH_WEIGHT = 0.3  # lengths count less than moment arms (as in io/wrapping.py)
@@ -64,7 +65,7 @@ def fit_conditional(opensim, osim, state, model: Model, pending: list[dict], not
         # also moves the moment arms about the others
         spanned = model.spanned_dofs([w.body for w in model.muscles[mname].waypoints])
         sweeps[mname] = drivers + [d for d in spanned if d not in drivers and d not in model.couplings]
-    samples = _opensim_samples(osim, state, model, sweeps, index)
+    samples = _opensim_samples(opensim, osim, state, model, sweeps, index)
     for mname, points in by_muscle.items():
         with threadpool_limits(1):  # small matrices: BLAS threads only contend (100x slower on 2 cores)
             rms0, rms = _choose_fit(model, model.muscles[mname], points, samples[mname], index)
@@ -140,7 +141,7 @@ def _add_carriers(model: Model, m, points: list[dict], min_mass, min_inertia, ar
         m.waypoints[p["index"]] = Waypoint(parent, np.zeros(3))
 
 
-def _opensim_samples(osim, state, model: Model, sweeps: dict[str, list[str]], index: dict) -> dict:
+def _opensim_samples(opensim, osim, state, model: Model, sweeps: dict[str, list[str]], index: dict) -> dict:
     """Per muscle: poses Q (one row per sample), the DoF's column per row, the row's group (a sweep's
     column, or N_GROUP + column at combined poses) and OpenSim's moment arm and length there. Each
     coordinate swept over N_SWEEP points of its range, the others at their defaults; then N_COMBINED
@@ -148,7 +149,7 @@ def _opensim_samples(osim, state, model: Model, sweeps: dict[str, list[str]], in
     arm about each coordinate the muscle spans. OpenSim posed once per pose for all the muscles."""
     cs = osim.getCoordinateSet()
     independent = [c for c in cs if not c.isDependent(state)]
-    muscles = osim.getMuscles()
+    muscles = path_forces(opensim, osim)  # the muscles and path actuators, by name
     base = model.pose_vector({n: v for n, v in model.poses.get("rest", {}).items() if n in index})
     out = {m: {"Q": [], "cols": [], "groups": [], "r": [], "L": []} for m in sweeps}
 
@@ -167,7 +168,7 @@ def _opensim_samples(osim, state, model: Model, sweeps: dict[str, list[str]], in
             q = base.copy()
             q[index[d]] = x
             for mname in users:
-                mu = muscles.get(mname)
+                mu = muscles[mname]
                 o = out[mname]
                 o["r"].append(mu.computeMomentArm(state, c))
                 o["L"].append(mu.getLength(state))
@@ -184,7 +185,7 @@ def _opensim_samples(osim, state, model: Model, sweeps: dict[str, list[str]], in
         for n, v in values.items():
             q[index[n]] = v
         for mname, ds in sweeps.items():
-            mu = muscles.get(mname)
+            mu = muscles[mname]
             o = out[mname]
             L = mu.getLength(state)
             for d in ds:

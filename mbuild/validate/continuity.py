@@ -36,7 +36,6 @@ def continuity_bounds(twin, pairs: list[tuple[str, str]], poses: list[dict]) -> 
     continuous path's RMS moment-arm error at uniformly random poses, from the lines through `poses`
     (values of the independent coordinates). OpenSim's moment arm is its computeMomentArm, which is
     -dL/dq off the jumps for a path of points (no wrapping)."""
-    ms = twin.os.getMuscles()
     by_coord: dict[str, list[str]] = {}
     for muscle, coord in pairs:
         by_coord.setdefault(coord, []).append(muscle)
@@ -46,7 +45,7 @@ def continuity_bounds(twin, pairs: list[tuple[str, str]], poses: list[dict]) -> 
         lo, hi = co.lower, co.upper
         if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo) or not poses:
             continue
-        muscles = [ms.get(n) for n in names]
+        muscles = [twin.paths[n] for n in names]
         obj = twin.coord_obj[coord]
         xs = np.linspace(lo, hi, N_LINE)
         J2 = np.zeros(len(names))

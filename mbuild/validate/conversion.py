@@ -161,9 +161,8 @@ def sweep_grid(c, n: int) -> np.ndarray:
 
 def compare_muscles(twin: Twin, n_sweep: int, notes: dict[str, str], progress=None,
                     coupling_error: dict[str, float] | None = None) -> dict:
-    ms = twin.os.getMuscles()
-    muscles = [ms.get(i) for i in range(ms.getSize())]
-    names = [m.getName() for m in muscles]
+    names = list(twin.paths)
+    muscles = [twin.paths[n] for n in names]
     tid = {n: twin.tendon_id(n) for n in names}
     swept = [c for c in twin.coords.values() if not c.locked and not c.dependent and _finite_range(c)]
     pairs, curves, spurious = [], {}, []
@@ -388,7 +387,7 @@ def summarise(twin: Twin, frames: dict, muscles: dict, conversion_time, n_poses,
         "osim": twin.osim_path.name,
         "mjcf": twin.mjcf_path.name,
         "counts": {"bodies": len(twin.osim_bodies()), "coordinates": len(twin.coords),
-                   "muscles": twin.os.getMuscles().getSize(), "mujoco_joints": twin.mj.njnt,
+                   "muscles": twin.os.getMuscles().getSize(), "path_actuators": len(twin.paths) - twin.os.getMuscles().getSize(), "mujoco_joints": twin.mj.njnt,
                    "mujoco_tendons": twin.mj.ntendon, "pairs": n, "pairs_within_bar": within,
                    "pairs_myoconverter_pass": myo},
         "settings": {"n_poses": n_poses, "n_sweep": n_sweep, "seed": seed, "bar_relative": BAR_RELATIVE,
@@ -430,8 +429,7 @@ def dLdq_step(c) -> float:
 
 def compare_combined(twin: Twin, pairs: list[dict], n_poses: int, seed: int, progress=None) -> dict:
     """The sweeps' muscle x coordinate `pairs` at `n_poses` random combined poses."""
-    ms = twin.os.getMuscles()
-    muscles = {ms.get(i).getName(): ms.get(i) for i in range(ms.getSize())}
+    muscles = twin.paths
     tid = {p["muscle"]: twin.tendon_id(p["muscle"]) for p in pairs}
     coords = sorted({p["coordinate"] for p in pairs})
     by_coord = {c: sorted({p["muscle"] for p in pairs if p["coordinate"] == c}) for c in coords}

@@ -18,7 +18,7 @@ import numpy as np
 from mbuild.core.errors import MbuildError
 from mbuild.core.simtk import mat33, vec3
 from mbuild.inputs import osim_ranges
-from mbuild.inputs.osim_forces import body_named, owned
+from mbuild.inputs.osim_forces import body_named, owned, path_forces
 
 # OpenSim's default assembly accuracy (1e-9) would put that much error into every coordinate the
 # assembler solves for (closed loops); the frames are compared to 1e-9 m, so assemble tighter
@@ -58,6 +58,8 @@ class Twin:
             # range the conversion fitted it over (inputs.osim_ranges)
             self.narrowed = osim_ranges.apply(opensim, self.os)
             self.state = self.os.initSystem()
+            # the muscles and the PathActuators that are no muscle, by name: the paths validated
+            self.paths = path_forces(opensim, self.os)
         except RuntimeError as e:
             raise MbuildError(f"OpenSim cannot read the model: {str(e).strip()[:500]}",
                               file=str(self.osim_path)) from None
