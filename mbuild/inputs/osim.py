@@ -740,7 +740,8 @@ def _markers(osim, model: Model) -> None:
 
 
 def mp_f_max(pp) -> float:
-    """F_max of the muscle that owns path point `pp` (its owner's owner's ... until a Muscle)."""
+    """F_max of the muscle that owns path point `pp` (its owner's owner's ... until a Muscle), or
+    the optimal force of the PathActuator that owns it."""
     import opensim
 
     c = pp
@@ -749,6 +750,9 @@ def mp_f_max(pp) -> float:
         m = opensim.Muscle.safeDownCast(c)
         if m is not None:
             return m.getMaxIsometricForce()
+        a = opensim.PathActuator.safeDownCast(c)
+        if a is not None:
+            return a.getOptimalForce()
     return 1.0
 
 
