@@ -329,6 +329,14 @@ class _Muscle:
 
     def __init__(self, model: Model, m: Muscle, rows, tags, ref, frames, Q):
         self.m, self.model = m, model
+        # a pose where OpenSim's own path has no length (its wrap solver fails there: MoBL-ARMS's
+        # FDSR and EIP at wrist deviations of many radians, the coordinate's stated range) is no
+        # reference: left out, as a NaN there would leave the fit nothing finite to minimise
+        ok = np.isfinite(ref["L"]) & np.isfinite(ref["MA"])
+        if not ok.all():
+            rows = rows[ok]
+            ref = {"L": ref["L"][ok], "MA": ref["MA"][ok],
+                   "events": [e for e, keep in zip(ref["events"], ok) if keep]}
         self.rows, self.tags = rows, tags[rows]
         self.ref_L, self.ref_MA = ref["L"], ref["MA"]
         self.dofs = sorted(set(self.tags.tolist()))
