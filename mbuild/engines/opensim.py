@@ -9,7 +9,6 @@ import numpy as np
 
 from mbuild.core.model import Model, Muscle
 from mbuild.core.simtk import vec3
-from mbuild.inputs.osim_forces import path_forces
 
 
 def quiet_opensim():
@@ -77,8 +76,10 @@ class Reference:
         wrapped path ran there (`_positions`)."""
         out = {m.name: {"L": np.empty(len(rows[m.name])), "MA": np.empty(len(rows[m.name])), "events": []}
                for m in muscles}
-        paths = path_forces(self.osim, self.m)  # a path actuator's path too (getMuscles() lists muscles only)
-        gps = {m.name: paths[m.name].getGeometryPath() for m in muscles}
+        # by the ForceSet (the .osim back end writes every path there), as a PathActuator: a muscle is
+        # one, and a path actuator is in no getMuscles()
+        fs = self.m.getForceSet()
+        gps = {m.name: self.osim.PathActuator.safeDownCast(fs.get(m.name)).getGeometryPath() for m in muscles}
         fixed = {}
         for m in muscles:
             pps = gps[m.name].getPathPointSet()
