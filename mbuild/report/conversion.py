@@ -51,10 +51,11 @@ def markdown(result: dict) -> str:
 
     t = result["conversion_time_s"]
     s = result["settings"]
+    paths = f" and {c['path_actuators']} path actuators" if c.get("path_actuators") else ""
     lines = [
         f"# Validation of {result['mjcf']} against OpenSim ({result['osim']})",
         "",
-        f"Model `{result['model']}`: {c['bodies']} bodies, {c['coordinates']} coordinates, {c['muscles']} muscles; "
+        f"Model `{result['model']}`: {c['bodies']} bodies, {c['coordinates']} coordinates, {c['muscles']} muscles{paths}; "
         f"MuJoCo: {c['mujoco_joints']} joints, {c['mujoco_tendons']} tendons.",
         f"Conversion time: {'not given' if t is None else f'{t:.2f} s'}.",
         "",
