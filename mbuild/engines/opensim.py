@@ -76,7 +76,10 @@ class Reference:
         wrapped path ran there (`_positions`)."""
         out = {m.name: {"L": np.empty(len(rows[m.name])), "MA": np.empty(len(rows[m.name])), "events": []}
                for m in muscles}
-        gps = {m.name: self.m.getMuscles().get(m.name).getGeometryPath() for m in muscles}
+        # by the ForceSet (the .osim back end writes every path there), as a PathActuator: a muscle is
+        # one, and a path actuator is in no getMuscles()
+        fs = self.m.getForceSet()
+        gps = {m.name: self.osim.PathActuator.safeDownCast(fs.get(m.name)).getGeometryPath() for m in muscles}
         fixed = {}
         for m in muscles:
             pps = gps[m.name].getPathPointSet()
