@@ -52,3 +52,25 @@ def test_spline_only_coordinate_keeps_its_limit_force(tmp_path):
     zero = qs[np.array(free)]
     assert m.jnt_limited[j]
     assert np.allclose(m.jnt_range[j], [zero.min(), zero.max()], atol=2e-3), (m.jnt_range[j], zero.min(), zero.max())
+
+
+def test_limit_force_beyond_the_range_bounds_nothing(tmp_path):
+    """A limit force whose bounds lie far past the coordinate's range (MoBL-ARMS's wrist: a Coupled
+    coordinate's limits read as they are, -60 to 60 rad) pushes nowhere in it: the MuJoCo joint keeps
+    the range, unlimited (unclamped), and the fits sweep the range, not the force's bounds."""
+    import opensim
+
+    src = synth.spline_only(tmp_path, limit=True)
+    om = opensim.Model(str(src))
+    f = opensim.CoordinateLimitForce.safeDownCast(om.getForceSet().get("flex_limit"))
+    f.set_lower_limit(-60.0)
+    f.set_upper_limit(60.0)
+    om.setName("spline_only_far_limits")
+    far = tmp_path / "far.osim"
+    om.printToXML(str(far))
+    convert(far, tmp_path / "out", to=("mjcf",), validate=False, warn=lambda s: None)
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "far.xml"))
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "flex")
+    c = om.getCoordinateSet().get("flex")
+    assert not m.jnt_limited[j]
+    assert list(m.jnt_range[j]) == [c.getRangeMin(), c.getRangeMax()], m.jnt_range[j]

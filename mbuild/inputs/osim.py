@@ -395,7 +395,7 @@ def _read(opensim, osim, state, path: Path, notes: Notes, warn, ch: Choices) -> 
     for name, c in coords.items():
         if name in own and name not in couplings and name not in held:
             notes.limits[name] = ("none (choices.limits: none)" if ch.limits == "none" else
-                                  "CoordinateLimitForce" if name in clf else
+                                  "CoordinateLimitForce" if name in clf and _limits(c, clf, ch)[3] else
                                   "range (clamped)" if c.get_clamped() else
                                   "range (choices.limits: range)" if ch.limits == "range" else
                                   "none (unclamped: OpenSim does not enforce the range)")
@@ -461,7 +461,7 @@ def _hidden_joint(model: Model, c, parent, R, p, kind, ch: Choices, notes: Notes
     unlimited)."""
     name = c.getName()
     carrier = f"{name}_coordinate"
-    lo, hi, limited = _limits(c, clf, ch)
+    lo, hi, limited, _ = _limits(c, clf, ch)
     model.bodies[carrier] = Body(carrier, "coordinate_carrier", None,
                                  Inertial(ch.min_mass, np.zeros(3), np.eye(3) * ch.min_inertia))
     model.joints[carrier] = Joint(f"{carrier}_joint", parent, carrier, p, R,
@@ -587,14 +587,29 @@ def _limit_forces(opensim, osim, coords) -> dict:
     return {n: v for n, v in spans.items() if v[0] < v[1]}
 
 
-def _limits(c, clf: dict, ch: Choices) -> tuple[float, float, bool]:
+BEYOND_RANGE = 0.01  # of the range's width: a limit force's bound this far past the range is not a limit in it
+
+
+def _limits(c, clf: dict, ch: Choices) -> tuple[float, float, bool, bool]:
     """A coordinate's MuJoCo range and whether it is limited: its CoordinateLimitForce's bounds, else
     its range; limited if clamped or it has such a force (choices.limits: clamped), always (range)
-    or never (none)."""
+    or never (none); and whether the force bounds it. A force's bound well past the range (MoBL-ARMS's wrist: a Coupled coordinate,
+    whose limits OpenSim reads as they are, so -60 to 60 rad) pushes nowhere in it: that side keeps
+    the range, which the fits and sweeps of the coordinate also span; with both sides so, the force
+    bounds nothing."""
     name = c.getName()
-    lo, hi = clf.get(name, _range(c))
-    limited = ch.limits == "range" or (ch.limits == "clamped" and (name in clf or bool(c.get_clamped())))
-    return lo, hi, limited
+    r_lo, r_hi = _range(c)
+    lo, hi = r_lo, r_hi
+    bounded = False
+    if name in clf:
+        f_lo, f_hi = clf[name]
+        slack = BEYOND_RANGE * (r_hi - r_lo)
+        if f_lo >= r_lo - slack:
+            lo, bounded = f_lo, True
+        if f_hi <= r_hi + slack:
+            hi, bounded = f_hi, True
+    limited = ch.limits == "range" or (ch.limits == "clamped" and (bounded or bool(c.get_clamped())))
+    return lo, hi, limited, bounded
 
 
 def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, ch: Choices) -> Joint:
@@ -623,7 +638,7 @@ def _joint(j, jname, axes, where, own, coords, couplers, couplings, clf, notes, 
         identity = own.get(a.coord) == (jname, id(a))
         if identity:
             c = coords[a.coord]
-            lo, hi, limited = _limits(c, clf, ch)
+            lo, hi, limited, _ = _limits(c, clf, ch)
             axis = a.axis * a.linear[0]
             d = Dof(a.coord, axis, lo, hi, locked=bool(c.get_locked()), kind=a.kind, limited=limited)
         else:
