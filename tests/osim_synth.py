@@ -51,13 +51,19 @@ def _muscle(m: osim.Model, name: str, points) -> osim.Thelen2003Muscle:
     """A muscle through `points` [(name, frame, (x, y, z))] (an osim.PathPoint subclass instance may
     stand in for a tuple: it is adopted as it is)."""
     mus = osim.Thelen2003Muscle(name, 200.0, 0.1, 0.15, 0.0)
-    for p in points:
-        if isinstance(p, tuple):
-            mus.addNewPathPoint(p[0], p[1], V(*p[2]))
-        else:
-            mus.updGeometryPath().updPathPointSet().adoptAndAppend(p)
+    add_points(mus, points)
     m.addForce(mus)
     return mus
+
+
+def add_points(force, points) -> None:
+    """`points` [(name, frame, (x, y, z))] or osim.PathPoint subclass instances (adopted as they are)
+    onto the path of `force` (a Muscle or PathActuator)."""
+    for p in points:
+        if isinstance(p, tuple):
+            force.addNewPathPoint(p[0], p[1], V(*p[2]))
+        else:
+            force.updGeometryPath().updPathPointSet().adoptAndAppend(p)
 
 
 def _write(m: osim.Model, folder: Path) -> Path:
@@ -331,12 +337,21 @@ def conditional(folder, name: str = "conditional", off_path: float = 0.0):
     `off_path` (m) outward, the length jumps at the switch."""
     m = _model(name)
     upper, lower = _pin_arm(m, m.getGround())
-    switch = 1.0
-    via, insertion, joint = np.array([-0.025, -0.28, 0.0]), np.array([-0.02, -0.03, 0.0]), np.array([0.0, -0.3, 0.0])
+    via, insertion = np.array([-0.025, -0.28, 0.0]), np.array([-0.02, -0.03, 0.0])
+    cp = switch_point(m, lower, via, insertion, off_path)
+    _muscle(m, "extensor", [("o", upper, (-0.02, -0.1, 0.0)), ("v", upper, tuple(via)), cp,
+                            ("i", lower, tuple(insertion))])
+    return _write(m, folder)
+
+
+def switch_point(m: osim.Model, lower, via, insertion, off_path: float = 0.0, switch: float = 1.0):
+    """A ConditionalPathPoint on `lower` (the pin arm's, elbow at y = -0.3 of upper) active from an
+    elbow angle of `switch` to the range's end, placed midway along the straight path from `via`
+    (upper) to `insertion` (lower) at the switch, then `off_path` outward (-x: the extensor side)."""
+    joint = np.array([0.0, -0.3, 0.0])
     c, s = math.cos(switch), math.sin(switch)
     Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    on_path = via + 0.5 * (joint + Rz @ insertion - via)  # midway along the straight path, upper frame
-    on_path = on_path + np.array([-off_path, 0.0, 0.0])  # outward: the extensor runs on the -x side
+    on_path = via + 0.5 * (joint + Rz @ insertion - via) + np.array([-off_path, 0.0, 0.0])
     cp = osim.ConditionalPathPoint()
     cp.setName("c")
     cp.setParentFrame(lower)
@@ -344,9 +359,7 @@ def conditional(folder, name: str = "conditional", off_path: float = 0.0):
     cp.setCoordinate(m.getCoordinateSet().get("elbow_flex"))
     cp.setRangeMin(switch)
     cp.setRangeMax(2.2)
-    _muscle(m, "extensor", [("o", upper, (-0.02, -0.1, 0.0)), ("v", upper, tuple(via)), cp,
-                            ("i", lower, tuple(insertion))])
-    return _write(m, folder)
+    return cp
 
 
 def conditional_jump(folder):

@@ -202,11 +202,7 @@ def _path_actuator(m, name: str, force: float, ctrl, points) -> osim.PathActuato
     if ctrl is not None:
         pa.setMinControl(ctrl[0])
         pa.setMaxControl(ctrl[1])
-    for p in points:
-        if isinstance(p, tuple):
-            pa.addNewPathPoint(p[0], p[1], V(*p[2]))
-        else:
-            pa.updGeometryPath().updPathPointSet().adoptAndAppend(p)
+    base.add_points(pa, points)
     m.addForce(pa)
     return pa
 
@@ -226,18 +222,8 @@ def path_actuated(folder) -> Path:
     pa = _path_actuator(m, "extensor_ideal", 80.0, None, [("o", upper, (-0.02, -0.1, 0.0)),
                                                           ("i", lower, (-0.02, -0.04, 0.0))])
     pa.updGeometryPath().addPathWrap(cyl)
-    switch, joint = 1.0, np.array([0.0, -0.3, 0.0])
     via, insertion = np.array([-0.025, -0.28, 0.01]), np.array([-0.02, -0.03, 0.01])
-    c, s = math.cos(switch), math.sin(switch)
-    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    on_path = via + 0.5 * (joint + Rz @ insertion - via)  # on the straight path at the switch
-    cp = osim.ConditionalPathPoint()
-    cp.setName("c")
-    cp.setParentFrame(lower)
-    cp.set_location(V(*(Rz.T @ (on_path - joint))))
-    cp.setCoordinate(m.getCoordinateSet().get("elbow_flex"))
-    cp.setRangeMin(switch)
-    cp.setRangeMax(2.2)
+    cp = base.switch_point(m, lower, via, insertion)  # on the straight path at the switch
     _path_actuator(m, "conditional_ideal", 60.0, (0.0, 1.0), [("o", upper, (-0.02, -0.1, 0.01)),
                                                               ("v", upper, tuple(via)), cp,
                                                               ("i", lower, tuple(insertion))])
