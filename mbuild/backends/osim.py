@@ -413,7 +413,7 @@ def export(model: Model, path: Path, mesh_dir: str = "meshes", setup: bool = Fal
     geometry = _contacts(m, forceset, spheres, opts["contact"], turn) if spheres else None
     # a converted model's contact, actuators, passive springs and constraints (backends.osim_forces)
     osim_forces.contact(m, forceset, model, body_path, geometry)
-    osim_forces.actuators(forceset, model, body_path)
+    osim_forces.actuators(forceset, model)
     osim_forces.springs(forceset, model)
     for mu in model.muscles.values():
         _muscle(forceset, mu, opts["activation"], body_path)
@@ -593,8 +593,6 @@ def _path_actuator(forceset, m, body_path) -> None:
     """A path actuator as it was read: OpenSim's PathActuator (tension = control x optimal force)."""
     el = sub(forceset, "PathActuator", name=m.name)
     sub(el, "appliesForce", "true")
-    if m.ctrlrange is not None:  # OpenSim's default controls are unlimited
-        sub(el, "min_control", num(m.ctrlrange[0]))
-        sub(el, "max_control", num(m.ctrlrange[1]))
+    osim_forces.control(el, m.ctrlrange)
     _geometry_path(el, m, body_path)
     sub(el, "optimal_force", num(m.f_max))

@@ -39,7 +39,8 @@ def _euler(R: np.ndarray) -> str:
     return vec(Rotation.from_matrix(R).as_euler("XYZ"))
 
 
-def _control(el, ctrlrange) -> None:
+def control(el, ctrlrange) -> None:
+    """An actuator's min/max_control (None: OpenSim's unlimited default, written as such)."""
     lo, hi = ctrlrange if ctrlrange is not None else (-math.inf, math.inf)
     sub(el, "min_control", "-Inf" if lo == -math.inf else num(lo))
     sub(el, "max_control", "Inf" if hi == math.inf else num(hi))
@@ -97,7 +98,7 @@ def contact(m, forceset, model: Model, body_path, geometry_objects=None) -> None
             sub(el, k, num(v))
 
 
-def actuators(forceset, model: Model, body_path) -> None:
+def actuators(forceset, model: Model) -> None:
     for mo in model.motors:
         if mo.dof is not None:
             el = sub(forceset, "CoordinateActuator", name=mo.name)
@@ -120,7 +121,7 @@ def actuators(forceset, model: Model, body_path) -> None:
             sub(el, "torque_is_global", "false")
             sub(el, "axis", vec(-torque / np.linalg.norm(torque)))
             sub(el, "optimal_force", num(np.linalg.norm(torque)))
-        _control(el, mo.ctrlrange)
+        control(el, mo.ctrlrange)
 
 
 def springs(forceset, model: Model) -> None:

@@ -593,10 +593,10 @@ BEYOND_RANGE = 0.01  # of the range's width: a limit force's bound this far past
 def _limits(c, clf: dict, ch: Choices) -> tuple[float, float, bool, bool]:
     """A coordinate's MuJoCo range and whether it is limited: its CoordinateLimitForce's bounds, else
     its range; limited if clamped or it has such a force (choices.limits: clamped), always (range)
-    or never (none); and whether the force bounds it. A force's bound well past the range (MoBL-ARMS's wrist: a Coupled coordinate,
-    whose limits OpenSim reads as they are, so -60 to 60 rad) pushes nowhere in it: that side keeps
-    the range, which the fits and sweeps of the coordinate also span; with both sides so, the force
-    bounds nothing."""
+    or never (none); and whether the force bounds it. A force's bound well past the range
+    (MoBL-ARMS's wrist: a Coupled coordinate, whose limits OpenSim reads as they are, so -60 to 60
+    rad) pushes nowhere in it: that side keeps the range, which the fits and sweeps of the
+    coordinate also span; with both sides so, the force bounds nothing."""
     name = c.getName()
     r_lo, r_hi = _range(c)
     lo, hi = r_lo, r_hi

@@ -624,6 +624,13 @@ def constraints(opensim, osim, model: Model, ch) -> list[str]:
 DEFAULT_GAP = 1e-6  # m or rad: an equality violated by more in the default state is named
 
 
+def _rest_frames(model: Model) -> tuple[dict, np.ndarray, np.ndarray]:
+    """The bodies' frames in the default state (the `rest` pose): (body -> row, R, p)."""
+    kin = Kinematics(model)
+    R, p = kin.forward(model.pose_vector(model.poses.get("rest", {})))
+    return kin.index, R[0], p[0]
+
+
 def violated_at_rest(model: Model) -> list[str]:
     """The equalities that the default state does not satisfy, each with its gap: MuJoCo's soft
     equality then pulls the bodies together in the first steps, at whatever speed that takes
@@ -632,19 +639,18 @@ def violated_at_rest(model: Model) -> list[str]:
     eqs = [e for e in model.equalities if e.kind in ("weld", "connect", "distance")]
     if not eqs:
         return []
-    kin = Kinematics(model)
-    R, p = kin.forward(model.pose_vector(model.poses.get("rest", {})))
+    index, R, p = _rest_frames(model)
     out = []
     for e in eqs:
-        i, k = kin.index[e.body1], kin.index[e.body2]
-        a = p[0, i] + R[0, i] @ e.point1
-        b = p[0, k] + R[0, k] @ e.point2
+        i, k = index[e.body1], index[e.body2]
+        a = p[i] + R[i] @ e.point1
+        b = p[k] + R[k] @ e.point2
         gap = float(np.linalg.norm(a - b))
         if e.kind == "distance":
             gap = abs(gap - e.length)
         turn = 0.0
         if e.kind == "weld":
-            D = (R[0, i] @ e.rotation1).T @ (R[0, k] @ e.rotation2)
+            D = (R[i] @ e.rotation1).T @ (R[k] @ e.rotation2)
             turn = float(np.arccos(np.clip((np.trace(D) - 1) / 2, -1.0, 1.0)))
         if gap > DEFAULT_GAP or turn > DEFAULT_GAP:
             out.append(f"{e.source}: the default state violates it by {gap:.3g} m" +
@@ -661,11 +667,10 @@ def _rails_at_rest(model: Model, rails) -> None:
     connect pulled it there in the first step at 260 m/s."""
     if not rails:
         return
-    kin = Kinematics(model)
-    R, p = kin.forward(model.pose_vector(model.poses.get("rest", {})))
+    index, R, p = _rest_frames(model)
     for slide, bl, point, direction, bf, follower in rails:
-        i, k = kin.index[bl], kin.index[bf]
-        at = R[0, i].T @ (p[0, k] + R[0, k] @ follower - p[0, i])  # the follower point in the line body
+        i, k = index[bl], index[bf]
+        at = R[i].T @ (p[k] + R[k] @ follower - p[i])  # the follower point in the line body
         s = float(direction @ (at - point))
         if s != 0.0:
             model.poses.setdefault("rest", {})[slide] = s

@@ -5,8 +5,9 @@ model's statement. A rat hindlimb (rat_hindlimb_faz1a) states no range anywhere,
 splines have knots on -2.62..-0.35 rad only. Fitted over +-10 rad, its couplings missed the knee
 frames by 2 cm where the data is, and its moment arms were validated at angles no rat reaches. Such a
 coordinate is fitted and validated over its splines' knots instead (their union, widened to its
-default value, within OpenSim's range), and the reader's notes say so. A clamped coordinate keeps its range: OpenSim enforces it. The reader and the validation both apply this to the model
-they load, so they work on the same ranges. A coordinate that drives no spline keeps OpenSim's range,
+default value, within OpenSim's range), and the reader's notes say so. A clamped coordinate keeps
+its range: OpenSim enforces it. The reader and the validation both apply this to the model they
+load, so they work on the same ranges. A coordinate that drives no spline keeps OpenSim's range,
 and so does one with a stated range."""
 
 from __future__ import annotations
