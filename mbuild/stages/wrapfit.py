@@ -257,24 +257,39 @@ class Trial:
     def id(self, kind: str, name: str) -> int:
         return mj.object_id(self.mj, kind, name)
 
-    def run(self, Q: np.ndarray, tags: np.ndarray | None, tendons: list[str]):
-        """Lengths (P, T) and moment arms about each row's DoF `tags` (P, T): -dl/dq."""
+    def run(self, Q: np.ndarray, tags: np.ndarray | None, tendons: list[str], chain=False):
+        """Lengths (P, T) and moment arms about each row's DoF `tags` (P, T): -dl/dq. `chain`: the
+        rows' `_coupling_weights`, if already known (False: computed here)."""
+        rows = np.arange(len(Q))
+        if chain is False:
+            chain = _coupling_weights(self.model, Q, tags) if tags is not None else None
+        return self.run_many(Q, tags, {0: (rows, tendons, chain)})[0]
+
+    def run_many(self, Q: np.ndarray, tags: np.ndarray | None, jobs: dict) -> dict:
+        """{key: (L, MA)} as `run` gives them for each job {key: (rows of Q, tendon names, chain)}, in
+        one pass over the rows the jobs need: a pose's kinematics and tendons are computed once for
+        every job at it (all the trial's tendons are computed at every pose anyway)."""
         m, d = self.mj, self.data
-        tid = np.array([self.id("tendon", n) for n in tendons])
-        where = self._jacobian_index(tid)
-        L = np.empty((len(Q), len(tid)))
-        MA = np.zeros((len(Q), len(tid)))
-        chain = _coupling_weights(self.model, Q, tags) if tags is not None else None
+        out, at = {}, {}
+        for key, (rows, tendons, chain) in jobs.items():
+            tid = np.array([self.id("tendon", n) for n in tendons])
+            L = np.empty((len(rows), len(tid)))
+            MA = np.zeros((len(rows), len(tid)))
+            out[key] = (L, MA)
+            where = self._jacobian_index(tid)
+            for k, r in enumerate(rows):
+                at.setdefault(int(r), []).append((k, tid, where, chain, L, MA))
         d.qpos[:] = m.qpos0
-        for r, q in enumerate(Q):
-            d.qpos[self.qadr] = q[self.present]
+        for r in sorted(at):
+            d.qpos[self.qadr] = Q[r][self.present]
             # what tendon lengths and Jacobians need, and no more (no collisions, no mass matrix)
             mj.tendon_kinematics(m, d)
-            L[r] = d.ten_length[tid]
-            if tags is not None:
-                J = np.append(d.ten_J, 0.0)
-                MA[r] = -J[where[:, tags[r]]] if chain is None else -(J[where] @ chain[r])
-        return L, MA
+            J = np.append(d.ten_J, 0.0) if tags is not None else None
+            for k, tid, where, chain, L, MA in at[r]:
+                L[k] = d.ten_length[tid]
+                if tags is not None:
+                    MA[k] = -J[where[:, tags[r]]] if chain is None else -(J[where] @ chain[k])
+        return out
 
     def _jacobian_index(self, tid: np.ndarray) -> np.ndarray:
         """Where dl/dq of each tendon about each IR DoF sits in MuJoCo's sparse ten_J (a row's
@@ -338,6 +353,8 @@ class _Muscle:
             ref = {"L": ref["L"][ok], "MA": ref["MA"][ok],
                    "events": [e for e, keep in zip(ref["events"], ok) if keep]}
         self.rows, self.tags = rows, tags[rows]
+        # d q / d q_tag at the rows, the same for every trial: computed once
+        self.chain = _coupling_weights(model, Q[rows], self.tags)
         self.ref_L, self.ref_MA = ref["L"], ref["MA"]
         self.dofs = sorted(set(self.tags.tolist()))
         self.bars = {}
@@ -548,12 +565,10 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
     def score(trial, keyed):
         """Objective of every (muscle, candidate) in `keyed`: {muscle: [tendon names]}."""
         trial.compile()
-        out = {}
-        for mname, tnames in keyed.items():
-            mm = ms[mname]
-            L, MA = trial.run(Q[mm.rows], tags[mm.rows], tnames)
-            out[mname] = [objective(mm.residual(L[:, k], MA[:, k])) for k in range(len(tnames))]
-        return out
+        got = trial.run_many(Q, tags, {mname: (ms[mname].rows, tnames, ms[mname].chain)
+                                       for mname, tnames in keyed.items()})
+        return {mname: [objective(ms[mname].residual(L[:, k], MA[:, k])) for k in range(L.shape[1])]
+                for mname, (L, MA) in got.items()}
 
     most = max(len(mm.choices) for mm in ms.values())
     for p in range(passes):
@@ -601,8 +616,9 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
     shared.compile()
     trial_of = {mname: shared for mname in ms}
     fitted, chosen = {}, {mname: "f0" for mname in ms}
+    first = shared.run_many(Q, tags, {mname: (mm.rows, [f"{mname}~f0"], mm.chain) for mname, mm in ms.items()})
     for mname, mm in ms.items():
-        L, MA = shared.run(Q[mm.rows], tags[mm.rows], [f"{mname}~f0"])
+        L, MA = first[mname]
         if not fit or all(v["within"] for v in mm.pairs(L[:, 0], MA[:, 0], names).values()):
             continue
         configs = [mm.choices]
@@ -625,10 +641,12 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
     # the plan, with final names, and its report
     out = Plan()
     summary = {"pairs": 0, "within": 0, "muscles": len(ms), "fitted": sorted(fitted)}
+    last = shared.run_many(Q, tags, {mname: (mm.rows, [f"{mname}~f0"], mm.chain)
+                                     for mname, mm in ms.items() if trial_of[mname] is shared})
     for mname, mm in ms.items():
         tname = f"{mname}~{chosen[mname]}"
         trial = trial_of[mname]
-        L, MA = trial.run(Q[mm.rows], tags[mm.rows], [tname])
+        L, MA = last[mname] if trial is shared else trial.run(Q[mm.rows], tags[mm.rows], [tname], mm.chain)
         pairs = mm.pairs(L[:, 0], MA[:, 0], names)
         rename = {}
         tpath = []
@@ -699,7 +717,7 @@ def _fit(trial: Trial, mm: _Muscle, mname: str, tag: str, Q, tags) -> dict:
         elif item[0] == "site" and item[1].startswith(f"{mname}_{tag}_"):  # in-between and torus sites
             vias.append(trial.id("site", item[1]))
     if not geoms and not vias:
-        L, MA = trial.run(Q[mm.rows], tags[mm.rows], [tname])
+        L, MA = trial.run(Q[mm.rows], tags[mm.rows], [tname], mm.chain)
         obj = objective(mm.residual(L[:, 0], MA[:, 0]))
         return {"parameters": 0, "objective_before": obj, "objective_after": obj,
                 "note": "nothing to fit: exact shapes, side sites chosen by search"}
@@ -723,7 +741,7 @@ def _fit(trial: Trial, mm: _Muscle, mname: str, tag: str, Q, tags) -> dict:
 
     def f(x):
         apply(x)
-        L, MA = trial.run(Qm, tm, [tname])
+        L, MA = trial.run(Qm, tm, [tname], mm.chain)
         return mm.residual(L[:, 0], MA[:, 0])
 
     x0 = np.zeros(ng + len(p0))
