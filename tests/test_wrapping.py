@@ -7,9 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import CONVERSIONS
 from mbuild.backends import mjcf, osim
 from mbuild.inputs import osim_read
 from mbuild.stages import pipeline
+from mbuild.stages import wrap_poses
 from mbuild.stages import wrapfit as wrapping
 
 N = 21  # poses across the elbow's range
@@ -306,3 +308,65 @@ def test_validation_compares_wrapped_muscles_opensim_against_mujoco(exported):
     res = muscles.compare(model, {"osim": tmp / "model.osim", "mjcf": tmp / "model.xml"})
     assert res["pairs"] == 0  # no polyline muscle left
     assert res["wrapped"]["pairs"] == 2 and res["wrapped"]["within"] == 2
+
+
+def test_combined_poses_reported_against_opensims_own_slope(exported):
+    """The plan also fits and reports each pair at random combined poses (`wrap_poses.combined`), against
+    OpenSim's -dL/dq there: recomputed here from the source model and the written MJCF, the plan's
+    RMS must come out the same (a wrong sign, pose or row in its reference would not)."""
+    tmp, model, plan = exported
+    muscles = [m for m in model.muscles.values() if m.wraps]
+    Q, tags, rows, *_ = wrap_poses.combined(model, muscles, wrap_poses.N_COMBINED, wrap_poses.COMBINED_SEED)
+    col = model.dof_names().index("elbow_flex")
+    assert set(tags) == {col}
+    q = Q[:, col]
+    h = 1e-6
+    L_up, _ = _opensim(tmp / "source.osim", q + h)
+    L_dn, _ = _opensim(tmp / "source.osim", q - h)
+    r_os = -(L_up - L_dn) / (2 * h)
+    _, r_mj = _mujoco(tmp / "model.xml", q)
+    for k, name in enumerate(("flexor", "extensor")):
+        got = plan.report[name]["pairs_combined"]["elbow_flex"]
+        rms = float(np.sqrt(np.mean((r_mj[:, k] - r_os[:, k]) ** 2)))
+        assert got["rms_m"] == pytest.approx(rms, rel=1e-3, abs=1e-7), (name, got, rms)
+        assert got["peak_m"] == pytest.approx(float(np.max(np.abs(r_os[:, k]))), rel=1e-4)
+    s = plan.report["summary"]
+    assert s["pairs_combined"] == 2 and s["within_combined"] == 2 and s["combined_poses"] == wrap_poses.N_COMBINED
+
+
+def test_steps_tell_a_long_way_round_from_a_wrap_engaging():
+    """`_steps` along a line: a length that steps (MuJoCo's wrap going the long way round over a band of
+    poses) is over JUMP_TOL; one whose moment arm changes at once (a wrap engaging, 5 cm/rad at
+    once, more than any muscle here) stays under it at the lines' density."""
+    s = np.linspace(0.0, 3.0, wrap_poses.N_ALONG)
+    smooth = 0.3 + 0.02 * s + 0.01 * s ** 2
+    kink = smooth + 0.05 * np.maximum(s - 1.0, 0.0)
+    step = smooth + 0.09 * ((s > 1.3) & (s < 1.34))
+    got = wrap_poses.steps(np.stack([smooth, kink, step], axis=1), wrap_poses.N_ALONG).max(axis=(0, 1))
+    assert got[0] < 1e-5 and got[1] < wrap_poses.JUMP_TOL < got[2]
+
+
+@CONVERSIONS
+def test_arm26_wrapped_lengths_do_not_step(converted, data_root):
+    """arm26's TRIlong went round its humeral-head sphere the long way for 0.04 rad of shoulder
+    elevation at any elbow angle: 9 cm longer, a 0.38 m moment arm, missed by every sweep. No wrapped
+    tendon of the written MJCF may step along dense shoulder lines at several elbow angles."""
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_path(str(converted(data_root / "opensim-models/Arm26/arm26.osim")))
+    d = mujoco.MjData(m)
+    sh, el = (m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("r_shoulder_elev", "r_elbow_flex"))
+    lo, hi = m.jnt_range[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "r_shoulder_elev")]
+    geoms = (int(mujoco.mjtWrap.mjWRAP_SPHERE), int(mujoco.mjtWrap.mjWRAP_CYLINDER))
+    wrapped = [t for t in range(m.ntendon)
+               if any(int(m.wrap_type[m.tendon_adr[t] + k]) in geoms for k in range(m.tendon_num[t]))]
+    assert wrapped
+    for elbow in (0.0, 1.0, 1.5, 2.0):
+        L = []
+        for q in np.linspace(lo, hi, 2000):
+            d.qpos[:] = m.qpos0
+            d.qpos[sh], d.qpos[el] = q, elbow
+            mujoco.mj_fwdPosition(m, d)
+            L.append(d.ten_length[wrapped].copy())
+        worst = wrap_poses.steps(np.array(L), 2000).max()
+        assert worst < wrap_poses.JUMP_TOL, (elbow, worst)

@@ -3,7 +3,9 @@ a wrapped path runs (for the wrap fit), measured by OpenSim itself."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -49,11 +51,21 @@ def _engaged_segments(ref_osim, gp, state, fixed_index):
     return out
 
 
+PARALLEL_CALLS = 1500  # computeMomentArm calls past which the reference is measured on two cores
+
+
+def _measure_part(path: str, dof_names: list[str], names: list[str], Q, tags, rows) -> dict:
+    """`Reference.measure` of the muscles `names` in a process of its own (see there)."""
+    ref = Reference(Path(path), SimpleNamespace(dof_names=lambda: dof_names))
+    return ref._measure([SimpleNamespace(name=n) for n in names], Q, tags, rows)
+
+
 class Reference:
     """OpenSim on an .osim whose body frames and names are the IR's: lengths, moment arms and where
     the wrapped path runs, at given poses."""
 
     def __init__(self, path: Path, model: Model):
+        self.path, self.dof_names = Path(path), list(model.dof_names())
         self.osim = quiet_opensim()
         self.m = self.osim.Model(str(path))
         self.s = self.m.initSystem()
@@ -73,7 +85,31 @@ class Reference:
 
     def measure(self, muscles: list[Muscle], Q: np.ndarray, tags: np.ndarray, rows: dict[str, np.ndarray]):
         """Per muscle: length and moment arm about each row's swept DoF at its rows, and where the
-        wrapped path ran there (`_positions`)."""
+        wrapped path ran there (`_positions`). OpenSim's computeMomentArm costs milliseconds on a
+        model with many constraints (MoBL-ARMS: 8 ms, 2835 calls): past PARALLEL_CALLS, the muscles
+        are split in two by their rows and one half measured in a second process, on a second core.
+        Each number is OpenSim's at its pose, whichever process takes it."""
+        calls = sum(len(rows[m.name]) for m in muscles)
+        if calls < PARALLEL_CALLS or (os.cpu_count() or 1) < 2 or len(muscles) < 2:
+            return self._measure(muscles, Q, tags, rows)
+        import concurrent.futures
+        import multiprocessing
+
+        order = sorted(muscles, key=lambda m: -len(rows[m.name]))
+        halves, load = ([], []), [0, 0]
+        for m in order:  # the heaviest first, each to the lighter half
+            k = int(load[1] < load[0])
+            halves[k].append(m)
+            load[k] += len(rows[m.name])
+        names = [m.name for m in halves[1]]
+        with concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+            there = pool.submit(_measure_part, str(self.path), self.dof_names, names, Q, tags,
+                                {n: rows[n] for n in names})
+            out = self._measure(halves[0], Q, tags, rows)
+            out.update(there.result())
+        return {m.name: out[m.name] for m in muscles}
+
+    def _measure(self, muscles, Q, tags, rows):
         out = {m.name: {"L": np.empty(len(rows[m.name])), "MA": np.empty(len(rows[m.name])), "events": []}
                for m in muscles}
         # by the ForceSet (the .osim back end writes every path there), as a PathActuator: a muscle is
@@ -98,6 +134,22 @@ class Reference:
                 o["MA"][k] = gp.computeMomentArm(self.s, self.coords[tags[r]])
                 ev = _engaged_segments(self.osim, gp, self.s, fixed[m.name])
                 o["events"].append(self._positions(ev))
+        return out
+
+    def lengths(self, muscles: list[Muscle], Q: np.ndarray, rows: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Per muscle its path length at its `rows` of poses Q (each pose set once for every muscle
+        that needs it): what -dL/dq by central differences is taken from."""
+        fs = self.m.getForceSet()
+        gps = {m.name: self.osim.PathActuator.safeDownCast(fs.get(m.name)).getGeometryPath() for m in muscles}
+        out = {m.name: np.empty(len(rows[m.name])) for m in muscles}
+        at: dict[int, list] = {}
+        for m in muscles:
+            for k, r in enumerate(rows[m.name]):
+                at.setdefault(int(r), []).append((m.name, k))
+        for r in sorted(at):
+            self.pose(Q[r])
+            for name, k in at[r]:
+                out[name][k] = gps[name].getLength(self.s)
         return out
 
     def _positions(self, ev):

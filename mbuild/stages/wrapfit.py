@@ -26,12 +26,18 @@ time, so this module decides, per wrapped muscle, its spatial tendon:
 
 Fit: MuJoCo's moment arms (and, weighted lightly, lengths) against OpenSim's `computeMomentArm` over
 21-pose sweeps of each unlocked coordinate the muscle spans, the others at zero (DoFs driven by
-couplings follow their drivers). Bar per muscle x coordinate: RMS error <= max(5 % of OpenSim's
-peak |moment arm|, 0.1 mm); the objective is soft-l1 in bars, so poses where OpenSim's own path
-jumps (reported per pair: `opensim_jump_m`) do not dominate. MuJoCo uses a side site only to pick
-between discrete solutions (no gradient), so side sites are chosen by search (quadrant direction,
-turned by +-30 degrees, and OpenSim's observed side); for muscles still off the bar a least-squares
-fit then moves the approximated shapes' radii and the in-between sites, and retries left-out wraps.
+couplings follow their drivers), and at random combined poses of all of them against OpenSim's
+-dL/dq by central differences (`wrap_poses.N_COMBINED`; each pair's combined rows weigh as its
+sweep, with a bar of their own; reported per pair as `pairs_combined`). A candidate whose MuJoCo
+length steps along dense lines between random combined poses where OpenSim's does not (MuJoCo going
+the long way round a geom over a band of poses) is passed over for the next best
+(`wrap_poses.Jumps`; `mujoco_step_m` per muscle). Bar per muscle x coordinate: RMS error <= max(5 %
+of OpenSim's peak |moment arm|, 0.1 mm); the objective is soft-l1 in bars, so poses where OpenSim's
+own path jumps (reported per pair: `opensim_jump_m`) do not dominate. MuJoCo uses a side site only
+to pick between discrete solutions (no gradient), so side sites are chosen by search (quadrant
+direction, turned by +-30 degrees, none for a sphere, and OpenSim's observed side); for muscles
+still off the bar a least-squares fit then moves the approximated shapes' radii and the in-between
+sites, and retries left-out wraps.
 
 API:
     plan(model, reference=None) -> Plan   reference: an .osim with the IR's body frames, coordinate
@@ -63,12 +69,14 @@ from mbuild.core.model import Model, Muscle, PathWrap, WrapObject
 from mbuild.core.wrapplan import Geom, Plan, Site, Tendon
 from mbuild.engines import mujoco as mj
 from mbuild.engines.opensim import Reference
+from mbuild.stages import wrap_poses as poses
 
 SIDE_DISTANCE = 3.0  # side sites this many radii from the centre: outside even after the radius fit
 RADIUS_BOUNDS = (0.5, 2.0)  # fitted radius of an approximated shape, times its initial one
 LENGTH_WEIGHT = 0.3  # lengths count less than moment arms: 2 % of l_mt weighs as 0.3 bar
 ROBUST_SCALE = 0.3  # residuals beyond about one bar per pose count linearly (soft l1)
 MAX_NFEV = 30  # least-squares iterations per fit (each costs a Jacobian by finite differences)
+MAX_TRIES = 16  # candidates of one muscle checked along the lines, best first, before the least step is kept
 
 
 def plan_for(model: Model, **kw) -> Plan:
@@ -208,6 +216,11 @@ def sides(w: WrapObject, s: Shape, observed: np.ndarray | None) -> list[tuple[np
                     out.append((_turn(base, t, math.radians(a)), f"quadrant {w.quadrant} turned {a:+.0f} deg"))
     else:
         out.append((None, "none (quadrant all)"))
+    if q is not None and s.kind == "sphere":
+        # no side site: MuJoCo wraps the shorter way, and only where the straight path cuts the
+        # sphere. A side site decides the side by the wrapping plane through the path's ends and the
+        # centre, which turns over where the path passes near the centre (`wrap_poses.Jumps`)
+        out.append((None, "none (the shorter way)"))
     if observed is not None and np.linalg.norm(observed) > 0:
         v = observed / np.linalg.norm(observed)
         if s.kind == "cylinder":
@@ -342,25 +355,29 @@ class Choice:
 class _Muscle:
     """One wrapped muscle's candidates, reference and current choice."""
 
-    def __init__(self, model: Model, m: Muscle, rows, tags, ref, frames, Q):
+    def __init__(self, model: Model, m: Muscle, rows, tags, ref, frames, Q, combined):
         self.m, self.model = m, model
         # a pose where OpenSim's own path has no length (its wrap solver fails there: MoBL-ARMS's
         # FDSR and EIP at wrist deviations of many radians, the coordinate's stated range) is no
         # reference: left out, as a NaN there would leave the fit nothing finite to minimise
         ok = np.isfinite(ref["L"]) & np.isfinite(ref["MA"])
         if not ok.all():
-            rows = rows[ok]
+            rows, combined = rows[ok], combined[ok]
             ref = {"L": ref["L"][ok], "MA": ref["MA"][ok],
                    "events": [e for e, keep in zip(ref["events"], ok) if keep]}
         self.rows, self.tags = rows, tags[rows]
+        self.combined = combined  # per row: a combined pose (else a sweep's)
         # d q / d q_tag at the rows, the same for every trial: computed once
         self.chain = _coupling_weights(model, Q[rows], self.tags)
         self.ref_L, self.ref_MA = ref["L"], ref["MA"]
         self.dofs = sorted(set(self.tags.tolist()))
+        # per (DoF, combined) group of rows its bar, from OpenSim's peak there
         self.bars = {}
         for t in self.dofs:
-            peak = float(np.max(np.abs(self.ref_MA[self.tags == t]))) if np.any(self.tags == t) else 0.0
-            self.bars[t] = max(BAR_FRACTION * peak, BAR_FLOOR)
+            for c in (False, True):
+                sel = (self.tags == t) & (self.combined == c)
+                peak = float(np.max(np.abs(self.ref_MA[sel]))) if sel.any() else 0.0
+                self.bars[(t, c)] = max(BAR_FRACTION * peak, BAR_FLOOR)
         self.L_scale = 0.02 * float(np.mean(np.abs(self.ref_L)))
         self.jumps = self._jumps(Q)
         n = len(m.waypoints)
@@ -489,21 +506,33 @@ class _Muscle:
     def residual(self, L: np.ndarray, MA: np.ndarray) -> np.ndarray:
         parts = []
         for t in self.dofs:
-            sel = self.tags == t
-            parts.append((MA[sel] - self.ref_MA[sel]) / self.bars[t] / math.sqrt(sel.sum()))
+            for c, w in ((False, 1.0), (True, math.sqrt(poses.COMBINED_WEIGHT))):
+                sel = (self.tags == t) & (self.combined == c)
+                if sel.any():
+                    parts.append(w * (MA[sel] - self.ref_MA[sel]) / self.bars[(t, c)] / math.sqrt(sel.sum()))
         parts.append(LENGTH_WEIGHT * (L - self.ref_L) / self.L_scale / math.sqrt(len(L)))
         return np.concatenate(parts)
 
-    def pairs(self, L: np.ndarray, MA: np.ndarray, dof_names: list[str]) -> dict:
+    def pairs(self, L: np.ndarray, MA: np.ndarray, dof_names: list[str], combined: bool = False) -> dict:
+        """Per DoF the sweep's (or with `combined`, the combined poses') RMS against its bar."""
         out = {}
         for t in self.dofs:
-            sel = self.tags == t
+            sel = (self.tags == t) & (self.combined == combined)
+            if not sel.any():
+                continue
             rms = float(np.sqrt(np.mean((MA[sel] - self.ref_MA[sel]) ** 2)))
-            out[dof_names[t]] = {"rms_m": rms, "bar_m": self.bars[t], "peak_m": float(np.max(np.abs(self.ref_MA[sel]))),
-                                 "within": bool(rms <= self.bars[t]),
-                                 "max_length_error_m": float(np.max(np.abs(L[sel] - self.ref_L[sel]))),
-                                 "opensim_jump_m": self.jumps.get(t, 0.0)}
+            bar = self.bars[(t, combined)]
+            out[dof_names[t]] = {"rms_m": rms, "bar_m": bar, "peak_m": float(np.max(np.abs(self.ref_MA[sel]))),
+                                 "within": bool(rms <= bar),
+                                 "max_length_error_m": float(np.max(np.abs(L[sel] - self.ref_L[sel])))}
+            if not combined:
+                out[dof_names[t]]["opensim_jump_m"] = self.jumps.get(t, 0.0)
         return out
+
+    def within(self, L: np.ndarray, MA: np.ndarray) -> bool:
+        """Every pair within its bar, on its sweep and at the combined poses."""
+        names = [str(k) for k in range(max(self.dofs) + 1)]
+        return all(v["within"] for c in (False, True) for v in self.pairs(L, MA, names, c).values())
 
     def _jumps(self, Q: np.ndarray) -> dict[int, float]:
         """Per swept DoF, how far OpenSim's l_mt steps from the integral of its own moment arm
@@ -511,33 +540,12 @@ class _Muscle:
         side at once) has no moment arm there for any smooth path to match."""
         out = {}
         for t in self.dofs:
-            sel = np.flatnonzero(self.tags == t)
+            sel = np.flatnonzero((self.tags == t) & ~self.combined)
             q = Q[self.rows[sel], t]
             dL = np.diff(self.ref_L[sel])
             pred = -0.5 * (self.ref_MA[sel][1:] + self.ref_MA[sel][:-1]) * np.diff(q)
             out[t] = float(np.max(np.abs(dL - pred))) if len(dL) else 0.0
         return out
-
-
-def _sweeps(model: Model, muscles: list[Muscle], n: int):
-    """Sweeps of every unlocked DoF some wrapped muscle spans: poses Q, the swept DoF per row, and
-    each muscle's rows."""
-    names = model.dof_names()
-    locked = {d.name for d in model.dofs() if d.locked}
-    spans = {m.name: [d for d in model.spanned_dofs([w.body for w in m.waypoints]) if d not in locked]
-             for m in muscles}
-    dofs = [d for d in names if any(d in s for s in spans.values())]
-    by_name = {d.name: d for d in model.dofs()}
-    Q = np.zeros((n * len(dofs), len(names)))
-    tags = np.zeros(n * len(dofs), int)
-    for k, dn in enumerate(dofs):
-        d = by_name[dn]
-        Q[k * n:(k + 1) * n, names.index(dn)] = np.linspace(d.lower, d.upper, n)
-        tags[k * n:(k + 1) * n] = names.index(dn)
-    rows = {m.name: np.flatnonzero(np.isin(tags, [names.index(d) for d in spans[m.name]])) for m in muscles}
-    if getattr(model, "couplings", None):
-        Q = model.apply_couplings(Q)  # driven DoFs where their drivers put them, in both engines
-    return Q, tags, rows
 
 
 def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = True, passes: int = 2,
@@ -549,17 +557,36 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
     missing = sorted({w for m in muscles for w in m.wraps if w not in model.wrap_objects})
     if missing:
         raise MbuildError(f"muscles wrap over undefined wrap objects: {', '.join(missing)}")
-    Q, tags, rows = _sweeps(model, muscles, n)
+    Qs, ts, rs = poses.sweeps(model, muscles, n)
+    Qc, tc, rc, down, up, apart, pose_of = poses.combined(model, muscles, poses.N_COMBINED, poses.COMBINED_SEED)
     names = model.dof_names()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         if reference is None:
             reference = tmp / "reference.osim"
             osim.export(model, reference)
-        ref = Reference(reference, model).measure(muscles, Q, tags, rows)
+        opensim = Reference(reference, model)
+        ref = opensim.measure(muscles, Qs, ts, rs)
+        Ld, Lu = (opensim.lengths(muscles, x, rc) for x in (down, up))
+        # the length at a pose, once per pose (its first row)
+        first = np.flatnonzero(np.r_[True, np.diff(pose_of) != 0])
+        at = {k: np.unique(pose_of[rc[k]]) for k in rc}
+        Lp = opensim.lengths(muscles, Qc[first], at)
+        Lc = {k: Lp[k][np.searchsorted(at[k], pose_of[rc[k]])] for k in rc}
         base = _base(model, tmp)
+    # one table of poses: the sweeps', then the combined ones
+    Q, tags = np.vstack([Qs, Qc]), np.r_[ts, tc]
+    combined = np.r_[np.zeros(len(Qs), bool), np.ones(len(Qc), bool)]
+    rows = {}
+    for m in muscles:
+        k = m.name
+        rows[k] = np.r_[rs[k], len(Qs) + rc[k]]
+        ref[k] = {"L": np.r_[ref[k]["L"], Lc[k]], "MA": np.r_[ref[k]["MA"], -(Lu[k] - Ld[k]) / apart[rc[k]]],
+                  "events": ref[k]["events"] + [[] for _ in rc[k]]}
+    jumps = poses.Jumps(poses.lines(model, muscles, poses.N_LINES, poses.N_ALONG, poses.LINES_SEED), opensim, {m.name: m for m in muscles})
     frames = zero_pose_frames(model)
-    ms = {m.name: _Muscle(model, m, rows[m.name], tags, ref[m.name], frames, Q) for m in muscles}
+    ms = {m.name: _Muscle(model, m, rows[m.name], tags, ref[m.name], frames, Q, combined[rows[m.name]])
+          for m in muscles}
     say(f"wrapping: OpenSim reference over {len(Q)} poses for {len(ms)} muscles")
 
     def score(trial, keyed):
@@ -569,6 +596,45 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
                                        for mname, tnames in keyed.items()})
         return {mname: [objective(ms[mname].residual(L[:, k], MA[:, k])) for k in range(L.shape[1])]
                 for mname, (L, MA) in got.items()}
+
+    def pick(trial, keyed, scores):
+        """Per muscle the candidate to keep: the best-scoring whose MuJoCo length does not step where
+        OpenSim's does not (`wrap_poses.Jumps`), checked best first in a model of those alone (MuJoCo computes
+        every tendon of a model at every pose); if none of MAX_TRIES does, the least step. Returns
+        {muscle: (index, its step, whether the current candidate 0 was found to step)}."""
+        order = {mn: sorted(range(len(sc)), key=lambda k: (sc[k], k)) for mn, sc in scores.items()}
+        tried = {mn: [] for mn in scores}
+        out, todo = {}, set(scores)
+        for attempt in range(MAX_TRIES):
+            if not todo:
+                break
+            check = Trial(base, model)
+            names_ = {}
+            for mn in todo:
+                k = order[mn][attempt] if attempt < len(order[mn]) else None
+                if k is None:
+                    continue
+                tname = keyed[mn][k]
+                check.tendons[tname] = trial.tendons[tname]
+                for item in trial.tendons[tname]:
+                    if item[0] == "site" and item[1] in trial.sites:
+                        check.sites[item[1]] = trial.sites[item[1]]
+                    elif item[0] == "geom":
+                        check.geoms[item[1]] = trial.geoms[item[1]]
+                        if item[2]:
+                            check.sites[item[2]] = trial.sites[item[2]]
+                names_[mn] = (k, tname)
+            if not names_:
+                break
+            steps = jumps.worst(check.compile(), {mn: [t] for mn, (_, t) in names_.items()})
+            for mn, (k, _) in names_.items():
+                tried[mn].append((steps[mn][0], k))
+                if steps[mn][0] == 0.0:
+                    todo.discard(mn)
+        for mn in scores:
+            step, k = min(tried[mn], key=lambda x: (x[0], scores[mn][x[1]])) if tried[mn] else (0.0, order[mn][0])
+            out[mn] = (k, step, any(kk == 0 and st > 0 for st, kk in tried[mn]))
+        return out
 
     most = max(len(mm.choices) for mm in ms.values())
     for p in range(passes):
@@ -590,9 +656,9 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
             if not keyed:
                 continue
             scores = score(trial, keyed)
-            for mname, sc in scores.items():
-                best = int(np.argmin(sc))
-                if sc[best] < sc[0] * (1 - 1e-9):
+            for mname, (best, step, current_steps) in pick(trial, keyed, scores).items():
+                sc = scores[mname]
+                if best != 0 and (current_steps or sc[best] < sc[0] * (1 - 1e-9)):
                     ms[mname].choices = cands[mname][best]
                     changed = True
             say(f"wrapping: pass {p + 1}, wrap {i + 1}/{most}: {sum(len(v) for v in keyed.values())} candidates")
@@ -619,7 +685,7 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
     first = shared.run_many(Q, tags, {mname: (mm.rows, [f"{mname}~f0"], mm.chain) for mname, mm in ms.items()})
     for mname, mm in ms.items():
         L, MA = first[mname]
-        if not fit or all(v["within"] for v in mm.pairs(L[:, 0], MA[:, 0], names).values()):
+        if not fit or mm.within(L[:, 0], MA[:, 0]):
             continue
         configs = [mm.choices]
         for i, c in enumerate(mm.choices):
@@ -629,8 +695,9 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
         trial = candidates(Trial(base, model), mname, configs).compile()
         best = None
         for k in range(len(configs)):
-            r = _fit(trial, mm, mname, f"f{k}", Q, tags)
-            if best is None or r["objective_after"] < best[0]["objective_after"]:
+            r = _fit(trial, mm, mname, f"f{k}", Q, tags, jumps)
+            if best is None or (r["mujoco_step_m"], r["objective_after"]) < (best[0]["mujoco_step_m"],
+                                                                              best[0]["objective_after"]):
                 best = (r, k)
         fitted[mname] = {**best[0], "configurations_tried": len(configs)}
         chosen[mname] = f"f{best[1]}"
@@ -640,14 +707,18 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
 
     # the plan, with final names, and its report
     out = Plan()
-    summary = {"pairs": 0, "within": 0, "muscles": len(ms), "fitted": sorted(fitted)}
+    summary = {"pairs": 0, "within": 0, "pairs_combined": 0, "within_combined": 0, "combined_poses": poses.N_COMBINED,
+               "mujoco_steps": 0, "muscles": len(ms), "fitted": sorted(fitted)}
     last = shared.run_many(Q, tags, {mname: (mm.rows, [f"{mname}~f0"], mm.chain)
                                      for mname, mm in ms.items() if trial_of[mname] is shared})
+    steps = jumps.worst(shared, {mname: [f"{mname}~f0"] for mname in ms if trial_of[mname] is shared})
     for mname, mm in ms.items():
         tname = f"{mname}~{chosen[mname]}"
         trial = trial_of[mname]
         L, MA = last[mname] if trial is shared else trial.run(Q[mm.rows], tags[mm.rows], [tname], mm.chain)
         pairs = mm.pairs(L[:, 0], MA[:, 0], names)
+        pairs_combined = mm.pairs(L[:, 0], MA[:, 0], names, combined=True)
+        step = steps[mname][0] if trial is shared else fitted[mname]["mujoco_step_m"]
         rename = {}
         tpath = []
         for item in trial.tendons[tname]:
@@ -682,9 +753,13 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
             s = mm.shapes[c.wrap][c.shape]
             choices.append({"wrap": c.wrap, "segment": c.segment, "omitted": c.omit, "shape": s.note,
                             "side": mm.sides[c.wrap][c.shape][c.side][1], "engaged_poses": mm.engaged.get(c.wrap, 0)})
-        out.report[mname] = {"choices": choices, "pairs": pairs, "fit": fitted.get(mname)}
+        out.report[mname] = {"choices": choices, "pairs": pairs, "pairs_combined": pairs_combined,
+                             "mujoco_step_m": step, "fit": fitted.get(mname)}
+        summary["mujoco_steps"] += step > 0
         summary["pairs"] += len(pairs)
         summary["within"] += sum(v["within"] for v in pairs.values())
+        summary["pairs_combined"] += len(pairs_combined)
+        summary["within_combined"] += sum(v["within"] for v in pairs_combined.values())
     worst = sorted(((v["rms_m"] / v["bar_m"], m, d) for m, r in out.report.items() for d, v in r["pairs"].items()),
                    reverse=True)
     summary["worst"] = [{"muscle": m, "dof": d, "rms_over_bar": x} for x, m, d in worst[:10]]
@@ -699,7 +774,7 @@ def objective(res: np.ndarray) -> float:
     return float(np.sum(2 * (np.sqrt(1 + z) - 1)) * ROBUST_SCALE ** 2)
 
 
-def _fit(trial: Trial, mm: _Muscle, mname: str, tag: str, Q, tags) -> dict:
+def _fit(trial: Trial, mm: _Muscle, mname: str, tag: str, Q, tags, jumps: poses.Jumps) -> dict:
     """Least squares over this muscle's shapes' radii (an approximated one keeping its pole, an exact
     one its centre; a side site follows) and its in-between and torus sites, in place in the trial
     model; kept only if it lowers the objective. The muscle then wraps over a copy of its own."""
@@ -720,6 +795,7 @@ def _fit(trial: Trial, mm: _Muscle, mname: str, tag: str, Q, tags) -> dict:
         L, MA = trial.run(Q[mm.rows], tags[mm.rows], [tname], mm.chain)
         obj = objective(mm.residual(L[:, 0], MA[:, 0]))
         return {"parameters": 0, "objective_before": obj, "objective_after": obj,
+                "mujoco_step_m": jumps.worst(trial, {mname: [tname]})[mname][0],
                 "note": "nothing to fit: exact shapes, side sites chosen by search"}
     m = trial.mj
     r0 = np.array([m.geom_size[g][0] for g, _, _, _ in geoms])
@@ -747,14 +823,22 @@ def _fit(trial: Trial, mm: _Muscle, mname: str, tag: str, Q, tags) -> dict:
     x0 = np.zeros(ng + len(p0))
     lo = np.r_[np.full(ng, math.log(RADIUS_BOUNDS[0])), np.full(len(p0), -10.0)]
     hi = np.r_[np.full(ng, math.log(RADIUS_BOUNDS[1])), np.full(len(p0), 10.0)]
+    def step() -> float:  # MuJoCo's own length step along the lines, as the trial stands
+        return jumps.worst(trial, {mname: [tname]})[mname][0]
+
     before = objective(f(x0))
+    step_before = step()
     sol = least_squares(f, x0, bounds=(lo, hi), diff_step=1e-4, max_nfev=MAX_NFEV, loss="soft_l1",
                         f_scale=ROBUST_SCALE)
     after = objective(f(sol.x))
-    if after >= before:
+    step_after = step()
+    # a fit that makes MuJoCo's path step where it did not is not kept, however well it fits
+    if (step_after, after) >= (step_before, before):
         apply(x0)
-        return {"parameters": len(x0), "objective_before": before, "objective_after": before, "kept": False}
+        return {"parameters": len(x0), "objective_before": before, "objective_after": before, "kept": False,
+                "mujoco_step_m": step_before}
     apply(sol.x)
     return {"parameters": len(x0), "objective_before": before, "objective_after": after, "kept": True,
+            "mujoco_step_m": step_after,
             "radius_factors": [float(math.exp(v)) for v in sol.x[:ng]],
             "site_moves_m": [float(np.linalg.norm(unit * sol.x[ng + 3 * k: ng + 3 * k + 3])) for k in range(len(vias))]}
