@@ -347,7 +347,7 @@ def test_steps_tell_a_long_way_round_from_a_wrap_engaging():
 
 
 @CONVERSIONS
-def test_arm26_wrapped_lengths_do_not_step(converted, data_root):
+def test_arm26_wrapped_lengths_do_not_step(converted, conversion, data_root):
     """arm26's TRIlong went round its humeral-head sphere the long way for 0.04 rad of shoulder
     elevation at any elbow angle: 9 cm longer, a 0.38 m moment arm, missed by every sweep. No wrapped
     tendon of the written MJCF may step along dense shoulder lines at several elbow angles."""
@@ -370,3 +370,10 @@ def test_arm26_wrapped_lengths_do_not_step(converted, data_root):
             L.append(d.ten_length[wrapped].copy())
         worst = wrap_poses.steps(np.array(L), 2000).max()
         assert worst < wrap_poses.JUMP_TOL, (elbow, worst)
+    # and the conversion's report says so, with the plan's choices per wrapped muscle
+    import json
+
+    folder, _ = conversion(data_root / "opensim-models/Arm26/arm26.osim")
+    wrapping = json.loads((folder / "report" / "conversion.json").read_text())["wrapping"]
+    assert wrapping["summary"]["mujoco_steps"] == 0 and wrapping["TRIlong"]["mujoco_step_m"] == 0.0
+    assert wrapping["summary"]["pairs_combined"] == wrapping["summary"]["pairs"] > 0

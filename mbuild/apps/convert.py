@@ -160,7 +160,13 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                     files[fmt] = staging / f"{stem}{suffix}"
                     if fmt == "mjcf":
                         log("mjcf: MuJoCo wrap plan of the wrapped muscles")
-                        plan = pipeline.finish_conversion(model)
+                        plan = pipeline.finish_conversion(model, say=lambda s: log(f"mjcf: {s}"))
+                        for mname, rep in plan.report.items():
+                            if mname != "summary" and rep["mujoco_step_m"] > 0:
+                                warn_(f"warning: mjcf: muscle {mname}: MuJoCo's wrapped path steps by "
+                                      f"{rep['mujoco_step_m'] * 1e3:.1f} mm between neighbouring poses "
+                                      "where OpenSim's does not, with every wrap candidate tried "
+                                      "(report/conversion.json: wrapping)")
                         log("mjcf: writing")
                         mjcf.export(model, files[fmt], wrap_plan=plan)
                     else:
@@ -199,6 +205,8 @@ def convert(osim_path, out_dir, to=TARGETS, progress=None, validate: bool = True
                 "moving_path_points": len(notes.moving_points),
                 "conditional_path_points": len(notes.conditional_points),
                 "warnings": warnings, "timings_s": timings,
+                # per wrapped muscle the MuJoCo wrap plan's choices, fit and pairs (stages.wrapfit)
+                "wrapping": plan.report if "mjcf" in to else {},
                 "validation": validation,
             })
             atomic.write_text(staging / "report" / "conversion.json", json.dumps(summary, indent=1))

@@ -82,11 +82,12 @@ def prepare_writers(model: Model) -> Model:
     return model
 
 
-def writer_passes(model: Model) -> Plan:
+def writer_passes(model: Model, say=lambda s: None) -> Plan:
     """The passes every model goes through before the writers (a recipe's after inertia, a
-    conversion's after reading): `prepare_writers`, then the MuJoCo wrap plan of its wrapped muscles."""
+    conversion's after reading): `prepare_writers`, then the MuJoCo wrap plan of its wrapped muscles
+    (its progress to `say`)."""
     prepare_writers(model)
-    return wrapfit.plan_for(model)
+    return wrapfit.plan_for(model, say=say)
 
 
 def read_osim(path: Path, warn=print, choices: Choices = DEFAULT):
@@ -107,7 +108,7 @@ def read_osim(path: Path, warn=print, choices: Choices = DEFAULT):
     return model, notes
 
 
-def finish_conversion(model: Model) -> Plan:
+def finish_conversion(model: Model, say=lambda s: None) -> Plan:
     """The conversion's late passes (`writer_passes`: a converted model does not float, so it gets no
     contact spheres of mbuild's)."""
-    return writer_passes(model)
+    return writer_passes(model, say)

@@ -565,6 +565,7 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
         if reference is None:
             reference = tmp / "reference.osim"
             osim.export(model, reference)
+        say(f"wrapping: OpenSim's reference for {len(muscles)} muscles at {len(Qs)} sweep and {len(Qc)} combined poses")
         opensim = Reference(reference, model)
         ref = opensim.measure(muscles, Qs, ts, rs)
         Ld, Lu = (opensim.lengths(muscles, x, rc) for x in (down, up))
@@ -587,7 +588,6 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
     frames = zero_pose_frames(model)
     ms = {m.name: _Muscle(model, m, rows[m.name], tags, ref[m.name], frames, Q, combined[rows[m.name]])
           for m in muscles}
-    say(f"wrapping: OpenSim reference over {len(Q)} poses for {len(ms)} muscles")
 
     def score(trial, keyed):
         """Objective of every (muscle, candidate) in `keyed`: {muscle: [tendon names]}."""
@@ -687,6 +687,7 @@ def plan(model: Model, reference: Path | None = None, n: int = 21, fit: bool = T
         L, MA = first[mname]
         if not fit or mm.within(L[:, 0], MA[:, 0]):
             continue
+        say(f"wrapping: fitting {mname}")
         configs = [mm.choices]
         for i, c in enumerate(mm.choices):
             if c.omit and mm.engaged.get(c.wrap, 0):

@@ -50,7 +50,10 @@ class Twin:
             raise MbuildError(f"MuJoCo cannot load the MJCF: {e}", file=str(self.mjcf_path)) from None
         self.md = mujoco.MjData(self.mj)
         level = opensim.Logger.getLevelString()
-        opensim.Logger.setLevelString("warn")  # OpenSim's info lines on every load are noise here
+        # errors only: the reader has named what of this file is not converted or not found (its
+        # meshes), and OpenSim's own warnings on a second load (a mesh file again, renamed duplicate
+        # PathWraps: MoBL-ARMS, 77 lines) repeat or do not concern the validation
+        opensim.Logger.setLevelString("error")
         try:
             self.os = opensim.Model(str(self.osim_path))
             self.os.set_assembly_accuracy(ASSEMBLY_ACCURACY)
