@@ -186,3 +186,45 @@ def test_missing_coupling_is_caught(tmp_path):
     pairs = {(p["muscle"], p["coordinate"]): p for p in r["pairs"]}
     assert good[("long_flexor", "elbow_flex")]["within_bar"] and not pairs[("long_flexor", "elbow_flex")]["within_bar"]
     assert pairs[("elbow_flexor", "elbow_flex")]["within_bar"]
+
+
+def _sphere_tendon(side: str) -> str:
+    """A hinge arm whose tendon wraps a sphere on the base, its side site at `side`: at "-0.15 0 0"
+    MuJoCo takes the long way round past an elbow angle of about 1.44 (17.6 cm at once), at "0 0 0.15"
+    never."""
+    return f"""<mujoco><worldbody>
+<body name="base"><geom name="ball" type="sphere" size="0.05" contype="0" conaffinity="0"/>
+<site name="o" pos="0 0.12 0.01"/><site name="side" pos="{side}"/>
+<body name="arm"><joint name="j" type="hinge" axis="0 0 1" range="-1.5 1.5"/>
+<geom type="capsule" fromto="0 0 0 0 -0.2 0" size="0.005" contype="0" conaffinity="0"/>
+<site name="i" pos="0.02 -0.15 0"/></body></body></worldbody>
+<tendon><spatial name="t"><site site="o"/><geom geom="ball" sidesite="side"/><site site="i"/></spatial></tendon>
+</mujoco>"""
+
+
+@pytest.mark.parametrize("side, steps", [("-0.15 0 0", True), ("0 0 0.15", False)])
+def test_mujoco_steps_finds_the_long_way_round(side, steps):
+    """`mujoco_steps` (the validation's check of MuJoCo's own tendon lengths along lines between its
+    combined poses) on a MuJoCo model as the Twin holds one."""
+    import mujoco
+
+    from mbuild.validate.conversion import STEP_TOL, mujoco_steps
+
+    class Held:  # the Twin's MuJoCo side: tendon ids by muscle name, and poses set in MjData
+        def __init__(self, xml):
+            self.mj = mujoco.MjModel.from_xml_string(xml)
+            self.md = mujoco.MjData(self.mj)
+
+        def tendon_id(self, name):
+            return mujoco.mj_name2id(self.mj, mujoco.mjtObj.mjOBJ_TENDON, name)
+
+        def mj_pose(self, q):
+            self.md.qpos[:] = q
+            mujoco.mj_fwdPosition(self.mj, self.md)
+
+    found = mujoco_steps(Held(_sphere_tendon(side)), ["t", "absent"], [np.array([-1.5]), np.array([1.5])])
+    if steps:
+        assert [s["muscle"] for s in found] == ["t"] and found[0]["step_m"] > 10 * STEP_TOL
+        assert abs(-1.5 + 3.0 * found[0]["at"] - 1.44) < 0.05
+    else:
+        assert found == []

@@ -170,6 +170,12 @@ def combined_row(result: dict) -> list[str]:
                                                 for p in far) + " |")
         rows.append(f"| within the bar of the pairs a continuous path can reach | {k} of {n - len(far)} "
                     f"({100.0 * k / max(n - len(far), 1):.1f} %) |")
+    if "mujoco_steps" in cb:
+        steps = cb["mujoco_steps"]
+        rows.append(f"| MuJoCo tendon lengths stepping along the {cb['n_poses'] - 1} lines between those poses "
+                    "(a wrap taken the long way round; > 5 mm between neighbouring samples) | "
+                    + (", ".join(f"{s['muscle']} ({1e3 * s['step_m']:.1f} mm)" for s in steps) if steps else "none")
+                    + " |")
     return rows
 
 
