@@ -260,6 +260,7 @@ class Trial:
     def compile(self):
         self.mj, self.data = mj.trial_model(self.base, self.model.root, self.geoms.values(), self.sites.values(),
                                             self.tendons, int(mjcf.GEOM_GROUP))
+        self._index = {}  # tendon names -> (ids, Jacobian indices), for `run`
         jid = [mj.object_id(self.mj, "joint", n) for n in self.model.dof_names()]
         # a DoF the writer made no joint of (every DoF of its joint held: the body is fixed) stays put
         self.present = np.array([j >= 0 for j in jid], bool)
@@ -272,11 +273,29 @@ class Trial:
 
     def run(self, Q: np.ndarray, tags: np.ndarray | None, tendons: list[str], chain=False):
         """Lengths (P, T) and moment arms about each row's DoF `tags` (P, T): -dl/dq. `chain`: the
-        rows' `_coupling_weights`, if already known (False: computed here)."""
-        rows = np.arange(len(Q))
+        rows' `_coupling_weights`, if already known (False: computed here). The fit calls this
+        thousands of times on the same tendons: their ids and Jacobian indices are kept."""
         if chain is False:
             chain = _coupling_weights(self.model, Q, tags) if tags is not None else None
-        return self.run_many(Q, tags, {0: (rows, tendons, chain)})[0]
+        m, d = self.mj, self.data
+        key = tuple(tendons)
+        if key not in self._index:
+            tid = np.array([self.id("tendon", n) for n in tendons])
+            self._index[key] = (tid, self._jacobian_index(tid))
+        tid, where = self._index[key]
+        L = np.empty((len(Q), len(tid)))
+        MA = np.zeros((len(Q), len(tid)))
+        Qp = Q[:, self.present]
+        J = np.zeros(d.ten_J.size + 1)  # ten_J and, after it, the zero an absent entry points at
+        d.qpos[:] = m.qpos0
+        for r in range(len(Q)):
+            d.qpos[self.qadr] = Qp[r]
+            mj.tendon_kinematics(m, d)
+            L[r] = d.ten_length[tid]
+            if tags is not None:
+                J[:-1] = d.ten_J
+                MA[r] = -J[where[:, tags[r]]] if chain is None else -(J[where] @ chain[r])
+        return L, MA
 
     def run_many(self, Q: np.ndarray, tags: np.ndarray | None, jobs: dict) -> dict:
         """{key: (L, MA)} as `run` gives them for each job {key: (rows of Q, tendon names, chain)}, in
@@ -285,19 +304,24 @@ class Trial:
         m, d = self.mj, self.data
         out, at = {}, {}
         for key, (rows, tendons, chain) in jobs.items():
-            tid = np.array([self.id("tendon", n) for n in tendons])
+            names = tuple(tendons)
+            if names not in self._index:
+                tid = np.array([self.id("tendon", n) for n in tendons])
+                self._index[names] = (tid, self._jacobian_index(tid))
+            tid, where = self._index[names]
             L = np.empty((len(rows), len(tid)))
             MA = np.zeros((len(rows), len(tid)))
             out[key] = (L, MA)
-            where = self._jacobian_index(tid)
             for k, r in enumerate(rows):
                 at.setdefault(int(r), []).append((k, tid, where, chain, L, MA))
+        J = np.zeros(d.ten_J.size + 1)  # ten_J and, after it, the zero an absent entry points at
         d.qpos[:] = m.qpos0
         for r in sorted(at):
             d.qpos[self.qadr] = Q[r][self.present]
             # what tendon lengths and Jacobians need, and no more (no collisions, no mass matrix)
             mj.tendon_kinematics(m, d)
-            J = np.append(d.ten_J, 0.0) if tags is not None else None
+            if tags is not None:
+                J[:-1] = d.ten_J
             for k, tid, where, chain, L, MA in at[r]:
                 L[k] = d.ten_length[tid]
                 if tags is not None:
