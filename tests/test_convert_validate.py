@@ -222,7 +222,11 @@ def test_mujoco_steps_finds_the_long_way_round(side, steps):
             self.md.qpos[:] = q
             mujoco.mj_fwdPosition(self.mj, self.md)
 
-    found = mujoco_steps(Held(_sphere_tendon(side)), ["t", "absent"], [np.array([-1.5]), np.array([1.5])])
+        def qpos(self, values, solve_balls=True):
+            return np.array([values["j"]])
+
+    found = mujoco_steps(Held(_sphere_tendon(side)), ["t", "absent"], [{"j": -1.5}, {"j": 1.5}],
+                         [np.array([-1.5]), np.array([1.5])])
     if steps:
         assert [s["muscle"] for s in found] == ["t"] and found[0]["step_m"] > 10 * STEP_TOL
         assert abs(-1.5 + 3.0 * found[0]["at"] - 1.44) < 0.05

@@ -427,25 +427,47 @@ def dLdq_step(c) -> float:
     return min(STEP_FRACTION * (c.upper - c.lower), STEP_MAX)
 
 
+def _quaternion_slices(m) -> list[slice]:
+    """Where in qpos each ball or free joint keeps its quaternion."""
+    import mujoco
+
+    out = []
+    for j in range(m.njnt):
+        a = int(m.jnt_qposadr[j])
+        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
+            out.append(slice(a, a + 4))
+        elif m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+            out.append(slice(a + 3, a + 7))
+    return out
+
+
 N_STEP_ALONG = 200  # MuJoCo samples along each line between consecutive combined poses
 STEP_TOL = 5e-3  # m: a tendon length step between neighbouring samples (second difference; as the wrap fit's)
 
 
-def mujoco_steps(twin: Twin, muscles: list[str], qs: list[np.ndarray]) -> list[dict]:
+def mujoco_steps(twin: Twin, muscles: list[str], poses: list[dict], qs: list[np.ndarray]) -> list[dict]:
     """Where a MuJoCo tendon's length steps (MuJoCo going the long way round a wrapping geom over a
-    band of poses: stages.wrap_poses), along straight lines in qpos between consecutive combined
-    poses (joint equalities aside: the length must be continuous in qpos whatever the pose), at
-    N_STEP_ALONG samples each: per muscle its largest step above STEP_TOL, the line and where on it."""
+    band of poses: stages.wrap_poses), along the lines between consecutive combined poses (`poses`:
+    every coordinate's value, `Twin.values`; `qs`: MuJoCo's qpos there), at N_STEP_ALONG samples each:
+    the coordinates move linearly and the joints their equalities drive follow them (`Twin.qpos`;
+    a ball or free joint's quaternion moves linearly, normalised), so that every sample is a pose the
+    model can take. Per muscle its largest step above STEP_TOL, the line and where on it."""
     tid = {n: twin.tendon_id(n) for n in muscles if twin.tendon_id(n) >= 0}
     if not tid or len(qs) < 2:
         return []
     cols = np.array(list(tid.values()))
+    quats = _quaternion_slices(twin.mj)
     worst: dict[str, dict] = {}
     t = np.linspace(0.0, 1.0, N_STEP_ALONG)
     for line in range(len(qs) - 1):
+        a, b = poses[line], poses[line + 1]
         L = np.empty((N_STEP_ALONG, len(cols)))
         for i, x in enumerate(t):
-            twin.mj_pose(qs[line] + x * (qs[line + 1] - qs[line]))
+            q = qs[line] + x * (qs[line + 1] - qs[line])
+            for sl in quats:
+                q[sl] /= np.linalg.norm(q[sl])
+            twin.md.qpos[:] = q
+            twin.mj_pose(twin.qpos({c: a[c] + x * (b[c] - a[c]) for c in a}, solve_balls=False))
             L[i] = twin.md.ten_length[cols]
         d2 = np.abs(L[2:] - 2 * L[1:-1] + L[:-2])
         for k, name in enumerate(tid):
@@ -465,12 +487,13 @@ def compare_combined(twin: Twin, pairs: list[dict], n_poses: int, seed: int, pro
     poses = sample_poses(twin, n_poses + 1, seed + 1)[1:]
     r_os = {(p["muscle"], p["coordinate"]): np.full(len(poses), np.nan) for p in pairs}
     r_mj = {k: np.full(len(poses), np.nan) for k in r_os}
-    qs = []
+    qs, at = [], []
     for k, values in enumerate(poses):
         twin.pose(values)
         vals = twin.values()
         q = twin.qpos()
         qs.append(q.copy())
+        at.append(dict(vals))
         twin.mj_pose(q)
         J = twin.tendon_jacobian()
         for c in coords:
@@ -511,6 +534,6 @@ def compare_combined(twin: Twin, pairs: list[dict], n_poses: int, seed: int, pro
         p["continuity_bound_m"] = bounds.get((p["muscle"], p["coordinate"]))
         p["out_of_reach"] = bool(p["continuity_bound_m"] is not None and p["continuity_bound_m"] > p["bar_m"])
     return {"n_poses": len(poses), "seed": seed + 1, "bound_lines": min(len(poses), N_BOUND_LINES), "pairs": out,
-            "mujoco_steps": mujoco_steps(twin, sorted(tid), qs),
+            "mujoco_steps": mujoco_steps(twin, sorted(tid), at, qs),
             "pairs_within_bar": sum(p["within_bar"] for p in out),
             "pairs_out_of_reach": sum(p["out_of_reach"] for p in out)}
