@@ -278,11 +278,7 @@ class Trial:
         if chain is False:
             chain = _coupling_weights(self.model, Q, tags) if tags is not None else None
         m, d = self.mj, self.data
-        key = tuple(tendons)
-        if key not in self._index:
-            tid = np.array([self.id("tendon", n) for n in tendons])
-            self._index[key] = (tid, self._jacobian_index(tid))
-        tid, where = self._index[key]
+        tid, where = self._indexed(tendons)
         L = np.empty((len(Q), len(tid)))
         MA = np.zeros((len(Q), len(tid)))
         Qp = Q[:, self.present]
@@ -304,11 +300,7 @@ class Trial:
         m, d = self.mj, self.data
         out, at = {}, {}
         for key, (rows, tendons, chain) in jobs.items():
-            names = tuple(tendons)
-            if names not in self._index:
-                tid = np.array([self.id("tendon", n) for n in tendons])
-                self._index[names] = (tid, self._jacobian_index(tid))
-            tid, where = self._index[names]
+            tid, where = self._indexed(tendons)
             L = np.empty((len(rows), len(tid)))
             MA = np.zeros((len(rows), len(tid)))
             out[key] = (L, MA)
@@ -327,6 +319,14 @@ class Trial:
                 if tags is not None:
                     MA[k] = -J[where[:, tags[r]]] if chain is None else -(J[where] @ chain[k])
         return out
+
+    def _indexed(self, tendons: list[str]) -> tuple[np.ndarray, np.ndarray]:
+        """The tendons' ids and `_jacobian_index`, kept per tendon list for the trial's life."""
+        names = tuple(tendons)
+        if names not in self._index:
+            tid = np.array([self.id("tendon", n) for n in names])
+            self._index[names] = (tid, self._jacobian_index(tid))
+        return self._index[names]
 
     def _jacobian_index(self, tid: np.ndarray) -> np.ndarray:
         """Where dl/dq of each tendon about each IR DoF sits in MuJoCo's sparse ten_J (a row's
