@@ -112,10 +112,7 @@ class Reference:
     def _measure(self, muscles, Q, tags, rows):
         out = {m.name: {"L": np.empty(len(rows[m.name])), "MA": np.empty(len(rows[m.name])), "events": []}
                for m in muscles}
-        # by the ForceSet (the .osim back end writes every path there), as a PathActuator: a muscle is
-        # one, and a path actuator is in no getMuscles()
-        fs = self.m.getForceSet()
-        gps = {m.name: self.osim.PathActuator.safeDownCast(fs.get(m.name)).getGeometryPath() for m in muscles}
+        gps = self._paths(muscles)
         fixed = {}
         for m in muscles:
             pps = gps[m.name].getPathPointSet()
@@ -136,11 +133,16 @@ class Reference:
                 o["events"].append(self._positions(ev))
         return out
 
+    def _paths(self, muscles) -> dict:
+        """Each muscle's GeometryPath, by the ForceSet (the .osim back end writes every path there), as a
+        PathActuator: a muscle is one, and a path actuator is in no getMuscles()."""
+        fs = self.m.getForceSet()
+        return {m.name: self.osim.PathActuator.safeDownCast(fs.get(m.name)).getGeometryPath() for m in muscles}
+
     def lengths(self, muscles: list[Muscle], Q: np.ndarray, rows: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Per muscle its path length at its `rows` of poses Q (each pose set once for every muscle
         that needs it): what -dL/dq by central differences is taken from."""
-        fs = self.m.getForceSet()
-        gps = {m.name: self.osim.PathActuator.safeDownCast(fs.get(m.name)).getGeometryPath() for m in muscles}
+        gps = self._paths(muscles)
         out = {m.name: np.empty(len(rows[m.name])) for m in muscles}
         at: dict[int, list] = {}
         for m in muscles:

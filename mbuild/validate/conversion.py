@@ -19,6 +19,7 @@ import numpy as np
 
 from mbuild.core.kinematics import BAR_FLOOR, BAR_FRACTION
 from mbuild.inputs.osim_forces import owned
+from mbuild.stages import wrap_poses
 from mbuild.validate.continuity import continuity_bounds, line_jumps
 from mbuild.validate.twin import Twin, rotation_angle
 
@@ -442,7 +443,7 @@ def _quaternion_slices(m) -> list[slice]:
 
 
 N_STEP_ALONG = 200  # MuJoCo samples along each line between consecutive combined poses
-STEP_TOL = 5e-3  # m: a tendon length step between neighbouring samples (second difference; as the wrap fit's)
+STEP_TOL = wrap_poses.JUMP_TOL  # m: a tendon length step between neighbouring samples, the wrap fit's bar
 
 
 def mujoco_steps(twin: Twin, muscles: list[str], poses: list[dict], qs: list[np.ndarray]) -> list[dict]:
@@ -469,7 +470,7 @@ def mujoco_steps(twin: Twin, muscles: list[str], poses: list[dict], qs: list[np.
             twin.md.qpos[:] = q
             twin.mj_pose(twin.qpos({c: a[c] + x * (b[c] - a[c]) for c in a}, solve_balls=False))
             L[i] = twin.md.ten_length[cols]
-        d2 = np.abs(L[2:] - 2 * L[1:-1] + L[:-2])
+        d2 = wrap_poses.steps(L, N_STEP_ALONG)[0]
         for k, name in enumerate(tid):
             i = int(np.argmax(d2[:, k]))
             if d2[i, k] > STEP_TOL and d2[i, k] > worst.get(name, {}).get("step_m", 0.0):
